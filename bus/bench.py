@@ -1,0 +1,239 @@
+"""Bus benchmarks (``pushlab bench bus``): latency and throughput between real processes over the router.
+
+Every figure crosses process boundaries on loopback, as workers do: this process publishes, helper processes
+(started with ``python -m bus.bench <role>``) subscribe, and a `pushlab router` relays. Payloads are typed messages
+through the real codec (`RawImage` of 64 B and of 1.5 MiB), so encode and decode costs are included.
+
+* latency: ping-pong through an echo process; one-way latency is half the round trip (both ends on one clock).
+* throughput: publish N messages as fast as RELIABLE/BLOCK allows to a counting subscriber, with the recorder
+  attached; loss is what the subscriber and the recorder did not receive.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bus import codec
+from bus.zenoh_bus import ZenohBus, probe_router
+from schemas.sensors import RawImage
+
+CELL = "bench"
+PING = f"pushlab/{CELL}/bench/ping"
+PONG = f"pushlab/{CELL}/bench/pong"
+FLOOD = f"pushlab/{CELL}/bench/flood"
+DONE = f"pushlab/{CELL}/bench/done"
+FRAME_BYTES = 1536 * 1024  # 1.5 MiB, a 640x480 rgb8 frame plus a 16-bit depth frame
+
+
+def free_port() -> int:
+    """An unused TCP port on loopback."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def frame_message(size: int, seq: int = 0) -> bytes:
+    """The JSON payload of a `RawImage` holding ``size`` bytes of pixels."""
+    width = max(1, size // 3 // 512) if size >= 1536 else max(1, size // 3)
+    height = max(1, size // (3 * width))
+    image = RawImage.from_array(np.full((height, width, 3), seq % 251, dtype=np.uint8), "rgb8")
+    image.header.seq, image.header.source = seq, "bench"
+    return codec.encode(image)
+
+
+def _stats_ms(samples_s: list[float]) -> dict[str, float]:
+    values = np.asarray(samples_s) * 1e3
+    return {"median": round(float(np.median(values)), 4), "p99": round(float(np.percentile(values, 99)), 4)}
+
+
+class _Stack:
+    """A router (and helper processes) on a free loopback port, stopped on exit."""
+
+    def __init__(self) -> None:
+        self.endpoint = f"tcp/127.0.0.1:{free_port()}"
+        self.processes: list[subprocess.Popen] = []
+        self.start([sys.executable, "-m", "workers.cli", "router", "--listen", self.endpoint])
+        if not probe_router([self.endpoint], timeout_s=10):
+            raise RuntimeError("the benchmark router did not come up")
+
+    def start(self, argv: list[str], **kwargs) -> subprocess.Popen:
+        process = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, **kwargs)
+        self.processes.append(process)
+        return process
+
+    def helper(self, role: str, *extra: str) -> subprocess.Popen:
+        return self.start([sys.executable, "-m", "bus.bench", role, "--connect", self.endpoint, *extra])
+
+    def bus(self, source: str) -> ZenohBus:
+        return ZenohBus(CELL, source, connect=[self.endpoint])
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for process in reversed(self.processes):
+            if process.poll() is None:
+                process.terminate()
+        for process in reversed(self.processes):
+            try:
+                process.wait(30)
+            except subprocess.TimeoutExpired:
+                process.kill()
+
+
+def _wait_for(condition, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        time.sleep(0.01)
+    return False
+
+
+def bench_latency(stack: _Stack, size: int, rounds: int) -> dict:
+    """Round trips of a ``size``-byte typed message through an echo process."""
+    stack.helper("echo")
+    bus = stack.bus("bench-latency")
+    arrived = threading.Event()
+    bus.subscribe_raw(PONG, lambda sample: arrived.set())
+    payload = frame_message(size)
+    # Wait until the echo answers: matching alone can precede a working route (see the note in tests).
+    if not _wait_for(lambda: (bus.publish_raw(PING, payload), arrived.wait(0.2))[1], 30):
+        raise RuntimeError("echo process did not answer")
+    rtts = []
+    for _ in range(rounds):
+        arrived.clear()
+        started = time.perf_counter()
+        bus.publish_raw(PING, payload)
+        if not arrived.wait(5):
+            raise RuntimeError("echo reply lost")
+        rtts.append(time.perf_counter() - started)
+    bus.close()
+    one_way = [r / 2 for r in rtts]
+    return {"bench": "bus.latency", "pixel_bytes": size, "payload_bytes": len(payload), "rounds": rounds,
+            "one_way_ms": _stats_ms(one_way), "round_trip_ms": _stats_ms(rtts)}
+
+
+def bench_throughput(stack: _Stack, size: int, count: int, with_recorder: bool) -> dict:
+    """``count`` typed messages published as fast as BLOCK allows; received by a subscriber process (and the
+    recorder when asked)."""
+    out_dir = Path(tempfile.mkdtemp(prefix="pushlab-bench-"))
+    result_file = out_dir / "received.txt"
+    stack.helper("count", "--expect", str(count), "--result", str(result_file))
+    recorder = None
+    if with_recorder:
+        recorder = stack.start([sys.executable, "-m", "workers.cli", "record", "--out", str(out_dir / "log.mcap"),
+                                "--connect", stack.endpoint, "--cell", CELL])
+    bus = stack.bus("bench-throughput")
+    ready = threading.Event()
+    bus.subscribe_raw(DONE, lambda sample: ready.set())
+    # The counter answers on DONE once it sees a warm-up sample; the recorder is given the same handshake by
+    # waiting for its liveliness and a recorded warm-up sample (its status counts it).
+    warm = frame_message(64, seq=0)
+    if not _wait_for(lambda: (bus.publish_raw(FLOOD + "_warmup", warm), ready.wait(0.2))[1], 30):
+        raise RuntimeError("counting subscriber did not come up")
+    if recorder is not None and not _wait_for(lambda: "recorder" in bus.alive(0.5), 30):
+        raise RuntimeError("recorder did not come up")
+    if recorder is not None:
+        time.sleep(0.5)  # let the recorder's subscription route settle before timing starts
+    payloads = [frame_message(size, seq=i + 1) for i in range(min(count, 8))]
+    ready.clear()
+    started = time.perf_counter()
+    attachments = [codec.encode_attachment(codec.Attachment(RawImage.schema_name, RawImage.schema_version, i, i + 1,
+                                                            "bench")) for i in range(count)]
+    for i in range(count):
+        bus.publish_raw(FLOOD, payloads[i % len(payloads)], attachment=attachments[i])
+    publish_s = time.perf_counter() - started
+    finished = ready.wait(120)
+    elapsed = time.perf_counter() - started
+    bus.close()
+    received = int(result_file.read_text()) if result_file.exists() else 0
+    result = {"bench": "bus.throughput", "pixel_bytes": size, "payload_bytes": len(payloads[0]), "sent": count, "received": received,
+              "lost": count - received, "completed": finished, "with_recorder": with_recorder,
+              "msg_per_s": round(received / elapsed, 1), "MB_per_s": round(received * len(payloads[0]) / elapsed / 1e6, 1),
+              "publish_only_msg_per_s": round(count / publish_s, 1)}
+    if recorder is not None:
+        recorder.terminate()
+        recorder.wait(60)
+        from replay.reader import LogReader
+
+        recorded = sum(1 for m in LogReader(out_dir / "log.mcap", keys=[FLOOD]).iter_raw())
+        result["recorded"] = recorded
+        result["recorder_lost"] = count - recorded
+    return result
+
+
+def run(quick: bool = False) -> list[dict]:
+    """All bus benchmarks; each result is one JSON-able dict."""
+    results = []
+    with _Stack() as stack:
+        results.append(bench_latency(stack, 64, 200 if quick else 2000))
+    with _Stack() as stack:
+        results.append(bench_latency(stack, FRAME_BYTES, 50 if quick else 300))
+    with _Stack() as stack:
+        results.append(bench_throughput(stack, 64, 5_000 if quick else 50_000, with_recorder=False))
+    with _Stack() as stack:
+        results.append(bench_throughput(stack, FRAME_BYTES, 100 if quick else 1500, with_recorder=False))
+    with _Stack() as stack:
+        results.append(bench_throughput(stack, FRAME_BYTES, 100 if quick else 1500, with_recorder=True))
+    return results
+
+
+# --- helper processes ---------------------------------------------------------------------------------------------------
+def _echo(connect: list[str]) -> None:
+    bus = ZenohBus(CELL, "bench-echo", connect=connect)
+    bus.subscribe_raw(PING, lambda sample: bus.publish_raw(PONG, sample.payload))
+    threading.Event().wait()
+
+
+def _count(connect: list[str], expect: int, result: Path) -> None:
+    bus = ZenohBus(CELL, "bench-count", connect=connect)
+    received = [0]
+    done = threading.Event()
+
+    def on_warmup(sample) -> None:
+        bus.publish_raw(DONE, b"{}")
+
+    def on_flood(sample) -> None:
+        codec.decode(sample.payload, RawImage, sample.key)  # a real subscriber decodes what it receives
+        received[0] += 1
+        if received[0] >= expect:
+            done.set()
+
+    bus.subscribe_raw(FLOOD + "_warmup", on_warmup)
+    bus.subscribe_raw(FLOOD, on_flood)
+    done.wait(300)
+    result.write_text(str(received[0]))
+    bus.publish_raw(DONE, b"{}")
+    time.sleep(0.2)
+    bus.close()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the helper processes (``python -m bus.bench echo|count``)."""
+    parser = argparse.ArgumentParser(prog="python -m bus.bench")
+    parser.add_argument("role", choices=["echo", "count"])
+    parser.add_argument("--connect", action="append", required=True)
+    parser.add_argument("--expect", type=int, default=0)
+    parser.add_argument("--result", type=Path)
+    args = parser.parse_args(argv)
+    os.environ.setdefault("PYTHONUNBUFFERED", "1")
+    if args.role == "echo":
+        _echo(args.connect)
+    else:
+        _count(args.connect, args.expect, args.result)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,229 @@
+"""`ZenohBus`: the `Bus` over Eclipse Zenoh, between processes and machines. The only module that imports zenoh.
+
+Sessions are configured explicitly: mode (``client`` to a router, ``peer``, or ``router``), connect and listen
+endpoints, multicast scouting off (nothing is discovered that was not named), shared memory on, so payloads over a
+few KiB between processes on one host travel through shared memory instead of TCP.
+
+Publishers on RELIABLE topics use reliable transport with congestion control BLOCK (a slow subscriber slows the
+publisher, nothing is dropped); LATEST topics use DROP and express delivery. Subscriber and queryable callbacks run
+on Zenoh's threads: hand heavy work to a queue of your own (the recorder does).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import threading
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import zenoh
+
+from bus.base import BusBase, RawQuery, RawReply, RawSample
+from bus.codec import ENCODING_JSON
+from bus.errors import BusError
+from schemas.topics import Delivery
+
+log = logging.getLogger("pushlab.bus.zenoh")
+
+_log_initialised = False
+_log_lock = threading.Lock()
+
+
+def _init_zenoh_logging() -> None:
+    global _log_initialised
+    with _log_lock:
+        if not _log_initialised:
+            zenoh.init_log_from_env_or("error")
+            _log_initialised = True
+
+
+def zenoh_config(mode: str, connect: list[str], listen: list[str], shared_memory: bool = True) -> zenoh.Config:
+    """A Zenoh config with explicit endpoints, multicast scouting off and shared memory as asked.
+
+    Args:
+        mode: ``client``, ``peer`` or ``router``.
+        connect: Endpoints to connect to (``tcp/127.0.0.1:7447``).
+        listen: Endpoints to listen on. An empty list means "listen nowhere" for peers and clients (Zenoh's own
+            default would listen on every interface).
+        shared_memory: Use shared memory for large payloads between processes on one host.
+    """
+    if mode not in ("client", "peer", "router"):
+        raise BusError(f"unknown zenoh mode {mode!r}: use client, peer or router")
+    config = zenoh.Config()
+    config.insert_json5("mode", json.dumps(mode))
+    config.insert_json5("connect/endpoints", json.dumps(list(connect)))
+    config.insert_json5("listen/endpoints", json.dumps(list(listen)))
+    config.insert_json5("scouting/multicast/enabled", "false")
+    config.insert_json5("transport/shared_memory/enabled", json.dumps(bool(shared_memory)))
+    if mode == "client":
+        # Fail fast with a clear error when no router answers instead of retrying forever.
+        config.insert_json5("connect/timeout_ms", "5000")
+        config.insert_json5("connect/exit_on_failure", "true")
+    return config
+
+
+def open_session(mode: str, connect: list[str], listen: list[str], shared_memory: bool = True) -> zenoh.Session:
+    """Opens a Zenoh session; raises `BusError` naming the endpoints when it cannot."""
+    _init_zenoh_logging()
+    try:
+        return zenoh.open(zenoh_config(mode, connect, listen, shared_memory))
+    except zenoh.ZError as error:
+        raise BusError(f"cannot open a zenoh {mode} session (connect={connect}, listen={listen}): {error}") from None
+
+
+def routers_reachable(session: zenoh.Session) -> int:
+    """How many routers the session is connected to."""
+    return len(session.info.routers_zid())
+
+
+@dataclass
+class _ZenohQuery:
+    key: str
+    payload: bytes
+    attachment: bytes | None
+    query: zenoh.Query
+
+    def reply(self, payload: bytes, attachment: bytes | None) -> None:
+        self.query.reply(self.key, payload, encoding=ENCODING_JSON, attachment=attachment)
+
+    def reply_error(self, payload: bytes) -> None:
+        self.query.reply_err(payload, encoding=ENCODING_JSON)
+
+
+class _Undeclarable:
+    def __init__(self, entity) -> None:
+        self._entity = entity
+
+    def close(self) -> None:
+        entity, self._entity = self._entity, None
+        if entity is not None:
+            entity.undeclare()
+
+
+class ZenohBus(BusBase):
+    """A `Bus` on a Zenoh session.
+
+    Args:
+        cell: The cell this bus publishes in.
+        source: Name written into every header this bus publishes.
+        mode: ``client`` (to a router, the default), ``peer`` or ``router``.
+        connect: Endpoints to connect to.
+        listen: Endpoints to listen on (none by default).
+        shared_memory: Use shared memory for large payloads on one host.
+    """
+
+    def __init__(self, cell: str, source: str, *, mode: str = "client", connect: list[str] | None = None,
+                 listen: list[str] | None = None, shared_memory: bool = True) -> None:
+        super().__init__(cell, source)
+        self.mode = mode
+        self.session = open_session(mode, connect or [], listen or [], shared_memory)
+        self._publishers: dict[tuple[str, Delivery], zenoh.Publisher] = {}
+        self._publishers_lock = threading.Lock()
+        self._start()
+
+    def _publisher(self, key: str, delivery: Delivery) -> zenoh.Publisher:
+        publisher = self._publishers.get((key, delivery))
+        if publisher is None:
+            with self._publishers_lock:
+                publisher = self._publishers.get((key, delivery))
+                if publisher is None:
+                    reliable = delivery is Delivery.RELIABLE
+                    publisher = self.session.declare_publisher(
+                        key,
+                        congestion_control=zenoh.CongestionControl.BLOCK if reliable else zenoh.CongestionControl.DROP,
+                        reliability=zenoh.Reliability.RELIABLE if reliable else zenoh.Reliability.BEST_EFFORT,
+                        express=not reliable,
+                    )
+                    self._publishers[(key, delivery)] = publisher
+        return publisher
+
+    def _put(self, key: str, payload: bytes, encoding: str, attachment: bytes | None, delivery: Delivery) -> None:
+        self._publisher(key, delivery).put(payload, encoding=encoding, attachment=attachment)
+
+    def _subscribe_raw(self, key_expr: str, callback: Callable[[RawSample], None]) -> _Undeclarable:
+        def on_sample(sample: zenoh.Sample) -> None:
+            attachment = sample.attachment
+            callback(RawSample(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding),
+                               attachment.to_bytes() if attachment is not None else None, time.time_ns()))
+
+        return _Undeclarable(self.session.declare_subscriber(key_expr, on_sample))
+
+    def _serve_raw(self, key: str, callback: Callable[[RawQuery], None]) -> _Undeclarable:
+        def on_query(query: zenoh.Query) -> None:
+            with query:  # the final reply is sent when the query is dropped
+                payload = query.payload
+                attachment = query.attachment
+                callback(_ZenohQuery(key, payload.to_bytes() if payload is not None else b"",
+                                     attachment.to_bytes() if attachment is not None else None, query))
+
+        return _Undeclarable(self.session.declare_queryable(key, on_query, complete=True))
+
+    def _get_raw(self, key: str, payload: bytes, attachment: bytes | None, timeout_s: float) -> list[RawReply]:
+        replies = self.session.get(key, payload=payload, encoding=ENCODING_JSON, attachment=attachment,
+                                   timeout=timeout_s)
+        for reply in replies:
+            if reply.ok is not None:
+                att = reply.ok.attachment
+                return [RawReply(reply.ok.payload.to_bytes(), False, att.to_bytes() if att is not None else None)]
+            return [RawReply(reply.err.payload.to_bytes(), True)]
+        return []
+
+    def _has_subscribers(self, key: str) -> bool:
+        return self._publisher(key, Delivery.RELIABLE).matching_status
+
+    def _declare_alive(self, key: str) -> _Undeclarable:
+        return _Undeclarable(self.session.liveliness().declare_token(key))
+
+    def _alive(self, key_expr: str, timeout_s: float) -> list[str]:
+        return [str(reply.ok.key_expr) for reply in self.session.liveliness().get(key_expr, timeout=timeout_s)
+                if reply.ok is not None]
+
+    def _close(self) -> None:
+        with self._publishers_lock:
+            publishers, self._publishers = list(self._publishers.values()), {}
+        for publisher in publishers:
+            publisher.undeclare()
+        self.session.close()
+
+
+class Router:
+    """The embedded default router: a Zenoh session in router mode.
+
+    Relays pub/sub, queries and liveliness between client sessions. A standard ``zenohd`` listening on the same
+    endpoint can take its place; workers only need an endpoint to connect to.
+
+    Args:
+        listen: Endpoints to listen on (``tcp/127.0.0.1:7447`` by default: loopback only).
+        connect: Other routers to connect to (scaling out across machines).
+    """
+
+    def __init__(self, listen: list[str] | None = None, connect: list[str] | None = None) -> None:
+        self.listen = listen or ["tcp/127.0.0.1:7447"]
+        self.session = open_session("router", connect or [], self.listen)
+        self._token = self.session.liveliness().declare_token("pushlab/_router/alive")
+
+    def close(self) -> None:
+        """Closes the router session; idempotent."""
+        token, self._token = self._token, None
+        if token is not None:
+            token.undeclare()
+            self.session.close()
+
+
+def probe_router(connect: list[str], timeout_s: float = 3.0) -> bool:
+    """True when a router answers on ``connect`` (the router's health check)."""
+    try:
+        session = open_session("client", connect, [])
+    except BusError:
+        return False
+    try:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if routers_reachable(session):
+                return True
+            time.sleep(0.05)
+        return False
+    finally:
+        session.close()

@@ -1,0 +1,71 @@
+# The pushlab system: one service per worker plus the router.
+#
+#   docker compose up --exit-code-from demo     with Docker (builds the image from ./Dockerfile)
+#   pushlab up                                  the same services as local processes, no Docker needed
+#   pushlab demo                                the main job: router + recorder + demo, then the log's summary
+#
+# Endpoints and the cell name come from the environment. Inside containers the router is reached by its service
+# name; `pushlab up` sets loopback defaults (PUSHLAB_ROUTER_LISTEN, PUSHLAB_CONNECT = tcp/127.0.0.1:7447).
+# The official router image can replace the `router` service: image eclipse/zenoh, command ["--listen",
+# "tcp/0.0.0.0:7447", "--no-multicast-scouting"]; workers only need an endpoint to connect to.
+# To scale out, run more cells (PUSHLAB_CELL=cell1 ...) against one router, or connect routers across machines.
+name: pushlab
+
+x-pushlab-worker: &worker
+  image: pushlab:latest
+  build: .
+  working_dir: /app
+  volumes:
+    - ./datasets:/app/datasets
+  stop_grace_period: 10s
+  restart: on-failure:3
+
+services:
+  router:
+    <<: *worker
+    command: ["pushlab", "router", "--listen", "${PUSHLAB_ROUTER_LISTEN:-tcp/0.0.0.0:7447}"]
+    ports:
+      - "127.0.0.1:7447:7447"
+    environment:
+      PUSHLAB_CONNECT: ${PUSHLAB_CONNECT:-tcp/127.0.0.1:7447}
+    healthcheck:
+      test: ["CMD", "pushlab", "health", "--router", "--timeout", "2"]
+      interval: 1s
+      timeout: 5s
+      retries: 20
+      start_period: 2s
+    stop_grace_period: 5s
+    restart: unless-stopped
+
+  recorder:
+    <<: *worker
+    command: ["pushlab", "record"]
+    environment:
+      PUSHLAB_CONNECT: ${PUSHLAB_CONNECT:-tcp/router:7447}
+      PUSHLAB_CELL: ${PUSHLAB_CELL:-cell0}
+      PUSHLAB_RECORD_OUT: ${PUSHLAB_RECORD_OUT:-}  # empty: datasets/runs/<UTC run name>
+      PUSHLAB_RECORD_ROTATE_MB: ${PUSHLAB_RECORD_ROTATE_MB:-1024}
+    depends_on:
+      router:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "pushlab", "health", "recorder", "--timeout", "2"]
+      interval: 1s
+      timeout: 5s
+      retries: 20
+      start_period: 1s
+    # The recorder finalises its file on SIGTERM: give it time to drain its queue.
+    stop_grace_period: 30s
+
+  demo:
+    <<: *worker
+    command: ["pushlab", "demo-publisher"]
+    environment:
+      PUSHLAB_CONNECT: ${PUSHLAB_CONNECT:-tcp/router:7447}
+      PUSHLAB_CELL: ${PUSHLAB_CELL:-cell0}
+      PUSHLAB_DEMO_DURATION_S: ${PUSHLAB_DEMO_DURATION_S:-5}
+      PUSHLAB_DEMO_SEED: ${PUSHLAB_DEMO_SEED:-0}
+    depends_on:
+      recorder:
+        condition: service_healthy
+    restart: "no"

@@ -1,0 +1,33 @@
+"""The benchmark registry behind ``pushlab bench AREA``: each area is a function returning JSON-able dicts.
+
+A package adds its area here (one line); the function lives beside the code it measures.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+
+def _bus(quick: bool) -> list[dict]:
+    from bus.bench import run
+
+    return run(quick)
+
+
+def _recorder(quick: bool) -> list[dict]:
+    from replay.bench import bench_recorder
+
+    return bench_recorder(quick)
+
+
+def _replay(quick: bool) -> list[dict]:
+    from replay.bench import bench_replay
+
+    return bench_replay(quick)
+
+
+BENCHMARKS: dict[str, Callable[..., list[dict]]] = {
+    "bus": _bus,
+    "recorder": _recorder,
+    "replay": _replay,
+}

@@ -1,0 +1,468 @@
+"""The ``pushlab`` command: one sub-command per job, each a small function over the packages.
+
+    pushlab demo                 the main job: router + recorder + demo publisher, then the log's summary
+    pushlab up [SERVICE ...]     the services of compose.yaml as local processes
+    pushlab router               the embedded Zenoh router (tcp/127.0.0.1:7447)
+    pushlab record --out PATH    record every message to MCAP
+    pushlab replay PATH          publish a log into the bus
+    pushlab info PATH            per-key counts, schemas, time span, manifest
+    pushlab echo KEY             print decoded messages live
+    pushlab topics               list what is flowing (or --declared: the topic registry)
+    pushlab health [NAME]        exit 0 when worker NAME (or, with --router, the router) is up
+    pushlab bench AREA           benchmarks, JSON lines
+
+Every sub-command that touches the bus takes ``--connect --listen --mode --cell``. Usage errors exit 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import os
+import signal
+import sys
+import threading
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable
+
+import msgspec
+
+from bus.config import add_bus_arguments, bus_config_from_args, open_bus
+from bus.errors import BusError
+
+log = logging.getLogger("pushlab")
+
+@dataclass(frozen=True)
+class Command:
+    """A sub-command: its one-line help, a function adding its arguments, and the function running it."""
+
+    help: str
+    add_arguments: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+COMMANDS: dict[str, Command] = {}
+
+
+def register_command(name: str, help_text: str, add_arguments, run) -> None:
+    """Adds a sub-command; a later package adds its own the same way (``pushlab run explore`` ...)."""
+    if name in COMMANDS:
+        raise ValueError(f"pushlab command {name!r} is registered twice")
+    COMMANDS[name] = Command(help_text, add_arguments, run)
+
+
+class _Stop:
+    """SIGINT/SIGTERM set an event instead of raising, so every command shuts down the same ordered way."""
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+
+    def __enter__(self) -> threading.Event:
+        self._previous = {s: signal.signal(s, lambda *_: self.event.set()) for s in (signal.SIGINT, signal.SIGTERM)}
+        return self.event
+
+    def __exit__(self, *exc) -> None:
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+
+
+def _compose_path(args) -> Path:
+    path = Path(args.file) if args.file else Path(os.environ.get("PUSHLAB_COMPOSE", "compose.yaml"))
+    if not path.exists():
+        raise SystemExit(f"pushlab: no compose file at {path} (run from the repository or pass --file)")
+    return path
+
+
+# --- up / demo ---------------------------------------------------------------------------------------------------------
+def _up_arguments(parser):
+    parser.add_argument("services", nargs="*", help="services to start (with their dependencies); all by default")
+    parser.add_argument("-f", "--file", help="compose file (default ./compose.yaml, env PUSHLAB_COMPOSE)")
+    parser.add_argument("--exit-code-from", metavar="SERVICE",
+                        help="stop everything when SERVICE exits and return its exit code")
+
+
+def _up(args) -> int:
+    from bus.launcher import Launcher, LauncherError, load_compose
+
+    path = _compose_path(args)
+    try:
+        specs = load_compose(path)
+        launcher = Launcher(specs, path.parent.resolve())
+        with _Stop() as stop:
+            return launcher.run(args.services or None, exit_code_from=args.exit_code_from, stop=stop)
+    except LauncherError as error:
+        print(f"pushlab up: {error}", file=sys.stderr)
+        return 2
+
+
+register_command("up", "run the services of compose.yaml as local processes", _up_arguments, _up)
+
+
+def _demo_arguments(parser):
+    parser.add_argument("-f", "--file", help="compose file (default ./compose.yaml)")
+    parser.add_argument("--out", help="recording directory (default datasets/runs/demo-<UTC time>)")
+    parser.add_argument("--duration", type=float, help="sim seconds the demo publishes (default 5)")
+
+
+def _demo(args) -> int:
+    from bus.launcher import Launcher, LauncherError, load_compose
+    from workers.recorder.worker import run_name
+
+    path = _compose_path(args)
+    out = Path(args.out or (path.parent / "datasets" / "runs" / f"demo-{run_name()}"))
+    os.environ["PUSHLAB_RECORD_OUT"] = str(out.resolve())
+    if args.duration is not None:
+        os.environ["PUSHLAB_DEMO_DURATION_S"] = str(args.duration)
+    try:
+        launcher = Launcher(load_compose(path), path.parent.resolve())
+        with _Stop() as stop:
+            code = launcher.run(["router", "recorder", "demo"], exit_code_from="demo", stop=stop)
+    except LauncherError as error:
+        print(f"pushlab demo: {error}", file=sys.stderr)
+        return 2
+    if not out.exists():
+        print(f"pushlab demo: no recording was written to {out}", file=sys.stderr)
+        return 1
+    _print_summary(out)
+    print(f"\nrecorded to {out}  (open it in Foxglove, or: pushlab info {out})")
+    return code
+
+
+register_command("demo", "the main job: a short recorded session of the local stack, then its summary", _demo_arguments, _demo)
+
+
+# --- router / record / replay ------------------------------------------------------------------------------------------
+def _router_arguments(parser):
+    parser.add_argument("--listen", action="append", metavar="ENDPOINT",
+                        help="endpoint to listen on (repeatable; default tcp/127.0.0.1:7447, env PUSHLAB_ROUTER_LISTEN)")
+    parser.add_argument("--connect", action="append", metavar="ENDPOINT", help="other routers to connect to")
+
+
+def _router(args) -> int:
+    from bus.zenoh_bus import Router
+
+    listen = args.listen or [e for e in os.environ.get("PUSHLAB_ROUTER_LISTEN", "").split(",") if e] or None
+    try:
+        router = Router(listen=listen, connect=args.connect)
+    except BusError as error:
+        print(f"pushlab router: {error}", file=sys.stderr)
+        return 1
+    print(f"router listening on {', '.join(router.listen)}", flush=True)
+    with _Stop() as stop:
+        stop.wait()
+    router.close()
+    print("router stopped", flush=True)
+    return 0
+
+
+register_command("router", "the embedded Zenoh router", _router_arguments, _router)
+
+
+def _record_arguments(parser):
+    parser.add_argument("--out", help="MCAP file or directory ({run}: a UTC run name); default datasets/runs/{run}")
+    parser.add_argument("--config", help="recorder config file (YAML or JSON)")
+    parser.add_argument("--key-expr", help="what to record (default pushlab/**)")
+    parser.add_argument("--rotate-mb", type=float, help="start a new file after this many MiB")
+    parser.add_argument("--rotate-s", type=float, help="start a new file after this many seconds")
+    parser.add_argument("--compression", choices=["lz4", "zstd", "none"])
+    add_bus_arguments(parser)
+
+
+def _record(args) -> int:
+    from workers.base import load_config, run_worker
+    from workers.recorder.worker import Recorder, RecorderConfig
+
+    config = load_config(RecorderConfig, "record", file=args.config, overrides={
+        "out": args.out, "key_expr": args.key_expr, "rotate_mb": args.rotate_mb, "rotate_s": args.rotate_s,
+        "compression": args.compression})
+    return run_worker(Recorder(config), bus_config_from_args(args))
+
+
+register_command("record", "record every message under pushlab/** to MCAP", _record_arguments, _record)
+
+
+def _replay_arguments(parser):
+    parser.add_argument("path", help="an .mcap file or a directory of rotated files")
+    speed = parser.add_mutually_exclusive_group()
+    speed.add_argument("--rate", type=float, default=1.0, help="speed factor over the recorded times (default 1)")
+    speed.add_argument("--fast", action="store_true", help="as fast as possible")
+    parser.add_argument("--key", action="append", metavar="KEY_EXPR", help="replay only these keys (repeatable)")
+    parser.add_argument("--episode", help="replay only this episode")
+    parser.add_argument("--start-ns", type=int, help="first publish time to replay")
+    parser.add_argument("--end-ns", type=int, help="last publish time to replay")
+    add_bus_arguments(parser)
+
+
+def _replay(args) -> int:
+    from replay.player import replay
+    from replay.reader import LogError, LogReader
+
+    try:
+        reader = LogReader(args.path, keys=args.key, start_ns=args.start_ns, end_ns=args.end_ns, episode=args.episode)
+    except LogError as error:
+        print(f"pushlab replay: {error}", file=sys.stderr)
+        return 2
+    with open_bus(bus_config_from_args(args), "replay") as bus, _Stop() as stop:
+        result = replay(reader, bus, rate=None if args.fast else args.rate, stop=stop)
+    for report in reader.reports:
+        if not report.complete:
+            print(f"pushlab replay: {report.path} is truncated ({report.damage}); replayed what was recovered",
+                  file=sys.stderr)
+    print(json.dumps(asdict(result)))
+    return 0
+
+
+register_command("replay", "publish a recorded log into the bus", _replay_arguments, _replay)
+
+
+# --- info / echo / topics / health -------------------------------------------------------------------------------------
+def _info_arguments(parser):
+    parser.add_argument("path", help="an .mcap file or a directory of rotated files")
+    parser.add_argument("--json", action="store_true", help="print the summary as JSON")
+
+
+def _print_summary(path, as_json: bool = False) -> None:
+    from replay.reader import summarize
+
+    summary = summarize(path)
+    if as_json:
+        print(json.dumps({
+            "messages": summary.messages, "recovered": summary.recovered,
+            "files": [{"path": str(f.path), "messages": f.messages, "complete": f.complete, "damage": f.damage}
+                      for f in summary.files],
+            "keys": {k: v.__dict__ for k, v in summary.keys.items()}, "metadata": summary.metadata}, indent=1))
+        return
+    span_s = (summary.last_log_ns - summary.first_log_ns) / 1e9
+    print(f"{summary.messages} messages on {len(summary.keys)} keys in {len(summary.files)} file(s), "
+          f"{span_s:.2f} s of wall time")
+    for report in summary.files:
+        state = "complete" if report.complete else f"TRUNCATED, recovered {report.messages} messages ({report.damage})"
+        print(f"  {report.path}: {state}")
+    width = max([len(k) for k in summary.keys] + [3])
+    print(f"\n{'key':<{width}}  {'count':>7}  {'MiB':>8}  {'sim s':>13}  schema")
+    for key, entry in summary.keys.items():
+        span = f"{entry.first_publish_ns / 1e9:.2f}-{entry.last_publish_ns / 1e9:.2f}"
+        bad = f"  ({entry.undecodable} undecodable)" if entry.undecodable else ""
+        print(f"{key:<{width}}  {entry.count:>7}  {entry.bytes / 2**20:>8.2f}  {span:>13}  {entry.schema}{bad}")
+    manifest = summary.metadata.get("pushlab.manifest")
+    if manifest:
+        print("\nmanifest:")
+        for name in ("git_commit", "host", "started_utc", "cell", "packages"):
+            if name in manifest:
+                print(f"  {name}: {manifest[name]}")
+    workers = {k.split(".", 2)[-1]: v for k, v in summary.metadata.items() if k.startswith("pushlab.worker.")}
+    for name, data in sorted(workers.items()):
+        print(f"  worker {name}: seed={data.get('seed')} config={data.get('config')}")
+
+
+def _info(args) -> int:
+    from replay.reader import LogError
+
+    try:
+        _print_summary(args.path, args.json)
+    except LogError as error:
+        print(f"pushlab info: {error}", file=sys.stderr)
+        return 2
+    return 0
+
+
+register_command("info", "summarise a recorded log", _info_arguments, _info)
+
+
+def _echo_arguments(parser):
+    parser.add_argument("key", help="key expression: a path like sensors/camera/info in this cell, or a full "
+                                    "pushlab/... key expression")
+    parser.add_argument("-n", "--count", type=int, help="exit after this many messages")
+    parser.add_argument("--max-bytes", type=int, default=2000, help="truncate each printed message (default 2000)")
+    add_bus_arguments(parser)
+
+
+def _echo(args) -> int:
+    from bus import codec
+
+    config = bus_config_from_args(args)
+    key_expr = args.key if args.key.startswith("pushlab/") else f"pushlab/{config.cell}/{args.key}"
+    seen = threading.Event()
+    count = [0]
+    lock = threading.Lock()
+
+    def show(sample) -> None:
+        meta = sample.meta
+        message_type = codec.type_of(meta)
+        if message_type is not None:
+            try:
+                text = json.dumps(msgspec.to_builtins(codec.decode(sample.payload, message_type, sample.key)))
+            except BusError as error:
+                text = f"<undecodable: {error}>"
+        else:
+            text = sample.payload[: args.max_bytes].decode("utf-8", "replace")
+        with lock:
+            count[0] += 1
+            print(f"{sample.key} [{meta.schema if meta else sample.encoding}] {text[: args.max_bytes]}", flush=True)
+            if args.count and count[0] >= args.count:
+                seen.set()
+
+    with open_bus(config, "echo") as bus, _Stop() as stop:
+        bus.subscribe_raw(key_expr, show)
+        while not stop.is_set() and not seen.is_set():
+            stop.wait(0.1)
+    return 0
+
+
+register_command("echo", "print decoded messages live", _echo_arguments, _echo)
+
+
+def _topics_arguments(parser):
+    parser.add_argument("--declared", action="store_true", help="list the topic registry instead of live traffic")
+    parser.add_argument("--seconds", type=float, default=2.0, help="how long to listen (default 2)")
+    add_bus_arguments(parser)
+
+
+def _topics(args) -> int:
+    from schemas.topics import TOPICS, Topic
+
+    if args.declared:
+        for entry in TOPICS:
+            if isinstance(entry, Topic):
+                print(f"{entry.path:<28} {entry.type.schema_name:<38} {entry.delivery.value:<8} {entry.doc}")
+            else:
+                print(f"{entry.path:<28} {entry.request.schema_name} -> {entry.reply.schema_name}  (service) {entry.doc}")
+        return 0
+    seen: dict[str, list] = {}
+    lock = threading.Lock()
+
+    def count(sample) -> None:
+        meta = sample.meta
+        with lock:
+            entry = seen.setdefault(sample.key, [0, 0, meta.schema if meta else f"raw ({sample.encoding})"])
+            entry[0] += 1
+            entry[1] += len(sample.payload)
+
+    with open_bus(bus_config_from_args(args), "topics") as bus, _Stop() as stop:
+        bus.subscribe_raw("pushlab/**", count)
+        stop.wait(args.seconds)
+    with lock:
+        for key in sorted(seen):
+            n, size, schema = seen[key]
+            print(f"{key:<48} {n / args.seconds:>8.1f} msg/s {size / args.seconds / 1e6:>8.3f} MB/s  {schema}")
+    if not seen:
+        print(f"nothing received in {args.seconds:g} s")
+    return 0
+
+
+register_command("topics", "list what is flowing on the bus", _topics_arguments, _topics)
+
+
+def _health_arguments(parser):
+    parser.add_argument("name", nargs="?", help="worker name announced alive (recorder, demo, ...)")
+    parser.add_argument("--router", action="store_true", help="check that a router answers on --connect")
+    parser.add_argument("--timeout", type=float, default=2.0)
+    add_bus_arguments(parser)
+
+
+def _health(args) -> int:
+    from bus.zenoh_bus import probe_router
+
+    config = bus_config_from_args(args)
+    if args.router:
+        return 0 if probe_router(config.connect, args.timeout) else 1
+    if not args.name:
+        print("pushlab health: give a worker name or --router", file=sys.stderr)
+        return 2
+    try:
+        with open_bus(config, "health") as bus:
+            deadline = time.monotonic() + args.timeout
+            while time.monotonic() < deadline:
+                if args.name in bus.alive(timeout_s=min(1.0, args.timeout)):
+                    return 0
+                time.sleep(0.1)
+    except BusError as error:
+        print(f"pushlab health: {error}", file=sys.stderr)
+    return 1
+
+
+register_command("health", "exit 0 when a worker (or the router) is up", _health_arguments, _health)
+
+
+# --- workers and bench --------------------------------------------------------------------------------------------------
+def _demo_worker_arguments(parser):
+    parser.add_argument("--config", help="demo config file (YAML or JSON)")
+    parser.add_argument("--duration-s", type=float)
+    parser.add_argument("--rate-hz", type=float)
+    parser.add_argument("--seed", type=int)
+    add_bus_arguments(parser)
+
+
+def _demo_worker(args) -> int:
+    from workers.base import load_config, run_worker
+    from workers.demo.worker import Demo, DemoConfig
+
+    config = load_config(DemoConfig, "demo", file=args.config,
+                         overrides={"duration_s": args.duration_s, "rate_hz": args.rate_hz, "seed": args.seed})
+    return run_worker(Demo(config), bus_config_from_args(args))
+
+
+register_command("demo-publisher", "the demo publisher worker alone (what `pushlab demo` starts)", _demo_worker_arguments, _demo_worker)
+
+
+def _bench_arguments(parser):
+    from workers.bench import BENCHMARKS
+
+    parser.add_argument("area", choices=sorted(BENCHMARKS), help="what to measure")
+    parser.add_argument("--quick", action="store_true", help="fewer iterations (a smoke run)")
+
+
+def _bench(args) -> int:
+    from workers.bench import BENCHMARKS
+
+    for result in BENCHMARKS[args.area](quick=args.quick):
+        print(json.dumps(result), flush=True)
+    return 0
+
+
+register_command("bench", "benchmarks (JSON lines)", _bench_arguments, _bench)
+
+
+# --- entry point --------------------------------------------------------------------------------------------------------
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):
+        self.print_usage(sys.stderr)
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``pushlab`` argument parser with every registered sub-command."""
+    parser = _Parser(prog="pushlab", description=__doc__.split("\n\n")[0],
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, entry in COMMANDS.items():
+        entry.add_arguments(subparsers.add_parser(name, help=entry.help, description=entry.help))
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Runs ``pushlab`` with ``argv`` (default sys.argv[1:]); returns the exit code (2 for usage errors)."""
+    from workers.base import configure_logging
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not args.command:
+        parser.print_help(sys.stderr)
+        return 2
+    configure_logging(args.verbose)
+    try:
+        return COMMANDS[args.command].run(args)
+    except ValueError as error:  # invalid configuration values, named by the loader
+        print(f"pushlab {args.command}: {error}", file=sys.stderr)
+        return 2
+    except BusError as error:
+        print(f"pushlab {args.command}: {error}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

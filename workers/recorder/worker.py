@@ -1,0 +1,204 @@
+"""The recorder: subscribes to every key under ``pushlab/**`` and writes each sample to MCAP, bytes unchanged.
+
+The Zenoh callback only queues the sample; one writer thread drains the queue into `McapLogWriter`, flushes at
+least every ``flush_interval_s`` (so SIGKILL loses at most that much), rotates files as configured, adds each
+worker's `WorkerConfig` to the run manifest, and publishes `RecorderStatus` with per-key counters. On close it
+drains the queue, publishes a final status and finalises the file.
+
+A write failure (disk full, permissions) is logged and counted; samples keep queueing and writing is retried, so
+a transient failure loses nothing already on disk.
+"""
+
+from __future__ import annotations
+
+import datetime
+import importlib.metadata
+import json
+import logging
+import queue
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import msgspec
+
+from bus.base import Bus, RawSample, Subscription
+from bus.codec import decode
+from bus.errors import DecodeError
+from replay.writer import McapLogWriter, RotationPolicy, host_name, manifest_from
+from schemas.meta import RecorderStatus, WorkerConfig
+from schemas.topics import RECORDER_STATUS, WORKER_CONFIG, split_key
+
+log = logging.getLogger("pushlab.recorder")
+
+_PACKAGES = ("pushlab", "eclipse-zenoh", "mcap", "msgspec", "numpy", "sapien", "open3d", "scikit-learn", "osqp",
+             "opencv-python-headless")
+
+
+class RecorderConfig(msgspec.Struct, kw_only=True):
+    """How the recorder writes.
+
+    Attributes:
+        out: A ``.mcap`` file or a directory; ``{run}`` is replaced by a UTC timestamp run name.
+        key_expr: What to record.
+        rotate_mb: Start a new file after this many MiB (None: never).
+        rotate_s: Start a new file after this many seconds (None: never).
+        compression: ``lz4``, ``zstd`` or ``none``.
+        chunk_kib: Uncompressed chunk size, KiB.
+        validate: Decode each typed payload to count undecodable ones.
+        flush_interval_s: Longest time between flushes to disk, seconds.
+        status_interval_s: Period of `RecorderStatus`, seconds.
+    """
+
+    out: str = "datasets/runs/{run}"
+    key_expr: str = "pushlab/**"
+    rotate_mb: float | None = None
+    rotate_s: float | None = None
+    compression: str = "lz4"
+    chunk_kib: int = 1024
+    validate: bool = True
+    flush_interval_s: float = 1.0
+    status_interval_s: float = 1.0
+
+
+def run_name() -> str:
+    """A run name from the current UTC time (``20261213T091500Z``)."""
+    return datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+
+
+def git_commit(cwd: str | Path = ".") -> str:
+    """The git commit of ``cwd``'s checkout (with ``-dirty`` when modified), or ``unknown``."""
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True, timeout=5)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=cwd,
+                               capture_output=True, text=True, timeout=5)
+    except (OSError, subprocess.TimeoutExpired):
+        return "unknown"
+    if commit.returncode != 0:
+        return "unknown"
+    return commit.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+
+
+def package_versions() -> dict[str, str]:
+    """Installed versions of pushlab and its core dependencies."""
+    versions = {}
+    for name in _PACKAGES:
+        try:
+            versions[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    return versions
+
+
+class Recorder:
+    """The recorder worker (see the module docstring).
+
+    Args:
+        config: Where and how to write.
+    """
+
+    name = "recorder"
+
+    def __init__(self, config: RecorderConfig | None = None) -> None:
+        self.config = config or RecorderConfig()
+        self.done = threading.Event()
+        self.exit_code = 0
+        self.out = Path(self.config.out.replace("{run}", run_name()))
+        self.writer: McapLogWriter | None = None
+        self.write_errors = 0
+        self._queue: queue.SimpleQueue[RawSample | None] = queue.SimpleQueue()
+        self._bus: Bus | None = None
+        self._subscription: Subscription | None = None
+        self._thread: threading.Thread | None = None
+        self._closed = False
+
+    def attach(self, bus: Bus) -> None:
+        """Opens the first file, subscribes to ``key_expr`` and starts the writer thread."""
+        self._bus = bus
+        rotation = RotationPolicy(int(self.config.rotate_mb * 2**20) if self.config.rotate_mb else None,
+                                  self.config.rotate_s)
+        manifest = manifest_from({
+            "git_commit": git_commit(), "host": host_name(), "started_utc": run_name(), "cell": bus.cell,
+            "recorder_config": msgspec.structs.asdict(self.config), "packages": package_versions(),
+        })
+        self.writer = McapLogWriter(self.out, rotation=rotation, compression=self.config.compression,
+                                    chunk_size=self.config.chunk_kib * 1024, validate=self.config.validate,
+                                    manifest=manifest)
+        log.info("recording %s to %s", self.config.key_expr, self.writer.path)
+        self._subscription = bus.subscribe_raw(self.config.key_expr, self._queue.put)
+        self._thread = threading.Thread(target=self._write_loop, name="recorder-writer", daemon=True)
+        self._thread.start()
+
+    # --- the writer thread --------------------------------------------------------------------------------------------
+    def _write_loop(self) -> None:
+        last_flush = last_status = time.monotonic()
+        while True:
+            try:
+                sample = self._queue.get(timeout=0.05)
+            except queue.Empty:
+                sample = False
+            if sample is None:
+                break
+            if sample:
+                self._write(sample)
+            now = time.monotonic()
+            if now - last_flush >= self.config.flush_interval_s:
+                self._flush()
+                last_flush = now
+            if now - last_status >= self.config.status_interval_s:
+                self._publish_status()
+                last_status = now
+
+    def _write(self, sample: RawSample) -> None:
+        try:
+            self.writer.write(sample)
+        except Exception:  # disk full, a broken file: count it, keep the thread (and later samples) alive
+            self.write_errors += 1
+            log.exception("writing %s to %s failed (%d failures so far)", sample.key, self.writer.path,
+                          self.write_errors)
+            return
+        parts = split_key(sample.key)
+        if parts is not None and f"{parts[1]}/{parts[2]}" == WORKER_CONFIG.path:
+            try:
+                config = decode(sample.payload, WorkerConfig, sample.key)
+            except DecodeError:
+                return
+            self.writer.add_worker_config(f"{parts[0]}/{config.worker}", {
+                "config": config.config_json, "seed": json.dumps(config.seed), "argv": json.dumps(config.argv),
+                "host": config.host, "pid": str(config.pid)})
+
+    def _flush(self) -> None:
+        try:
+            self.writer.flush()
+        except Exception:
+            self.write_errors += 1
+            log.exception("flushing %s failed", self.writer.path)
+
+    def status(self) -> RecorderStatus:
+        """The current counters."""
+        return RecorderStatus(path=str(self.writer.path), files=len(self.writer.paths),
+                              bytes_written=self.writer.bytes_written, keys=self.writer.counts(),
+                              queue_depth=self._queue.qsize())
+
+    def _publish_status(self) -> None:
+        try:
+            self._bus.publish(RECORDER_STATUS, self.status())
+        except Exception:  # a closing bus must not stop the writer
+            log.debug("recorder status not published", exc_info=True)
+
+    def close(self) -> None:
+        """Stops recording, writes everything queued, publishes a final status and finalises the file."""
+        if self._closed or self.writer is None:
+            self._closed = True
+            return
+        self._closed = True
+        if self._subscription is not None:
+            self._subscription.close()
+        self._queue.put(None)
+        self._thread.join()
+        self._publish_status()
+        self.writer.close()
+        total = sum(c.written for c in self.writer.counts())
+        log.info("recorded %d messages on %d keys to %s", total, len(self.writer.keys),
+                 ", ".join(map(str, self.writer.paths)))
