@@ -342,7 +342,18 @@ class BusBase(abc.ABC):
         self._mirror(key, REPLY_MIRROR, "error", request, payload)
 
     def _mirror(self, key: str, suffix: str, kind: str, request: Message | None, payload: bytes) -> None:
-        """Publishes a `ServiceEvent` embedding ``payload`` verbatim on the service's mirror key."""
+        """Publishes a `ServiceEvent` embedding ``payload`` verbatim on the service's mirror key.
+
+        Skipped once the bus is closing: a reply that raced the shutdown was still sent to its client.
+        """
+        if self._closed:
+            return
+        try:
+            self._publish_mirror(key, suffix, kind, request, payload)
+        except Exception:  # the transport closed under us; the client already has its reply
+            log.debug("%s: mirror of %s not published", self.source, key, exc_info=True)
+
+    def _publish_mirror(self, key: str, suffix: str, kind: str, request: Message | None, payload: bytes) -> None:
         mirror_key = f"{key}/{suffix}"
         event = ServiceEvent(service=key, kind=kind, client=request.header.source if request else "",
                              request_seq=request.header.seq if request else 0, payload=msgspec.Raw(payload))

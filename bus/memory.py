@@ -2,7 +2,8 @@
 
 Buses that share an `InMemoryNetwork` see each other's messages, as processes sharing a Zenoh router would. Delivery
 is synchronous and in subscription order: `publish` returns after every matching callback has run, and `query`
-returns the handler's reply (or raises `QueryTimeout` at once when no server exists). Every message still goes
+returns the handler's reply (or raises `QueryTimeout` at once when no server exists, and after a handler that took
+longer than the timeout). Every message still goes
 through the real codec and attachment, so a type error or an unencodable field shows in a unit test exactly as it
 would on Zenoh.
 """
@@ -116,9 +117,11 @@ class InMemoryBus(BusBase):
         with self.network.lock:
             servers = [q for q in self.network.queryables if key_matches(q.key_expr, key) or key_matches(key, q.key_expr)]
         query = _Query(key, bytes(payload), attachment)
+        started = time.monotonic()
         for server in servers:
             server.callback(query)
-        return query.replies
+        # Same contract as Zenoh: a reply later than the timeout is no reply.
+        return query.replies if time.monotonic() - started <= timeout_s else []
 
     def _has_subscribers(self, key: str) -> bool:
         with self.network.lock:

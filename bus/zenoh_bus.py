@@ -167,7 +167,10 @@ class ZenohBus(BusBase):
             if reply.ok is not None:
                 att = reply.ok.attachment
                 return [RawReply(reply.ok.payload.to_bytes(), False, att.to_bytes() if att is not None else None)]
-            return [RawReply(reply.err.payload.to_bytes(), True)]
+            error = reply.err
+            if str(error.encoding) != ENCODING_JSON and error.payload.to_bytes() == b"Timeout":
+                continue  # Zenoh's own timeout marker (encoding zenoh/string), not a server's error reply
+            return [RawReply(error.payload.to_bytes(), True)]
         return []
 
     def _has_subscribers(self, key: str) -> bool:

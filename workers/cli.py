@@ -164,6 +164,7 @@ register_command("router", "the embedded Zenoh router", _router_arguments, _rout
 def _record_arguments(parser):
     parser.add_argument("--out", help="MCAP file or directory ({run}: a UTC run name); default datasets/runs/{run}")
     parser.add_argument("--config", help="recorder config file (YAML or JSON)")
+    parser.add_argument("--name", help="worker name, for several recorders on one network (default recorder)")
     parser.add_argument("--key-expr", help="what to record (default pushlab/**)")
     parser.add_argument("--rotate-mb", type=float, help="start a new file after this many MiB")
     parser.add_argument("--rotate-s", type=float, help="start a new file after this many seconds")
@@ -176,7 +177,7 @@ def _record(args) -> int:
     from workers.recorder.worker import Recorder, RecorderConfig
 
     config = load_config(RecorderConfig, "record", file=args.config, overrides={
-        "out": args.out, "key_expr": args.key_expr, "rotate_mb": args.rotate_mb, "rotate_s": args.rotate_s,
+        "name": args.name, "out": args.out, "key_expr": args.key_expr, "rotate_mb": args.rotate_mb, "rotate_s": args.rotate_s,
         "compression": args.compression})
     return run_worker(Recorder(config), bus_config_from_args(args))
 

@@ -40,6 +40,7 @@ class RecorderConfig(msgspec.Struct, kw_only=True):
     """How the recorder writes.
 
     Attributes:
+        name: The worker's name (header source and health-check name); give each recorder of a network its own.
         out: A ``.mcap`` file or a directory; ``{run}`` is replaced by a UTC timestamp run name.
         key_expr: What to record.
         rotate_mb: Start a new file after this many MiB (None: never).
@@ -51,6 +52,7 @@ class RecorderConfig(msgspec.Struct, kw_only=True):
         status_interval_s: Period of `RecorderStatus`, seconds.
     """
 
+    name: str = "recorder"
     out: str = "datasets/runs/{run}"
     key_expr: str = "pushlab/**"
     rotate_mb: float | None = None
@@ -98,10 +100,9 @@ class Recorder:
         config: Where and how to write.
     """
 
-    name = "recorder"
-
     def __init__(self, config: RecorderConfig | None = None) -> None:
         self.config = config or RecorderConfig()
+        self.name = self.config.name
         self.done = threading.Event()
         self.exit_code = 0
         self.out = Path(self.config.out.replace("{run}", run_name()))
