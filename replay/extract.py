@@ -62,34 +62,50 @@ def _field(message, dotted: str):
     return value
 
 
+def _episodes(path: str | Path) -> list[EpisodeArrays]:
+    """The episodes of a log, from their start and end markers, in start order."""
+    episodes: list[EpisodeArrays] = []
+    open_episode: dict[str, EpisodeArrays] = {}
+    for logged, event in LogReader(path, keys=[f"pushlab/*/{EPISODE.path}"]).iter_messages():
+        if not isinstance(event, EpisodeEvent):
+            continue
+        cell = split_key(logged.key)[0]
+        if event.event == "start":
+            open_episode[cell] = EpisodeArrays(event.episode_id, cell, event.seed, event.description,
+                                               event.header.stamp_ns, None)
+            episodes.append(open_episode[cell])
+        elif event.event == "end" and cell in open_episode:
+            open_episode.pop(cell).end_ns = event.header.stamp_ns
+    return episodes
+
+
+def _episode_at(episodes: list[EpisodeArrays], stamp_ns: int) -> EpisodeArrays | None:
+    """The latest-started episode whose window holds ``stamp_ns`` (windows are inclusive at both ends)."""
+    for episode in reversed(episodes):
+        if episode.start_ns <= stamp_ns and (episode.end_ns is None or stamp_ns <= episode.end_ns):
+            return episode
+    return None
+
+
 def extract_episodes(path: str | Path, fields: dict[str, list[str]]) -> list[EpisodeArrays]:
     """Per-episode arrays of ``fields`` (``{"<domain>/<name>": [dotted field, ...]}``) from the log at ``path``.
 
     Messages are assigned to the episode open in their cell at their publish time; messages outside every episode
     are left out. Episodes are returned in the order they started.
     """
-    wanted = set(fields) | {EPISODE.path}
-    reader = LogReader(path, keys=[f"pushlab/*/{p}" for p in wanted])
-    episodes: list[EpisodeArrays] = []
-    open_episode: dict[str, EpisodeArrays] = {}
+    episodes = _episodes(path)
+    by_cell: dict[str, list[EpisodeArrays]] = defaultdict(list)
+    for episode in episodes:
+        by_cell[episode.cell].append(episode)
     columns: dict[int, dict[str, dict[str, list]]] = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))
-    for logged, message in reader.iter_messages():
+    for logged, message in LogReader(path, keys=[f"pushlab/*/{p}" for p in fields]).iter_messages():
         parts = split_key(logged.key)
         if parts is None or message is None:
             continue
-        cell, topic_path = parts[0], f"{parts[1]}/{parts[2]}"
-        if isinstance(message, EpisodeEvent) and topic_path == EPISODE.path:
-            if message.event == "start":
-                episode = EpisodeArrays(message.episode_id, cell, message.seed, message.description,
-                                        message.header.stamp_ns, None)
-                episodes.append(episode)
-                open_episode[cell] = episode
-            elif message.event == "end" and cell in open_episode:
-                open_episode.pop(cell).end_ns = message.header.stamp_ns
+        episode = _episode_at(by_cell.get(parts[0], []), logged.publish_time_ns)
+        if episode is None:
             continue
-        episode = open_episode.get(cell)
-        if episode is None or topic_path not in fields:
-            continue
+        topic_path = f"{parts[1]}/{parts[2]}"
         table = columns[id(episode)][topic_path]
         table["publish_time_ns"].append(logged.publish_time_ns)
         for dotted in fields[topic_path]:

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from bus import codec
 from bus.base import Bus
 from bus.codec import ENCODING_JSON
+from bus.keys import key_matches
 from replay.reader import LogReader
 from schemas.meta import Clock
 from schemas.topics import CLOCK, split_key
@@ -34,9 +35,10 @@ class ReplayResult:
     wall_s: float = 0.0
 
 
-def _has_clock(reader: LogReader) -> bool:
-    probe = LogReader(reader.files, keys=[f"pushlab/*/{CLOCK.path}"])
-    return next(probe.iter_raw(), None) is not None
+def _replays_clock(reader: LogReader) -> bool:
+    """Whether what ``reader`` selects includes recorded clock messages."""
+    first = next(LogReader(reader.files, keys=[f"pushlab/*/{CLOCK.path}"]).iter_raw(), None)
+    return first is not None and (reader.keys is None or any(key_matches(e, first.key) for e in reader.keys))
 
 
 def replay(reader: LogReader, bus: Bus, *, rate: float | None = 1.0, synthesize_clock: bool | None = None,
@@ -47,13 +49,14 @@ def replay(reader: LogReader, bus: Bus, *, rate: float | None = 1.0, synthesize_
         reader: The log, with its filters.
         bus: Where to publish (any `Bus`).
         rate: Speed factor over the recorded log times; None publishes as fast as possible.
-        synthesize_clock: Publish `Clock` messages from publish times; by default only when the log has no clock.
+        synthesize_clock: Publish `Clock` messages from publish times; by default only when the replayed selection
+            holds no clock.
         stop: Set it to end the replay early.
     """
     if rate is not None and rate <= 0:
         raise ValueError(f"replay rate must be positive or None (as fast as possible), got {rate}")
     if synthesize_clock is None:
-        synthesize_clock = not _has_clock(reader)
+        synthesize_clock = not _replays_clock(reader)
     result = ReplayResult()
     started = time.monotonic()
     first_log_ns: int | None = None

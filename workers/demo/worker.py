@@ -70,10 +70,14 @@ class Demo:
         self._thread: threading.Thread | None = None
         self._bus: Bus | None = None
 
-    def attach(self, bus: Bus) -> None:
-        """Serves the echo service and starts publishing."""
+    def attach_services(self, bus: Bus) -> None:
+        """Serves the echo service on ``bus`` (what `attach` does before it starts publishing)."""
         self._bus = bus
         bus.serve(DEMO_ECHO, lambda request: EchoReply(text=request.text, served_by=self.name))
+
+    def attach(self, bus: Bus) -> None:
+        """Serves the echo service and starts publishing."""
+        self.attach_services(bus)
         self._thread = threading.Thread(target=self._run, name="demo", daemon=True)
         self._thread.start()
 

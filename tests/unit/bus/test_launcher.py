@@ -1,0 +1,65 @@
+"""compose.yaml for local processes: interpolation, durations, dependencies, the repository's own file."""
+
+from __future__ import annotations
+
+import signal
+
+import pytest
+
+from bus.launcher import LauncherError, interpolate, load_compose, local_argv, parse_duration, start_order
+from tests.support.processes import REPO
+
+
+@pytest.mark.parametrize("text, env, expected", [
+    ("${A}", {"A": "1"}, "1"),
+    ("${A:-d}", {}, "d"),
+    ("${A:-d}", {"A": ""}, "d"),
+    ("${A-d}", {"A": ""}, ""),
+    ("${A-d}", {}, "d"),
+    ("$A/x", {"A": "y"}, "y/x"),
+    ("$$A", {"A": "y"}, "$A"),
+    ("tcp/${HOST:-router}:7447", {}, "tcp/router:7447"),
+])
+def test_interpolation(text, env, expected):
+    assert interpolate(text, env) == expected
+
+
+def test_durations():
+    assert parse_duration("1m30s", 0) == 90.0
+    assert parse_duration("500ms", 0) == 0.5
+    assert parse_duration(None, 7.0) == 7.0
+    with pytest.raises(LauncherError):
+        parse_duration("soon", 0)
+
+
+def test_the_repository_compose_file_runs_locally():
+    specs = load_compose(REPO / "compose.yaml", environ={})
+    assert set(specs) >= {"router", "recorder", "demo"}
+    assert start_order(specs, ["demo"]) == ["router", "recorder", "demo"]
+    router, recorder = specs["router"], specs["recorder"]
+    assert router.command[:2] == ["pushlab", "router"]
+    assert router.command[-1] == "tcp/127.0.0.1:7447"  # the local default, never every interface
+    assert recorder.environment["PUSHLAB_CONNECT"] == "tcp/127.0.0.1:7447"
+    assert recorder.depends_on == {"router": "service_healthy"}
+    assert recorder.healthcheck.test[:3] == ["CMD", "pushlab", "health"]
+    assert recorder.stop_grace_period_s == 30.0 and recorder.stop_signal == signal.SIGTERM
+    assert specs["demo"].restart == "no"
+    assert local_argv(["pushlab", "record"])[1:] == ["-m", "workers.cli", "record"]
+
+
+def test_inconsistent_files_are_refused(tmp_path):
+    compose = tmp_path / "compose.yaml"
+    compose.write_text("services:\n  a:\n    command: [x]\n    depends_on: [b]\n")
+    with pytest.raises(LauncherError, match="unknown service b"):
+        load_compose(compose, {})
+    compose.write_text("services:\n  a:\n    command: [x]\n    depends_on: {b: {condition: service_healthy}}\n"
+                       "  b:\n    command: [y]\n")
+    with pytest.raises(LauncherError, match="no healthcheck"):
+        load_compose(compose, {})
+    compose.write_text("services:\n  a:\n    command: [x]\n    depends_on: [b]\n  b:\n    command: [y]\n"
+                       "    depends_on: [a]\n")
+    with pytest.raises(LauncherError, match="cycle"):
+        start_order(load_compose(compose, {}))
+    compose.write_text("services: {}\n")
+    with pytest.raises(LauncherError, match="no services"):
+        load_compose(compose, {})
