@@ -161,8 +161,9 @@ class Bus(Protocol):
     def now_ns(self) -> int:
         """The sim clock: stamp of the newest `Clock` seen in this cell, ns (0 before the first)."""
 
-    def wait_for_subscribers(self, topic: Topic, timeout_s: float) -> bool:
-        """True once some subscriber matches ``topic`` in this cell; False after ``timeout_s``."""
+    def wait_for_subscribers(self, target: Topic | str, timeout_s: float) -> bool:
+        """True once some subscriber matches ``target`` (a topic in this cell, or a concrete key); False after
+        ``timeout_s``."""
 
     def declare_alive(self, name: str) -> Subscription:
         """Announces ``name`` as alive until the handle is closed (used by health checks)."""
@@ -384,9 +385,9 @@ class BusBase(abc.ABC):
         return codec.decode(first.payload, service.reply, key)
 
     # --- liveliness and matching --------------------------------------------------------------------------------
-    def wait_for_subscribers(self, topic: Topic, timeout_s: float) -> bool:
+    def wait_for_subscribers(self, target: Topic | str, timeout_s: float) -> bool:
         deadline = time.monotonic() + timeout_s
-        key = topic.key(self.cell)
+        key = target.key(self.cell) if isinstance(target, Topic) else target
         while True:
             if self._has_subscribers(key):
                 return True

@@ -4,6 +4,11 @@ Sessions are configured explicitly: mode (``client`` to a router, ``peer``, or `
 endpoints, multicast scouting off (nothing is discovered that was not named), shared memory on, so payloads over a
 few KiB between processes on one host travel through shared memory instead of TCP.
 
+Start-up: through a router (client mode), a publisher whose `wait_for_subscribers` returned True delivers from its
+first sample on. Between two peers connected directly, Zenoh may report a match a moment before the route carries
+samples, so the first samples of a brand-new peer-to-peer route can be lost; handshake (wait for a reply or a
+counted sample) when that matters.
+
 Publishers on RELIABLE topics use reliable transport with congestion control BLOCK (a slow subscriber slows the
 publisher, nothing is dropped); LATEST topics use DROP and express delivery. Subscriber and queryable callbacks run
 on Zenoh's threads: hand heavy work to a queue of your own (the recorder does).

@@ -12,6 +12,7 @@ that read ``bus.now_ns()`` see the recorded sim time.
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from dataclasses import dataclass
@@ -23,6 +24,8 @@ from bus.keys import key_matches
 from replay.reader import LogReader
 from schemas.meta import Clock
 from schemas.topics import CLOCK, split_key
+
+log = logging.getLogger("pushlab.replay")
 
 
 @dataclass
@@ -42,7 +45,7 @@ def _replays_clock(reader: LogReader) -> bool:
 
 
 def replay(reader: LogReader, bus: Bus, *, rate: float | None = 1.0, synthesize_clock: bool | None = None,
-           stop: threading.Event | None = None) -> ReplayResult:
+           stop: threading.Event | None = None, wait_for_subscribers_s: float = 0.0) -> ReplayResult:
     """Publishes every message ``reader`` yields into ``bus``; returns the counts.
 
     Args:
@@ -52,6 +55,8 @@ def replay(reader: LogReader, bus: Bus, *, rate: float | None = 1.0, synthesize_
         synthesize_clock: Publish `Clock` messages from publish times; by default only when the replayed selection
             holds no clock.
         stop: Set it to end the replay early.
+        wait_for_subscribers_s: Before the first message, wait up to this long for a subscriber of its key (a
+            recorder or a learner that was started just before), so nothing is published into the void.
     """
     if rate is not None and rate <= 0:
         raise ValueError(f"replay rate must be positive or None (as fast as possible), got {rate}")
@@ -62,9 +67,15 @@ def replay(reader: LogReader, bus: Bus, *, rate: float | None = 1.0, synthesize_
     first_log_ns: int | None = None
     last_clock: dict[str, int] = {}
     clock_seq: dict[str, int] = {}
+    waited = wait_for_subscribers_s <= 0
     for logged in reader.iter_raw():
         if stop is not None and stop.is_set():
             break
+        if not waited:
+            waited = True
+            if not bus.wait_for_subscribers(logged.key, wait_for_subscribers_s):
+                log.warning("nobody subscribes to %s after %.1f s; replaying anyway", logged.key,
+                            wait_for_subscribers_s)
         if rate is not None:
             if first_log_ns is None:
                 first_log_ns = logged.log_time_ns

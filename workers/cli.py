@@ -194,6 +194,8 @@ def _replay_arguments(parser):
     parser.add_argument("--episode", help="replay only this episode")
     parser.add_argument("--start-ns", type=int, help="first publish time to replay")
     parser.add_argument("--end-ns", type=int, help="last publish time to replay")
+    parser.add_argument("--wait-subscribers", type=float, default=5.0, metavar="SECONDS",
+                        help="wait this long for a subscriber (a recorder, a learner) before publishing (default 5)")
     add_bus_arguments(parser)
 
 
@@ -207,7 +209,8 @@ def _replay(args) -> int:
         print(f"pushlab replay: {error}", file=sys.stderr)
         return 2
     with open_bus(bus_config_from_args(args), "replay") as bus, _Stop() as stop:
-        result = replay(reader, bus, rate=None if args.fast else args.rate, stop=stop)
+        result = replay(reader, bus, rate=None if args.fast else args.rate, stop=stop,
+                        wait_for_subscribers_s=args.wait_subscribers)
     for report in reader.reports:
         if not report.complete:
             print(f"pushlab replay: {report.path} is truncated ({report.damage}); replayed what was recovered",

@@ -23,7 +23,7 @@ from schemas.demo import EchoReply, EchoRequest
 from schemas.meta import Clock, ServiceEvent
 from schemas.topics import CLOCK
 from tests.support.peer import ECHO, PEER_NAME, PING, PONG, STATS, UNSERVED, attach_peer
-from tests.support.processes import REPO, RouterProcess, wait_until
+from tests.support.processes import REPO, RouterProcess, poll, wait_until
 
 
 class Pair:
@@ -55,20 +55,11 @@ def _handshake(pair: Pair) -> None:
 
     def warmed() -> bool:
         pair.bus.publish(PING, EchoRequest(text="warm-up"))
-        return wait_until_quiet(lambda: "warm-up" in pair.pong_texts(), 0.3)
+        return poll(lambda: "warm-up" in pair.pong_texts(), 0.3)
 
     wait_until(warmed, 30, what="a pong")
     with pair.lock:
         pair.pongs.clear()
-
-
-def wait_until_quiet(condition, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        time.sleep(0.01)
-    return bool(condition())
 
 
 @pytest.fixture(scope="module", params=["memory", "zenoh"])
@@ -146,7 +137,6 @@ def test_timeouts(pair):
     with pytest.raises(QueryTimeout):
         pair.bus.query(ECHO, EchoRequest(text="sleep 0.6"), timeout_s=0.2)
     # A slow reply must not be taken for the answer to a later query.
-    time.sleep(0.6)  # let the slow handler finish on the peer side before the next query
     assert pair.bus.query(ECHO, EchoRequest(text="after"), timeout_s=5).text == "after"
 
 

@@ -21,17 +21,36 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def wait_until(condition: Callable[[], object], timeout_s: float = 20.0, interval_s: float = 0.02,
-               what: str = "condition") -> object:
-    """Polls ``condition`` until it returns something truthy; fails the test after ``timeout_s``."""
+def poll(condition: Callable[[], object], timeout_s: float, interval_s: float = 0.01) -> object:
+    """Polls ``condition`` until it returns something truthy (returned) or ``timeout_s`` passes (its last value)."""
     deadline = time.monotonic() + timeout_s
     while True:
         value = condition()
-        if value:
+        if value or time.monotonic() > deadline:
             return value
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
         time.sleep(interval_s)
+
+
+def wait_until(condition: Callable[[], object], timeout_s: float = 20.0, interval_s: float = 0.02,
+               what: str = "condition") -> object:
+    """Polls ``condition`` until it returns something truthy; fails the test after ``timeout_s``."""
+    value = poll(condition, timeout_s, interval_s)
+    if not value:
+        raise AssertionError(f"timed out after {timeout_s:g} s waiting for {what}")
+    return value
+
+
+class Pacer:
+    """Paces a publisher at ``rate_hz`` against the monotonic clock (a rate the test needs, not a synchronisation)."""
+
+    def __init__(self, rate_hz: float) -> None:
+        self.period_s, self.next_s = 1.0 / rate_hz, time.monotonic()
+
+    def wait(self) -> None:
+        self.next_s += self.period_s
+        delay = self.next_s - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
 
 
 def pushlab(*args: str, env: dict[str, str] | None = None, **kwargs) -> subprocess.Popen:
