@@ -304,6 +304,8 @@ def _echo(args) -> int:
         else:
             text = sample.payload[: args.max_bytes].decode("utf-8", "replace")
         with lock:
+            if args.count and count[0] >= args.count:
+                return
             count[0] += 1
             print(f"{sample.key} [{meta.schema if meta else sample.encoding}] {text[: args.max_bytes]}", flush=True)
             if args.count and count[0] >= args.count:

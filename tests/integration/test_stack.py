@@ -1,0 +1,111 @@
+"""The stack as users start it: compose.yaml validated by Docker Compose itself, `pushlab up`, the main job, the CLI."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import compose
+import pytest
+
+from replay.reader import summarize
+from schemas.topics import CAMERA_COLOR
+from tests.support.processes import REPO, free_port, pushlab, run_pushlab, stop, wait_until
+
+pytestmark = pytest.mark.integration
+COMPOSE_BINARY = Path(compose.__file__).parent / "docker-compose"
+
+
+def _compose_config(path: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([str(COMPOSE_BINARY), "-f", str(path), "config", "--quiet"], capture_output=True,
+                          text=True, cwd=path.parent, timeout=60, env={**os.environ, "PUSHLAB_CELL": "cell0"})
+
+
+def test_compose_file_passes_docker_compose_validation(tmp_path):
+    assert COMPOSE_BINARY.exists()
+    result = _compose_config(REPO / "compose.yaml")
+    assert result.returncode == 0, result.stderr
+    # The validator really validates: the same file with a misspelt key fails.
+    broken = tmp_path / "compose.yaml"
+    broken.write_text((REPO / "compose.yaml").read_text().replace("healthcheck:", "healthchek:", 1))
+    (tmp_path / "Dockerfile").write_text("FROM scratch\n")
+    bad = _compose_config(broken)
+    assert bad.returncode != 0 and "healthchek" in bad.stderr
+
+
+def _local_env(tmp_path: Path) -> dict[str, str]:
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    return {"PUSHLAB_ROUTER_LISTEN": endpoint, "PUSHLAB_CONNECT": endpoint, "PUSHLAB_CELL": "uptest",
+            "PUSHLAB_RECORD_OUT": str(tmp_path / "run"), "PUSHLAB_DEMO_DURATION_S": "1.0"}
+
+
+def test_up_starts_router_recorder_and_publisher_and_stops_cleanly(tmp_path):
+    env = _local_env(tmp_path)
+    log = tmp_path / "up.log"
+    with open(log, "w") as out:
+        up = subprocess.Popen([sys.executable, "-m", "workers.cli", "up"], cwd=REPO, env={**os.environ, **env},
+                              stdout=out, stderr=subprocess.STDOUT)
+    try:
+        wait_until(lambda: "demo     | [up] exited with 0" in log.read_text(), 90, what="the demo publisher to finish")
+    finally:
+        code, _ = stop(up, timeout_s=60)
+    output = log.read_text()
+    assert code == 0, output
+    for line in ("router   | [up] started", "recorder | [up] started", "demo     | [up] started",
+                 "recorder | [up] stopped (exit 0)", "router   | [up] stopped (exit 0)"):
+        assert line in output, output
+    assert output.index("recorder | [up] stopped") < output.index("router   | [up] stopped")  # reverse order
+    summary = summarize(tmp_path / "run")
+    assert all(f.complete for f in summary.files)
+    assert summary.keys[CAMERA_COLOR.key("uptest")].count == 16  # 1 s at 15 Hz, both ends included
+
+
+def test_the_main_job_records_and_prints_a_summary(tmp_path):
+    env = _local_env(tmp_path)
+    env.pop("PUSHLAB_RECORD_OUT")
+    result = run_pushlab("demo", "--out", str(tmp_path / "demo"), "--duration", "1", env=env, timeout_s=120)
+    assert result.returncode == 0, result.stdout
+    assert "pushlab/uptest/sensors/camera/depth" in result.stdout
+    assert "pushlab.sensors.PointCloud" in result.stdout and "manifest:" in result.stdout
+    assert (tmp_path / "demo" / "rec_0000.mcap").exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    ([], "usage"),
+    (["frobnicate"], "invalid choice"),
+    (["info"], "the following arguments are required: path"),
+    (["bench", "everything"], "invalid choice"),
+    (["replay", "x.mcap", "--rate", "fast"], "invalid float value"),
+])
+def test_usage_errors_exit_2(argv, message):
+    result = run_pushlab(*argv)
+    assert result.returncode == 2 and message in result.stdout
+
+
+def test_bad_paths_and_configs_exit_2_with_a_reason(tmp_path):
+    missing = run_pushlab("info", str(tmp_path / "nothing.mcap"))
+    assert missing.returncode == 2 and "no such log" in missing.stdout
+    bad = run_pushlab("record", "--out", str(tmp_path), env={"PUSHLAB_RECORD_CHUNK_KIB": "lots"})
+    assert bad.returncode == 2 and "chunk_kib" in bad.stdout
+    unhealthy = run_pushlab("health", "--router", "--connect", f"tcp/127.0.0.1:{free_port()}", "--timeout", "0.5")
+    assert unhealthy.returncode == 1
+
+
+def test_echo_topics_and_health_against_a_live_publisher(router, tmp_path):
+    common = ["--connect", router.endpoint, "--cell", "clitest"]
+    demo = pushlab("demo-publisher", "--duration-s", "30", *common)
+    try:
+        wait_until(lambda: run_pushlab("health", "demo", *common).returncode == 0, 30, what="demo healthy")
+        assert run_pushlab("health", "--router", *common).returncode == 0
+        echoed = run_pushlab("echo", "sensors/camera/info", "-n", "2", *common, timeout_s=30)
+        assert echoed.returncode == 0
+        lines = [l for l in echoed.stdout.splitlines() if l.startswith("pushlab/clitest/sensors/camera/info")]
+        assert len(lines) == 2 and '"K": [' in lines[0] and "pushlab.sensors.CameraCalibration" in lines[0]
+        topics = run_pushlab("topics", "--seconds", "1.5", *common, timeout_s=30)
+        assert topics.returncode == 0 and "pushlab/clitest/sensors/camera/color" in topics.stdout
+        assert "pushlab.sensors.RawImage" in topics.stdout
+    finally:
+        code, output = stop(demo)
+    assert code == 0, output
