@@ -26,6 +26,7 @@ import numpy as np
 from bus import codec
 from bus.zenoh_bus import ZenohBus, probe_router
 from schemas.sensors import RawImage
+from schemas.topics import RECORDER_STATUS
 
 CELL = "bench"
 PING = f"pushlab/{CELL}/bench/ping"
@@ -43,10 +44,11 @@ def free_port() -> int:
 
 
 def frame_message(size: int, seq: int = 0) -> bytes:
-    """The JSON payload of a `RawImage` holding ``size`` bytes of pixels."""
+    """The JSON payload of a `RawImage` holding ``size`` bytes of sensor-like (noisy, incompressible) pixels."""
     width = max(1, size // 3 // 512) if size >= 1536 else max(1, size // 3)
     height = max(1, size // (3 * width))
-    image = RawImage.from_array(np.full((height, width, 3), seq % 251, dtype=np.uint8), "rgb8")
+    pixels = np.random.default_rng(seq).integers(0, 256, (height, width, 3), dtype=np.uint8)
+    image = RawImage.from_array(pixels, "rgb8")
     image.header.seq, image.header.source = seq, "bench"
     return codec.encode(image)
 
@@ -163,6 +165,14 @@ def bench_throughput(stack: _Stack, size: int, count: int, with_recorder: bool) 
               "msg_per_s": round(received / elapsed, 1), "MB_per_s": round(received * len(payloads[0]) / elapsed / 1e6, 1),
               "publish_only_msg_per_s": round(count / publish_s, 1)}
     if recorder is not None:
+        # Stop the recorder only once it counted everything: what it has not received yet is still in flight.
+        watch = stack.bus("bench-watch")
+        recorded_counts: dict[str, int] = {}
+        watch.subscribe(RECORDER_STATUS, lambda s: recorded_counts.update({k.key: k.received for k in s.keys}))
+        caught_up = _wait_for(lambda: recorded_counts.get(FLOOD, 0) >= count, 120)
+        result["recorder_msg_per_s"] = round(count / (time.perf_counter() - started), 1)
+        result["recorder_caught_up"] = caught_up
+        watch.close()
         recorder.terminate()
         recorder.wait(60)
         from replay.reader import LogReader

@@ -78,6 +78,29 @@ def decode(payload: bytes, cls: type[M], key: str = "") -> M:
         raise DecodeError(key, cls.schema_name or cls.__name__, str(error)) from None
 
 
+@lru_cache(maxsize=None)
+def _structural_decoder(cls: type) -> msgspec.json.Decoder:
+    """A decoder for a twin of ``cls`` whose top-level ``bytes`` fields are plain strings.
+
+    It checks every field's presence and type like `decode`, but leaves the base64 body of bulk fields
+    undecoded: on a 1.5 MiB image that is most of the decoding time.
+    """
+    bulk = [f for f in msgspec.structs.fields(cls) if f.type is bytes]
+    if not bulk:
+        return _decoder(cls)
+    twin = msgspec.defstruct(f"{cls.__name__}Structure", [(f.name, str, "") for f in bulk], bases=(cls,),
+                             kw_only=True)
+    return msgspec.json.Decoder(twin)
+
+
+def validate_structure(payload: bytes, cls: type[Message], key: str = "") -> None:
+    """Raises `DecodeError` unless ``payload`` is a ``cls`` in every field (bulk bytes checked as strings)."""
+    try:
+        _structural_decoder(cls).decode(payload)
+    except (msgspec.ValidationError, msgspec.DecodeError) as error:
+        raise DecodeError(key, cls.schema_name or cls.__name__, str(error)) from None
+
+
 def encode_attachment(attachment: Attachment) -> bytes:
     """The attachment's wire form."""
     return _attachment_encoder.encode(attachment)

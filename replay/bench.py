@@ -1,6 +1,6 @@
 """Recorder and replay benchmarks (``pushlab bench recorder`` / ``pushlab bench replay``), in-process.
 
-* recorder: `McapLogWriter` fed typed samples (validated, lz4, flushed every second as the recorder does):
+* recorder: `McapLogWriter` fed typed samples (validated, uncompressed, flushed every second as the recorder does):
   MB/s and msg/s for 1.5 MiB frames and for small messages. The end-to-end figure with the recorder attached to a
   live bus is part of ``pushlab bench bus``.
 * replay: a log of small messages read back and published into a bus as fast as possible (reader, attachment
@@ -34,8 +34,8 @@ def _samples(key: str, payload: bytes, schema: type, count: int) -> list[RawSamp
                       now + i) for i in range(count)]
 
 
-def _write(path: Path, samples: list[RawSample], validate: bool = True) -> float:
-    writer = McapLogWriter(path, validate=validate)
+def _write(path: Path, samples: list[RawSample], validate: bool = True, compression: str = "none") -> float:
+    writer = McapLogWriter(path, validate=validate, compression=compression)
     last_flush = started = time.perf_counter()
     for sample in samples:
         writer.write(sample)
@@ -52,18 +52,18 @@ def bench_recorder(quick: bool = False) -> list[dict]:
     with tempfile.TemporaryDirectory(prefix="pushlab-bench-") as tmp:
         frames = 60 if quick else 600
         frame = frame_message(FRAME_BYTES)
-        for validate in (True, False):
-            elapsed = _write(Path(tmp) / f"frames-{validate}.mcap",
-                             _samples(CAMERA_COLOR.key("bench"), frame, RawImage, frames), validate)
+        for validate, compression in ((True, "none"), (False, "none"), (True, "lz4")):
+            elapsed = _write(Path(tmp) / f"frames-{validate}-{compression}.mcap",
+                             _samples(CAMERA_COLOR.key("bench"), frame, RawImage, frames), validate, compression)
             results.append({"bench": "recorder.write", "payload_bytes": len(frame), "messages": frames,
-                            "validate": validate, "msg_per_s": round(frames / elapsed, 1),
+                            "validate": validate, "compression": compression, "msg_per_s": round(frames / elapsed, 1),
                             "MB_per_s": round(frames * len(frame) / elapsed / 1e6, 1)})
         small_count = 20_000 if quick else 200_000
         clock = Clock(header=Header(stamp_ns=1, seq=1, source="bench"), tick=1)
         small = codec.encode(clock)
         elapsed = _write(Path(tmp) / "small.mcap", _samples(CLOCK.key("bench"), small, Clock, small_count))
         results.append({"bench": "recorder.write", "payload_bytes": len(small), "messages": small_count,
-                        "validate": True, "msg_per_s": round(small_count / elapsed, 1),
+                        "validate": True, "compression": "none", "msg_per_s": round(small_count / elapsed, 1),
                         "MB_per_s": round(small_count * len(small) / elapsed / 1e6, 2)})
     return results
 

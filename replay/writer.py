@@ -7,7 +7,9 @@ per key which channel, schema and encoding the sample gets:
   schema's ``jsonschema`` record; a service mirror key gets the `ServiceEvent` schema with the service's request or
   reply schema inlined;
 * a payload that does not decode as its key's type is counted ``undecodable`` and written, bytes unchanged, to a
-  second, schemaless channel of the same key whose metadata says ``pushlab.undecodable = true``;
+  second, schemaless channel of the same key whose metadata says ``pushlab.undecodable = true``. The check is
+  `codec.validate_structure`: every field's presence and type, with the base64 body of bulk ``bytes`` fields
+  checked as a string but not decoded (decoding it would cost the recorder a third of its frame throughput);
 * a key with no known type keeps its bytes in a schemaless channel whose message encoding is the transport's
   (``json`` for JSON, else the transport encoding string).
 
@@ -78,14 +80,14 @@ class McapLogWriter:
         out: A ``.mcap`` path (rotations become ``<stem>_0001.mcap``, ...) or a directory (files
             ``rec_0000.mcap``, ``rec_0001.mcap``, ... inside it).
         rotation: When to rotate; never by default.
-        compression: ``lz4`` (default), ``zstd`` or ``none``.
+        compression: ``none`` (default), ``lz4`` or ``zstd``. Chunk CRCs are always written.
         chunk_size: Target uncompressed chunk size, bytes.
-        validate: Decode every typed payload to count undecodable ones (the default). Without it, payloads are
-            trusted and written to typed channels unchecked.
+        validate: Check every typed payload's structure to count undecodable ones (the default). Without it,
+            payloads are trusted and written to typed channels unchecked.
         manifest: The run manifest, written as MCAP metadata at the start of every file.
     """
 
-    def __init__(self, out: str | Path, *, rotation: RotationPolicy | None = None, compression: str = "lz4",
+    def __init__(self, out: str | Path, *, rotation: RotationPolicy | None = None, compression: str = "none",
                  chunk_size: int = 1024 * 1024, validate: bool = True, manifest: dict[str, str] | None = None) -> None:
         out = Path(out)
         if out.suffix == ".mcap":
@@ -211,7 +213,7 @@ class McapLogWriter:
             return state.raw, True
         if self.validate:
             try:
-                codec.decode(sample.payload, message_type, sample.key)
+                codec.validate_structure(sample.payload, message_type, sample.key)
             except DecodeError:
                 state.counts.undecodable += 1
                 if state.undecodable is None:

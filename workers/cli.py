@@ -168,7 +168,7 @@ def _record_arguments(parser):
     parser.add_argument("--key-expr", help="what to record (default pushlab/**)")
     parser.add_argument("--rotate-mb", type=float, help="start a new file after this many MiB")
     parser.add_argument("--rotate-s", type=float, help="start a new file after this many seconds")
-    parser.add_argument("--compression", choices=["lz4", "zstd", "none"])
+    parser.add_argument("--compression", choices=["none", "lz4", "zstd"], help="chunk compression (default none)")
     add_bus_arguments(parser)
 
 

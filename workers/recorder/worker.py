@@ -5,17 +5,22 @@ least every ``flush_interval_s`` (so SIGKILL loses at most that much), rotates f
 worker's `WorkerConfig` to the run manifest, and publishes `RecorderStatus` with per-key counters. On close it
 drains the queue, publishes a final status and finalises the file.
 
+The queue is bounded (``queue_mb``). When the writer falls behind (a disk slower than the stream), the callback
+waits for room, which holds up Zenoh's delivery to this session; with RELIABLE/BLOCK publishers that back-pressure
+reaches the publishers, so nothing is dropped and memory stays bounded. LATEST topics drop instead, and the gaps
+show as ``lost`` in the status.
+
 A write failure (disk full, permissions) is logged and counted; samples keep queueing and writing is retried, so
 a transient failure loses nothing already on disk.
 """
 
 from __future__ import annotations
 
+import collections
 import datetime
 import importlib.metadata
 import json
 import logging
-import queue
 import subprocess
 import threading
 import time
@@ -45,10 +50,12 @@ class RecorderConfig(msgspec.Struct, kw_only=True):
         key_expr: What to record.
         rotate_mb: Start a new file after this many MiB (None: never).
         rotate_s: Start a new file after this many seconds (None: never).
-        compression: ``lz4``, ``zstd`` or ``none``.
+        compression: ``none`` (default), ``lz4`` or ``zstd``. Camera frames do not compress (lz4 only costs time on
+            them: 718 vs 248 frames/s measured); lz4 or zstd pay off for compressible streams and for archives.
         chunk_kib: Uncompressed chunk size, KiB.
         validate: Decode each typed payload to count undecodable ones.
         flush_interval_s: Longest time between flushes to disk, seconds.
+        queue_mb: Most payload MiB received but not yet written; beyond it the recorder applies back-pressure.
         status_interval_s: Period of `RecorderStatus`, seconds.
     """
 
@@ -57,11 +64,12 @@ class RecorderConfig(msgspec.Struct, kw_only=True):
     key_expr: str = "pushlab/**"
     rotate_mb: float | None = None
     rotate_s: float | None = None
-    compression: str = "lz4"
+    compression: str = "none"
     chunk_kib: int = 1024
     validate: bool = True
     flush_interval_s: float = 1.0
     status_interval_s: float = 1.0
+    queue_mb: float = 512.0
 
 
 def run_name() -> str:
@@ -108,7 +116,11 @@ class Recorder:
         self.out = Path(self.config.out.replace("{run}", run_name()))
         self.writer: McapLogWriter | None = None
         self.write_errors = 0
-        self._queue: queue.SimpleQueue[RawSample | None] = queue.SimpleQueue()
+        self._queue: collections.deque[RawSample] = collections.deque()
+        self._queued_bytes = 0
+        self._queue_limit = int(self.config.queue_mb * 2**20)
+        self._room = threading.Condition()
+        self._stopping = False
         self._bus: Bus | None = None
         self._subscription: Subscription | None = None
         self._thread: threading.Thread | None = None
@@ -127,22 +139,35 @@ class Recorder:
                                     chunk_size=self.config.chunk_kib * 1024, validate=self.config.validate,
                                     manifest=manifest)
         log.info("recording %s to %s", self.config.key_expr, self.writer.path)
-        self._subscription = bus.subscribe_raw(self.config.key_expr, self._queue.put)
+        self._subscription = bus.subscribe_raw(self.config.key_expr, self._enqueue)
         self._thread = threading.Thread(target=self._write_loop, name="recorder-writer", daemon=True)
         self._thread.start()
+
+    def _enqueue(self, sample: RawSample) -> None:
+        """Zenoh's callback: queue the sample, waiting for room while the queue is full (back-pressure)."""
+        size = len(sample.payload)
+        with self._room:
+            while self._queued_bytes and self._queued_bytes + size > self._queue_limit and not self._stopping:
+                self._room.wait(0.1)
+            self._queue.append(sample)
+            self._queued_bytes += size
+            self._room.notify_all()
 
     # --- the writer thread --------------------------------------------------------------------------------------------
     def _write_loop(self) -> None:
         last_flush = last_status = time.monotonic()
         while True:
-            try:
-                sample = self._queue.get(timeout=0.05)
-            except queue.Empty:
-                sample = False
-            if sample is None:
-                break
-            if sample:
+            with self._room:
+                if not self._queue:
+                    if self._stopping:
+                        break
+                    self._room.wait(0.05)
+                sample = self._queue.popleft() if self._queue else None
+            if sample is not None:
                 self._write(sample)
+                with self._room:
+                    self._queued_bytes -= len(sample.payload)
+                    self._room.notify_all()
             now = time.monotonic()
             if now - last_flush >= self.config.flush_interval_s:
                 self._flush()
@@ -180,7 +205,7 @@ class Recorder:
         """The current counters."""
         return RecorderStatus(path=str(self.writer.path), files=len(self.writer.paths),
                               bytes_written=self.writer.bytes_written, keys=self.writer.counts(),
-                              queue_depth=self._queue.qsize())
+                              queue_depth=len(self._queue))
 
     def _publish_status(self) -> None:
         try:
@@ -196,7 +221,9 @@ class Recorder:
         self._closed = True
         if self._subscription is not None:
             self._subscription.close()
-        self._queue.put(None)
+        with self._room:
+            self._stopping = True
+            self._room.notify_all()
         self._thread.join()
         self._publish_status()
         self.writer.close()

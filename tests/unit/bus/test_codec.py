@@ -47,3 +47,19 @@ def test_service_event_schema_inlines_the_payload_types():
     options = schema["properties"]["payload"]["anyOf"]
     assert {o["$ref"] for o in options} == {"#/$defs/pushlab_demo_EchoReply", "#/$defs/pushlab_meta_ErrorReply"}
     assert "text" in schema["$defs"]["pushlab_demo_EchoReply"]["properties"]
+
+
+def test_structural_validation_checks_every_field_but_leaves_bulk_bytes_encoded():
+    from schemas.sensors import RawImage
+
+    image = codec.encode(RawImage(width=2, height=1, step=6, data=b"abcdef"))
+    codec.validate_structure(image, RawImage)
+    with pytest.raises(DecodeError, match=r"\$.width"):
+        codec.validate_structure(image.replace(b'"width":2', b'"width":"2"'), RawImage)
+    with pytest.raises(DecodeError, match=r"\$.data"):
+        codec.validate_structure(image.replace(b'"data":"YWJjZGVm"', b'"data":7'), RawImage)
+    # Base64 content is the one thing left unchecked; full decoding still rejects it.
+    corrupt = image.replace(b'"data":"YWJjZGVm"', b'"data":"not base64!"')
+    codec.validate_structure(corrupt, RawImage)
+    with pytest.raises(DecodeError):
+        codec.decode(corrupt, RawImage)
