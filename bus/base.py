@@ -36,7 +36,7 @@ from bus import codec
 from bus.errors import BusClosedError, DecodeError, QueryFailed, QueryTimeout, ServiceError, TopicError
 from schemas.base import STAMP_AT_PUBLISH, Message, sync_foxglove_fields
 from schemas.meta import Clock, ErrorReply, ServiceEvent
-from schemas.topics import CLOCK, REPLY_MIRROR, REQUEST_MIRROR, TOPICS, Delivery, Service, Topic
+from schemas.topics import CLOCK, REPLY_MIRROR, REQUEST_MIRROR, TOPICS, Delivery, Service, Topic, validate_chunk
 
 log = logging.getLogger("pushlab.bus")
 
@@ -187,8 +187,6 @@ class BusBase(abc.ABC):
     """
 
     def __init__(self, cell: str, source: str) -> None:
-        from schemas.topics import validate_chunk
-
         self.cell = validate_chunk(cell, "cell name")
         self.source = source
         self.stats = BusStats()

@@ -1,8 +1,9 @@
 """Reading recorded runs: one MCAP file or a directory of rotated files, with recovery of truncated files.
 
 Files are read as a stream of records (never through the summary section), so a file whose writer was killed (no
-footer, a torn last chunk) yields every complete chunk before the cut; the damage is reported per file in
-`LogReader.reports` instead of raised. Messages come in file order, which the recorder keeps equal to log-time
+footer, a torn last chunk) yields every complete chunk before the cut, and a chunk that fails its CRC is skipped
+while the chunks after it are still read; the damage is reported per file in `LogReader.reports` instead of
+raised. Messages come in file order, which the recorder keeps equal to log-time
 order; rotated files are read in name order.
 
 Filters: key expressions (``pushlab/cell0/sensors/**``), a publish-time (sim-time) window, and an episode id (the
@@ -19,14 +20,22 @@ from typing import Iterator
 
 import msgspec
 from mcap.exceptions import McapError
-from mcap.records import Channel, Message as McapMessage, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, Message as McapMessage, Metadata
+from mcap.stream_reader import StreamReader, breakup_chunk
 
 from bus import codec
 from bus.keys import key_matches
 from schemas.base import SCHEMAS, Header, Message
 from schemas.meta import EpisodeEvent
 from schemas.topics import EPISODE, split_key
+
+
+# What a damaged file raises while being read: a torn record, a bad CRC, a chunk that does not decompress.
+_DAMAGE = (McapError, EOFError, struct.error, ValueError, KeyError, zlib.error, RuntimeError)
+
+
+def _describe(error: Exception) -> str:
+    return f"{type(error).__name__}: {error}" if str(error) else f"{type(error).__name__} (file cut short)"
 
 
 class LogError(Exception):
@@ -103,14 +112,16 @@ class FileReport:
     Attributes:
         path: The file.
         messages: Messages read from it (before filters).
-        complete: The file ended with a valid footer (its writer finished cleanly).
-        damage: Why reading stopped early, for a truncated or corrupt file; empty otherwise.
+        complete: The file was read to its end with no damage (its writer finished cleanly).
+        damage: What was wrong, for a truncated or corrupt file; empty otherwise.
+        skipped_chunks: Chunks that failed their CRC or did not decompress (their messages are lost, the rest kept).
     """
 
     path: Path
     messages: int = 0
     complete: bool = False
     damage: str = ""
+    skipped_chunks: int = 0
 
 
 def list_log_files(path: str | Path | list[Path]) -> list[Path]:
@@ -152,32 +163,44 @@ class LogReader:
 
     # --- raw records -------------------------------------------------------------------------------------------------
     def _iter_file(self, path: Path, report: FileReport) -> Iterator[LoggedMessage]:
-        channels: dict[int, tuple[Channel, Schema | None]] = {}
-        schemas: dict[int, Schema] = {}
+        channels: dict[int, Channel] = {}
         with open(path, "rb") as stream:
-            reader = StreamReader(stream, validate_crcs=True)
+            reader = StreamReader(stream, emit_chunks=True)
             try:
                 for record in reader.records:
-                    if isinstance(record, McapMessage):
-                        channel, _ = channels[record.channel_id]
-                        report.messages += 1
-                        meta = channel.metadata
-                        yield LoggedMessage(
-                            key=channel.topic, log_time_ns=record.log_time, publish_time_ns=record.publish_time,
-                            sequence=record.sequence, data=record.data, encoding=channel.message_encoding,
-                            schema_name=meta.get("pushlab.schema", ""),
-                            schema_version=int(meta.get("pushlab.version", "0") or 0),
-                            undecodable=meta.get("pushlab.undecodable") == "true",
-                            transport_encoding=meta.get("pushlab.transport_encoding", ""))
-                    elif isinstance(record, Channel):
-                        channels[record.id] = (record, schemas.get(record.schema_id))
-                    elif isinstance(record, Schema):
-                        schemas[record.id] = record
-                    elif isinstance(record, Metadata):
-                        self.metadata.setdefault(record.name, {}).update(record.metadata)
-                report.complete = True
-            except (McapError, EOFError, struct.error, ValueError, KeyError, zlib.error, RuntimeError) as error:
-                report.damage = f"{type(error).__name__}: {error}" if str(error) else type(error).__name__
+                    if isinstance(record, Chunk):
+                        try:
+                            inner = breakup_chunk(record, validate_crc=True)
+                        except _DAMAGE as error:  # a corrupt chunk costs its own messages only
+                            report.skipped_chunks += 1
+                            report.damage = f"skipped corrupt chunk(s): {type(error).__name__}: {error}"
+                            continue
+                    else:
+                        inner = [record]
+                    for item in inner:
+                        if isinstance(item, McapMessage):
+                            channel = channels.get(item.channel_id)
+                            if channel is None:
+                                continue  # its channel record was in a corrupt chunk
+                            report.messages += 1
+                            yield self._logged(channel, item)
+                        elif isinstance(item, Channel):
+                            channels[item.id] = item
+                        elif isinstance(item, Metadata):
+                            self.metadata.setdefault(item.name, {}).update(item.metadata)
+                report.complete = not report.skipped_chunks
+            except _DAMAGE as error:
+                report.damage = "; ".join(filter(None, [report.damage, _describe(error)]))
+
+    @staticmethod
+    def _logged(channel: Channel, record: McapMessage) -> LoggedMessage:
+        meta = channel.metadata
+        return LoggedMessage(
+            key=channel.topic, log_time_ns=record.log_time, publish_time_ns=record.publish_time,
+            sequence=record.sequence, data=record.data, encoding=channel.message_encoding,
+            schema_name=meta.get("pushlab.schema", ""), schema_version=int(meta.get("pushlab.version", "0") or 0),
+            undecodable=meta.get("pushlab.undecodable") == "true",
+            transport_encoding=meta.get("pushlab.transport_encoding", ""))
 
     def iter_raw(self) -> Iterator[LoggedMessage]:
         """Every message of every file that passes the filters, undecoded, in file order."""

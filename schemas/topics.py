@@ -69,8 +69,24 @@ def split_key(key: str) -> tuple[str, str, str] | None:
     return parts[1], parts[2], "/".join(parts[3:])
 
 
+class _KeyedByPath:
+    """What topics and services share: a ``<domain>/<name>`` path, and a key per cell."""
+
+    domain: str
+    name: str
+
+    @property
+    def path(self) -> str:
+        """``<domain>/<name>``, the key without prefix and cell."""
+        return f"{self.domain}/{self.name}"
+
+    def key(self, cell: str) -> str:
+        """The full key in ``cell``."""
+        return make_key(cell, self.domain, self.name)
+
+
 @dataclass(frozen=True)
-class Topic(Generic[M]):
+class Topic(_KeyedByPath, Generic[M]):
     """A stream of messages of one type on ``pushlab/<cell>/<domain>/<name>``.
 
     Attributes:
@@ -87,18 +103,9 @@ class Topic(Generic[M]):
     delivery: Delivery = Delivery.RELIABLE
     doc: str = ""
 
-    @property
-    def path(self) -> str:
-        """``<domain>/<name>``, the key without prefix and cell."""
-        return f"{self.domain}/{self.name}"
-
-    def key(self, cell: str) -> str:
-        """The full key in ``cell``."""
-        return make_key(cell, self.domain, self.name)
-
 
 @dataclass(frozen=True)
-class Service(Generic[M, R]):
+class Service(_KeyedByPath, Generic[M, R]):
     """A queryable on ``pushlab/<cell>/<domain>/<name>``: one request type in, one reply type (or `ErrorReply`) out.
 
     Attributes:
@@ -114,15 +121,6 @@ class Service(Generic[M, R]):
     request: type[M]
     reply: type[R]
     doc: str = ""
-
-    @property
-    def path(self) -> str:
-        """``<domain>/<name>``, the key without prefix and cell."""
-        return f"{self.domain}/{self.name}"
-
-    def key(self, cell: str) -> str:
-        """The full key in ``cell``."""
-        return make_key(cell, self.domain, self.name)
 
 
 class TopicRegistry:

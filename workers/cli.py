@@ -235,15 +235,20 @@ def _print_summary(path, as_json: bool = False) -> None:
     if as_json:
         print(json.dumps({
             "messages": summary.messages, "recovered": summary.recovered,
-            "files": [{"path": str(f.path), "messages": f.messages, "complete": f.complete, "damage": f.damage}
-                      for f in summary.files],
+            "files": [{"path": str(f.path), "messages": f.messages, "complete": f.complete, "damage": f.damage,
+                       "skipped_chunks": f.skipped_chunks} for f in summary.files],
             "keys": {k: v.__dict__ for k, v in summary.keys.items()}, "metadata": summary.metadata}, indent=1))
         return
     span_s = (summary.last_log_ns - summary.first_log_ns) / 1e9
     print(f"{summary.messages} messages on {len(summary.keys)} keys in {len(summary.files)} file(s), "
           f"{span_s:.2f} s of wall time")
     for report in summary.files:
-        state = "complete" if report.complete else f"TRUNCATED, recovered {report.messages} messages ({report.damage})"
+        if report.complete:
+            state = "complete"
+        elif report.skipped_chunks:
+            state = f"DAMAGED, {report.skipped_chunks} corrupt chunk(s) skipped, {report.messages} messages read"
+        else:
+            state = f"TRUNCATED, recovered {report.messages} messages ({report.damage})"
         print(f"  {report.path}: {state}")
     width = max([len(k) for k in summary.keys] + [3])
     print(f"\n{'key':<{width}}  {'count':>7}  {'MiB':>8}  {'sim s':>13}  schema")

@@ -108,6 +108,14 @@ def test_rotation_by_size_splits_into_files_read_back_in_order(tmp_path):
     assert all(MANIFEST_METADATA in summary.metadata for _ in [0])
 
 
+def test_rotation_by_duration(tmp_path):
+    writer = McapLogWriter(tmp_path / "run", rotation=RotationPolicy(max_duration_s=0.0))
+    samples = record_session(writer, ticks=3)
+    writer.close()
+    assert len(writer.paths) == len(samples) + 1  # a new file after every message
+    assert [m.data for m in LogReader(tmp_path / "run").iter_raw()] == [s.payload for s in samples]
+
+
 def test_a_file_cut_anywhere_yields_every_complete_chunk_and_reports_damage(tmp_path):
     path = tmp_path / "log.mcap"
     writer = McapLogWriter(path, chunk_size=2048)
@@ -129,6 +137,25 @@ def test_a_file_cut_anywhere_yields_every_complete_chunk_and_reports_damage(tmp_
         assert not reader.reports[0].complete and reader.reports[0].damage
     (tmp_path / "flushed.mcap").write_bytes(data[:flushed])
     assert [m.data for m in LogReader(tmp_path / "flushed.mcap").iter_raw()] == full
+
+
+def test_a_corrupt_chunk_costs_only_its_own_messages(tmp_path):
+    path = tmp_path / "log.mcap"
+    writer = McapLogWriter(path, chunk_size=2048)
+    samples = record_session(writer, ticks=40)
+    writer.close()
+    data = bytearray(path.read_bytes())
+    middle = len(data) // 2
+    data[middle:middle + 8] = b"\x00CORRUPT"
+    (tmp_path / "bad.mcap").write_bytes(bytes(data))
+    reader = LogReader(tmp_path / "bad.mcap")
+    recovered = [m.data for m in reader.iter_raw()]
+    report = reader.reports[0]
+    assert report.skipped_chunks == 1 and "corrupt chunk" in report.damage and not report.complete
+    everything = [s.payload for s in samples]
+    assert 0 < len(recovered) < len(everything)
+    assert recovered[-1] == everything[-1]  # chunks after the damage are still read
+    assert all(payload in everything for payload in recovered)
 
 
 def test_garbage_and_missing_logs_fail_clearly(tmp_path):

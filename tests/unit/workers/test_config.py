@@ -39,3 +39,24 @@ def test_bus_flags_over_environment():
                                                      "--cell", "c9"]), env)
     assert (config.connect, config.mode, config.cell) == (["tcp/127.0.0.1:9"], "peer", "c9")
     assert bus_config_from_args(parser.parse_args([]), {}).connect == ["tcp/127.0.0.1:7447"]
+
+
+def test_worker_status_reports_decode_errors_per_key():
+    from bus import InMemoryBus
+    from schemas.meta import WorkerStatus
+    from schemas.topics import CLOCK, WORKER_STATUS
+    from workers.base import _StatusReporter
+    from workers.demo.worker import Demo
+
+    bus = InMemoryBus("c", "demo")
+    statuses: list[WorkerStatus] = []
+    bus.subscribe(WORKER_STATUS, statuses.append)
+    bus.subscribe(CLOCK, lambda message: None)
+    reporter = _StatusReporter(bus, Demo())
+    reporter.maybe_publish()
+    bus.publish_raw("pushlab/c/sim/clock", b"{broken")
+    reporter.maybe_publish()
+    reporter.maybe_publish()  # nothing changed: no new status
+    assert [s.state for s in statuses] == ["running", "degraded"]
+    assert statuses[-1].decode_errors == {"pushlab/c/sim/clock": 2}  # the bus clock and the test's subscriber
+    assert "not a valid pushlab.meta.Clock" in statuses[-1].message
