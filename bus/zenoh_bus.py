@@ -44,7 +44,13 @@ def _init_zenoh_logging() -> None:
             _log_initialised = True
 
 
-def zenoh_config(mode: str, connect: list[str], listen: list[str], shared_memory: bool = True) -> zenoh.Config:
+# How long a BLOCK publication may wait for room before Zenoh gives up on the link (Zenoh's default is 5 s). A
+# recorder whose disk stalls for a few seconds under writeback must slow its publishers, not lose its link.
+BLOCK_TIMEOUT_S = 60.0
+
+
+def zenoh_config(mode: str, connect: list[str], listen: list[str], shared_memory: bool = True,
+                 block_timeout_s: float = BLOCK_TIMEOUT_S) -> zenoh.Config:
     """A Zenoh config with explicit endpoints, multicast scouting off and shared memory as asked.
 
     Args:
@@ -53,6 +59,7 @@ def zenoh_config(mode: str, connect: list[str], listen: list[str], shared_memory
         listen: Endpoints to listen on. An empty list means "listen nowhere" for peers and clients (Zenoh's own
             default would listen on every interface).
         shared_memory: Use shared memory for large payloads between processes on one host.
+        block_timeout_s: How long a blocked RELIABLE publication waits before Zenoh closes the link.
     """
     if mode not in ("client", "peer", "router"):
         raise BusError(f"unknown zenoh mode {mode!r}: use client, peer or router")
@@ -62,6 +69,8 @@ def zenoh_config(mode: str, connect: list[str], listen: list[str], shared_memory
     config.insert_json5("listen/endpoints", json.dumps(list(listen)))
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("transport/shared_memory/enabled", json.dumps(bool(shared_memory)))
+    config.insert_json5("transport/link/tx/queue/congestion_control/block/wait_before_close",
+                        str(int(block_timeout_s * 1e6)))
     if mode == "client":
         # Fail fast with a clear error when no router answers instead of retrying forever.
         config.insert_json5("connect/timeout_ms", "5000")

@@ -176,8 +176,12 @@ def service(domain: str, name: str, request: type[M], reply: type[R], doc: str =
 CLOCK = topic("sim", "clock", Clock, doc="simulation time, published by the simulator every tick")
 EPISODE = topic("meta", "episode", EpisodeEvent, doc="episode start and end markers")
 WORKER_CONFIG = topic("meta", "worker_config", WorkerConfig, doc="each worker's resolved config, once at start")
-WORKER_STATUS = topic("meta", "worker_status", WorkerStatus, doc="worker health and decode-error counts")
-RECORDER_STATUS = topic("meta", "recorder_status", RecorderStatus, doc="recorder counters, about 1 Hz")
+# Periodic status is LATEST: a newer one supersedes a dropped one, and a publisher of status never blocks. The
+# recorder must not block on its own status, which comes back to it while its queue applies back-pressure.
+WORKER_STATUS = topic("meta", "worker_status", WorkerStatus, Delivery.LATEST,
+                      doc="worker health and decode-error counts")
+RECORDER_STATUS = topic("meta", "recorder_status", RecorderStatus, Delivery.LATEST,
+                        doc="recorder counters, about 1 Hz")
 
 CAMERA_COLOR = topic("sensors", "camera/color", RawImage, doc="Kinect-like colour image, rgb8")
 CAMERA_DEPTH = topic("sensors", "camera/depth", DepthImage, doc="registered depth, 32FC1 metres")

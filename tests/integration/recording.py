@@ -41,7 +41,7 @@ class RecorderWatch:
                        what=f"the recorder to count a warm-up sample from {bus.source}")
 
 
-def start_recorder(endpoint: str, cell: str, out: Path, *extra: str):
-    """``pushlab record`` into ``out`` as a subprocess."""
+def start_recorder(endpoint: str, cell: str, out: Path, *extra: str, env: dict[str, str] | None = None):
+    """``pushlab record`` into ``out`` as a subprocess (status every 0.2 s unless ``env`` says otherwise)."""
     return pushlab("record", "--out", str(out), "--connect", endpoint, "--cell", cell, *extra,
-                   env={"PUSHLAB_RECORD_STATUS_INTERVAL_S": "0.2"})
+                   env={"PUSHLAB_RECORD_STATUS_INTERVAL_S": "0.2", **(env or {})})

@@ -101,6 +101,27 @@ def test_recorder_keeps_every_message_byte_for_byte(router, tmp_path):
     assert summarize(tmp_path / "run").files[0].complete
 
 
+def test_backpressure_from_a_full_queue_slows_publishers_and_loses_nothing(router, tmp_path):
+    """A 2 MiB queue (one frame, no room for its own status) under a burst of 1.5 MiB frames: the recorder holds publishers back (BLOCK) while it keeps
+    publishing its status, and must neither deadlock on itself nor drop anything."""
+    recorder = start_recorder(router.endpoint, CELL, tmp_path / "run", env={"PUSHLAB_RECORD_QUEUE_MB": "2",
+                                                                           "PUSHLAB_RECORD_STATUS_INTERVAL_S": "0.02"})
+    publisher = ZenohBus(CELL, "itest-publisher", connect=[router.endpoint])
+    watch = RecorderWatch(publisher)
+    try:
+        watch.handshake(publisher)
+        frames = [_frame(i) for i in range(4)]
+        for i in range(200):
+            publisher.publish(CAMERA_COLOR, frames[i % 4])
+        wait_until(lambda: watch.counts().get(CAMERA_COLOR.key(CELL), 0) >= 200, 60, what="all 200 frames counted")
+    finally:
+        publisher.close()
+    code, output = stop(recorder, timeout_s=60)
+    assert code == 0, output
+    recorded = list(LogReader(tmp_path / "run", keys=[CAMERA_COLOR.key(CELL)]).iter_raw())
+    assert [m.sequence for m in recorded] == list(range(1, 201))
+
+
 def test_sigkill_loses_at_most_the_last_second(router, tmp_path):
     recorder = start_recorder(router.endpoint, CELL, tmp_path / "run")
     publisher = ZenohBus(CELL, "itest-publisher", connect=[router.endpoint])

@@ -120,14 +120,18 @@ class Recorder:
         self._queued_bytes = 0
         self._queue_limit = int(self.config.queue_mb * 2**20)
         self._room = threading.Condition()
-        self._stopping = False
+        self._stopping_status = threading.Event()
+        self._unbounded = False  # set at close: stop applying back-pressure so the subscription can be undeclared
+        self._stopping = False  # set once undeclared: the writer drains the queue and ends
         self._bus: Bus | None = None
         self._subscription: Subscription | None = None
         self._thread: threading.Thread | None = None
+        self._status_thread: threading.Thread | None = None
+        self._writer_lock = threading.Lock()  # the writer's counters are read by the status thread
         self._closed = False
 
     def attach(self, bus: Bus) -> None:
-        """Opens the first file, subscribes to ``key_expr`` and starts the writer thread."""
+        """Opens the first file, subscribes to ``key_expr`` and starts the writer and status threads."""
         self._bus = bus
         rotation = RotationPolicy(int(self.config.rotate_mb * 2**20) if self.config.rotate_mb else None,
                                   self.config.rotate_s)
@@ -142,20 +146,25 @@ class Recorder:
         self._subscription = bus.subscribe_raw(self.config.key_expr, self._enqueue)
         self._thread = threading.Thread(target=self._write_loop, name="recorder-writer", daemon=True)
         self._thread.start()
+        self._status_thread = threading.Thread(target=self._status_loop, name="recorder-status", daemon=True)
+        self._status_thread.start()
 
     def _enqueue(self, sample: RawSample) -> None:
         """Zenoh's callback: queue the sample, waiting for room while the queue is full (back-pressure)."""
         size = len(sample.payload)
         with self._room:
-            while self._queued_bytes and self._queued_bytes + size > self._queue_limit and not self._stopping:
+            while self._queued_bytes and self._queued_bytes + size > self._queue_limit and not self._unbounded:
                 self._room.wait(0.1)
             self._queue.append(sample)
             self._queued_bytes += size
             self._room.notify_all()
 
     # --- the writer thread --------------------------------------------------------------------------------------------
+    # It never calls into the bus. A publication from this session also goes to its own `pushlab/**` subscription
+    # (through the router's queue towards it), so a writer that published while its full queue holds Zenoh back
+    # could wait on itself: seen as a deadlock under a 3 GB burst. Status is published by `_status_loop` instead.
     def _write_loop(self) -> None:
-        last_flush = last_status = time.monotonic()
+        last_flush = time.monotonic()
         while True:
             with self._room:
                 if not self._queue:
@@ -172,13 +181,15 @@ class Recorder:
             if now - last_flush >= self.config.flush_interval_s:
                 self._flush()
                 last_flush = now
-            if now - last_status >= self.config.status_interval_s:
-                self._publish_status()
-                last_status = now
+
+    def _status_loop(self) -> None:
+        while not self._stopping_status.wait(self.config.status_interval_s):
+            self._publish_status()
 
     def _write(self, sample: RawSample) -> None:
         try:
-            self.writer.write(sample)
+            with self._writer_lock:
+                self.writer.write(sample)
         except Exception:  # disk full, a broken file: count it, keep the thread (and later samples) alive
             self.write_errors += 1
             log.exception("writing %s to %s failed (%d failures so far)", sample.key, self.writer.path,
@@ -190,27 +201,30 @@ class Recorder:
                 config = decode(sample.payload, WorkerConfig, sample.key)
             except DecodeError:
                 return
-            self.writer.add_worker_config(f"{parts[0]}/{config.worker}", {
-                "config": config.config_json, "seed": json.dumps(config.seed), "argv": json.dumps(config.argv),
-                "host": config.host, "pid": str(config.pid)})
+            with self._writer_lock:
+                self.writer.add_worker_config(f"{parts[0]}/{config.worker}", {
+                    "config": config.config_json, "seed": json.dumps(config.seed), "argv": json.dumps(config.argv),
+                    "host": config.host, "pid": str(config.pid)})
 
     def _flush(self) -> None:
         try:
-            self.writer.flush()
+            with self._writer_lock:
+                self.writer.flush()
         except Exception:
             self.write_errors += 1
             log.exception("flushing %s failed", self.writer.path)
 
     def status(self) -> RecorderStatus:
         """The current counters."""
-        return RecorderStatus(path=str(self.writer.path), files=len(self.writer.paths),
-                              bytes_written=self.writer.bytes_written, keys=self.writer.counts(),
-                              queue_depth=len(self._queue))
+        with self._writer_lock:
+            keys = [msgspec.structs.replace(c) for c in self.writer.counts()]
+            return RecorderStatus(path=str(self.writer.path), files=len(self.writer.paths),
+                                  bytes_written=self.writer.bytes_written, keys=keys, queue_depth=len(self._queue))
 
     def _publish_status(self) -> None:
         try:
             self._bus.publish(RECORDER_STATUS, self.status())
-        except Exception:  # a closing bus must not stop the writer
+        except Exception:  # a closing bus must not end the status thread
             log.debug("recorder status not published", exc_info=True)
 
     def close(self) -> None:
@@ -219,6 +233,11 @@ class Recorder:
             self._closed = True
             return
         self._closed = True
+        with self._room:
+            self._unbounded = True
+            self._room.notify_all()
+        self._stopping_status.set()
+        self._status_thread.join()
         if self._subscription is not None:
             self._subscription.close()
         with self._room:
