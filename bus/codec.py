@@ -20,7 +20,7 @@ import numpy as np
 
 from bus.errors import DecodeError
 from schemas.base import SCHEMAS, Message, json_schema, mcap_schema_name, schema_id
-from schemas.meta import ErrorReply, ServiceEvent
+from schemas.meta import ServiceEvent
 
 M = TypeVar("M", bound=Message)
 
@@ -154,11 +154,6 @@ def service_event_schema(payload_types: tuple[type[Message], ...]) -> bytes:
     envelope["properties"]["payload"] = options[0] if len(options) == 1 else {"anyOf": options}
     envelope["$defs"] = defs
     return json.dumps(envelope, separators=(",", ":")).encode()
-
-
-def reply_error_types() -> tuple[type[Message], ...]:
-    """What a ``_reply`` mirror may embed besides the service's reply type."""
-    return (ErrorReply,)
 
 
 __all__ = [

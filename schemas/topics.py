@@ -138,10 +138,6 @@ class TopicRegistry:
         self._by_path[entry.path] = entry
         return entry
 
-    def by_path(self, path: str) -> Topic | Service | None:
-        """The entry for ``<domain>/<name>``, or None."""
-        return self._by_path.get(path)
-
     def resolve(self, key: str) -> Topic | Service | None:
         """The entry a full key belongs to (any cell), or None for undeclared keys."""
         parts = split_key(key)

@@ -160,20 +160,25 @@ def test_bad_messages_are_rejected_before_sending(pair):
 def test_served_queries_are_mirrored_for_the_recorder(pair):
     events: list = []
     subscription = pair.bus.subscribe_raw(f"pushlab/{pair.cell}/test/echo/*", events.append)
+
+    def matched_pair():
+        """The newest request and reply of one query (a fresh subscription may miss the first events)."""
+        pair.bus.query(ECHO, EchoRequest(text="mirror me"), timeout_s=5)
+        decoded = [codec.decode(e.payload, ServiceEvent, e.key) for e in list(events)]
+        requests = {(d.client, d.request_seq): d for d in decoded if d.kind == "request"}
+        replies = {(d.client, d.request_seq): d for d in decoded if d.kind == "reply"}
+        both = sorted(set(requests) & set(replies), key=lambda ident: ident[1])
+        return (requests[both[-1]], replies[both[-1]]) if both else None
+
     try:
-        wait_until(lambda: (pair.bus.query(ECHO, EchoRequest(text="mirror me"), timeout_s=5), len(events) >= 2)[1],
-                   15, what="mirrored request and reply")
+        request_event, reply_event = wait_until(matched_pair, 15, what="a mirrored request and its reply")
     finally:
         subscription.close()
-    decoded = [codec.decode(e.payload, ServiceEvent, e.key) for e in events]
-    requests = [d for d in decoded if d.kind == "request"]
-    replies = [d for d in decoded if d.kind == "reply"]
-    assert requests and replies
-    request = msgspec.json.decode(requests[-1].payload, type=EchoRequest)
-    reply = msgspec.json.decode(replies[-1].payload, type=EchoReply)
+    request = msgspec.json.decode(request_event.payload, type=EchoRequest)
+    reply = msgspec.json.decode(reply_event.payload, type=EchoReply)
     assert request.text == reply.text == "mirror me"
-    assert (requests[-1].client, requests[-1].request_seq) == (replies[-1].client, replies[-1].request_seq)
-    assert requests[-1].client == "contract-test"
+    assert request_event.client == "contract-test" and request_event.request_seq == request.header.seq
+    assert request_event.service == reply_event.service == ECHO.key(pair.cell)
 
 
 def test_sim_clock_follows_clock_messages(pair):

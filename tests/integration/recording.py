@@ -37,8 +37,12 @@ class RecorderWatch:
         wait_until(lambda: self.name in self.bus.alive(0.5), 30, what=f"{self.name}'s liveliness")
         for bus in buses:
             key = f"pushlab/{bus.cell}/{WARMUP_KEY_SUFFIX}/{bus.source}"
-            wait_until(lambda: (bus.publish_raw(key, b"{}"), poll(lambda: key in self.counts(), 0.5))[1], 30,
-                       what=f"the recorder to count a warm-up sample from {bus.source}")
+
+            def counted(bus: ZenohBus = bus, key: str = key) -> bool:
+                bus.publish_raw(key, b"{}")
+                return bool(poll(lambda: key in self.counts(), 0.5))
+
+            wait_until(counted, 30, what=f"the recorder to count a warm-up sample from {bus.source}")
 
 
 def start_recorder(endpoint: str, cell: str, out: Path, *extra: str, env: dict[str, str] | None = None):

@@ -74,7 +74,7 @@ def stop(process: subprocess.Popen, sig: int = signal.SIGTERM, timeout_s: float 
     except subprocess.TimeoutExpired:
         process.kill()
         output, _ = process.communicate()
-        raise AssertionError(f"process did not exit within {timeout_s} s after {sig!r}:\n{output}")
+        raise AssertionError(f"process did not exit within {timeout_s} s after {sig!r}:\n{output}") from None
     return process.returncode, output or ""
 
 
