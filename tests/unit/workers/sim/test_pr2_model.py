@@ -1,0 +1,78 @@
+"""The prepared PR2: what is stripped and added, and its kinematics against the facts (pr2_kinematics.md, 3.4)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+import sapien
+
+from workers.sim.pr2_model import ModelError, PR2ModelOptions, arm_joint_names, build_pr2_urdf
+from workers.sim.robot import PR2
+
+
+@pytest.fixture(scope="module")
+def robot(tmp_path_factory):
+    scene = sapien.Scene([sapien.physx.PhysxCpuSystem()])  # physics only: no renderer, no Vulkan
+    scene.set_timestep(1 / 240)
+    return scene, PR2(scene, model_dir=tmp_path_factory.mktemp("models"))
+
+
+def test_the_prepared_urdf_loads_in_sapien_and_has_what_pushing_needs():
+    urdf = ET.fromstring(build_pr2_urdf())
+    assert urdf.find("transmission") is None and urdf.find("gazebo") is None
+    assert urdf.find("link/visual") is None
+    assert {geometry[0].tag for geometry in urdf.iter("geometry")} == {"box"}  # visuals are gone: all collision
+    assert urdf.find("joint[@name='laser_tilt_mount_joint']").get("type") == "fixed"
+    names = {link.get("name") for link in urdf.findall("link")}
+    assert {"head_mount_link", "head_mount_kinect_rgb_link", "head_mount_kinect_rgb_optical_frame",
+            "head_mount_kinect_ir_optical_frame"} <= names
+    assert "package://" not in build_pr2_urdf(PR2ModelOptions(visuals=True))
+
+
+def test_bad_options_fail_clearly():
+    with pytest.raises(ModelError, match="no such joint"):
+        build_pr2_urdf(PR2ModelOptions(fixed_joints=("elbow_of_nobody",)))
+    with pytest.raises(ModelError, match="unknown arm"):
+        arm_joint_names("middle")
+
+
+def test_both_arms_have_seven_joints(robot):
+    _, pr2 = robot
+    for side in "lr":
+        assert len(pr2.arm_joint_indices(side)) == 7
+    assert "torso_lift_joint" in pr2.joints and "head_tilt_joint" in pr2.joints
+
+
+@pytest.mark.parametrize("torso_m", [0.0, 0.3])
+def test_zero_pose_frames_match_the_facts(robot, torso_m):
+    _, pr2 = robot
+    pr2.set_qpos(np.zeros(len(pr2.joints)))
+    pr2.set_joint("torso_lift_joint", torso_m)
+    expected = {
+        "l_gripper_tool_frame": (0.951, 0.188, 0.7907), "r_gripper_tool_frame": (0.951, -0.188, 0.7907),
+        "head_mount_kinect_rgb_optical_frame": (-0.1461, -0.0175, 1.4641),
+        "head_mount_kinect_ir_optical_frame": (-0.1461, 0.0225, 1.4641),
+    }
+    for link, (x, y, z) in expected.items():
+        assert np.allclose(pr2.link_pose(link).p, (x, y, z + torso_m), atol=1e-3), link
+
+
+def test_tilting_the_head_swings_the_kinect_forward_and_down(robot):
+    _, pr2 = robot
+    pr2.set_qpos(np.zeros(len(pr2.joints)))
+    pr2.set_joint("head_tilt_joint", 0.5)
+    optical = pr2.link_pose("head_mount_kinect_rgb_optical_frame")
+    assert np.allclose(optical.p, (0.012, -0.0175, 1.499), atol=2e-3)
+    view = optical.to_transformation_matrix()[:3, 2]  # the optical frame looks along its z axis
+    assert np.allclose(view, (0.878, 0.0, -0.479), atol=2e-3)
+
+
+def test_the_drives_hold_a_pose_without_self_collision(robot):
+    scene, pr2 = robot
+    pr2.set_qpos(np.zeros(len(pr2.joints)))
+    for _ in range(480):  # 2 s at 240 Hz
+        pr2.compensate_gravity()
+        scene.step()
+    assert np.abs(pr2.articulation.get_qpos()).max() < 1e-3
