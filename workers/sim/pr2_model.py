@@ -58,6 +58,9 @@ KINECT_FRAMES: tuple[tuple[str, str, tuple[float, float, float], tuple[float, fl
     ("head_mount_kinect_rgb_optical_frame", "head_mount_kinect_rgb_link", (0.0, 0.0, 0.0), _OPTICAL_RPY),
 )
 
+# Joint speed limits of the arm joints above, rad/s (URDF velocity limits, the facts' section 3.2).
+ARM_SPEED_LIMITS = (2.088, 2.082, 3.27, 3.3, 3.6, 3.078, 3.6)
+
 ARM_JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "upper_arm_roll_joint", "elbow_flex_joint",
               "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
 
@@ -179,5 +182,5 @@ def arm_joint_names(side: str) -> tuple[str, ...]:
     return tuple(f"{side}_{name}" for name in ARM_JOINTS)
 
 
-__all__ = ["ARM_JOINTS", "COLLISION_BOXES", "KINECT_FRAMES", "ModelError", "PR2ModelOptions", "arm_joint_names",
+__all__ = ["ARM_JOINTS", "ARM_SPEED_LIMITS", "COLLISION_BOXES", "KINECT_FRAMES", "ModelError", "PR2ModelOptions", "arm_joint_names",
            "build_pr2_urdf", "find_pr2_urdf", "write_pr2_urdf"]

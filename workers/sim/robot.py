@@ -13,7 +13,8 @@ from pathlib import Path
 import numpy as np
 import sapien
 
-from workers.sim.pr2_model import ModelError, PR2ModelOptions, arm_joint_names, write_pr2_urdf
+from workers.sim.cartesian_control import CartesianControlConfig, CartesianVelocityController
+from workers.sim.pr2_model import ARM_SPEED_LIMITS, ModelError, PR2ModelOptions, arm_joint_names, write_pr2_urdf
 
 ROBOT_COLLISION_BIT = 1 << 29
 
@@ -44,6 +45,7 @@ class PR2:
         self.articulation = loader.load(str(write_pr2_urdf(options, model_dir)))
         self.joints = {joint.get_name(): joint for joint in self.articulation.get_active_joints()}
         self.joint_index = {name: i for i, name in enumerate(self.joints)}
+        self._joint_list = list(self.joints.values())
         self.links = {link.get_name(): link for link in self.articulation.get_links()}
         for link in self.articulation.get_links():
             for shape in link.get_collision_shapes():
@@ -53,6 +55,9 @@ class PR2:
         for joint in self.joints.values():
             joint.set_drive_property(stiffness=gains.stiffness, damping=gains.damping,
                                      force_limit=gains.force_limit, mode="force")
+        self._kinematics = self.articulation.create_pinocchio_model()
+        self._link_index = {link.get_name(): i for i, link in enumerate(self.articulation.get_links())}
+        self.targets = np.zeros(len(self.joints))
         self.set_qpos(np.zeros(len(self.joints)))
 
     def arm_joint_indices(self, side: str) -> list[int]:
@@ -68,8 +73,51 @@ class PR2:
         qpos = np.asarray(qpos, dtype=np.float32)
         self.articulation.set_qpos(qpos)
         self.articulation.set_qvel(np.zeros_like(qpos))
+        self.targets = qpos.astype(float)
         for joint, target in zip(self.joints.values(), qpos):
             joint.set_drive_target(float(target))
+            joint.set_drive_velocity_target(0.0)
+
+    @staticmethod
+    def hand_link(side: str) -> str:
+        """The hand frame of ``side``: the gripper tool frame, 0.18 m in front of the palm."""
+        arm_joint_names(side)  # validates the side
+        return f"{side}_gripper_tool_frame"
+
+    def hand_jacobian(self, side: str) -> np.ndarray:
+        """The 6 x 7 Jacobian of the hand point (linear rows first) in the root frame, for the arm's joints.
+
+        SAPIEN's linear rows give the velocity of the point at the root origin; the hand point's is
+        v - p x w (stack_facts.md), so the rows are corrected by -[p]x times the angular rows.
+        """
+        q = self.articulation.get_qpos()
+        index = self._link_index[self.hand_link(side)]
+        self._kinematics.compute_full_jacobian(q)
+        jacobian = np.array(self._kinematics.get_link_jacobian(index, local=False), dtype=float)
+        px, py, pz = self.link_pose(self.hand_link(side)).p
+        skew = np.array([[0.0, -pz, py], [pz, 0.0, -px], [-py, px, 0.0]])
+        jacobian[:3] -= skew @ jacobian[3:]
+        return jacobian[:, self.arm_joint_indices(side)]
+
+    def arm_controller(self, side: str, posture: np.ndarray | None = None,
+                       config: CartesianControlConfig = CartesianControlConfig()) -> CartesianVelocityController:
+        """A Cartesian velocity controller for ``side`` with this model's joint limits (posture: the current pose)."""
+        indices = self.arm_joint_indices(side)
+        joints = [self._joint_list[i] for i in indices]
+        limits = np.array([joint.get_limits()[0] for joint in joints], dtype=float)
+        current = self.articulation.get_qpos()[indices].astype(float)
+        return CartesianVelocityController(lower=limits[:, 0], upper=limits[:, 1],
+                                           speed_limits=np.array(ARM_SPEED_LIMITS),
+                                           posture=current if posture is None else np.asarray(posture, dtype=float),
+                                           joint_names=arm_joint_names(side), config=config)
+
+    def apply_arm_velocities(self, side: str, joint_velocities: np.ndarray, dt: float) -> None:
+        """Moves the arm's drive targets by ``joint_velocities * dt`` (velocity feed-forward included)."""
+        for index, qdot in zip(self.arm_joint_indices(side), joint_velocities):
+            self.targets[index] += qdot * dt
+            joint = self._joint_list[index]
+            joint.set_drive_target(float(self.targets[index]))
+            joint.set_drive_velocity_target(float(qdot))
 
     def set_joint(self, name: str, value: float) -> None:
         """Teleports one joint (the torso height, the head tilt) and holds it."""
