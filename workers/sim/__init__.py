@@ -1,5 +1,8 @@
 """The SAPIEN PR2 simulator worker (issue 3, in progress).
 
-Done so far: the PR2 model (`pr2_model`: example-robot-data's URDF prepared for SAPIEN, with the Kinect mount and
-box collisions) and its loading into a scene (`robot`: fixed base, joint drives, self-collision masked).
+Done so far:
+
+* `pr2_model`: example-robot-data's PR2 URDF prepared for SAPIEN (Kinect mount, box collisions, unused joints fixed);
+* `robot`: loading it into a scene (fixed base, joint drives, self-collision masked, hand Jacobians);
+* `cartesian_control`: the Cartesian hand-velocity controller the behaviours command.
 """
