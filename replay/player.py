@@ -62,31 +62,27 @@ def replay(reader: LogReader, bus: Bus, *, rate: float | None = 1.0, synthesize_
         raise ValueError(f"replay rate must be positive or None (as fast as possible), got {rate}")
     if synthesize_clock is None:
         synthesize_clock = not _replays_clock(reader)
+    stop = stop or threading.Event()
     result = ReplayResult()
-    started = time.monotonic()
-    first_log_ns: int | None = None
+    started: float | None = None  # set at the first message, after any wait for subscribers
+    first_log_ns = 0
     last_clock: dict[str, int] = {}
     clock_seq: dict[str, int] = {}
     waited = wait_for_subscribers_s <= 0
     for logged in reader.iter_raw():
-        if stop is not None and stop.is_set():
+        if stop.is_set():
             break
         if not waited:
             waited = True
             if not bus.wait_for_subscribers(logged.key, wait_for_subscribers_s):
                 log.warning("nobody subscribes to %s after %.1f s; replaying anyway", logged.key,
                             wait_for_subscribers_s)
+        if started is None:
+            started, first_log_ns = time.monotonic(), logged.log_time_ns
         if rate is not None:
-            if first_log_ns is None:
-                first_log_ns = logged.log_time_ns
-            due = started + (logged.log_time_ns - first_log_ns) / 1e9 / rate
-            delay = due - time.monotonic()
-            if delay > 0:
-                if stop is not None:
-                    if stop.wait(delay):
-                        break
-                else:
-                    time.sleep(delay)
+            delay = started + (logged.log_time_ns - first_log_ns) / 1e9 / rate - time.monotonic()
+            if delay > 0 and stop.wait(delay):
+                break
         if synthesize_clock:
             parts = split_key(logged.key)
             if parts is not None and logged.publish_time_ns > last_clock.get(parts[0], -1):
@@ -98,7 +94,7 @@ def replay(reader: LogReader, bus: Bus, *, rate: float | None = 1.0, synthesize_
         bus.publish_raw(logged.key, logged.data, encoding=encoding, attachment=logged.attachment())
         result.messages += 1
         result.bytes += len(logged.data)
-    result.wall_s = time.monotonic() - started
+    result.wall_s = time.monotonic() - started if started is not None else 0.0
     return result
 
 
