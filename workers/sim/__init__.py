@@ -4,5 +4,7 @@ Done so far:
 
 * `pr2_model`: example-robot-data's PR2 URDF prepared for SAPIEN (Kinect mount, box collisions, unused joints fixed);
 * `robot`: loading it into a scene (fixed base, joint drives, self-collision masked, hand Jacobians);
-* `cartesian_control`: the Cartesian hand-velocity controller the behaviours command.
+* `cartesian_control`: the Cartesian hand-velocity controller the behaviours command, and straight-line moves;
+* `objects`: the object library, one YAML file per object in ``objects/``;
+* `scene`: the table in front of the robot, objects spawned, placed and removed, physics stepping.
 """

@@ -130,3 +130,14 @@ class CartesianVelocityController:
             if status == TRACKING:
                 status, reason = SATURATED, f"joint speeds scaled by 1/{ratio:.2f} to their limits"
         return ControlStep(qdot, status, reason)
+
+
+def straight_line_twist(desired_position: np.ndarray, target: np.ndarray, speed_mps: float,
+                        dt: float) -> tuple[np.ndarray, bool]:
+    """The twist (v_x, v_y, v_z, 0) that moves the desired hand position along the straight line to ``target`` at
+    ``speed_mps``, and whether this tick arrives (the last tick's speed is cut so it ends exactly on the target)."""
+    offset = np.asarray(target, dtype=float) - np.asarray(desired_position, dtype=float)
+    distance = float(np.linalg.norm(offset))
+    if distance <= speed_mps * dt:
+        return np.array([*(offset / dt), 0.0]), True
+    return np.array([*(offset / distance * speed_mps), 0.0]), False

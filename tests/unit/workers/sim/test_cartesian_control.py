@@ -105,3 +105,16 @@ def test_rotation_about_the_vertical_is_tracked(arm):
     yaw = np.arctan2(relative[1, 0], relative[0, 0])
     assert abs(yaw - 0.3) < 0.03
     assert np.linalg.norm(poses[-1][:3, 3] - poses[0][:3, 3]) < 0.005  # turning in place
+
+
+def test_straight_line_moves_end_exactly_on_the_target():
+    from workers.sim.cartesian_control import straight_line_twist
+
+    position, target, dt = np.zeros(3), np.array([0.1, -0.05, 0.02]), 0.01
+    done, ticks = False, 0
+    while not done and ticks < 1000:
+        twist, done = straight_line_twist(position, target, 0.05, dt)
+        assert np.linalg.norm(twist[:3]) <= 0.05 + 1e-12 and twist[3] == 0.0
+        position = position + twist[:3] * dt
+        ticks += 1
+    assert np.allclose(position, target) and ticks == int(np.ceil(np.linalg.norm(target) / (0.05 * dt)))

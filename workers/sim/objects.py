@@ -1,0 +1,157 @@
+"""The object library: one YAML file per object in ``workers/sim/objects/``, so a user adds an object without code.
+
+A file describes a rigid object built from primitives, with its origin at the centre of its footprint on the table
+surface (z up):
+
+    name: food_box
+    chapters: [3, 5]                 # the thesis chapters whose experiments use it
+    description: an upright cereal box
+    mass_kg: 0.35
+    com_offset_m: [0, 0, 0]          # added to the geometric centre of mass (a heavier end, a weighted base)
+    color: [0.85, 0.55, 0.15]        # RGB in [0, 1], the default of every part
+    parts:
+      - shape: box                   # box | cylinder | sphere | capsule
+        size_m: [0.16, 0.06, 0.22]   # box: full extents; cylinder, capsule: [radius, length]; sphere: [radius]
+        xyz_m: [0, 0, 0.11]          # part centre in the object frame
+        rpy_rad: [0, 0, 0]           # cylinders and capsules run along the part's z axis
+        friction: [0.5, 0.4]         # static, dynamic
+        color: [1, 1, 1]             # optional
+
+`load_library()` validates every file (unknown keys, wrong types, non-positive sizes or mass all fail with the file
+and field named) and returns the specs by name; `ObjectSpec.extent_m` is the axis-aligned bounding box.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import msgspec
+import numpy as np
+import yaml
+
+LIBRARY_DIR = Path(__file__).with_name("objects")
+
+# The objects of each chapter's experiments, as the thesis lists them (ch. 5's "bear" and "phone" are the teddy bear
+# and the telephone of ch. 3; ch. 2 pushes wooden blocks, one with a line across it, in low and high texture).
+CHAPTER_OBJECTS: dict[int, tuple[str, ...]] = {
+    2: ("wooden_block", "wooden_block_line", "wooden_block_low_texture", "wooden_block_high_texture"),
+    3: ("plate", "towel", "hair_brush", "toothpaste", "food_box", "shampoo", "telephone", "soap_box", "mug",
+        "medicine_bottle", "teddy_bear", "red_bottle", "tv_remote", "bowl", "salt"),
+    4: ("large_brush", "small_brush", "toothpaste", "soap_box", "food_box", "camcorder"),
+    5: ("teddy_bear", "food_box", "telephone", "large_brush", "soap_box", "camcorder", "glad_box", "salt", "batteries",
+        "mug", "shampoo", "bowl", "large_vitamins", "plate", "water_bottle"),
+}
+SHAPES = {"box": 3, "cylinder": 2, "capsule": 2, "sphere": 1}
+
+
+class ObjectError(Exception):
+    """An object file is invalid, or an object name is unknown."""
+
+
+class PartSpec(msgspec.Struct, forbid_unknown_fields=True):
+    """One primitive of an object (see the module docstring for units)."""
+
+    shape: str
+    size_m: list[float]
+    xyz_m: list[float] = msgspec.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy_rad: list[float] = msgspec.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    friction: list[float] = msgspec.field(default_factory=lambda: [0.5, 0.4])
+    color: list[float] | None = None
+
+
+class ObjectSpec(msgspec.Struct, forbid_unknown_fields=True):
+    """A library object (see the module docstring)."""
+
+    name: str
+    mass_kg: float
+    parts: list[PartSpec]
+    chapters: list[int] = []
+    description: str = ""
+    com_offset_m: list[float] = msgspec.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    color: list[float] = msgspec.field(default_factory=lambda: [0.7, 0.7, 0.7])
+    restitution: float = 0.0
+    notes: str = ""
+
+    @property
+    def extent_m(self) -> tuple[np.ndarray, np.ndarray]:
+        """(min, max) corners of the axis-aligned box around all parts, metres, object frame (rotations included)."""
+        lows, highs = [], []
+        for part in self.parts:
+            half = _half_extent(part)
+            rotation = _rotation(part.rpy_rad)
+            corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+            world = corners @ rotation.T + np.asarray(part.xyz_m)
+            lows.append(world.min(axis=0))
+            highs.append(world.max(axis=0))
+        return np.min(lows, axis=0), np.max(highs, axis=0)
+
+
+def _half_extent(part: PartSpec) -> np.ndarray:
+    if part.shape == "box":
+        return np.asarray(part.size_m) / 2
+    if part.shape == "sphere":
+        return np.full(3, part.size_m[0])
+    radius, length = part.size_m
+    extra = radius if part.shape == "capsule" else 0.0
+    return np.array([radius, radius, length / 2 + extra])
+
+
+def _rotation(rpy) -> np.ndarray:
+    roll, pitch, yaw = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _validate(spec: ObjectSpec, source: str) -> ObjectSpec:
+    def fail(what: str) -> None:
+        raise ObjectError(f"{source}: {what}")
+
+    if spec.mass_kg <= 0:
+        fail(f"mass_kg must be positive, got {spec.mass_kg}")
+    if not spec.parts:
+        fail("an object needs at least one part")
+    for i, part in enumerate(spec.parts):
+        if part.shape not in SHAPES:
+            fail(f"parts[{i}].shape {part.shape!r} is not one of {', '.join(SHAPES)}")
+        if len(part.size_m) != SHAPES[part.shape] or min(part.size_m) <= 0:
+            fail(f"parts[{i}].size_m for a {part.shape} is {SHAPES[part.shape]} positive numbers, got {part.size_m}")
+        if len(part.xyz_m) != 3 or len(part.rpy_rad) != 3:
+            fail(f"parts[{i}]: xyz_m and rpy_rad are 3 numbers each")
+        if len(part.friction) != 2 or min(part.friction) < 0 or part.friction[1] > part.friction[0] + 1e-9:
+            fail(f"parts[{i}].friction is [static, dynamic] with 0 <= dynamic <= static, got {part.friction}")
+    if len(spec.com_offset_m) != 3:
+        fail("com_offset_m is 3 numbers")
+    return spec
+
+
+def load_object(path: Path) -> ObjectSpec:
+    """One object file, validated."""
+    try:
+        data = yaml.safe_load(path.read_text())
+        spec = msgspec.convert(data, ObjectSpec)
+    except (OSError, yaml.YAMLError) as error:
+        raise ObjectError(f"{path}: cannot read: {error}") from None
+    except msgspec.ValidationError as error:
+        raise ObjectError(f"{path}: {error}") from None
+    if spec.name != path.stem:
+        raise ObjectError(f"{path}: name {spec.name!r} differs from the file name {path.stem!r}")
+    return _validate(spec, str(path))
+
+
+def load_library(directory: Path = LIBRARY_DIR) -> dict[str, ObjectSpec]:
+    """Every ``*.yaml`` object in ``directory``, by name."""
+    specs = {path.stem: load_object(path) for path in sorted(directory.glob("*.yaml"))}
+    if not specs:
+        raise ObjectError(f"no object files in {directory}")
+    return specs
+
+
+def get_object(name: str, library: dict[str, ObjectSpec] | None = None) -> ObjectSpec:
+    """The object called ``name``; an unknown name raises `ObjectError` listing the known ones."""
+    library = library if library is not None else load_library()
+    try:
+        return library[name]
+    except KeyError:
+        raise ObjectError(f"unknown object {name!r}; known: {', '.join(sorted(library))}") from None
