@@ -6,5 +6,6 @@ Done so far:
 * `robot`: loading it into a scene (fixed base, joint drives, self-collision masked, hand Jacobians);
 * `cartesian_control`: the Cartesian hand-velocity controller the behaviours command, and straight-line moves;
 * `objects`: the object library, one YAML file per object in ``objects/``;
-* `scene`: the table in front of the robot, objects spawned, placed and removed, physics stepping.
+* `scene`: the table in front of the robot, objects spawned, placed and removed, physics stepping;
+* `camera`: the head-mounted Kinect (registered colour and depth, range limits, axial noise, self-mask).
 """
