@@ -111,6 +111,33 @@ class PR2:
                                            posture=current if posture is None else np.asarray(posture, dtype=float),
                                            joint_names=arm_joint_names(side), config=config)
 
+    def arm_ik(self, side: str, target: sapien.Pose, seeds: list[np.ndarray], tolerance_m: float = 0.002,
+               margin_rad: float = 0.02) -> np.ndarray | None:
+        """Arm joint positions that put the hand at ``target`` (root frame) within the joint limits, or None.
+
+        Pinocchio's solver ignores joint limits, so each seed's solution is checked (continuous joints wrapped to
+        [-pi, pi)) and the first one inside every limit by ``margin_rad``, with its position error below
+        ``tolerance_m``, is returned.
+        """
+        indices = self.arm_joint_indices(side)
+        limits = np.array([self._joint_list[i].get_limits()[0] for i in indices], dtype=float)
+        continuous = ~np.isfinite(limits).all(axis=1)
+        mask = np.zeros(len(self.joints), dtype=np.int32)
+        mask[indices] = 1
+        hand = self._link_index[self.hand_link(side)]
+        q = self.articulation.get_qpos().astype(float)
+        for seed in seeds:
+            q[indices] = seed
+            solution, converged, error = self._kinematics.compute_inverse_kinematics(
+                hand, target, initial_qpos=q, active_qmask=mask, max_iterations=300)
+            arm = np.asarray(solution, dtype=float)[indices]
+            arm[continuous] = (arm[continuous] + np.pi) % (2 * np.pi) - np.pi
+            inside = np.all((arm >= limits[:, 0] + margin_rad) | continuous) and np.all(
+                (arm <= limits[:, 1] - margin_rad) | continuous)
+            if converged and inside and np.linalg.norm(np.asarray(error)[:3]) < tolerance_m:
+                return arm
+        return None
+
     def apply_arm_velocities(self, side: str, joint_velocities: np.ndarray, dt: float) -> None:
         """Moves the arm's drive targets by ``joint_velocities * dt`` (velocity feed-forward included)."""
         for index, qdot in zip(self.arm_joint_indices(side), joint_velocities):
