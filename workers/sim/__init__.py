@@ -7,5 +7,6 @@ Done so far:
 * `cartesian_control`: the Cartesian hand-velocity controller the behaviours command, and straight-line moves;
 * `objects`: the object library, one YAML file per object in ``objects/``;
 * `scene`: the table in front of the robot, objects spawned, placed and removed, physics stepping;
-* `camera`: the head-mounted Kinect (registered colour and depth, range limits, axial noise, self-mask).
+* `camera`: the head-mounted Kinect (registered colour and depth, range limits, axial noise, self-mask);
+* `reachability`: where each arm reaches over the table (limit-respecting IK), as a grid and a PNG.
 """

@@ -112,12 +112,13 @@ class PR2:
                                            joint_names=arm_joint_names(side), config=config)
 
     def arm_ik(self, side: str, target: sapien.Pose, seeds: list[np.ndarray], tolerance_m: float = 0.002,
-               margin_rad: float = 0.02) -> np.ndarray | None:
+               margin_rad: float = 0.02, links_above_z: float | None = None) -> np.ndarray | None:
         """Arm joint positions that put the hand at ``target`` (root frame) within the joint limits, or None.
 
         Pinocchio's solver ignores joint limits, so each seed's solution is checked (continuous joints wrapped to
         [-pi, pi)) and the first one inside every limit by ``margin_rad``, with its position error below
-        ``tolerance_m``, is returned.
+        ``tolerance_m``, is returned. With ``links_above_z``, the elbow, forearm and wrist must also be above that
+        height (an arm that starts inside the table is thrown out of it by the physics).
         """
         indices = self.arm_joint_indices(side)
         limits = np.array([self._joint_list[i].get_limits()[0] for i in indices], dtype=float)
@@ -135,8 +136,14 @@ class PR2:
             inside = np.all((arm >= limits[:, 0] + margin_rad) | continuous) and np.all(
                 (arm <= limits[:, 1] - margin_rad) | continuous)
             if converged and inside and np.linalg.norm(np.asarray(error)[:3]) < tolerance_m:
-                return arm
+                if links_above_z is None or self._arm_above(side, np.asarray(solution, dtype=float), links_above_z):
+                    return arm
         return None
+
+    def _arm_above(self, side: str, q: np.ndarray, z: float) -> bool:
+        self._kinematics.compute_forward_kinematics(q)
+        return all(self._kinematics.get_link_pose(self._link_index[f"{side}_{name}"]).p[2] > z
+                   for name in ("elbow_flex_link", "forearm_link", "wrist_flex_link"))
 
     def apply_arm_velocities(self, side: str, joint_velocities: np.ndarray, dt: float) -> None:
         """Moves the arm's drive targets by ``joint_velocities * dt`` (velocity feed-forward included)."""

@@ -45,6 +45,24 @@ def test_the_solutions_really_put_the_hand_there(maps):
     assert robot.arm_ik("r", sapien.Pose([1.5, -0.2, 0.8]), seeds_for("r")) is None  # out of reach
 
 
+def test_start_poses_can_be_required_to_keep_the_arm_above_the_table(maps):
+    world, _ = maps
+    robot = world.robot
+    from workers.sim.reachability import seeds_for
+
+    above = world.config.table_height_m + 0.06
+    target = sapien.Pose([0.6, -0.2, world.config.table_height_m + 0.05], _quaternion((0.0, 0.1, 0.0)))
+    seeds = seeds_for("r") + [np.random.default_rng(k).uniform(-2, 1, 7) for k in range(150)]
+    solution = robot.arm_ik("r", target, seeds, margin_rad=0.15, links_above_z=above)
+    assert solution is not None
+    q = robot.articulation.get_qpos().copy()
+    q[robot.arm_joint_indices("r")] = solution
+    robot.set_qpos(q)
+    for name in ("r_elbow_flex_link", "r_forearm_link", "r_wrist_flex_link"):
+        assert robot.link_pose(name).p[2] > above
+    assert robot.arm_ik("r", target, seeds, links_above_z=5.0) is None  # nothing is that high
+
+
 def test_the_map_is_saved_as_a_png(maps, tmp_path):
     world, by_side = maps
     path = save_reachability_png([by_side["l"], by_side["r"]], world, tmp_path / "reachability.png")
