@@ -7,7 +7,7 @@ Per tick (pure numpy, no simulator):
 
 1. The desired hand pose integrates the command: p* += v dt, R* = Rz(w_z dt) R*. Tracking the integrated pose, not
    only the velocity, removes the drift of the joint drives' lag (measured: 10 cm commanded, 9.3 cm open loop,
-   9.97 cm closed loop).
+   9.97 cm closed loop). p* stays within ``max_tracking_error_m`` of the hand (anti-windup).
 2. Task twist: [v + k_p (p* - p), (0, 0, w_z) + k_o e_R], with e_R = 1/2 sum_i r_i x r*_i the rotation error of
    the hand axes r_i.
 3. Damped least squares: q' = J^T (J J^T + lambda^2 I)^-1 twist; the posture task (pull toward a comfortable pose)
@@ -40,6 +40,8 @@ class CartesianControlConfig:
         orientation_gain: k_o, 1/s, feedback holding the hand's orientation.
         posture_gain: k_n, 1/s, null-space pull toward the posture.
         limit_margin_rad: Distance from a joint limit within which outward motion stops.
+        max_tracking_error_m: How far the desired position may run ahead of the hand (anti-windup: a hand held
+            back by a joint limit or an obstacle must not wind up the feedback).
     """
 
     damping: float = 0.05
@@ -47,6 +49,7 @@ class CartesianControlConfig:
     orientation_gain: float = 2.0
     posture_gain: float = 0.5
     limit_margin_rad: float = 0.02
+    max_tracking_error_m: float = 0.02
 
 
 @dataclass
@@ -108,6 +111,10 @@ class CartesianVelocityController:
             self.reset(hand_position, hand_rotation)
         config = self.config
         self.desired_position = self.desired_position + twist[:3] * dt
+        lag = self.desired_position - hand_position
+        lag_m = float(np.linalg.norm(lag))
+        if lag_m > config.max_tracking_error_m:
+            self.desired_position = hand_position + lag * (config.max_tracking_error_m / lag_m)
         self.desired_rotation = _rotation_z(twist[3] * dt) @ self.desired_rotation
         rotation_error = 0.5 * sum(np.cross(hand_rotation[:, i], self.desired_rotation[:, i]) for i in range(3))
         task = np.concatenate([twist[:3] + config.position_gain * (self.desired_position - hand_position),
