@@ -26,8 +26,15 @@ def _replay(quick: bool) -> list[dict]:
     return bench_replay(quick)
 
 
+def _sim(quick: bool) -> list[dict]:
+    from workers.sim.bench import run
+
+    return run(quick)
+
+
 BENCHMARKS: dict[str, Callable[..., list[dict]]] = {
     "bus": _bus,
     "recorder": _recorder,
     "replay": _replay,
+    "sim": _sim,
 }

@@ -9,7 +9,7 @@
     pushlab echo KEY             print decoded messages live
     pushlab topics               list what is flowing (or --declared: the topic registry)
     pushlab health [NAME]        exit 0 when worker NAME (or, with --router, the router) is up
-    pushlab bench AREA           benchmarks, JSON lines
+    pushlab bench AREA           benchmarks, JSON lines (bus, recorder, replay, sim)
 
 Every sub-command that touches the bus takes ``--connect --listen --mode --cell``. Usage errors exit 2.
 """

@@ -18,6 +18,10 @@ from workers.sim.pr2_model import ARM_SPEED_LIMITS, ModelError, PR2ModelOptions,
 
 ROBOT_COLLISION_BIT = 1 << 29
 
+# Arms folded to the sides, out of the camera's view of the table (shoulder pan, lift, upper-arm roll, elbow, forearm
+# roll, wrist flex, wrist roll).
+TUCKED_ARMS = {"l": (1.2, 1.0, 1.6, -2.0, 0.0, -0.5, 0.0), "r": (-1.2, 1.0, -1.6, -2.0, 0.0, -0.5, 0.0)}
+
 
 @dataclass(frozen=True)
 class DriveGains:
@@ -152,6 +156,13 @@ class PR2:
             joint = self._joint_list[index]
             joint.set_drive_target(float(self.targets[index]))
             joint.set_drive_velocity_target(float(qdot))
+
+    def tuck_arms(self, sides: str = "lr") -> None:
+        """Folds the arms of ``sides`` to the sides (`TUCKED_ARMS`), clearing the camera's view of the table."""
+        qpos = self.articulation.get_qpos().copy()
+        for side in sides:
+            qpos[self.arm_joint_indices(side)] = TUCKED_ARMS[side]
+        self.set_qpos(qpos)
 
     def set_joint(self, name: str, value: float) -> None:
         """Teleports one joint (the torso height, the head tilt) and holds it."""

@@ -11,9 +11,6 @@ import pytest
 from workers.sim.camera import CameraConfig, KinectCamera
 from workers.sim.scene import SceneConfig, SimScene
 
-TUCKED = {"l": (1.2, 1.0, 1.6, -2.0, 0.0, -0.5, 0.0), "r": (-1.2, 1.0, -1.6, -2.0, 0.0, -0.5, 0.0)}
-
-
 @pytest.fixture(scope="module")
 def world():
     world = SimScene(SceneConfig(render=True))
@@ -21,11 +18,7 @@ def world():
 
 
 def _tuck(world, sides="lr"):
-    robot = world.robot
-    q = robot.articulation.get_qpos().copy()
-    for side in sides:
-        q[robot.arm_joint_indices(side)] = TUCKED[side]
-    robot.set_qpos(q)
+    world.robot.tuck_arms(sides)
 
 
 def _rays_hit_table_top(frame, config, world):
