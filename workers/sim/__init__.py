@@ -8,5 +8,7 @@ Done so far:
 * `objects`: the object library, one YAML file per object in ``objects/``;
 * `scene`: the table in front of the robot, objects spawned, placed and removed, physics stepping;
 * `camera`: the head-mounted Kinect (registered colour and depth, range limits, axial noise, self-mask);
-* `reachability`: where each arm reaches over the table (limit-respecting IK), as a grid and a PNG.
+* `reachability`: where each arm reaches over the table (limit-respecting IK), as a grid and a PNG;
+* `scenarios`: scenes from a seed (objects pushed together until touching, ch. 2.3.2; one object placed, ch. 3.6);
+* `bench`: `pushlab bench sim`.
 """
