@@ -23,6 +23,8 @@ from schemas.demo import EchoReply, EchoRequest
 from schemas.geometry import FrameTransforms
 from schemas.meta import Clock, EpisodeEvent, ErrorReply, RecorderStatus, WorkerConfig, WorkerStatus
 from schemas.sensors import CameraCalibration, DepthImage, PointCloud, RawImage
+from schemas.sim import (ArmCommand, ArmState, ListObjectsRequest, ObjectPoses, ObjectRequest, ResetRequest,
+                         SimReply, SpawnRequest)
 from schemas.visualization import SceneUpdate
 
 M = TypeVar("M", bound=Message)
@@ -187,6 +189,19 @@ CAMERA_PREVIEW = topic("sensors", "camera/preview", RawImage, Delivery.LATEST,
                        doc="downscaled colour preview for live viewing; may drop frames")
 TF = topic("sim", "tf", FrameTransforms, doc="the frame tree (world, torso, head, camera, hands)")
 SCENE_MARKERS = topic("viz", "scene", SceneUpdate, doc="3D markers for Foxglove")
+
+CAMERA_SELF_MASK = topic("sensors", "camera/self_mask", RawImage, doc="mono8, 255 where a robot link is seen")
+
+ARM_COMMAND = {side: topic("sim", f"arm/{side}/cmd", ArmCommand, doc=f"hand twist for the {name} arm")
+               for side, name in (("l", "left"), ("r", "right"))}
+ARM_STATE = {side: topic("sim", f"arm/{side}/state", ArmState, doc=f"{name} arm joints, hand pose and status")
+             for side, name in (("l", "left"), ("r", "right"))}
+TRUTH_OBJECTS = topic("truth", "objects", ObjectPoses, doc="ground-truth object poses, for evaluation only")
+SIM_RESET = service("sim", "reset", ResetRequest, SimReply, doc="clear the table, optionally set a seeded scene")
+SIM_SPAWN = service("sim", "spawn", SpawnRequest, SimReply, doc="place a library object on the table")
+SIM_REMOVE = service("sim", "remove", ObjectRequest, SimReply, doc="take an object off the table")
+SIM_SET_POSE = service("sim", "set_pose", ObjectRequest, SimReply, doc="put an object back at a pose, at rest")
+SIM_LIST = service("sim", "list_objects", ListObjectsRequest, SimReply, doc="the library and the placed objects")
 
 DEMO_ECHO = service("demo", "echo", EchoRequest, EchoReply, doc="sends the request's text back")
 

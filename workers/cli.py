@@ -8,6 +8,7 @@
     pushlab info PATH            per-key counts, schemas, time span, manifest
     pushlab echo KEY             print decoded messages live
     pushlab topics               list what is flowing (or --declared: the topic registry)
+    pushlab sim                  the PR2 simulator worker (lockstep by default)
     pushlab health [NAME]        exit 0 when worker NAME (or, with --router, the router) is up
     pushlab bench AREA           benchmarks, JSON lines (bus, recorder, replay, sim)
 
@@ -417,6 +418,29 @@ def _demo_worker(args) -> int:
 
 
 register_command("demo-publisher", "the demo publisher worker alone (what `pushlab demo` starts)", _demo_worker_arguments, _demo_worker)
+
+
+def _sim_arguments(parser):
+    parser.add_argument("--config", help="simulator config file (YAML or JSON)")
+    parser.add_argument("--render", action="store_true", default=None, help="render the Kinect (needs Vulkan)")
+    parser.add_argument("--free-running", action="store_true", help="pace by the wall clock instead of lockstep")
+    parser.add_argument("--seed", type=int)
+    parser.add_argument("--objects", nargs="*", help="library objects of the starting scene")
+    parser.add_argument("--max-ticks", type=int, help="stop after this many control ticks")
+    add_bus_arguments(parser)
+
+
+def _sim(args) -> int:
+    from workers.base import load_config, run_worker
+    from workers.sim.worker import Simulator, SimulatorConfig
+
+    config = load_config(SimulatorConfig, "sim", file=args.config, overrides={
+        "render": args.render, "lockstep": False if args.free_running else None, "seed": args.seed,
+        "objects": args.objects, "max_ticks": args.max_ticks})
+    return run_worker(Simulator(config), bus_config_from_args(args))
+
+
+register_command("sim", "the PR2 simulator worker", _sim_arguments, _sim)
 
 
 def _bench_arguments(parser):

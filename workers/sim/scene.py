@@ -83,7 +83,7 @@ class SimScene:
         self.scene.set_timestep(config.timestep_s)
         self.objects: dict[str, PlacedObject] = {}
         self._counter = itertools.count(1)
-        self.time_ns = 0
+        self.steps = 0
         self._add_table()
         self.robot = PR2(self.scene, PR2ModelOptions(visuals=config.render))
         self.robot.set_joint("torso_lift_joint", config.torso_m)
@@ -193,7 +193,12 @@ class SimScene:
         for _ in range(substeps):
             self.robot.compensate_gravity()
             self.scene.step()
-            self.time_ns += int(round(self.config.timestep_s * 1e9))
+            self.steps += 1
+
+    @property
+    def time_ns(self) -> int:
+        """Simulated time since the scene was built, ns (steps times the timestep, without accumulated rounding)."""
+        return round(self.steps * self.config.timestep_s * 1e9)
 
 
 def _quaternion(rpy) -> np.ndarray:

@@ -11,6 +11,7 @@ import pytest
 
 from bus import codec
 from schemas import SCHEMAS, json_schema
+from schemas.geometry import Pose
 from schemas.base import STAMP_AT_PUBLISH, Message, Time, mcap_schema_name
 from schemas.sensors import CameraCalibration, DepthImage, NumericType, PointCloud, RawImage
 
@@ -29,7 +30,11 @@ def _example(cls):
     """A default instance of every registered type (required fields filled)."""
     required = {"EpisodeEvent": dict(episode_id="e", event="start"), "WorkerConfig": dict(worker="w"),
                 "WorkerStatus": dict(worker="w"), "ServiceEvent": dict(service="s", kind="request",
-                                                                       payload=msgspec.Raw(b'{"a":1}'))}
+                                                                       payload=msgspec.Raw(b'{"a":1}')),
+                "ArmCommand": dict(tick=1), "ObjectPoses": dict(tick=1), "ObjectRequest": dict(object_id="box#1"),
+                "SpawnRequest": dict(name="food_box", x_m=0.7, y_m=0.0),
+                "ArmState": dict(tick=1, joint_names=["j"], positions_rad=[0.1], velocities_radps=[0.0],
+                                 hand=Pose())}
     return cls(**required.get(cls.__name__, {}))
 
 

@@ -1,0 +1,127 @@
+"""Simulator messages: arm commands and states, ground-truth object poses, and the simulator's services."""
+
+from __future__ import annotations
+
+import msgspec
+
+from schemas.base import Message
+from schemas.geometry import Pose
+
+
+class ArmCommand(Message, kw_only=True):
+    """A hand twist for one arm, held until the next command (topic ``sim/arm/<side>/cmd``).
+
+    Attributes:
+        tick: The control tick this command is for; in lockstep the simulator waits for it.
+        v_x_mps: Hand velocity along the torso x axis, m/s.
+        v_y_mps: Hand velocity along the torso y axis, m/s.
+        v_z_mps: Hand velocity along the torso z axis, m/s.
+        w_z_radps: Hand rotation rate about the vertical, rad/s (the other two rotations are held).
+    """
+
+    schema_name = "pushlab.sim.ArmCommand"
+
+    tick: int
+    v_x_mps: float = 0.0
+    v_y_mps: float = 0.0
+    v_z_mps: float = 0.0
+    w_z_radps: float = 0.0
+
+
+class ArmState(Message, kw_only=True):
+    """One arm after a tick (topic ``sim/arm/<side>/state``).
+
+    Attributes:
+        tick: The control tick.
+        joint_names: The seven arm joints, shoulder to wrist.
+        positions_rad: Joint positions.
+        velocities_radps: Joint velocities.
+        hand: The gripper tool frame in the torso-aligned robot frame (``base_footprint``).
+        status: ``tracking``, ``at_limit``, ``saturated``, ``rejected`` or ``idle`` (no command yet).
+        reason: Why, for anything but tracking and idle.
+    """
+
+    schema_name = "pushlab.sim.ArmState"
+
+    tick: int
+    joint_names: list[str]
+    positions_rad: list[float]
+    velocities_radps: list[float]
+    hand: Pose
+    status: str = "idle"
+    reason: str = ""
+
+
+class ObjectPose(msgspec.Struct, kw_only=True):
+    """Where one object is: its instance id, library name and world pose."""
+
+    object_id: str
+    name: str
+    pose: Pose
+
+
+class ObjectPoses(Message, kw_only=True):
+    """Ground truth for evaluation only (topic ``truth/objects``); perception and control never read it."""
+
+    schema_name = "pushlab.sim.ObjectPoses"
+
+    tick: int
+    objects: list[ObjectPose] = []
+
+
+class SpawnRequest(Message, kw_only=True):
+    """Place library object ``name`` with its footprint centre at (x, y) on the table, heading ``yaw_rad``."""
+
+    schema_name = "pushlab.sim.SpawnRequest"
+
+    name: str
+    x_m: float
+    y_m: float
+    yaw_rad: float = 0.0
+
+
+class ObjectRequest(Message, kw_only=True):
+    """Names one placed object (remove it); with a pose, put it there at rest (the experimenter's "replace")."""
+
+    schema_name = "pushlab.sim.ObjectRequest"
+
+    object_id: str
+    x_m: float | None = None
+    y_m: float | None = None
+    yaw_rad: float = 0.0
+
+
+class ResetRequest(Message, kw_only=True):
+    """Clear the table and return the arms to their start pose; optionally set a scene from ``seed``.
+
+    Attributes:
+        seed: The seed of the scene.
+        objects: Library names to place; one object is placed alone (ch. 3.6), several touching (ch. 2.3.2).
+    """
+
+    schema_name = "pushlab.sim.ResetRequest"
+
+    seed: int = 0
+    objects: list[str] = []
+
+
+class ListObjectsRequest(Message, kw_only=True):
+    """Asks for the library and the placed objects."""
+
+    schema_name = "pushlab.sim.ListObjectsRequest"
+
+
+class SimReply(Message, kw_only=True):
+    """The answer of every simulator service.
+
+    Attributes:
+        object_ids: Objects created or affected.
+        placed: The objects now on the table.
+        library: The names in the object library (list requests).
+    """
+
+    schema_name = "pushlab.sim.SimReply"
+
+    object_ids: list[str] = []
+    placed: list[ObjectPose] = []
+    library: list[str] = []

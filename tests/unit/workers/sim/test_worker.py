@@ -1,0 +1,138 @@
+"""The simulator worker on the in-memory bus: lockstep, determinism, commands, bad input, services."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+from bus import InMemoryBus, InMemoryNetwork, QueryFailed
+from schemas.sim import ArmCommand, ArmState, ListObjectsRequest, ObjectPoses, ObjectRequest, ResetRequest, SpawnRequest
+from schemas.topics import ARM_COMMAND, ARM_STATE, SIM_LIST, SIM_REMOVE, SIM_RESET, SIM_SET_POSE, SIM_SPAWN, TRUTH_OBJECTS
+from tests.support.processes import wait_until
+from workers.sim.worker import Simulator, SimulatorConfig
+
+
+class Client:
+    """What a controller does: send each tick's commands, collect states and ground truth."""
+
+    def __init__(self, **config) -> None:
+        network = InMemoryNetwork()
+        self.sim = Simulator(SimulatorConfig(**config))
+        self.bus = InMemoryBus("simtest", "controller", network)
+        self.states: dict[str, list[ArmState]] = {"l": [], "r": []}
+        self.truth: list[ObjectPoses] = []
+        self.ticked = threading.Condition()
+        for side in "lr":
+            self.bus.subscribe(ARM_STATE[side], lambda s, side=side: self._on_state(side, s))
+        self.bus.subscribe(TRUTH_OBJECTS, self.truth.append)
+        self.sim.attach(InMemoryBus("simtest", "sim", network))
+
+    def _on_state(self, side: str, state: ArmState) -> None:
+        with self.ticked:
+            self.states[side].append(state)
+            self.ticked.notify_all()
+
+    def command(self, tick: int, right=(0.0, 0.0, 0.0, 0.0)) -> None:
+        self.bus.publish(ARM_COMMAND["l"], ArmCommand(tick=tick))
+        self.bus.publish(ARM_COMMAND["r"], ArmCommand(tick=tick, v_x_mps=right[0], v_y_mps=right[1],
+                                                      v_z_mps=right[2], w_z_radps=right[3]))
+        with self.ticked:
+            self.ticked.wait_for(lambda: len(self.states["r"]) >= tick, timeout=10)
+
+    def close(self) -> None:
+        self.sim.close()
+
+
+@pytest.fixture
+def client():
+    clients = []
+
+    def make(**config):
+        clients.append(Client(**config))
+        return clients[-1]
+
+    yield make
+    for c in clients:
+        c.close()
+
+
+def test_lockstep_ticks_follow_the_commands_and_the_hand_moves(client):
+    c = client(seed=1, objects=["food_box"], lockstep_timeout_s=5.0)
+    for tick in range(1, 31):  # 1 s at 30 Hz, right hand up at 5 cm/s
+        c.command(tick, right=(0.0, 0.0, 0.05, 0.0))
+    states = c.states["r"]
+    assert [s.tick for s in states] == list(range(1, 31))
+    assert {s.status for s in states} == {"tracking"}
+    rise = states[-1].hand.position.z - states[0].hand.position.z
+    assert abs(rise - 0.05 * 29 / 30) < 0.005
+    assert states[-1].header.stamp_ns - states[0].header.stamp_ns == round(29 * 8 * 1e9 / 240)  # 8 steps a tick
+    assert len(c.truth[-1].objects) == 1 and c.truth[-1].objects[0].name == "food_box"
+
+
+def _episode(client, seed: int) -> np.ndarray:
+    c = client(seed=seed, objects=["wooden_block", "wooden_block"], lockstep_timeout_s=5.0)
+    for tick in range(1, 16):
+        c.command(tick, right=(0.03, -0.02, 0.0, 0.1))
+    hands = [[s.hand.position.x, s.hand.position.y, s.hand.position.z] for s in c.states["r"]]
+    blocks = [[o.pose.position.x, o.pose.position.y, o.pose.orientation.w] for t in c.truth for o in t.objects]
+    return np.array(hands + blocks)
+
+
+def test_the_same_seed_and_commands_give_the_same_episode(client):
+    assert np.array_equal(_episode(client, 4), _episode(client, 4))
+    assert not np.array_equal(_episode(client, 4), _episode(client, 5))
+
+
+def test_a_missing_command_holds_the_arm_still_and_says_why(client):
+    c = client(lockstep_timeout_s=0.05)
+    wait_until(lambda: len(c.states["r"]) >= 3, 10, what="ticks without commands")
+    states = c.states["r"][:3]
+    assert {s.status for s in states} == {"rejected"} and "no command for tick" in states[0].reason
+    assert states[0].hand == states[-1].hand or np.allclose(
+        [states[0].hand.position.x, states[0].hand.position.z], [states[-1].hand.position.x, states[-1].hand.position.z],
+        atol=1e-4)
+
+
+def test_a_malformed_command_is_counted_and_the_arm_holds_still(client):
+    c = client(lockstep_timeout_s=0.2)
+    c.command(1, right=(0.0, 0.0, 0.05, 0.0))
+    c.bus.publish_raw(ARM_COMMAND["r"].key("simtest"), b'{"tick": 2, "v_x_mps": null}')  # what NaN becomes in JSON
+    with c.ticked:
+        c.ticked.wait_for(lambda: len(c.states["r"]) >= 2, timeout=10)
+    assert c.states["r"][1].status == "rejected"
+    assert c.sim._bus.stats.decode_errors[ARM_COMMAND["r"].key("simtest")] == 1
+
+
+def test_services_place_list_move_and_remove_objects_and_refuse_bad_requests(client):
+    c = client(lockstep=True, lockstep_timeout_s=0.05)
+    reply = c.bus.query(SIM_SPAWN, SpawnRequest(name="soap_box", x_m=0.7, y_m=0.1), timeout_s=10)
+    object_id = reply.object_ids[0]
+    assert object_id.startswith("soap_box#") and [p.object_id for p in reply.placed] == [object_id]
+    listing = c.bus.query(SIM_LIST, ListObjectsRequest(), timeout_s=10)
+    assert len(listing.library) == 26 and "tv_remote" in listing.library
+    moved = c.bus.query(SIM_SET_POSE, ObjectRequest(object_id=object_id, x_m=0.6, y_m=-0.1), timeout_s=10)
+    assert abs(moved.placed[0].pose.position.x - 0.6) < 1e-3
+    for bad, message in ((SpawnRequest(name="spork", x_m=0.7, y_m=0.0), "unknown object"),
+                         (SpawnRequest(name="mug", x_m=3.0, y_m=0.0), "not on the table")):
+        with pytest.raises(QueryFailed, match=message) as failed:
+            c.bus.query(SIM_SPAWN, bad, timeout_s=10)
+        assert failed.value.code == "bad_request"
+    with pytest.raises(QueryFailed, match="needs x_m and y_m"):
+        c.bus.query(SIM_SET_POSE, ObjectRequest(object_id=object_id), timeout_s=10)
+    assert c.bus.query(SIM_REMOVE, ObjectRequest(object_id=object_id), timeout_s=10).placed == []
+    with pytest.raises(QueryFailed, match="no object"):
+        c.bus.query(SIM_REMOVE, ObjectRequest(object_id=object_id), timeout_s=10)
+    reset = c.bus.query(SIM_RESET, ResetRequest(seed=2, objects=["wooden_block"] * 3), timeout_s=20)
+    assert len(reset.placed) == 3
+    assert not c.sim.done.is_set()  # still ticking after every bad request
+
+
+def test_bad_configurations_fail_at_construction():
+    with pytest.raises(ValueError, match="240 Hz"):
+        Simulator(SimulatorConfig(physics_rate_hz=100))
+    from workers.sim.pr2_model import ModelError
+
+    with pytest.raises(ModelError, match="unknown arm"):
+        Simulator(SimulatorConfig(lockstep_arms=["x"]))
