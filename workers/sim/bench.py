@@ -6,8 +6,9 @@
   per frame, after the first (shader-compiling) frame; the 30 Hz camera needs <= 33 ms per frame.
 * frames: one colour frame, one depth frame and the self-mask as PNGs under ``out_dir``, to look at.
 
-The full lockstep tick (physics + render + publish over Zenoh) needs the simulator worker, which does not exist yet:
-it is reported as not measured rather than estimated.
+* lockstep: ``pushlab sim`` as its own process behind a router, driven tick by tick over Zenoh by this process (each
+  tick: both arms' commands out, the right arm's state back): physics only, and rendering at 320x240 and 640x480
+  (colour, depth, self-mask, calibration and pose published every tick).
 """
 
 from __future__ import annotations
@@ -81,10 +82,63 @@ def _save_frames(frame, out_dir: Path) -> list[str]:
     return [str(out_dir / name) for name in paths]
 
 
+def bench_lockstep(ticks: int, render: bool, width: int = 320, height: int = 240) -> dict:
+    import os
+    import subprocess
+    import sys
+    import threading
+
+    from bus.bench import _Stack
+    from schemas.sim import ArmCommand
+    from schemas.topics import ARM_COMMAND, ARM_STATE
+
+    env = {**os.environ, "PUSHLAB_SIM_RENDER": "true" if render else "false",
+           "PUSHLAB_SIM_CAMERA_WIDTH": str(width), "PUSHLAB_SIM_CAMERA_HEIGHT": str(height),
+           "PUSHLAB_SIM_LOCKSTEP_TIMEOUT_S": "30"}
+    with _Stack() as stack:
+        stack.start([sys.executable, "-m", "workers.cli", "sim", "--connect", stack.endpoint, "--cell", "bench"], env=env)
+        bus = stack.bus("bench-controller")
+        latest = [0]
+        arrived = threading.Condition()
+
+        def on_state(state) -> None:
+            with arrived:
+                latest[0] = state.tick
+                arrived.notify_all()
+
+        bus.subscribe(ARM_STATE["r"], on_state)
+        deadline = time.monotonic() + 120
+        while "sim" not in bus.alive(0.5):
+            if time.monotonic() > deadline:
+                raise RuntimeError("the simulator did not come up")
+        bus.wait_for_subscribers(ARM_COMMAND["r"], 30)
+
+        def drive(count: int) -> None:
+            for _ in range(count):
+                with arrived:
+                    tick = latest[0] + 1
+                bus.publish(ARM_COMMAND["l"], ArmCommand(tick=tick))
+                bus.publish(ARM_COMMAND["r"], ArmCommand(tick=tick, v_z_mps=0.01))
+                with arrived:
+                    if not arrived.wait_for(lambda: latest[0] >= tick, timeout=60):
+                        raise RuntimeError(f"tick {tick} did not come back")
+
+        drive(5)  # warm-up: the first frame compiles shaders
+        started = time.perf_counter()
+        drive(ticks)
+        wall = time.perf_counter() - started
+        bus.close()
+    rate = ticks / wall
+    return {"bench": "sim.lockstep", "render": render, "camera": f"{width}x{height}" if render else None,
+            "ticks": ticks, "ticks_per_s": round(rate, 1), "real_time_factor_at_30Hz": round(rate / 30.0, 2)}
+
+
 def run(quick: bool = False, out_dir: Path | None = Path("datasets/bench/sim")) -> list[dict]:
     """Every simulator benchmark."""
     results = [bench_physics(2.0 if quick else 10.0)]
     results += bench_render(5 if quick else 30, out_dir)
-    results.append({"bench": "sim.lockstep", "measured": False,
-                    "reason": "needs the simulator worker on the bus (issue 3, not built yet)"})
+    ticks = 30 if quick else 150
+    results.append(bench_lockstep(ticks, render=False))
+    results.append(bench_lockstep(ticks, render=True, width=320, height=240))
+    results.append(bench_lockstep(ticks, render=True, width=640, height=480))
     return results
