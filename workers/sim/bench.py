@@ -84,7 +84,6 @@ def _save_frames(frame, out_dir: Path) -> list[str]:
 
 def bench_lockstep(ticks: int, render: bool, width: int = 320, height: int = 240) -> dict:
     import os
-    import subprocess
     import sys
     import threading
 
@@ -120,7 +119,7 @@ def bench_lockstep(ticks: int, render: bool, width: int = 320, height: int = 240
                 bus.publish(ARM_COMMAND["l"], ArmCommand(tick=tick))
                 bus.publish(ARM_COMMAND["r"], ArmCommand(tick=tick, v_z_mps=0.01))
                 with arrived:
-                    if not arrived.wait_for(lambda: latest[0] >= tick, timeout=60):
+                    if not arrived.wait_for(lambda tick=tick: latest[0] >= tick, timeout=60):
                         raise RuntimeError(f"tick {tick} did not come back")
 
         drive(5)  # warm-up: the first frame compiles shaders
