@@ -149,10 +149,17 @@ class PR2:
         return all(self._kinematics.get_link_pose(self._link_index[f"{side}_{name}"]).p[2] > z
                    for name in ("elbow_flex_link", "forearm_link", "wrist_flex_link"))
 
-    def apply_arm_velocities(self, side: str, joint_velocities: np.ndarray, dt: float) -> None:
-        """Moves the arm's drive targets by ``joint_velocities * dt`` (velocity feed-forward included)."""
+    def apply_arm_velocities(self, side: str, joint_velocities: np.ndarray, dt: float,
+                             max_lead_rad: float = 0.05) -> None:
+        """Moves the arm's drive targets by ``joint_velocities * dt`` (velocity feed-forward included).
+
+        A target never leads its joint by more than ``max_lead_rad``: a joint held back by contact or by its effort
+        limit must not wind its target up (an unbounded target later swings the arm with the full drive torque).
+        """
+        actual = self.articulation.get_qpos()
         for index, qdot in zip(self.arm_joint_indices(side), joint_velocities):
-            self.targets[index] += qdot * dt
+            self.targets[index] = float(np.clip(self.targets[index] + qdot * dt, actual[index] - max_lead_rad,
+                                                actual[index] + max_lead_rad))
             joint = self._joint_list[index]
             joint.set_drive_target(float(self.targets[index]))
             joint.set_drive_velocity_target(float(qdot))
