@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from workers.sim.kinect import kinect_intrinsics
+
 
 @dataclass
 class DemoCamera:
@@ -22,15 +24,15 @@ class DemoCamera:
 
     @property
     def fx(self) -> float:
-        return 525.0 * self.width / 640.0
+        return kinect_intrinsics(self.width, self.height)[0]
 
     @property
     def cx(self) -> float:
-        return (self.width - 1) / 2.0
+        return kinect_intrinsics(self.width, self.height)[2]
 
     @property
     def cy(self) -> float:
-        return (self.height - 1) / 2.0
+        return kinect_intrinsics(self.width, self.height)[3]
 
 
 def box_centre(t_s: float, radius_m: float = 0.12, period_s: float = 4.0) -> tuple[float, float]:

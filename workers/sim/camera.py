@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import sapien
 
+from workers.sim.kinect import kinect_intrinsics
 from workers.sim.scene import SimScene
 
 MOUNT_LINK = "head_mount_kinect_rgb_link"
@@ -50,19 +51,19 @@ class CameraConfig:
     @property
     def fx(self) -> float:
         """Focal length, pixels (525 at 640 wide)."""
-        return 525.0 * self.width / 640.0
+        return kinect_intrinsics(self.width, self.height)[0]
 
     @property
     def fy(self) -> float:
-        return 525.0 * self.height / 480.0
+        return kinect_intrinsics(self.width, self.height)[1]
 
     @property
     def cx(self) -> float:
-        return (self.width - 1) / 2.0
+        return kinect_intrinsics(self.width, self.height)[2]
 
     @property
     def cy(self) -> float:
-        return (self.height - 1) / 2.0
+        return kinect_intrinsics(self.width, self.height)[3]
 
 
 @dataclass
