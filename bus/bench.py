@@ -58,7 +58,7 @@ def _stats_ms(samples_s: list[float]) -> dict[str, float]:
     return {"median": round(float(np.median(values)), 4), "p99": round(float(np.percentile(values, 99)), 4)}
 
 
-class _Stack:
+class BenchStack:
     """A router (and helper processes) on a free loopback port, stopped on exit."""
 
     def __init__(self) -> None:
@@ -102,7 +102,7 @@ def _wait_for(condition, timeout_s: float) -> bool:
     return False
 
 
-def bench_latency(stack: _Stack, size: int, rounds: int) -> dict:
+def bench_latency(stack: BenchStack, size: int, rounds: int) -> dict:
     """Round trips of a ``size``-byte typed message through an echo process."""
     stack.helper("echo")
     bus = stack.bus("bench-latency")
@@ -126,7 +126,7 @@ def bench_latency(stack: _Stack, size: int, rounds: int) -> dict:
             "one_way_ms": _stats_ms(one_way), "round_trip_ms": _stats_ms(rtts)}
 
 
-def bench_throughput(stack: _Stack, size: int, count: int, with_recorder: bool) -> dict:
+def bench_throughput(stack: BenchStack, size: int, count: int, with_recorder: bool) -> dict:
     """``count`` typed messages published as fast as BLOCK allows; received by a subscriber process (and the
     recorder when asked)."""
     out_dir = Path(tempfile.mkdtemp(prefix="pushlab-bench-"))
@@ -186,15 +186,15 @@ def bench_throughput(stack: _Stack, size: int, count: int, with_recorder: bool) 
 def run(quick: bool = False) -> list[dict]:
     """All bus benchmarks; each result is one JSON-able dict."""
     results = []
-    with _Stack() as stack:
+    with BenchStack() as stack:
         results.append(bench_latency(stack, 64, 200 if quick else 2000))
-    with _Stack() as stack:
+    with BenchStack() as stack:
         results.append(bench_latency(stack, FRAME_BYTES, 50 if quick else 300))
-    with _Stack() as stack:
+    with BenchStack() as stack:
         results.append(bench_throughput(stack, 64, 5_000 if quick else 50_000, with_recorder=False))
-    with _Stack() as stack:
+    with BenchStack() as stack:
         results.append(bench_throughput(stack, FRAME_BYTES, 100 if quick else 1500, with_recorder=False))
-    with _Stack() as stack:
+    with BenchStack() as stack:
         results.append(bench_throughput(stack, FRAME_BYTES, 100 if quick else 1500, with_recorder=True))
     return results
 

@@ -21,7 +21,7 @@ from typing import Generic, TypeVar
 from schemas.base import Message
 from schemas.demo import EchoReply, EchoRequest
 from schemas.geometry import FrameTransforms
-from schemas.meta import Clock, EpisodeEvent, ErrorReply, RecorderStatus, WorkerConfig, WorkerStatus
+from schemas.meta import Clock, EpisodeEvent, RecorderStatus, WorkerConfig, WorkerStatus
 from schemas.sensors import CameraCalibration, DepthImage, PointCloud, RawImage
 from schemas.sim import (ArmCommand, ArmState, ListObjectsRequest, ObjectPoses, ObjectRequest, ResetRequest,
                          SimReply, SpawnRequest)
@@ -206,8 +206,9 @@ SIM_LIST = service("sim", "list_objects", ListObjectsRequest, SimReply, doc="the
 DEMO_ECHO = service("demo", "echo", EchoRequest, EchoReply, doc="sends the request's text back")
 
 __all__ = [
-    "CAMERA_COLOR", "CAMERA_DEPTH", "CAMERA_INFO", "CAMERA_POINTS", "CAMERA_PREVIEW", "CLOCK", "DEMO_ECHO",
-    "Delivery", "EPISODE", "ErrorReply", "KEY_PREFIX", "RECORDER_STATUS", "REPLY_MIRROR", "REQUEST_MIRROR",
-    "SCENE_MARKERS", "Service", "TF", "TOPICS", "Topic", "TopicRegistry", "WORKER_CONFIG", "WORKER_STATUS",
-    "make_key", "service", "split_key", "topic",
+    "ARM_COMMAND", "ARM_STATE", "CAMERA_COLOR", "CAMERA_DEPTH", "CAMERA_INFO", "CAMERA_POINTS", "CAMERA_PREVIEW",
+    "CAMERA_SELF_MASK", "CLOCK", "DEMO_ECHO", "Delivery", "EPISODE", "KEY_PREFIX", "RECORDER_STATUS",
+    "REPLY_MIRROR", "REQUEST_MIRROR", "SCENE_MARKERS", "SIM_LIST", "SIM_REMOVE", "SIM_RESET", "SIM_SET_POSE",
+    "SIM_SPAWN", "Service", "TF", "TOPICS", "TRUTH_OBJECTS", "Topic", "TopicRegistry", "WORKER_CONFIG",
+    "WORKER_STATUS", "make_key", "service", "split_key", "topic",
 ]

@@ -87,14 +87,14 @@ def bench_lockstep(ticks: int, render: bool, width: int = 320, height: int = 240
     import sys
     import threading
 
-    from bus.bench import _Stack
+    from bus.bench import BenchStack
     from schemas.sim import ArmCommand
     from schemas.topics import ARM_COMMAND, ARM_STATE
 
     env = {**os.environ, "PUSHLAB_SIM_RENDER": "true" if render else "false",
            "PUSHLAB_SIM_CAMERA_WIDTH": str(width), "PUSHLAB_SIM_CAMERA_HEIGHT": str(height),
            "PUSHLAB_SIM_LOCKSTEP_TIMEOUT_S": "30"}
-    with _Stack() as stack:
+    with BenchStack() as stack:
         stack.start([sys.executable, "-m", "workers.cli", "sim", "--connect", stack.endpoint, "--cell", "bench"], env=env)
         bus = stack.bus("bench-controller")
         latest = [0]

@@ -132,27 +132,18 @@ class SimScene:
         for part in spec.parts:
             material = self.scene.create_physical_material(part.friction[0], part.friction[1], spec.restitution)
             pose = sapien.Pose(part.xyz_m, _quaternion(part.rpy_rad))
-            color = [*(part.color or spec.color), 1.0]
             if part.shape in ("cylinder", "capsule"):
                 # SAPIEN's cylinders and capsules run along x; the library's along z.
                 pose = pose * sapien.Pose(q=_quaternion((0.0, -np.pi / 2, 0.0)))
-                radius, length = part.size_m
-                add_collision = builder.add_cylinder_collision if part.shape == "cylinder" else builder.add_capsule_collision
-                add_collision(pose, radius=radius, half_length=length / 2, material=material)
-                if self.config.render:
-                    add_visual = builder.add_cylinder_visual if part.shape == "cylinder" else builder.add_capsule_visual
-                    add_visual(pose, radius=radius, half_length=length / 2,
-                               material=sapien.render.RenderMaterial(base_color=color))
+                geometry = {"radius": part.size_m[0], "half_length": part.size_m[1] / 2}
             elif part.shape == "sphere":
-                builder.add_sphere_collision(pose, radius=part.size_m[0], material=material)
-                if self.config.render:
-                    builder.add_sphere_visual(pose, radius=part.size_m[0],
-                                              material=sapien.render.RenderMaterial(base_color=color))
+                geometry = {"radius": part.size_m[0]}
             else:
-                half = np.asarray(part.size_m) / 2
-                builder.add_box_collision(pose, half_size=half, material=material)
-                if self.config.render:
-                    builder.add_box_visual(pose, half_size=half, material=sapien.render.RenderMaterial(base_color=color))
+                geometry = {"half_size": np.asarray(part.size_m) / 2}
+            getattr(builder, f"add_{part.shape}_collision")(pose, **geometry, material=material)
+            if self.config.render:
+                color = sapien.render.RenderMaterial(base_color=[*(part.color or spec.color), 1.0])
+                getattr(builder, f"add_{part.shape}_visual")(pose, **geometry, material=color)
         entity = builder.build(name=object_id)
         body = entity.find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)
         # The builder gave the parts a uniform density; scale to the object's mass and shift its centre of mass.
