@@ -69,3 +69,29 @@ services:
       recorder:
         condition: service_healthy
     restart: "no"
+
+  # The simulated PR2 (`pushlab up --profile sim`, or name it: `pushlab up sim`). Free-running and rendering by
+  # default, for a person watching in Foxglove; experiments run it in lockstep (PUSHLAB_SIM_LOCKSTEP=true), where
+  # every tick waits for its arm commands.
+  sim:
+    <<: *worker
+    profiles: [sim]
+    command: ["pushlab", "sim"]
+    environment:
+      PUSHLAB_CONNECT: ${PUSHLAB_CONNECT:-tcp/router:7447}
+      PUSHLAB_CELL: ${PUSHLAB_CELL:-cell0}
+      PUSHLAB_SIM_RENDER: ${PUSHLAB_SIM_RENDER:-true}
+      PUSHLAB_SIM_LOCKSTEP: ${PUSHLAB_SIM_LOCKSTEP:-false}
+      PUSHLAB_SIM_SEED: ${PUSHLAB_SIM_SEED:-0}
+      PUSHLAB_SIM_OBJECTS: ${PUSHLAB_SIM_OBJECTS:-[food_box]}
+      PUSHLAB_SIM_CAMERA_WIDTH: ${PUSHLAB_SIM_CAMERA_WIDTH:-640}
+      PUSHLAB_SIM_CAMERA_HEIGHT: ${PUSHLAB_SIM_CAMERA_HEIGHT:-480}
+    depends_on:
+      recorder:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "pushlab", "health", "sim", "--timeout", "2"]
+      interval: 1s
+      timeout: 5s
+      retries: 60
+      start_period: 5s

@@ -99,6 +99,7 @@ class ServiceSpec:
     restart: str = "no"
     stop_signal: int = signal.SIGTERM
     stop_grace_period_s: float = 10.0
+    profiles: tuple[str, ...] = ()
 
 
 def _walk(value, environ):
@@ -172,7 +173,8 @@ def load_compose(path: str | Path, environ: dict[str, str] | None = None) -> dic
             working_dir=(path.parent / working_dir) if working_dir and not os.path.isabs(working_dir) else None,
             depends_on=depends, healthcheck=_healthcheck(raw.get("healthcheck"), name),
             restart=str(raw.get("restart", "no")), stop_signal=int(getattr(signal, stop_signal)),
-            stop_grace_period_s=parse_duration(raw.get("stop_grace_period"), 10.0))
+            stop_grace_period_s=parse_duration(raw.get("stop_grace_period"), 10.0),
+            profiles=tuple(str(profile) for profile in raw.get("profiles") or ()))
     for spec in specs.values():
         for dependency, condition in spec.depends_on.items():
             if dependency not in specs:
@@ -185,8 +187,13 @@ def load_compose(path: str | Path, environ: dict[str, str] | None = None) -> dic
     return specs
 
 
-def start_order(specs: dict[str, ServiceSpec], wanted: list[str] | None = None) -> list[str]:
-    """Services in dependency order (dependencies first); ``wanted`` and everything they depend on."""
+def start_order(specs: dict[str, ServiceSpec], wanted: list[str] | None = None,
+                profiles: tuple[str, ...] = ()) -> list[str]:
+    """Services in dependency order (dependencies first); ``wanted`` and everything they depend on.
+
+    Without ``wanted``, as compose does: the services without profiles and those of an active profile. A service
+    named in ``wanted`` starts whatever its profiles.
+    """
     order: list[str] = []
     visiting: set[str] = set()
 
@@ -203,7 +210,8 @@ def start_order(specs: dict[str, ServiceSpec], wanted: list[str] | None = None) 
         visiting.discard(name)
         order.append(name)
 
-    for name in wanted or list(specs):
+    default = [name for name, spec in specs.items() if not spec.profiles or set(spec.profiles) & set(profiles)]
+    for name in wanted or default:
         visit(name)
     return order
 
@@ -317,14 +325,16 @@ class Launcher:
         process.healthy = True
 
     def run(self, wanted: list[str] | None = None, *, exit_code_from: str | None = None,
-            stop: threading.Event | None = None) -> int:
+            stop: threading.Event | None = None, profiles: tuple[str, ...] = ()) -> int:
         """Runs until ``stop`` is set (Ctrl-C/SIGTERM in the CLI) or ``exit_code_from`` exits; returns the exit code.
+
+        ``wanted`` and ``profiles`` choose the services as in `start_order`.
 
         The exit code is ``exit_code_from``'s when given, else 0 when every service stopped cleanly (0, or ended
         by its stop signal) and 1 otherwise.
         """
         stop = stop or threading.Event()
-        targets = list(wanted or self.specs)
+        targets = list(wanted or start_order(self.specs, profiles=profiles))
         if exit_code_from and exit_code_from not in targets:
             targets.append(exit_code_from)
         order = start_order(self.specs, targets)

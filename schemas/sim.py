@@ -9,7 +9,11 @@ from schemas.geometry import Pose
 
 
 class ArmCommand(Message, kw_only=True):
-    """A hand twist for one arm, held until the next command (topic ``sim/arm/<side>/cmd``).
+    """What one arm does this tick, held until the next command (topic ``sim/arm/<side>/cmd``).
+
+    One of three motions: a hand twist (the default), a pose move along a straight line to ``pose``, or a pose move
+    to the arm's ready pose (``ready``). A pose move continues over the ticks that repeat its command; the arm's
+    state says when it has ``arrived``. A pose out of reach is rejected and the arm holds still.
 
     Attributes:
         tick: The control tick this command is for; in lockstep the simulator waits for it.
@@ -17,6 +21,11 @@ class ArmCommand(Message, kw_only=True):
         v_y_mps: Hand velocity along the torso y axis, m/s.
         v_z_mps: Hand velocity along the torso z axis, m/s.
         w_z_radps: Hand rotation rate about the vertical, rad/s (the other two rotations are held).
+        pose: Target of a pose move: the gripper tool frame in ``base_footprint``.
+        ready: Move to the arm's ready pose (beside the table, outside the camera's image).
+        speed_mps: Speed of a pose move along its line.
+        angular_speed_radps: Rate at which a pose move turns the hand.
+        gripper_width_m: Drive the fingers to this gap (0 closes, 0.09 at most); None leaves them as they are.
     """
 
     schema_name = "pushlab.sim.ArmCommand"
@@ -26,6 +35,11 @@ class ArmCommand(Message, kw_only=True):
     v_y_mps: float = 0.0
     v_z_mps: float = 0.0
     w_z_radps: float = 0.0
+    pose: Pose | None = None
+    ready: bool = False
+    speed_mps: float = 0.1
+    angular_speed_radps: float = 1.0
+    gripper_width_m: float | None = None
 
 
 class ArmState(Message, kw_only=True):
@@ -37,6 +51,9 @@ class ArmState(Message, kw_only=True):
         positions_rad: Joint positions.
         velocities_radps: Joint velocities.
         hand: The gripper tool frame in the torso-aligned robot frame (``base_footprint``).
+        gripper_width_m: The gap between the finger pads, m.
+        motion: What the arm did this tick: ``twist``, ``pose``, ``ready`` or ``hold``.
+        arrived: A pose move is done (the hand is on its target).
         status: ``tracking``, ``at_limit``, ``saturated``, ``rejected`` or ``idle`` (no command yet).
         reason: Why, for anything but tracking and idle.
     """
@@ -48,6 +65,9 @@ class ArmState(Message, kw_only=True):
     positions_rad: list[float]
     velocities_radps: list[float]
     hand: Pose
+    gripper_width_m: float = 0.0
+    motion: str = "hold"
+    arrived: bool = False
     status: str = "idle"
     reason: str = ""
 

@@ -83,6 +83,8 @@ def _up_arguments(parser):
     parser.add_argument("-f", "--file", help="compose file (default ./compose.yaml, env PUSHLAB_COMPOSE)")
     parser.add_argument("--exit-code-from", metavar="SERVICE",
                         help="stop everything when SERVICE exits and return its exit code")
+    parser.add_argument("--profile", action="append", default=None,
+                        help="also start the services of this compose profile (repeatable; env COMPOSE_PROFILES)")
 
 
 def _up(args) -> int:
@@ -93,7 +95,9 @@ def _up(args) -> int:
         specs = load_compose(path)
         launcher = Launcher(specs, path.parent.resolve())
         with _Stop() as stop:
-            return launcher.run(args.services or None, exit_code_from=args.exit_code_from, stop=stop)
+            profiles = args.profile or [p for p in os.environ.get("COMPOSE_PROFILES", "").split(",") if p]
+            return launcher.run(args.services or None, exit_code_from=args.exit_code_from, stop=stop,
+                                profiles=tuple(profiles))
     except LauncherError as error:
         print(f"pushlab up: {error}", file=sys.stderr)
         return 2

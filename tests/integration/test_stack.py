@@ -109,3 +109,30 @@ def test_echo_topics_and_health_against_a_live_publisher(router, tmp_path):
     finally:
         code, output = stop(demo)
     assert code == 0, output
+
+
+def test_up_with_the_sim_profile_runs_the_simulator_and_records_its_clock(tmp_path):
+    from schemas.topics import CLOCK, TRUTH_OBJECTS
+
+    env = {**_local_env(tmp_path), "PUSHLAB_SIM_RENDER": "false", "PUSHLAB_SIM_OBJECTS": "[mug]"}
+    log = tmp_path / "up.log"
+    with open(log, "w") as out:
+        up = subprocess.Popen([sys.executable, "-m", "workers.cli", "up", "--profile", "sim", "router", "recorder",
+                               "sim"], cwd=REPO, env={**os.environ, **env}, stdout=out, stderr=subprocess.STDOUT)
+
+    def clock_ticks() -> int:
+        try:
+            keys = summarize(tmp_path / "run").keys
+        except Exception:  # noqa: BLE001  (the file is not there yet)
+            return 0
+        return keys[CLOCK.key("uptest")].count if CLOCK.key("uptest") in keys else 0
+
+    try:
+        wait_until(lambda: clock_ticks() >= 30, 120, what="a second of sim clock in the log")
+    finally:
+        code, _ = stop(up, timeout_s=60)
+    output = log.read_text()
+    assert code == 0, output
+    assert "sim      | [up] stopped (exit 0)" in output, output
+    summary = summarize(tmp_path / "run")
+    assert summary.keys[TRUTH_OBJECTS.key("uptest")].count >= 30

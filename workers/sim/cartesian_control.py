@@ -1,15 +1,20 @@
 """Cartesian hand-velocity control of one arm: the Jacobian controller the thesis's behaviours command (ch. 3.4, 5.1).
 
-Input: a hand twist in the torso frame, linear (v_x, v_y, v_z) in m/s and rotation about the vertical axis w_z in
-rad/s; the hand's other two rotations are held. Output: joint velocities for the seven arm joints.
+Two inputs, both in the torso frame:
 
-Per tick (pure numpy, no simulator):
+* ``step``: a hand twist, linear (v_x, v_y, v_z) in m/s and rotation about the vertical axis w_z in rad/s; the
+  hand's other two rotations are held;
+* ``step_toward``: a pose move, the hand along the straight line from where it is meant to be to a target pose at
+  a given speed, its orientation turned toward the target's along the shortest rotation (approach, lower, raise,
+  retreat to a ready pose).
 
-1. The desired hand pose integrates the command: p* += v dt, R* = Rz(w_z dt) R*. Tracking the integrated pose, not
-   only the velocity, removes the drift of the joint drives' lag (measured: 10 cm commanded, 9.3 cm open loop,
-   9.97 cm closed loop). p* stays within ``max_tracking_error_m`` of the hand (anti-windup).
-2. Task twist: [v + k_p (p* - p), (0, 0, w_z) + k_o e_R], with e_R = 1/2 sum_i r_i x r*_i the rotation error of
-   the hand axes r_i.
+Output: joint velocities for the seven arm joints. Per tick (pure numpy, no simulator):
+
+1. The desired hand pose integrates the commanded twist (v, w): p* += v dt, R* = exp([w]x dt) R*. Tracking the
+   integrated pose, not only the velocity, removes the drift of the joint drives' lag (measured: 10 cm commanded,
+   9.3 cm open loop, 9.97 cm closed loop). p* stays within ``max_tracking_error_m`` of the hand (anti-windup).
+2. Task twist: [v + k_p (p* - p), w + k_o e_R], with e_R = 1/2 sum_i r_i x r*_i the rotation error of the hand
+   axes r_i.
 3. Damped least squares: q' = J^T (J J^T + lambda^2 I)^-1 twist; the posture task (pull toward a comfortable pose)
    acts in the null space: q' += (I - J# J) k_n (q_posture - q).
 4. Joint limits: a joint within ``limit_margin_rad`` of a limit that would move further out is stopped (status
@@ -67,9 +72,27 @@ class ControlStep:
     reason: str = ""
 
 
-def _rotation_z(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+def _rotation(rotation_vector: np.ndarray) -> np.ndarray:
+    """exp([r]x): the rotation by |r| about r (Rodrigues)."""
+    angle = float(np.linalg.norm(rotation_vector))
+    if angle < 1e-12:
+        return np.eye(3)
+    k = rotation_vector / angle
+    skew = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * skew + (1 - np.cos(angle)) * skew @ skew
+
+
+def _rotation_vector(rotation: np.ndarray) -> np.ndarray:
+    """log(R): the rotation vector of a rotation matrix (the inverse of `_rotation`)."""
+    cos_angle = np.clip((np.trace(rotation) - 1.0) / 2.0, -1.0, 1.0)
+    angle = float(np.arccos(cos_angle))
+    axis = np.array([rotation[2, 1] - rotation[1, 2], rotation[0, 2] - rotation[2, 0], rotation[1, 0] - rotation[0, 1]])
+    if angle < 1e-9:
+        return 0.5 * axis
+    if np.pi - angle < 1e-6:  # half a turn: the axis is the eigenvector of eigenvalue 1
+        values, vectors = np.linalg.eigh((rotation + rotation.T) / 2)
+        return angle * vectors[:, np.argmax(values)]
+    return angle / (2 * np.sin(angle)) * axis
 
 
 @dataclass
@@ -103,10 +126,46 @@ class CartesianVelocityController:
              q: np.ndarray, dt: float) -> ControlStep:
         """Joint velocities for ``twist`` = (v_x, v_y, v_z, w_z) given the hand's 6 x n Jacobian (linear rows first,
         for the hand point, in the torso frame), its pose and the joint positions ``q``."""
-        n = len(q)
         twist = np.asarray(twist, dtype=float)
         if twist.shape != (4,) or not np.all(np.isfinite(twist)):
-            return ControlStep(np.zeros(n), REJECTED, f"a hand twist is 4 finite numbers (v_x, v_y, v_z, w_z), got {twist!r}")
+            return ControlStep(np.zeros(len(q)), REJECTED,
+                               f"a hand twist is 4 finite numbers (v_x, v_y, v_z, w_z), got {twist!r}")
+        return self._track(np.array([*twist[:3], 0.0, 0.0, twist[3]]), jacobian, hand_position, hand_rotation, q, dt)
+
+    def step_toward(self, target_position: np.ndarray, target_rotation: np.ndarray, speed_mps: float,
+                    angular_speed_radps: float, jacobian: np.ndarray, hand_position: np.ndarray,
+                    hand_rotation: np.ndarray, q: np.ndarray, dt: float) -> ControlStep:
+        """Joint velocities that move the desired hand pose toward the target pose, along the straight line at
+        ``speed_mps`` and the shortest rotation at ``angular_speed_radps``; the last tick's step is cut so it ends
+        exactly on the target. `arrived` tells when the hand is there."""
+        target_position = np.asarray(target_position, dtype=float)
+        target_rotation = np.asarray(target_rotation, dtype=float)
+        if (target_position.shape != (3,) or target_rotation.shape != (3, 3) or not np.all(np.isfinite(target_position))
+                or not np.all(np.isfinite(target_rotation)) or not speed_mps > 0 or not angular_speed_radps > 0):
+            return ControlStep(np.zeros(len(q)), REJECTED,
+                               "a pose move needs a finite position, a rotation matrix and positive speeds")
+        if self.desired_position is None:
+            self.reset(hand_position, hand_rotation)
+        linear, _ = straight_line_twist(self.desired_position, target_position, speed_mps, dt)
+        turn = _rotation_vector(target_rotation @ self.desired_rotation.T)
+        angle = float(np.linalg.norm(turn))
+        angular = turn / dt if angle <= angular_speed_radps * dt else turn / angle * angular_speed_radps
+        return self._track(np.concatenate([linear[:3], angular]), jacobian, hand_position, hand_rotation, q, dt)
+
+    def arrived(self, target_position: np.ndarray, target_rotation: np.ndarray, hand_position: np.ndarray,
+                hand_rotation: np.ndarray, tolerance_m: float = 0.005, tolerance_rad: float = 0.05) -> bool:
+        """Whether a pose move is done: the desired pose is on the target and the hand within tolerance of it."""
+        if self.desired_position is None:
+            return False
+        return (np.linalg.norm(self.desired_position - target_position) < 1e-9
+                and np.linalg.norm(hand_position - target_position) <= tolerance_m
+                and np.linalg.norm(_rotation_vector(np.asarray(target_rotation) @ np.asarray(hand_rotation).T))
+                <= tolerance_rad)
+
+    def _track(self, twist: np.ndarray, jacobian: np.ndarray, hand_position: np.ndarray, hand_rotation: np.ndarray,
+               q: np.ndarray, dt: float) -> ControlStep:
+        """Steps 1-4 of the module docstring for a full twist (v_x, v_y, v_z, w_x, w_y, w_z)."""
+        n = len(q)
         if self.desired_position is None:
             self.reset(hand_position, hand_rotation)
         config = self.config
@@ -115,10 +174,10 @@ class CartesianVelocityController:
         lag_m = float(np.linalg.norm(lag))
         if lag_m > config.max_tracking_error_m:
             self.desired_position = hand_position + lag * (config.max_tracking_error_m / lag_m)
-        self.desired_rotation = _rotation_z(twist[3] * dt) @ self.desired_rotation
+        self.desired_rotation = _rotation(twist[3:] * dt) @ self.desired_rotation
         rotation_error = 0.5 * sum(np.cross(hand_rotation[:, i], self.desired_rotation[:, i]) for i in range(3))
         task = np.concatenate([twist[:3] + config.position_gain * (self.desired_position - hand_position),
-                               np.array([0.0, 0.0, twist[3]]) + config.orientation_gain * rotation_error])
+                               twist[3:] + config.orientation_gain * rotation_error])
         damped = jacobian @ jacobian.T + config.damping ** 2 * np.eye(6)
         pseudo_inverse = jacobian.T @ np.linalg.solve(damped, np.eye(6))
         qdot = pseudo_inverse @ task

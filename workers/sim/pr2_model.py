@@ -14,6 +14,13 @@ What `build_pr2_urdf` changes, and why (facts: shared/reference/pr2_kinematics.m
   really is, for pushing, at a fraction of the cost of convex meshes. Links without an entry there (casters and
   wheels, which sit inside the base box; the zero-size roll and sensor links; the gripper's parallel-linkage
   links, which the finger boxes cover) get no collision.
+* Optionally (`PR2ModelOptions.parallel_gripper`, on by default) the gripper's linkage (finger, fingertip and
+  parallel links on four revolute joints that upstream ties together with mimic tags, which SAPIEN does not
+  enforce) becomes two prismatic fingers, ``<side>_gripper_l_finger_joint`` and ``<side>_gripper_r_finger_joint``,
+  each 0 to 0.045 m (half the 0 to 0.09 m gap), as the facts suggest. Each finger is a box from the finger root
+  (x = 0.0769 m in the palm) to 0.19 m, 1 cm beyond the tool frame, 1.6 cm thick and 2.2 cm tall, like the
+  upstream fingertip; its inner face is at y = +-q. The linkage's unconstrained joints jammed at a 3 cm gap and
+  gave way under contact; the prismatic pair opens to every width and is rigid when pushed.
 * Optionally visuals are removed, for physics-only scenes (SAPIEN aborts when a physics-only scene loads a URDF
   with visuals while a render device exists).
 """
@@ -48,6 +55,16 @@ COLLISION_BOXES: dict[str, tuple[tuple[float, float, float], tuple[float, float,
     "gripper_r_finger_tip_link": ((-0.026, -0.029, -0.011), (0.031, 0.016, 0.011)),
 }
 
+# The parallel gripper (see the module docstring): finger root in the palm frame, finger box in the finger frame
+# (for the left finger; the right one mirrors y), stroke per finger, and the finger's mass.
+FINGER_ROOT_X = 0.07691
+FINGER_BOX = ((0.0, 0.0, -0.011), (0.113, 0.016, 0.011))
+FINGER_STROKE_M = 0.045
+FINGER_MASS_KG = 0.17
+GRIPPER_LINKAGE = ("gripper_l_finger_link", "gripper_r_finger_link", "gripper_l_parallel_link",
+                   "gripper_r_parallel_link", "gripper_l_finger_tip_link", "gripper_r_finger_tip_link",
+                   "gripper_l_finger_tip_frame")
+
 # The Kinect mount: (child, parent, xyz, rpy) of each fixed joint, from the facts (section 3.1).
 _OPTICAL_RPY = (-math.pi / 2, 0.0, -math.pi / 2)
 KINECT_FRAMES: tuple[tuple[str, str, tuple[float, float, float], tuple[float, float, float]], ...] = (
@@ -64,6 +81,10 @@ ARM_SPEED_LIMITS = (2.088, 2.082, 3.27, 3.3, 3.6, 3.078, 3.6)
 ARM_JOINTS = ("shoulder_pan_joint", "shoulder_lift_joint", "upper_arm_roll_joint", "elbow_flex_joint",
               "forearm_roll_joint", "wrist_flex_joint", "wrist_roll_joint")
 
+# Effort limits of the arm joints above, N·m (the facts' section 3.2): the drives never exceed what the PR2's
+# motors give, so contact forces stay those of the real arm.
+ARM_EFFORT_LIMITS = (30.0, 30.0, 30.0, 30.0, 30.0, 10.0, 10.0)
+
 
 class ModelError(Exception):
     """The PR2 model package is missing or its URDF is not what this module expects."""
@@ -76,12 +97,14 @@ class PR2ModelOptions:
     Attributes:
         visuals: Keep visual meshes (needed for rendering; drop them for physics-only scenes).
         simplify_collisions: Replace collision meshes by their bounding boxes (see the module docstring).
+        parallel_gripper: Replace the gripper linkage by two prismatic fingers (see the module docstring).
         kinect: Add the head-mounted Kinect frames.
         fixed_joints: Joints to turn into fixed joints at their zero position.
     """
 
     visuals: bool = False
     simplify_collisions: bool = True
+    parallel_gripper: bool = True
     kinect: bool = True
     fixed_joints: tuple[str, ...] = field(default=("laser_tilt_mount_joint",))
 
@@ -102,12 +125,53 @@ def _xyz(values) -> str:
     return " ".join(f"{v:.6g}" for v in values)
 
 
-def _box_collision(link: ET.Element, box) -> None:
+def _box_collision(link: ET.Element, box, tag: str = "collision") -> None:
     (x0, y0, z0), (x1, y1, z1) = box
-    collision = ET.SubElement(link, "collision")
+    collision = ET.SubElement(link, tag)
     ET.SubElement(collision, "origin", xyz=_xyz(((x0 + x1) / 2, (y0 + y1) / 2, (z0 + z1) / 2)), rpy="0 0 0")
     geometry = ET.SubElement(collision, "geometry")
     ET.SubElement(geometry, "box", size=_xyz((x1 - x0, y1 - y0, z1 - z0)))
+
+
+def _inertial(link: ET.Element, mass: float, xyz=(0.0, 0.0, 0.0), inertia: float = 1e-6) -> None:
+    element = ET.SubElement(link, "inertial")
+    ET.SubElement(element, "mass", value=f"{mass:g}")
+    ET.SubElement(element, "origin", xyz=_xyz(xyz), rpy="0 0 0")
+    ET.SubElement(element, "inertia", ixx=f"{inertia:g}", ixy="0", ixz="0", iyy=f"{inertia:g}", iyz="0",
+                  izz=f"{inertia:g}")
+
+
+def _fixed_or_prismatic_joint(robot: ET.Element, name: str, parent: str, child: str, xyz, rpy=(0.0, 0.0, 0.0),
+                              axis=None, stroke: float = 0.0) -> None:
+    joint = ET.SubElement(robot, "joint", name=name, type="fixed" if axis is None else "prismatic")
+    ET.SubElement(joint, "parent", link=parent)
+    ET.SubElement(joint, "child", link=child)
+    ET.SubElement(joint, "origin", xyz=_xyz(xyz), rpy=_xyz(rpy))
+    if axis is not None:
+        ET.SubElement(joint, "axis", xyz=_xyz(axis))
+        ET.SubElement(joint, "limit", lower="0", upper=f"{stroke:g}", effort="100", velocity="0.2")
+
+
+def _replace_gripper_linkage(robot: ET.Element, visuals: bool) -> None:
+    for side in ("l", "r"):
+        if robot.find(f"link[@name='{side}_gripper_palm_link']") is None:
+            raise ModelError(f"the model has no {side}_gripper_palm_link to mount the fingers on")
+        doomed = {f"{side}_{name}" for name in GRIPPER_LINKAGE}
+        for link in [link for link in robot.findall("link") if link.get("name") in doomed]:
+            robot.remove(link)
+        for joint in [j for j in robot.findall("joint") if j.find("child").get("link") in doomed]:
+            robot.remove(joint)
+        (x0, y0, z0), (x1, y1, z1) = FINGER_BOX
+        for finger, sign in (("l", 1.0), ("r", -1.0)):
+            name = f"{side}_gripper_{finger}_finger_link"
+            box = ((x0, min(sign * y0, sign * y1), z0), (x1, max(sign * y0, sign * y1), z1))
+            link = ET.SubElement(robot, "link", name=name)
+            _inertial(link, FINGER_MASS_KG, ((x0 + x1) / 2, sign * (y0 + y1) / 2, 0.0), inertia=2e-4)
+            _box_collision(link, box)
+            if visuals:
+                _box_collision(link, box, tag="visual")
+            _fixed_or_prismatic_joint(robot, f"{side}_gripper_{finger}_finger_joint", f"{side}_gripper_palm_link",
+                                      name, (FINGER_ROOT_X, 0.0, 0.0), axis=(0.0, sign, 0.0), stroke=FINGER_STROKE_M)
 
 
 def _box_for(link_name: str):
@@ -135,7 +199,11 @@ def build_pr2_urdf(options: PR2ModelOptions = PR2ModelOptions(), source: Path | 
         for child in ("axis", "limit", "safety_controller", "dynamics", "calibration"):
             for element in joint.findall(child):
                 joint.remove(element)
+    if options.parallel_gripper:
+        _replace_gripper_linkage(robot, options.visuals)
     for link in robot.findall("link"):
+        if options.parallel_gripper and "_finger_link" in link.get("name"):
+            continue  # the fingers' own boxes
         if not options.visuals:
             for element in link.findall("visual"):
                 link.remove(element)
@@ -149,15 +217,8 @@ def build_pr2_urdf(options: PR2ModelOptions = PR2ModelOptions(), source: Path | 
         if robot.find("link[@name='head_plate_frame']") is None:
             raise ModelError("the model has no head_plate_frame to mount the Kinect on")
         for child, parent, xyz, rpy in KINECT_FRAMES:
-            link = ET.SubElement(robot, "link", name=child)
-            inertial = ET.SubElement(link, "inertial")
-            ET.SubElement(inertial, "mass", value="0.01")
-            ET.SubElement(inertial, "origin", xyz="0 0 0", rpy="0 0 0")
-            ET.SubElement(inertial, "inertia", ixx="1e-6", ixy="0", ixz="0", iyy="1e-6", iyz="0", izz="1e-6")
-            joint = ET.SubElement(robot, "joint", name=f"{child}_joint", type="fixed")
-            ET.SubElement(joint, "parent", link=parent)
-            ET.SubElement(joint, "child", link=child)
-            ET.SubElement(joint, "origin", xyz=_xyz(xyz), rpy=_xyz(rpy))
+            _inertial(ET.SubElement(robot, "link", name=child), 0.01)
+            _fixed_or_prismatic_joint(robot, f"{child}_joint", parent, child, xyz, rpy)
     robots_dir = source.parent.parent.parent
     return ET.tostring(robot, encoding="unicode").replace(PACKAGE_PREFIX, str(robots_dir))
 
@@ -182,5 +243,5 @@ def arm_joint_names(side: str) -> tuple[str, ...]:
     return tuple(f"{side}_{name}" for name in ARM_JOINTS)
 
 
-__all__ = ["ARM_JOINTS", "ARM_SPEED_LIMITS", "COLLISION_BOXES", "KINECT_FRAMES", "ModelError", "PR2ModelOptions", "arm_joint_names",
+__all__ = ["ARM_EFFORT_LIMITS", "ARM_JOINTS", "ARM_SPEED_LIMITS", "FINGER_STROKE_M", "COLLISION_BOXES", "KINECT_FRAMES", "ModelError", "PR2ModelOptions", "arm_joint_names",
            "build_pr2_urdf", "find_pr2_urdf", "write_pr2_urdf"]

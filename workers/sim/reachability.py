@@ -13,13 +13,8 @@ from pathlib import Path
 import numpy as np
 import sapien
 
+from workers.sim.robot import ik_seeds
 from workers.sim.scene import SimScene, _quaternion
-
-# Fixed IK seeds for the right arm (the left arm mirrors them: joints about z and x change sign).
-_SEEDS_R = ((-0.88, 0.552, -1.573, -2.036, 2.967, -1.17, -1.922), (-0.3, 0.4, 0.0, -1.6, 0.0, -0.9, 0.0),
-            (-1.0, 0.2, -1.0, -1.2, 1.5, -1.0, 0.0), (0.0, 0.8, -0.5, -2.0, 0.0, -0.5, 0.0))
-_MIRROR = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
-
 
 @dataclass
 class ReachabilityMap:
@@ -43,11 +38,6 @@ class ReachabilityMap:
         return float(self.reachable.mean())
 
 
-def seeds_for(side: str) -> list[np.ndarray]:
-    """The fixed IK seeds of ``side``."""
-    return [np.asarray(seed) * (_MIRROR if side == "l" else 1.0) for seed in _SEEDS_R]
-
-
 def reachability_map(world: SimScene, side: str, cell_m: float = 0.05, height_above_table_m: float = 0.04,
                      pitch_rad: float = 0.2) -> ReachabilityMap:
     """The map of ``side`` over the whole table top of ``world``."""
@@ -56,7 +46,7 @@ def reachability_map(world: SimScene, side: str, cell_m: float = 0.05, height_ab
     ys = np.arange(-config.table_width_m / 2 + cell_m / 2, config.table_width_m / 2, cell_m)
     reachable = np.zeros((len(ys), len(xs)), dtype=bool)
     orientation = _quaternion((0.0, pitch_rad, 0.0))
-    fixed = seeds_for(side)
+    fixed = ik_seeds(side)
     for j, x in enumerate(xs):
         previous = None
         for i, y in enumerate(ys):

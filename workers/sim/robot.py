@@ -14,7 +14,8 @@ import numpy as np
 import sapien
 
 from workers.sim.cartesian_control import CartesianControlConfig, CartesianVelocityController
-from workers.sim.pr2_model import ARM_SPEED_LIMITS, ModelError, PR2ModelOptions, arm_joint_names, write_pr2_urdf
+from workers.sim.pr2_model import (ARM_EFFORT_LIMITS, ARM_SPEED_LIMITS, FINGER_STROKE_M, ModelError, PR2ModelOptions,
+                                   arm_joint_names, write_pr2_urdf)
 
 ROBOT_COLLISION_BIT = 1 << 29
 
@@ -25,11 +26,43 @@ TUCKED_ARMS = {"l": (1.2, 1.0, 1.6, -2.0, 0.0, -0.5, 0.0), "r": (-1.2, 1.0, -1.6
 
 @dataclass(frozen=True)
 class DriveGains:
-    """PD gains of the joint drives (SAPIEN force mode): stiffness N·m/rad (N/m), damping N·m·s/rad, force limit."""
+    """PD gains of the joint drives (SAPIEN force mode).
+
+    Attributes:
+        stiffness: N·m/rad (N/m for the torso and the fingers).
+        damping: N·m·s/rad (N·s/m).
+        force_limit: N·m (N) for every joint but the arms', whose limits are the PR2's (`ARM_EFFORT_LIMITS`).
+        finger_stiffness: N/m of each prismatic finger.
+        finger_damping: N·s/m of each finger.
+        finger_force_limit: N each finger squeezes with at most.
+    """
 
     stiffness: float = 2000.0
     damping: float = 100.0
     force_limit: float = 1000.0
+    finger_stiffness: float = 2000.0
+    finger_damping: float = 50.0
+    finger_force_limit: float = 50.0
+
+
+def gripper_joint_names(side: str) -> tuple[str, str]:
+    """The two prismatic finger joints of ``side`` (each at half the gripper width)."""
+    arm_joint_names(side)  # validates the side
+    return f"{side}_gripper_l_finger_joint", f"{side}_gripper_r_finger_joint"
+
+
+GRIPPER_MAX_WIDTH_M = 2 * FINGER_STROKE_M
+
+# Fixed IK seeds for the right arm (the left arm mirrors them: joints about z and x change sign).
+_SEEDS_R = ((-0.88, 0.552, -1.573, -2.036, 2.967, -1.17, -1.922), (-0.3, 0.4, 0.0, -1.6, 0.0, -0.9, 0.0),
+            (-1.0, 0.2, -1.0, -1.2, 1.5, -1.0, 0.0), (0.0, 0.8, -0.5, -2.0, 0.0, -0.5, 0.0))
+_MIRROR = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
+
+
+def ik_seeds(side: str) -> list[np.ndarray]:
+    """Fixed arm poses of ``side`` that `PR2.arm_ik` starts from (they cover the table between them)."""
+    arm_joint_names(side)  # validates the side
+    return [np.asarray(seed) * (_MIRROR if side == "l" else 1.0) for seed in _SEEDS_R]
 
 
 class PR2:
@@ -56,9 +89,16 @@ class PR2:
                 groups = list(shape.get_collision_groups())
                 groups[2] |= ROBOT_COLLISION_BIT
                 shape.set_collision_groups(groups)
-        for joint in self.joints.values():
-            joint.set_drive_property(stiffness=gains.stiffness, damping=gains.damping,
-                                     force_limit=gains.force_limit, mode="force")
+        efforts = {f"{side}_{name}": effort for side in "lr" for name, effort in
+                   zip((n.removeprefix("l_") for n in arm_joint_names("l")), ARM_EFFORT_LIMITS)}
+        fingers = {name for side in "lr" for name in gripper_joint_names(side)}
+        for name, joint in self.joints.items():
+            if name in fingers:
+                joint.set_drive_property(stiffness=gains.finger_stiffness, damping=gains.finger_damping,
+                                         force_limit=gains.finger_force_limit, mode="force")
+            else:
+                joint.set_drive_property(stiffness=gains.stiffness, damping=gains.damping,
+                                         force_limit=efforts.get(name, gains.force_limit), mode="force")
         self._kinematics = self.articulation.create_pinocchio_model()
         self._link_index = {link.get_name(): i for i, link in enumerate(self.articulation.get_links())}
         self.targets = np.zeros(len(self.joints))
@@ -71,6 +111,30 @@ class PR2:
         if missing:
             raise ModelError(f"the loaded model lacks arm joints {missing}")
         return [self.joint_index[n] for n in names]
+
+    def gripper_joint_indices(self, side: str) -> list[int]:
+        """Indices into qpos of the two finger joints of ``side``."""
+        names = gripper_joint_names(side)
+        missing = [n for n in names if n not in self.joint_index]
+        if missing:
+            raise ModelError(f"the loaded model lacks the prismatic fingers {missing} (PR2ModelOptions.parallel_gripper)")
+        return [self.joint_index[n] for n in names]
+
+    def gripper_width(self, side: str) -> float:
+        """The gap between the finger pads of ``side``, m."""
+        return float(sum(self.articulation.get_qpos()[self.gripper_joint_indices(side)]))
+
+    def command_gripper(self, side: str, width_m: float) -> None:
+        """Drives the fingers of ``side`` toward a gap of ``width_m`` (0 closes; at most `GRIPPER_MAX_WIDTH_M`).
+
+        Raises:
+            ValueError: the width is not a finite number within [0, GRIPPER_MAX_WIDTH_M].
+        """
+        if not np.isfinite(width_m) or not 0.0 <= width_m <= GRIPPER_MAX_WIDTH_M + 1e-9:
+            raise ValueError(f"a gripper width is within [0, {GRIPPER_MAX_WIDTH_M:g}] m, got {width_m!r}")
+        for index in self.gripper_joint_indices(side):
+            self.targets[index] = width_m / 2
+            self._joint_list[index].set_drive_target(width_m / 2)
 
     def set_qpos(self, qpos: np.ndarray) -> None:
         """Teleports the joints to ``qpos`` and holds them there (drive targets)."""

@@ -19,7 +19,7 @@ import sapien
 
 from workers.sim.objects import ObjectError, ObjectSpec, get_object, load_library
 from workers.sim.pr2_model import PR2ModelOptions
-from workers.sim.robot import PR2
+from workers.sim.robot import PR2, ik_seeds
 
 
 @dataclass(frozen=True)
@@ -36,6 +36,8 @@ class SceneConfig:
         table_friction: Static and dynamic friction of the table top.
         torso_m: Torso lift height (0 to 0.31 m).
         head_tilt_rad: Head tilt (positive looks down).
+        ready_hand_m: The ready pose of the hands: (x, |y|, height above the table), fingers forward and level,
+            beside the table and outside the camera's image (where behaviours start and retreat to).
     """
 
     render: bool = False
@@ -47,6 +49,7 @@ class SceneConfig:
     table_friction: tuple[float, float] = (0.5, 0.4)
     torso_m: float = 0.2
     head_tilt_rad: float = 0.95
+    ready_hand_m: tuple[float, float, float] = (0.4, 0.6, 0.15)
 
 
 @dataclass
@@ -111,12 +114,33 @@ class SimScene:
         return (config.table_front_x_m + margin_m <= x <= config.table_front_x_m + config.table_depth_m - margin_m
                 and abs(y) <= config.table_width_m / 2 - margin_m)
 
+    # --- the arms ---------------------------------------------------------------------------------------------------------
+    def ready_hand_pose(self, side: str) -> sapien.Pose:
+        """The ready pose of the hand of ``side`` (`SceneConfig.ready_hand_m`), in the robot frame."""
+        x, y, height = self.config.ready_hand_m
+        return sapien.Pose([x, y if side == "l" else -y, self.config.table_height_m + height])
+
+    def arms_to_ready(self, sides: str = "lr") -> None:
+        """Puts the arms of ``sides`` in their ready pose at once (at reset; a pose move goes there in motion).
+
+        Raises:
+            ValueError: the configured ready pose is out of the arm's reach.
+        """
+        qpos = self.robot.articulation.get_qpos().copy()
+        for side in sides:
+            solution = self.robot.arm_ik(side, self.ready_hand_pose(side), ik_seeds(side), margin_rad=0.1,
+                                         links_above_z=self.config.table_height_m + 0.05)
+            if solution is None:
+                raise ValueError(f"the ready pose {self.config.ready_hand_m} is out of reach of arm {side}")
+            qpos[self.robot.arm_joint_indices(side)] = solution
+        self.robot.set_qpos(qpos)
+
     # --- objects ----------------------------------------------------------------------------------------------------------
     def spawn(self, name: str, x: float, y: float, yaw: float = 0.0) -> str:
         """Places library object ``name`` with its footprint centre at (x, y) on the table; returns its instance id.
 
         Raises:
-            ObjectError: unknown object, or a place off the table.
+            ObjectError: unknown object, a place off the table, or one where the object would overlap the robot.
         """
         spec = get_object(name, self.library)
         if not self.on_table(x, y):
@@ -124,7 +148,11 @@ class SimScene:
         object_id = f"{name}#{next(self._counter)}"
         entity = self._build(spec, object_id)
         self.objects[object_id] = PlacedObject(object_id, spec, entity)
-        self.set_pose(object_id, x, y, yaw)
+        try:
+            self.set_pose(object_id, x, y, yaw)
+        except ObjectError:
+            self.remove(object_id)
+            raise
         return object_id
 
     def _build(self, spec: ObjectSpec, object_id: str) -> sapien.Entity:
@@ -161,13 +189,34 @@ class SimScene:
             raise ObjectError(f"no object {object_id!r} in the scene; present: {', '.join(self.objects) or 'none'}") from None
 
     def set_pose(self, object_id: str, x: float, y: float, yaw: float = 0.0) -> None:
-        """Puts an object back on the table at (x, y, yaw), at rest (the experimenter's "replace the object")."""
+        """Puts an object back on the table at (x, y, yaw), at rest (the experimenter's "replace the object").
+
+        Raises:
+            ObjectError: unknown object, a place off the table, or one where the object's bounding box would overlap
+                a robot link's (the object stays where it was).
+        """
         placed = self._placed(object_id)
         if not self.on_table(x, y):
             raise ObjectError(f"({x:.3f}, {y:.3f}) is not on the table")
+        previous = placed.entity.pose
         placed.entity.set_pose(sapien.Pose([x, y, self.config.table_height_m + 1e-4], _quaternion((0.0, 0.0, yaw))))
+        link = self._robot_link_overlapping(placed)
+        if link is not None:
+            placed.entity.set_pose(previous)
+            raise ObjectError(f"{object_id} at ({x:.3f}, {y:.3f}) would overlap the robot's {link}")
         placed.body.set_linear_velocity([0.0, 0.0, 0.0])
         placed.body.set_angular_velocity([0.0, 0.0, 0.0])
+
+    def _robot_link_overlapping(self, placed: PlacedObject) -> str | None:
+        """The first robot link whose world bounding box overlaps the object's, or None."""
+        low, high = placed.body.compute_global_aabb_tight()
+        for link in self.robot.articulation.get_links():
+            if not link.get_collision_shapes():
+                continue
+            link_low, link_high = link.compute_global_aabb_tight()
+            if np.all(low < link_high) and np.all(link_low < high):
+                return link.get_name()
+        return None
 
     def remove(self, object_id: str) -> None:
         """Takes an object out of the scene."""

@@ -5,11 +5,14 @@ Each control tick (``control_rate_hz``, 30 Hz by default) it:
 1. gathers the arm commands: in lockstep, it waits for every arm in ``lockstep_arms`` to send the command for
    this tick (up to ``lockstep_timeout_s``); free-running, it uses the latest command, zeroed when older than
    ``command_timeout_s`` (a watchdog: an arm never keeps moving on a lost stream);
-2. runs the Cartesian controller and the physics at ``physics_rate_hz`` (240 Hz) under the held twists;
+2. runs the Cartesian controller and the physics at ``physics_rate_hz`` (240 Hz) under the held commands: a hand
+   twist, or a pose move along a straight line (to a given pose or to the arm's ready pose), and the gripper width;
 3. publishes the clock, each arm's state, the ground truth and, every ``camera_every_ticks`` ticks in rendering
    mode, colour, depth, calibration, self-mask and the camera pose.
 
-An arm without a valid command for a tick holds still, and its state says why (``rejected``, with the reason).
+An arm without a valid command for a tick holds still, and its state says why (``rejected``, with the reason): no
+command in time, a twist or pose that is not finite, a pose out of the arm's reach (checked by inverse kinematics
+within the joint limits, once per new target), a gripper width out of range. Arms start in their ready pose.
 Services (reset, spawn, remove, set pose, list) answer on the bus; a bad request (unknown object, a place off the
 table) gets an error reply naming the problem, and the simulator keeps running. One lock serialises ticks and
 service calls, so every service acts between two ticks.
@@ -22,9 +25,11 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from dataclasses import dataclass
 
 import msgspec
 import numpy as np
+import sapien
 
 from bus.base import Bus
 from bus.errors import ServiceError
@@ -38,6 +43,7 @@ from schemas.topics import (ARM_COMMAND, ARM_STATE, CAMERA_COLOR, CAMERA_DEPTH, 
 from workers.sim.cartesian_control import REJECTED
 from workers.sim.objects import ObjectError
 from workers.sim.pr2_model import arm_joint_names
+from workers.sim.robot import GRIPPER_MAX_WIDTH_M, ik_seeds
 from workers.sim.scenarios import place_single, place_touching
 from workers.sim.scene import SceneConfig, SimScene
 
@@ -83,6 +89,31 @@ class SimulatorConfig(msgspec.Struct, kw_only=True):
     max_ticks: int | None = None
 
 
+@dataclass
+class ArmMotion:
+    """A validated command: what the arm's controller does this tick.
+
+    Attributes:
+        kind: ``twist``, ``pose`` or ``ready``.
+        twist: (v_x, v_y, v_z, w_z) of a twist.
+        target: The pose move's target as a 4 x 4 transform in the robot frame.
+        speed_mps: Pose moves: along the line.
+        angular_speed_radps: Pose moves: turning.
+        gripper_width_m: The finger gap to drive to, or None.
+    """
+
+    kind: str
+    twist: np.ndarray | None = None
+    target: np.ndarray | None = None
+    speed_mps: float = 0.0
+    angular_speed_radps: float = 0.0
+    gripper_width_m: float | None = None
+
+
+class CommandRejected(Exception):
+    """A command the arm cannot carry out; the message says why."""
+
+
 def _pose(sapien_pose) -> Pose:
     w, x, y, z = (float(v) for v in sapien_pose.q)
     px, py, pz = (float(v) for v in sapien_pose.p)
@@ -113,6 +144,7 @@ class Simulator:
         self._bus: Bus | None = None
         self.world: SimScene | None = None
         self.camera = None
+        self._reach_checked: dict[str, tuple[tuple[float, ...], bool]] = {}
 
     # --- set-up ---------------------------------------------------------------------------------------------------
     def attach(self, bus: Bus) -> None:
@@ -132,9 +164,11 @@ class Simulator:
     def _build_world(self, seed: int, objects: list[str]) -> None:
         config = self.config
         self.world = SimScene(SceneConfig(render=config.render, timestep_s=1.0 / config.physics_rate_hz))
-        self.world.robot.tuck_arms()
+        self.world.arms_to_ready()
         self.controllers = {side: self.world.robot.arm_controller(side) for side in ("l", "r")}
         self.status = {side: ("idle", "") for side in ("l", "r")}
+        self.motion = {side: "hold" for side in ("l", "r")}
+        self.arrived = {side: False for side in ("l", "r")}
         if config.render:
             from workers.sim.camera import CameraConfig, KinectCamera
 
@@ -152,8 +186,8 @@ class Simulator:
             self._command_time_ns[side] = self.world.time_ns if self.world else 0
             self._arrived.notify_all()
 
-    def _gather(self, tick: int) -> dict[str, np.ndarray | None]:
-        """The twist each arm holds this tick, or None (hold still) with the reason recorded in its status."""
+    def _gather(self, tick: int) -> dict[str, ArmMotion | None]:
+        """What each arm does this tick, or None (hold still) with the reason recorded in its status."""
         config = self.config
         if config.lockstep:
             deadline = time.monotonic() + config.lockstep_timeout_s
@@ -165,45 +199,112 @@ class Simulator:
                     if not waiting or remaining <= 0:
                         break
                     self._arrived.wait(min(remaining, 0.05))
-        twists: dict[str, np.ndarray | None] = {}
+        motions: dict[str, ArmMotion | None] = {}
         with self._arrived:
             for side in ("l", "r"):
                 command = self._commands.get(side)
                 if command is None:
-                    twists[side] = None
+                    motions[side] = None
                     if config.lockstep and side in config.lockstep_arms:
                         self.status[side] = (REJECTED, f"no command for tick {tick} within {config.lockstep_timeout_s:g} s")
                     continue
                 stale = (command.tick < tick) if config.lockstep else (
                     self.world.time_ns - self._command_time_ns[side] > config.command_timeout_s * 1e9)
                 if stale:
-                    twists[side] = None
+                    motions[side] = None
                     self.status[side] = (REJECTED, f"no command for tick {tick}" if config.lockstep
                                          else f"last command older than {config.command_timeout_s:g} s")
                     continue
-                twists[side] = np.array([command.v_x_mps, command.v_y_mps, command.v_z_mps, command.w_z_radps])
-        return twists
+                try:
+                    motions[side] = self._motion(side, command)
+                except CommandRejected as rejection:
+                    motions[side] = None
+                    self.status[side] = (REJECTED, str(rejection))
+        return motions
+
+    def _motion(self, side: str, command: ArmCommand) -> ArmMotion:
+        """Validates ``command`` for ``side``.
+
+        Raises:
+            CommandRejected: it is not finite, mixes motions, has a gripper width out of range, or names a pose out
+                of the arm's reach.
+        """
+        width = command.gripper_width_m
+        if width is not None and not (np.isfinite(width) and 0.0 <= width <= GRIPPER_MAX_WIDTH_M):
+            raise CommandRejected(f"gripper width {width!r} m is not within [0, {GRIPPER_MAX_WIDTH_M:g}]")
+        twist = np.array([command.v_x_mps, command.v_y_mps, command.v_z_mps, command.w_z_radps])
+        if command.pose is None and not command.ready:
+            if not np.all(np.isfinite(twist)):
+                raise CommandRejected(f"a hand twist is 4 finite numbers (v_x, v_y, v_z, w_z), got {twist.tolist()}")
+            return ArmMotion("twist", twist=twist, gripper_width_m=width)
+        if command.pose is not None and command.ready:
+            raise CommandRejected("a command moves to a pose or to the ready pose, not both")
+        if np.any(twist != 0.0):
+            raise CommandRejected("a pose move carries no twist: send one or the other")
+        if not (command.speed_mps > 0 and command.angular_speed_radps > 0):
+            raise CommandRejected(f"a pose move needs positive speeds, got {command.speed_mps!r} m/s and "
+                                  f"{command.angular_speed_radps!r} rad/s")
+        if command.ready:
+            target = self.world.ready_hand_pose(side)
+        else:
+            p, o = command.pose.position, command.pose.orientation
+            values = np.array([p.x, p.y, p.z, o.w, o.x, o.y, o.z])
+            if not np.all(np.isfinite(values)) or np.linalg.norm(values[3:]) < 1e-6:
+                raise CommandRejected(f"a pose is a finite position and a non-zero quaternion, got {values.tolist()}")
+            target = sapien.Pose(values[:3], values[3:] / np.linalg.norm(values[3:]))
+            self._check_reach(side, target, values)
+        return ArmMotion("ready" if command.ready else "pose", target=target.to_transformation_matrix(),
+                         speed_mps=command.speed_mps, angular_speed_radps=command.angular_speed_radps,
+                         gripper_width_m=width)
+
+    def _check_reach(self, side: str, target, key: np.ndarray) -> None:
+        key = tuple(np.round(key, 6))
+        checked = self._reach_checked.get(side)
+        if checked is None or checked[0] != key:
+            robot = self.world.robot
+            current = robot.articulation.get_qpos()[robot.arm_joint_indices(side)].astype(float)
+            reachable = robot.arm_ik(side, target, [current, *ik_seeds(side)], margin_rad=0.0) is not None
+            self._reach_checked[side] = checked = (key, reachable)
+        if not checked[1]:
+            raise CommandRejected(f"pose ({key[0]:.3f}, {key[1]:.3f}, {key[2]:.3f}) is out of reach of arm {side}")
 
     # --- the tick -------------------------------------------------------------------------------------------------------
     def step_tick(self) -> None:
         """One control tick: gather, control and step, publish (the loop calls it; tests may call it directly)."""
-        twists = self._gather(self.tick + 1)
+        motions = self._gather(self.tick + 1)
         with self._lock:
             world, robot = self.world, self.world.robot
             dt = world.config.timestep_s
+            for side, motion in motions.items():
+                self.motion[side] = "hold" if motion is None else motion.kind
+                if motion is not None and motion.gripper_width_m is not None:
+                    robot.command_gripper(side, motion.gripper_width_m)
             for _ in range(self.substeps):
-                for side, twist in twists.items():
-                    if twist is None:
+                for side, motion in motions.items():
+                    if motion is None:
                         continue
                     pose = robot.link_pose(robot.hand_link(side)).to_transformation_matrix()
                     q = robot.articulation.get_qpos()[robot.arm_joint_indices(side)]
-                    step = self.controllers[side].step(twist, robot.hand_jacobian(side), pose[:3, 3], pose[:3, :3], q, dt)
+                    controller, jacobian = self.controllers[side], robot.hand_jacobian(side)
+                    if motion.kind == "twist":
+                        step = controller.step(motion.twist, jacobian, pose[:3, 3], pose[:3, :3], q, dt)
+                    else:
+                        step = controller.step_toward(motion.target[:3, 3], motion.target[:3, :3], motion.speed_mps,
+                                                      motion.angular_speed_radps, jacobian, pose[:3, 3], pose[:3, :3],
+                                                      q, dt)
                     self.status[side] = (step.status, step.reason)
                     robot.apply_arm_velocities(side, step.joint_velocities, dt)
                 world.step()
-            for side, twist in twists.items():
-                if twist is None:  # holding still: the desired pose follows the hand, so a later command starts clean
+            for side, motion in motions.items():
+                if motion is None:  # holding still: the desired pose follows the hand, so a later command starts clean
                     self.controllers[side].desired_position = None
+                    self.arrived[side] = False
+                elif motion.kind == "twist":
+                    self.arrived[side] = False
+                else:
+                    pose = robot.link_pose(robot.hand_link(side)).to_transformation_matrix()
+                    self.arrived[side] = self.controllers[side].arrived(motion.target[:3, 3], motion.target[:3, :3],
+                                                                        pose[:3, 3], pose[:3, :3])
             self.tick += 1
             self._publish()
 
@@ -217,7 +318,8 @@ class Simulator:
             bus.publish(ARM_STATE[side], ArmState(
                 header=Header(frame_id=ROOT_FRAME), tick=tick, joint_names=list(arm_joint_names(side)),
                 positions_rad=[float(v) for v in qpos[indices]], velocities_radps=[float(v) for v in qvel[indices]],
-                hand=_pose(robot.link_pose(robot.hand_link(side))), status=status, reason=reason))
+                hand=_pose(robot.link_pose(robot.hand_link(side))), gripper_width_m=robot.gripper_width(side),
+                motion=self.motion[side], arrived=self.arrived[side], status=status, reason=reason))
         bus.publish(TRUTH_OBJECTS, ObjectPoses(header=Header(frame_id=ROOT_FRAME), tick=tick, objects=self._placed()))
         if self.camera is not None and tick % self.config.camera_every_ticks == 0:
             self._publish_camera()
@@ -274,7 +376,7 @@ class Simulator:
         def reset():
             for object_id in list(self.world.objects):
                 self.world.remove(object_id)
-            self.world.robot.tuck_arms()
+            self.world.arms_to_ready()
             for controller in self.controllers.values():
                 controller.desired_position = None
             if len(request.objects) == 1:

@@ -118,3 +118,14 @@ def test_straight_line_moves_end_exactly_on_the_target():
         position = position + twist[:3] * dt
         ticks += 1
     assert np.allclose(position, target) and ticks == int(np.ceil(np.linalg.norm(target) / (0.05 * dt)))
+
+
+def test_rotation_vectors_invert_rotations_including_half_turns():
+    from workers.sim.cartesian_control import _rotation, _rotation_vector
+
+    rng = np.random.default_rng(0)
+    for vector in [*rng.normal(size=(20, 3)), np.array([np.pi, 0.0, 0.0]), np.array([0.0, 0.0, 1e-10])]:
+        angle = np.linalg.norm(vector)
+        if angle > np.pi:
+            vector = vector / angle * (angle % np.pi)
+        assert np.allclose(_rotation(_rotation_vector(_rotation(vector))), _rotation(vector), atol=1e-9)

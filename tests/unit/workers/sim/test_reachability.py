@@ -34,25 +34,25 @@ def test_the_solutions_really_put_the_hand_there(maps):
     world, _ = maps
     robot = world.robot
     target = sapien.Pose([0.65, -0.2, world.config.table_height_m + 0.04], _quaternion((0.0, 0.2, 0.0)))
-    from workers.sim.reachability import seeds_for
+    from workers.sim.robot import ik_seeds
 
-    solution = robot.arm_ik("r", target, seeds_for("r"))
+    solution = robot.arm_ik("r", target, ik_seeds("r"))
     assert solution is not None
     q = robot.articulation.get_qpos().copy()
     q[robot.arm_joint_indices("r")] = solution
     robot.set_qpos(q)
     assert np.linalg.norm(robot.link_pose("r_gripper_tool_frame").p - target.p) < 0.003
-    assert robot.arm_ik("r", sapien.Pose([1.5, -0.2, 0.8]), seeds_for("r")) is None  # out of reach
+    assert robot.arm_ik("r", sapien.Pose([1.5, -0.2, 0.8]), ik_seeds("r")) is None  # out of reach
 
 
 def test_start_poses_can_be_required_to_keep_the_arm_above_the_table(maps):
     world, _ = maps
     robot = world.robot
-    from workers.sim.reachability import seeds_for
+    from workers.sim.robot import ik_seeds
 
     above = world.config.table_height_m + 0.06
     target = sapien.Pose([0.6, -0.2, world.config.table_height_m + 0.05], _quaternion((0.0, 0.1, 0.0)))
-    seeds = seeds_for("r") + [np.random.default_rng(k).uniform(-2, 1, 7) for k in range(150)]
+    seeds = ik_seeds("r") + [np.random.default_rng(k).uniform(-2, 1, 7) for k in range(150)]
     solution = robot.arm_ik("r", target, seeds, margin_rad=0.15, links_above_z=above)
     assert solution is not None
     q = robot.articulation.get_qpos().copy()

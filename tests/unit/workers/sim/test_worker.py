@@ -35,11 +35,16 @@ class Client:
             self.ticked.notify_all()
 
     def command(self, tick: int, right=(0.0, 0.0, 0.0, 0.0)) -> None:
-        self.bus.publish(ARM_COMMAND["l"], ArmCommand(tick=tick))
-        self.bus.publish(ARM_COMMAND["r"], ArmCommand(tick=tick, v_x_mps=right[0], v_y_mps=right[1],
-                                                      v_z_mps=right[2], w_z_radps=right[3]))
+        """Tick ``tick``: the right hand's twist, the left arm still."""
+        self.send(tick, right=dict(v_x_mps=right[0], v_y_mps=right[1], v_z_mps=right[2], w_z_radps=right[3]))
+
+    def send(self, tick: int, right: dict, left: dict | None = None) -> ArmState:
+        """Tick ``tick`` with the given ArmCommand fields for each arm; returns the right arm's state after it."""
+        self.bus.publish(ARM_COMMAND["l"], ArmCommand(tick=tick, **(left or {})))
+        self.bus.publish(ARM_COMMAND["r"], ArmCommand(tick=tick, **right))
         with self.ticked:
             self.ticked.wait_for(lambda: len(self.states["r"]) >= tick, timeout=10)
+        return self.states["r"][-1]
 
     def close(self) -> None:
         self.sim.close()

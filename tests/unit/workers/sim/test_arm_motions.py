@@ -1,0 +1,122 @@
+"""Arm motions through the simulator worker: pose moves, the fingertip push, the gripper, and rejected commands."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from schemas.geometry import Pose, Quaternion, Vector3
+from schemas.sim import SpawnRequest
+from schemas.topics import SIM_SPAWN
+from tests.unit.workers.sim.test_worker import client  # noqa: F401  (the fixture)
+from workers.sim.scene import _quaternion
+
+
+def _pose(position, rpy) -> dict:
+    w, x, y, z = _quaternion(rpy)
+    return dict(pose=Pose(position=Vector3(*map(float, position)), orientation=Quaternion(x, y, z, w)))
+
+
+class Ticks:
+    """Counts the ticks of one client and repeats a command until the arm has arrived."""
+
+    def __init__(self, c) -> None:
+        self.c, self.tick = c, 0
+
+    def send(self, **right):
+        self.tick += 1
+        return self.c.send(self.tick, right)
+
+    def until_arrived(self, limit: int = 300, **right):
+        for _ in range(limit):
+            state = self.send(**right)
+            assert state.status != "rejected", state.reason
+            if state.arrived:
+                return state
+        raise AssertionError(f"no arrival in {limit} ticks: {state}")
+
+
+def _hand(state) -> np.ndarray:
+    return np.array([state.hand.position.x, state.hand.position.y, state.hand.position.z])
+
+
+@pytest.mark.parametrize("heading_deg", [0.0, 30.0])
+def test_a_fingertip_push_moves_a_box_along_the_commanded_direction(client, heading_deg):  # noqa: F811
+    c = client(lockstep_timeout_s=5.0)
+    ticks = Ticks(c)
+    table = c.sim.world.config.table_height_m
+    yaw = np.radians(heading_deg)
+    direction = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    centre = np.array([0.72, -0.2, table])
+    box_id = c.bus.query(SIM_SPAWN, SpawnRequest(name="food_box", x_m=centre[0], y_m=centre[1], yaw_rad=yaw),
+                         timeout_s=10).object_ids[0]
+    half_length = c.sim.world.objects[box_id].spec.extent_m[1][0]
+    start = centre - direction * (half_length + 0.04)
+    fingers = (0.0, 0.35, yaw)  # pointing along the push, pitched down
+
+    ticks.until_arrived(**_pose(start + [0, 0, 0.12], fingers))  # approach above
+    lowered = ticks.until_arrived(**_pose(start + [0, 0, 0.06], fingers), speed_mps=0.05)  # lower
+    assert np.linalg.norm(_hand(lowered) - (start + [0, 0, 0.06])) < 0.005
+    box_before = np.array([c.truth[-1].objects[0].pose.position.x, c.truth[-1].objects[0].pose.position.y])
+    statuses = set()
+    for _ in range(72):  # 2.4 s at 5 cm/s: 12 cm of hand travel, the first 4 cm to the box
+        statuses.add(ticks.send(v_x_mps=0.05 * direction[0], v_y_mps=0.05 * direction[1]).status)
+    ticks.until_arrived(**_pose(_hand(c.states["r"][-1]) + [0, 0, 0.1], fingers))  # raise
+    ready = ticks.until_arrived(ready=True)  # retreat
+    assert statuses == {"tracking"}
+    assert np.linalg.norm(_hand(ready) - c.sim.world.ready_hand_pose("r").p) < 0.005
+
+    box = c.truth[-1].objects[0].pose.position
+    moved = np.array([box.x, box.y]) - box_before
+    heading_error = np.degrees(np.arctan2(moved[1], moved[0]) - yaw)
+    assert np.linalg.norm(moved) > 0.07, moved
+    assert abs(heading_error) < 5.0, heading_error
+
+
+def test_the_gripper_opens_and_closes_to_commanded_widths(client):  # noqa: F811
+    c = client(lockstep_timeout_s=5.0)
+    ticks = Ticks(c)
+    for width in (0.08, 0.03, 0.0):
+        for _ in range(15):
+            state = ticks.send(gripper_width_m=width)
+        assert abs(state.gripper_width_m - width) < 0.001, (width, state.gripper_width_m)
+
+
+@pytest.mark.parametrize("command, reason", [
+    (dict(gripper_width_m=0.2), "gripper width"),
+    (dict(ready=True, v_x_mps=0.1), "no twist"),
+    (dict(_pose((1.6, -0.2, 0.8), (0, 0, 0))), "out of reach"),
+    (dict(_pose((0.7, -0.2, 0.8), (0, 0, 0)), ready=True), "not both"),
+    (dict(ready=True, speed_mps=0.0), "positive speeds"),
+])
+def test_bad_arm_commands_are_rejected_with_the_reason_and_the_arm_holds_still(client, command, reason):  # noqa: F811
+    """(A NaN cannot reach the simulator: JSON has none, so it arrives as null and fails decoding; that case is
+    test_worker's malformed command.)"""
+    c = client(lockstep_timeout_s=5.0)
+    ticks = Ticks(c)
+    before = ticks.send()
+    for _ in range(3):
+        state = ticks.send(**command)
+        assert state.status == "rejected" and reason in state.reason, state.reason
+    assert np.linalg.norm(_hand(state) - _hand(before)) < 0.002
+    assert ticks.send(v_z_mps=0.05).status == "tracking"  # the next good command is carried out
+
+
+def test_a_spawn_or_a_replace_inside_the_robot_is_refused_and_nothing_changes(client):  # noqa: F811
+    from bus import QueryFailed
+    from schemas.sim import ObjectRequest
+    from schemas.topics import SIM_SET_POSE
+
+    c = client(lockstep_timeout_s=5.0)
+    ticks = Ticks(c)
+    table = c.sim.world.config.table_height_m
+    ticks.until_arrived(**_pose((0.7, -0.2, table + 0.12), (0.0, 0.35, 0.0)))
+    ticks.until_arrived(**_pose((0.7, -0.2, table + 0.06), (0.0, 0.35, 0.0)))  # the fingers down by the table
+    with pytest.raises(QueryFailed, match="would overlap the robot's r_") as failed:
+        c.bus.query(SIM_SPAWN, SpawnRequest(name="food_box", x_m=0.7, y_m=-0.2), timeout_s=10)
+    assert failed.value.code == "bad_request"
+    elsewhere = c.bus.query(SIM_SPAWN, SpawnRequest(name="food_box", x_m=0.7, y_m=0.2), timeout_s=10)
+    assert [p.object_id for p in elsewhere.placed] == elsewhere.object_ids  # the refused one left nothing behind
+    with pytest.raises(QueryFailed, match="would overlap the robot's"):
+        c.bus.query(SIM_SET_POSE, ObjectRequest(object_id=elsewhere.object_ids[0], x_m=0.7, y_m=-0.2), timeout_s=10)
+    assert abs(c.sim.world.object_pose(elsewhere.object_ids[0]).p[1] - 0.2) < 0.01  # still where it was
