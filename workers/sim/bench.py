@@ -44,7 +44,7 @@ def bench_render(frames: int, out_dir: Path | None) -> list[dict]:
 
     world = SimScene(SceneConfig(render=True))
     _spawn_five(world)
-    world.robot.tuck_arms()
+    world.arms_to_ready()
     results = []
     for width, height in ((640, 480), (320, 240)):
         camera = KinectCamera(world, CameraConfig(width=width, height=height))
