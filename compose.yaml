@@ -95,3 +95,39 @@ services:
       timeout: 5s
       retries: 60
       start_period: 5s
+
+  # Perception (ch. 3.3), with the simulator's profile: the table and object clusters of every camera frame, and
+  # the tracked object through every perceptual proxy.
+  segmenter:
+    <<: *worker
+    profiles: [sim]
+    command: ["pushlab", "segmenter"]
+    environment:
+      PUSHLAB_CONNECT: ${PUSHLAB_CONNECT:-tcp/router:7447}
+      PUSHLAB_CELL: ${PUSHLAB_CELL:-cell0}
+    depends_on:
+      router:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "pushlab", "health", "segmenter", "--timeout", "2"]
+      interval: 1s
+      timeout: 5s
+      retries: 30
+      start_period: 2s
+
+  tracker:
+    <<: *worker
+    profiles: [sim]
+    command: ["pushlab", "tracker"]
+    environment:
+      PUSHLAB_CONNECT: ${PUSHLAB_CONNECT:-tcp/router:7447}
+      PUSHLAB_CELL: ${PUSHLAB_CELL:-cell0}
+    depends_on:
+      router:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "pushlab", "health", "tracker", "--timeout", "2"]
+      interval: 1s
+      timeout: 5s
+      retries: 30
+      start_period: 2s

@@ -22,6 +22,7 @@ from schemas.base import Message
 from schemas.demo import EchoReply, EchoRequest
 from schemas.geometry import FrameTransforms
 from schemas.meta import Clock, EpisodeEvent, RecorderStatus, WorkerConfig, WorkerStatus
+from schemas.perception import Clusters, TableModel, TrackedObject, TrackerResetReply, TrackerResetRequest
 from schemas.sensors import CameraCalibration, DepthImage, PointCloud, RawImage
 from schemas.sim import (ArmCommand, ArmState, ListObjectsRequest, ObjectPoses, ObjectRequest, ResetRequest,
                          SimReply, SpawnRequest)
@@ -203,11 +204,22 @@ SIM_REMOVE = service("sim", "remove", ObjectRequest, SimReply, doc="take an obje
 SIM_SET_POSE = service("sim", "set_pose", ObjectRequest, SimReply, doc="put an object back at a pose, at rest")
 SIM_LIST = service("sim", "list_objects", ListObjectsRequest, SimReply, doc="the library and the placed objects")
 
+PERCEPTION_TABLE = topic("perception", "table", TableModel, doc="the table plane and outline, every camera frame")
+PERCEPTION_CLUSTERS = topic("perception", "clusters", Clusters,
+                            doc="object clusters above the table with footprints, every camera frame")
+PERCEPTION_CLUSTER_POINTS = topic("perception", "cluster_points", PointCloud,
+                                  doc="every cluster's points coloured by cluster, for Foxglove")
+PERCEPTION_TRACK = topic("perception", "track", TrackedObject,
+                         doc="the tracked object's x, y, theta and velocities through one perceptual proxy")
+PERCEPTION_TRACK_RESET = service("perception", "track/reset", TrackerResetRequest, TrackerResetReply,
+                                 doc="forget the tracked object; the next frame's largest cluster is taken")
+
 DEMO_ECHO = service("demo", "echo", EchoRequest, EchoReply, doc="sends the request's text back")
 
 __all__ = [
     "ARM_COMMAND", "ARM_STATE", "CAMERA_COLOR", "CAMERA_DEPTH", "CAMERA_INFO", "CAMERA_POINTS", "CAMERA_PREVIEW",
-    "CAMERA_SELF_MASK", "CLOCK", "DEMO_ECHO", "Delivery", "EPISODE", "KEY_PREFIX", "RECORDER_STATUS",
+    "CAMERA_SELF_MASK", "CLOCK", "DEMO_ECHO", "Delivery", "EPISODE", "KEY_PREFIX", "PERCEPTION_CLUSTERS",
+    "PERCEPTION_CLUSTER_POINTS", "PERCEPTION_TABLE", "PERCEPTION_TRACK", "PERCEPTION_TRACK_RESET", "RECORDER_STATUS",
     "REPLY_MIRROR", "REQUEST_MIRROR", "SCENE_MARKERS", "SIM_LIST", "SIM_REMOVE", "SIM_RESET", "SIM_SET_POSE",
     "SIM_SPAWN", "Service", "TF", "TOPICS", "TRUTH_OBJECTS", "Topic", "TopicRegistry", "WORKER_CONFIG",
     "WORKER_STATUS", "make_key", "service", "split_key", "topic",

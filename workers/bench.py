@@ -32,8 +32,15 @@ def _sim(quick: bool) -> list[dict]:
     return run(quick)
 
 
+def _perception(quick: bool) -> list[dict]:
+    from workers.tracker.bench import run
+
+    return run(quick)
+
+
 BENCHMARKS: dict[str, Callable[..., list[dict]]] = {
     "bus": _bus,
+    "perception": _perception,
     "recorder": _recorder,
     "replay": _replay,
     "sim": _sim,

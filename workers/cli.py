@@ -9,8 +9,11 @@
     pushlab echo KEY             print decoded messages live
     pushlab topics               list what is flowing (or --declared: the topic registry)
     pushlab sim                  the PR2 simulator worker (lockstep by default)
+    pushlab segmenter            the table-top segmenter worker
+    pushlab tracker              the object tracker worker
     pushlab health [NAME]        exit 0 when worker NAME (or, with --router, the router) is up
-    pushlab bench AREA           benchmarks, JSON lines (bus, recorder, replay, sim)
+    pushlab bench AREA           benchmarks, JSON lines (bus, recorder, replay, sim, perception)
+    pushlab eval perception      every proxy on every object against the ground truth: table, CSV, PNG
 
 Every sub-command that touches the bus takes ``--connect --listen --mode --cell``. Usage errors exit 2.
 """
@@ -447,6 +450,31 @@ def _sim(args) -> int:
 register_command("sim", "the PR2 simulator worker", _sim_arguments, _sim)
 
 
+def _config_arguments(parser):
+    parser.add_argument("--config", help="worker config file (YAML or JSON)")
+    add_bus_arguments(parser)
+
+
+def _segmenter(args) -> int:
+    from workers.base import load_config, run_worker
+    from workers.segmenter.worker import Segmenter, SegmenterWorkerConfig
+
+    return run_worker(Segmenter(load_config(SegmenterWorkerConfig, "segmenter", file=args.config)),
+                      bus_config_from_args(args))
+
+
+def _tracker(args) -> int:
+    from workers.base import load_config, run_worker
+    from workers.tracker.worker import Tracker, TrackerWorkerConfig
+
+    return run_worker(Tracker(load_config(TrackerWorkerConfig, "tracker", file=args.config)),
+                      bus_config_from_args(args))
+
+
+register_command("segmenter", "the table-top segmenter worker (table, clusters)", _config_arguments, _segmenter)
+register_command("tracker", "the object tracker worker (perceptual proxies)", _config_arguments, _tracker)
+
+
 def _bench_arguments(parser):
     from workers.bench import BENCHMARKS
 
@@ -463,6 +491,33 @@ def _bench(args) -> int:
 
 
 register_command("bench", "benchmarks (JSON lines)", _bench_arguments, _bench)
+
+
+def _eval_arguments(parser):
+    parser.add_argument("area", choices=["perception"], help="what to evaluate against the ground truth")
+    parser.add_argument("--objects", nargs="*", help="library objects (all by default)")
+    parser.add_argument("--out", default="datasets/eval/perception", help="folder for the CSV and the PNG")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--no-noise", action="store_true", help="turn the Kinect depth noise off")
+    parser.add_argument("--static-frames", type=int, default=20)
+    parser.add_argument("--push-ticks", type=int, default=60)
+
+
+def _eval(args) -> int:
+    from workers.tracker.evaluation import evaluate, format_table
+
+    try:
+        rows = evaluate(args.objects, Path(args.out), seed=args.seed, depth_noise=not args.no_noise,
+                        static_frames=args.static_frames, push_ticks=args.push_ticks)
+    except ValueError as error:
+        print(f"pushlab eval: {error}", file=sys.stderr)
+        return 2
+    print(format_table(rows))
+    print(f"written: {Path(args.out) / 'perception_eval.csv'}, {Path(args.out) / 'perception_eval.png'}")
+    return 0
+
+
+register_command("eval", "evaluate against the simulator's ground truth (perception)", _eval_arguments, _eval)
 
 
 # --- entry point --------------------------------------------------------------------------------------------------------

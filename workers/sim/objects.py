@@ -16,6 +16,8 @@ surface (z up):
         rpy_rad: [0, 0, 0]           # cylinders and capsules run along the part's z axis
         friction: [0.5, 0.4]         # static, dynamic
         color: [1, 1, 1]             # optional
+        texture: {pattern: grain}    # optional, overrides the object's
+    texture: {pattern: print, seed: 3}  # optional surface pattern: print | noise | grain (workers/sim/textures.py)
 
 `load_library()` validates every file (unknown keys, wrong types, non-positive sizes or mass all fail with the file
 and field named) and returns the specs by name; `ObjectSpec.extent_m` is the axis-aligned bounding box.
@@ -48,6 +50,13 @@ class ObjectError(Exception):
     """An object file is invalid, or an object name is unknown."""
 
 
+class TextureSpec(msgspec.Struct, forbid_unknown_fields=True):
+    """A procedural surface pattern (`workers.sim.textures`): ``print``, ``noise`` or ``grain``, from a seed."""
+
+    pattern: str
+    seed: int = 0
+
+
 class PartSpec(msgspec.Struct, forbid_unknown_fields=True):
     """One primitive of an object (see the module docstring for units)."""
 
@@ -57,6 +66,7 @@ class PartSpec(msgspec.Struct, forbid_unknown_fields=True):
     rpy_rad: list[float] = msgspec.field(default_factory=lambda: [0.0, 0.0, 0.0])
     friction: list[float] = msgspec.field(default_factory=lambda: [0.5, 0.4])
     color: list[float] | None = None
+    texture: TextureSpec | None = None
 
 
 class ObjectSpec(msgspec.Struct, forbid_unknown_fields=True):
@@ -71,6 +81,7 @@ class ObjectSpec(msgspec.Struct, forbid_unknown_fields=True):
     color: list[float] = msgspec.field(default_factory=lambda: [0.7, 0.7, 0.7])
     restitution: float = 0.0
     notes: str = ""
+    texture: TextureSpec | None = None
 
     @property
     def extent_m(self) -> tuple[np.ndarray, np.ndarray]:
@@ -123,6 +134,11 @@ def _validate(spec: ObjectSpec, source: str) -> ObjectSpec:
             fail(f"parts[{i}].friction is [static, dynamic] with 0 <= dynamic <= static, got {part.friction}")
     if len(spec.com_offset_m) != 3:
         fail("com_offset_m is 3 numbers")
+    from workers.sim.textures import PATTERNS
+
+    for where, texture in [("texture", spec.texture)] + [(f"parts[{i}].texture", p.texture) for i, p in enumerate(spec.parts)]:
+        if texture is not None and texture.pattern not in PATTERNS:
+            fail(f"{where}.pattern {texture.pattern!r} is not one of {', '.join(PATTERNS)}")
     return spec
 
 

@@ -20,6 +20,7 @@ import sapien
 from workers.sim.objects import ObjectError, ObjectSpec, get_object, load_library
 from workers.sim.pr2_model import PR2ModelOptions
 from workers.sim.robot import PR2, ik_seeds
+from workers.sim.textures import texture_image
 
 
 @dataclass(frozen=True)
@@ -171,6 +172,10 @@ class SimScene:
             getattr(builder, f"add_{part.shape}_collision")(pose, **geometry, material=material)
             if self.config.render:
                 color = sapien.render.RenderMaterial(base_color=[*(part.color or spec.color), 1.0])
+                texture = part.texture or spec.texture
+                if texture is not None:
+                    color.base_color_texture = sapien.render.RenderTexture2D(
+                        texture_image(texture.pattern, part.color or spec.color, texture.seed), "R8G8B8A8Unorm")
                 getattr(builder, f"add_{part.shape}_visual")(pose, **geometry, material=color)
         entity = builder.build(name=object_id)
         body = entity.find_component_by_type(sapien.physx.PhysxRigidDynamicComponent)

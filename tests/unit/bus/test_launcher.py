@@ -44,7 +44,8 @@ def test_the_repository_compose_file_runs_locally():
     assert recorder.healthcheck.test[:3] == ["CMD", "pushlab", "health"]
     assert recorder.stop_grace_period_s == 30.0 and recorder.stop_signal == signal.SIGTERM
     assert specs["demo"].restart == "no"
-    assert "sim" not in start_order(specs) and start_order(specs, profiles=("sim",))[-1] == "sim"  # a profile
+    assert not {"sim", "segmenter", "tracker"} & set(start_order(specs))  # a profile's services wait for it
+    assert {"sim", "segmenter", "tracker"} <= set(start_order(specs, profiles=("sim",)))
     assert start_order(specs, ["sim"]) == ["router", "recorder", "sim"]  # named: starts whatever its profiles
     assert specs["sim"].environment["PUSHLAB_SIM_OBJECTS"] == "[food_box]"
     assert local_argv(["pushlab", "record"])[1:] == ["-m", "workers.cli", "record"]

@@ -34,7 +34,8 @@ def _example(cls):
                 "ArmCommand": dict(tick=1), "ObjectPoses": dict(tick=1), "ObjectRequest": dict(object_id="box#1"),
                 "SpawnRequest": dict(name="food_box", x_m=0.7, y_m=0.0),
                 "ArmState": dict(tick=1, joint_names=["j"], positions_rad=[0.1], velocities_radps=[0.0],
-                                 hand=Pose())}
+                                 hand=Pose()),
+                "TrackedObject": dict(proxy="ellipse", detected=True)}
     return cls(**required.get(cls.__name__, {}))
 
 

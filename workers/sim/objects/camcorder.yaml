@@ -4,6 +4,7 @@ mass_kg: 0.45
 color: [0.15, 0.15, 0.15]
 com_offset_m: [0.02, 0, 0]
 description: a handheld camcorder standing on its base
+texture: {pattern: print, seed: 4}
 parts:
 - shape: box
   size_m: [0.12, 0.06, 0.07]

@@ -3,6 +3,7 @@ chapters: [3, 4, 5]
 mass_kg: 0.35
 color: [0.85, 0.55, 0.15]
 description: a food box lying on its broad side
+texture: {pattern: print, seed: 1}
 parts:
 - shape: box
   size_m: [0.22, 0.16, 0.06]

@@ -5,6 +5,7 @@ color: [0.2, 0.2, 0.2]
 com_offset_m: [0.03, 0, 0]
 description: a paddle hair brush lying flat
 notes: Head heavier than the handle (com_offset_m).
+texture: {pattern: print, seed: 22}
 parts:
 - shape: box
   size_m: [0.1, 0.07, 0.03]

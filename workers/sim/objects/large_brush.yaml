@@ -5,6 +5,7 @@ color: [0.6, 0.3, 0.1]
 com_offset_m: [0.06, 0, 0]
 description: a large scrub brush with a long handle
 notes: 'Bristle head heavier than the handle: turns about the head when the handle is pushed.'
+texture: {pattern: print, seed: 20}
 parts:
 - shape: box
   size_m: [0.14, 0.07, 0.04]

@@ -5,6 +5,7 @@ color: [0.2, 0.6, 0.8]
 com_offset_m: [0, 0, -0.03]
 description: an upright shampoo bottle
 notes: 'A tall bottle: topples when pushed high or hard; liquid keeps its centre of mass low.'
+texture: {pattern: print, seed: 11}
 parts:
 - shape: box
   size_m: [0.07, 0.045, 0.2]

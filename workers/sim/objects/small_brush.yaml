@@ -4,6 +4,7 @@ mass_kg: 0.08
 color: [0.2, 0.5, 0.3]
 com_offset_m: [0.03, 0, 0]
 description: a small nail brush with a short handle
+texture: {pattern: print, seed: 21}
 parts:
 - shape: box
   size_m: [0.08, 0.045, 0.03]

@@ -4,6 +4,7 @@ mass_kg: 0.12
 color: [0.9, 0.3, 0.5]
 description: a soap bar box
 notes: 'A small light box: rotates readily when pushed off-centre.'
+texture: {pattern: print, seed: 2}
 parts:
 - shape: box
   size_m: [0.09, 0.06, 0.035]

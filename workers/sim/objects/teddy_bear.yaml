@@ -4,6 +4,7 @@ mass_kg: 0.3
 color: [0.6, 0.4, 0.2]
 description: a sitting teddy bear
 notes: Plush approximated by spheres with high friction.
+texture: {pattern: noise, seed: 15}
 parts:
 - shape: sphere
   size_m: [0.07]

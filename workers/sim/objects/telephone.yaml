@@ -5,6 +5,7 @@ color: [0.15, 0.15, 0.15]
 com_offset_m: [0.0, 0.03, 0]
 description: a desk telephone with its handset
 notes: 'Off-centre mass (handset side): rotates when pushed off-centre.'
+texture: {pattern: print, seed: 8}
 parts:
 - shape: box
   size_m: [0.2, 0.18, 0.06]

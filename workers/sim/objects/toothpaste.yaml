@@ -3,6 +3,7 @@ chapters: [3, 4]
 mass_kg: 0.15
 color: [0.9, 0.9, 0.95]
 description: a toothpaste carton lying flat
+texture: {pattern: print, seed: 7}
 parts:
 - shape: box
   size_m: [0.19, 0.045, 0.04]

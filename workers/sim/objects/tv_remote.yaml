@@ -5,6 +5,7 @@ color: [0.1, 0.1, 0.12]
 com_offset_m: [-0.05, 0, 0]
 description: a TV remote control lying face up
 notes: Heavier battery end (com_offset_m toward -x); rubber buttons on top have high friction.
+texture: {pattern: print, seed: 9}
 parts:
 - shape: box
   size_m: [0.2, 0.05, 0.02]

@@ -3,6 +3,7 @@ chapters: [2]
 mass_kg: 0.15
 color: [0.8, 0.65, 0.45]
 description: a plain wooden block (singulation scenes)
+texture: {pattern: grain, seed: 17}
 parts:
 - shape: box
   size_m: [0.1, 0.05, 0.05]

@@ -4,6 +4,7 @@ mass_kg: 0.15
 color: [0.55, 0.35, 0.2]
 description: a wooden block with a high-texture finish
 notes: Texture is drawn as stripes of alternating colour (parts flush with the faces).
+texture: {pattern: noise, seed: 19}
 parts:
 - shape: box
   size_m: [0.1, 0.05, 0.05]

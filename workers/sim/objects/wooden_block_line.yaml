@@ -4,6 +4,7 @@ mass_kg: 0.15
 color: [0.8, 0.65, 0.45]
 description: a wooden block with a line drawn across it (thesis Fig. 7)
 notes: 'The line is a thin dark strip on top: an edge inside one object that singulation must not take for a boundary.'
+texture: {pattern: grain, seed: 18}
 parts:
 - shape: box
   size_m: [0.1, 0.05, 0.05]

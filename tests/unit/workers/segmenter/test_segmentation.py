@@ -1,0 +1,113 @@
+"""The segmentation pipeline on analytic depth images: the table, clusters, robot points, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.support.synthetic_depth import Box, Rect, SyntheticCamera
+from workers.segmenter.footprint import concave_boundary, min_area_rectangle, polygon_area
+from workers.segmenter.segmentation import segment
+
+TABLE = 0.72
+PLACES = [(0.6, -0.3), (0.6, 0.0), (0.6, 0.3), (0.85, -0.3), (0.85, 0.0), (0.85, 0.3)]
+
+
+def _run(camera: SyntheticCamera, mask=None):
+    return segment(camera.depth(), camera.intrinsics, camera.pose, mask)
+
+
+@pytest.mark.parametrize("count", range(7))
+def test_the_plane_is_found_and_separated_objects_are_separate_clusters(count):
+    boxes = [Box(x, y, (0.1, 0.07, 0.05 + 0.01 * i), yaw=0.4 * i) for i, (x, y) in enumerate(PLACES[:count])]
+    result = _run(SyntheticCamera(boxes=boxes))
+    assert result.status == "ok"
+    assert abs(-result.table.offset_m - TABLE) < 0.002 and result.table.tilt_rad < np.radians(0.5)
+    assert len(result.clusters) == count
+    for box in boxes:  # each box is one cluster whose rectangle centre is the box's
+        nearest = min(result.clusters, key=lambda c: np.hypot(c.rectangle.centre[0] - box.x, c.rectangle.centre[1] - box.y))
+        assert np.hypot(nearest.rectangle.centre[0] - box.x, nearest.rectangle.centre[1] - box.y) < 0.005
+        assert abs(nearest.height_m - box.size[2]) < 0.006
+
+
+def test_touching_objects_form_one_cluster_and_a_gap_splits_them():
+    touching = _run(SyntheticCamera(boxes=[Box(0.7, 0.0, (0.1, 0.1, 0.06)), Box(0.8, 0.0, (0.1, 0.1, 0.06))]))
+    assert len(touching.clusters) == 1
+    apart = _run(SyntheticCamera(boxes=[Box(0.7, 0.0, (0.1, 0.1, 0.06)), Box(0.84, 0.0, (0.1, 0.1, 0.06))]))
+    assert len(apart.clusters) == 2
+
+
+def test_an_l_shaped_pair_has_a_concave_footprint_and_a_counter_clockwise_boundary():
+    result = _run(SyntheticCamera(boxes=[Box(0.75, 0.0, (0.2, 0.06, 0.05)), Box(0.68, 0.08, (0.06, 0.1, 0.05))]))
+    (cluster,) = result.clusters
+    rectangle = cluster.rectangle
+    assert polygon_area(cluster.boundary) < 0.8 * rectangle.length_m * rectangle.width_m  # the notch is kept
+    x, y = cluster.boundary[:, 0], cluster.boundary[:, 1]
+    assert np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)) > 0  # counter-clockwise
+
+
+def test_footprint_helpers_on_known_shapes():
+    square = np.array([(x, y) for x in np.linspace(0, 0.1, 21) for y in np.linspace(0, 0.05, 11)])
+    rect = min_area_rectangle(square)
+    assert np.allclose(rect.centre, (0.05, 0.025), atol=1e-4)
+    assert abs(rect.length_m - 0.1) < 1e-3 and abs(rect.width_m - 0.05) < 1e-3 and abs(rect.angle_rad) < 1e-3
+    assert abs(polygon_area(concave_boundary(square)) - 0.005) < 2e-4
+    assert len(concave_boundary(square[:2])) == 2  # too few points: returned as they are
+
+
+def test_arm_points_never_form_a_cluster_even_where_the_mask_misses_their_rim():
+    arm = Box(0.7, -0.1, (0.3, 0.08, 0.08), yaw=0.5, base_z=TABLE + 0.12)  # a forearm over the table
+    camera = SyntheticCamera(boxes=[arm, Box(0.9, 0.2, (0.1, 0.1, 0.06))])
+    exact_mask = np.isfinite(SyntheticCamera(rects=[], boxes=[arm]).depth())
+    for mask in (exact_mask, _erode(exact_mask, 2)):
+        result = _run(camera, mask)
+        assert len(result.clusters) == 1
+        assert np.hypot(*(np.array(result.clusters[0].rectangle.centre) - (0.9, 0.2))) < 0.01
+    unmasked = _run(camera)
+    assert len(unmasked.clusters) == 2  # without the mask the arm is an object: the mask does the work
+
+
+def _erode(mask: np.ndarray, pixels: int) -> np.ndarray:
+    import cv2
+
+    return cv2.erode(mask.astype(np.uint8), np.ones((2 * pixels + 1,) * 2, np.uint8)).astype(bool)
+
+
+def test_points_below_the_table_and_beyond_its_edges_are_removed():
+    floor = Rect(0.0, -1.0, 3.0, -2.0, 2.0)
+    fallen = Box(1.3, 0.0, (0.1, 0.1, 0.1), base_z=0.0)  # an object that fell off the far edge, on the floor
+    result = _run(SyntheticCamera(rects=[Rect(TABLE, 0.42, 1.17, -0.65, 0.65), floor], boxes=[fallen]))
+    assert result.status == "ok" and abs(-result.table.offset_m - TABLE) < 0.002
+    assert result.clusters == []
+
+
+def test_several_planes_in_view_the_table_is_the_raised_horizontal_one_with_most_support():
+    floor = Rect(0.0, -1.0, 3.0, -2.0, 2.0)
+    small_table = Rect(TABLE, 0.42, 0.62, -0.3, 0.3)  # the floor has more support than this table
+    wall = Box(1.3, 0.0, (0.05, 3.0, 2.0), base_z=0.0)
+    result = _run(SyntheticCamera(pitch_rad=0.7, rects=[small_table, floor], boxes=[wall, Box(0.5, 0.0, (0.06, 0.06, 0.05))]))
+    assert result.table.planes_seen >= 2 and abs(-result.table.offset_m - TABLE) < 0.002
+    assert len(result.clusters) == 1
+
+
+@pytest.mark.parametrize("depth, status", [
+    (np.full((480, 640), np.nan, np.float32), "no_depth"),
+    (np.zeros((480, 640), np.float32), "no_depth"),
+    (np.full((480, 640), np.inf, np.float32), "no_depth"),
+])
+def test_empty_depth_gives_a_status_and_no_clusters(depth, status):
+    camera = SyntheticCamera()
+    result = segment(depth, camera.intrinsics, camera.pose)
+    assert result.status == status and result.clusters == [] and result.reason
+
+
+def test_no_table_in_view_gives_a_status():
+    looking_up = SyntheticCamera(pitch_rad=-0.3, boxes=[Box(1.5, 0.0, (0.1, 2.0, 2.0), base_z=0.0)])  # a wall
+    result = _run(looking_up)
+    assert result.status == "no_table" and "horizontal" in result.reason and result.clusters == []
+
+
+def test_a_depth_image_of_the_wrong_shape_is_refused_with_a_reason():
+    camera = SyntheticCamera()
+    with pytest.raises(ValueError, match=r"\(H, W\)"):
+        segment(np.zeros((480, 640, 3), np.float32), camera.intrinsics, camera.pose)

@@ -1,0 +1,101 @@
+"""Simulator, segmenter and tracker on one in-memory bus, rendering on the CPU: a fingertip push of the food box,
+watched through every proxy and checked against the ground truth."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bus import InMemoryBus, InMemoryNetwork
+from schemas.sim import SpawnRequest
+from schemas.topics import PERCEPTION_CLUSTERS, PERCEPTION_TRACK, SIM_SPAWN, TRUTH_OBJECTS
+from workers.segmenter.worker import Segmenter
+from workers.sim.driver import ArmDriver, hand_position, pose_command
+from workers.sim.worker import Simulator, SimulatorConfig
+from workers.tracker.worker import Tracker
+
+
+@pytest.fixture(scope="module")
+def pushed():
+    network = InMemoryNetwork()
+    sim = Simulator(SimulatorConfig(render=True, camera_every_ticks=2, lockstep_timeout_s=30.0))
+    segmenter, tracker = Segmenter(), Tracker()
+    segmenter.attach(InMemoryBus("loop", "segmenter", network))
+    tracker.attach(InMemoryBus("loop", "tracker", network))
+    bus = InMemoryBus("loop", "experimenter", network)
+    record = {"tracks": [], "clusters": [], "truth": {}, "hand": {}}
+    bus.subscribe(PERCEPTION_TRACK, record["tracks"].append)
+    bus.subscribe(PERCEPTION_CLUSTERS, record["clusters"].append)
+    bus.subscribe(TRUTH_OBJECTS, lambda t: record["truth"].__setitem__(t.header.stamp_ns, t.objects[0].pose.position)
+                  if t.objects else None)
+    sim.attach(InMemoryBus("loop", "sim", network))
+    try:
+        driver = ArmDriver(bus)
+        bus.query(SIM_SPAWN, SpawnRequest(name="food_box", x_m=0.72, y_m=-0.2), timeout_s=10)
+        table = sim.world.config.table_height_m
+        start = np.array([0.72 - 0.11 - 0.04, -0.2, table])
+        fingers = (0.0, 0.35, 0.0)
+        driver.hold(4)
+        record["before_push_ns"] = driver.states["r"].header.stamp_ns
+        driver.move("r", pose_command(start + [0, 0, 0.12], fingers))
+        driver.move("r", pose_command(start + [0, 0, 0.06], fingers, speed_mps=0.05))
+        record["push_start_ns"] = driver.states["r"].header.stamp_ns
+        for _ in range(72):
+            state = driver.step(right=dict(v_x_mps=0.05))["r"]
+            record["hand"][state.header.stamp_ns] = hand_position(state)
+        record["push_end_ns"] = state.header.stamp_ns
+        driver.move("r", pose_command(hand_position(state) + [0, 0, 0.1], fingers))
+        box = record["truth"][state.header.stamp_ns]
+        over = driver.move("r", pose_command((box.x - 0.07, box.y, table + 0.15), (0.0, 0.0, 0.0)))  # hand over it
+        record["over_start_ns"] = over.header.stamp_ns
+        driver.hold(10)
+        record["over_end_ns"] = driver.states["r"].header.stamp_ns
+        driver.move("r", dict(ready=True))
+        driver.hold(4)
+    finally:
+        sim.close()
+    return record
+
+
+def _tracks(record, proxy):
+    return [t for t in record["tracks"] if t.proxy == proxy]
+
+
+def test_perception_runs_every_frame_and_arm_points_never_form_a_cluster(pushed):
+    clusters = pushed["clusters"]
+    assert len(clusters) > 100 and all(c.status == "ok" for c in clusters)
+    assert all(len(c.clusters) == 1 for c in clusters), [len(c.clusters) for c in clusters]  # the box, never the arm
+    arm_in_view = [c for c in clusters if pushed["push_start_ns"] <= c.header.stamp_ns <= pushed["push_end_ns"]]
+    assert arm_in_view
+
+
+@pytest.mark.parametrize("proxy, bound_m", [("bounding_box", 0.01), ("centroid", 0.025), ("ellipse", 0.025),
+                                            ("feature_points", 0.03)])
+def test_every_box_proxy_keeps_the_pushed_box_without_jumping(pushed, proxy, bound_m):
+    """(The sphere proxy is for round objects, as in the thesis; on a box its fit wanders: test_rendered_proxies.)"""
+    tracks = [t for t in _tracks(pushed, proxy) if t.header.stamp_ns <= pushed["push_end_ns"]]
+    assert tracks and tracks[0].detected
+    detected = [t for t in tracks if t.detected]
+    assert len(detected) >= 0.9 * len(tracks), [t.reason for t in tracks if not t.detected][:5]
+    steps = np.hypot(np.diff([t.x_m for t in detected]), np.diff([t.y_m for t in detected]))
+    assert steps.max() < 0.02, steps.max()  # it holds or follows, never jumps
+    errors = []
+    for t in detected:
+        truth = pushed["truth"].get(t.header.stamp_ns)
+        if truth is not None:
+            errors.append(np.hypot(t.x_m - truth.x, t.y_m - truth.y))
+    assert np.mean(errors) < bound_m, (proxy, np.mean(errors))
+    moved = tracks[-1].x_m - tracks[0].x_m
+    truth_moved = pushed["truth"][tracks[-1].header.stamp_ns].x - pushed["truth"][tracks[0].header.stamp_ns].x
+    assert truth_moved > 0.07 and abs(moved - truth_moved) < 0.015, (moved, truth_moved)
+
+
+@pytest.mark.parametrize("proxy", ["centroid", "bounding_box", "ellipse"])
+def test_the_tracker_keeps_its_object_while_the_arm_occludes_part_of_it(pushed, proxy):
+    during = [t for t in _tracks(pushed, proxy) if pushed["over_start_ns"] <= t.header.stamp_ns <= pushed["over_end_ns"]]
+    assert len(during) >= 5
+    assert all(t.detected for t in during), [t.reason for t in during]
+    assert min(t.occluded_fraction for t in during) > 0.1, [round(t.occluded_fraction, 3) for t in during]
+    errors = [np.hypot(t.x_m - pushed["truth"][t.header.stamp_ns].x, t.y_m - pushed["truth"][t.header.stamp_ns].y)
+              for t in during]
+    assert max(errors) < 0.03, (proxy, np.round(errors, 3), [round(t.occluded_fraction, 3) for t in during])

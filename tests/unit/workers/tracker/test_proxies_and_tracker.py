@@ -1,0 +1,105 @@
+"""Perceptual proxies and the single-object tracker on analytic depth images (no renderer)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.support.synthetic_depth import Box, SyntheticCamera
+from workers.segmenter.segmentation import segment
+from workers.tracker.proxies import ProxyFailed, ProxyInput, make_proxy, proxy_names, register_proxy
+from workers.tracker.proxies.ellipse import fit_ellipse
+from workers.tracker.proxies.sphere import fit_sphere
+from workers.tracker.tracker import SingleObjectTracker
+
+FRAME_NS = 33_333_333
+
+
+def _clusters(*boxes: Box):
+    camera = SyntheticCamera(boxes=list(boxes))
+    return segment(camera.depth(), camera.intrinsics, camera.pose).clusters
+
+
+def test_the_registry_lists_the_thesis_proxies_and_refuses_unknown_names():
+    assert set(proxy_names()) >= {"centroid", "sphere", "bounding_box", "ellipse", "feature_points"}
+    with pytest.raises(ValueError, match="unknown proxy 'hull'.*centroid"):
+        make_proxy("hull")
+    with pytest.raises(ValueError, match="already registered"):
+        @register_proxy
+        class Impostor:
+            name = "centroid"
+
+
+def test_the_bounding_box_proxy_gives_the_centre_and_long_axis_of_a_box():
+    (cluster,) = _clusters(Box(0.78, -0.1, (0.2, 0.08, 0.05), yaw=0.6))
+    estimate = make_proxy("bounding_box").estimate(ProxyInput(cluster))
+    assert np.hypot(estimate.x_m - 0.78, estimate.y_m + 0.1) < 0.004
+    assert abs(estimate.theta_rad - 0.6) < 0.03 and estimate.period_rad == pytest.approx(np.pi)
+    assert estimate.quality > 0.9
+
+
+def test_the_centroid_and_ellipse_proxies_on_a_box():
+    (cluster,) = _clusters(Box(0.78, 0.1, (0.2, 0.08, 0.05), yaw=-0.4))
+    centroid = make_proxy("centroid").estimate(ProxyInput(cluster))
+    ellipse = make_proxy("ellipse").estimate(ProxyInput(cluster))
+    assert np.hypot(centroid.x_m - 0.78, centroid.y_m - 0.1) < 0.02  # visible points lean toward the camera
+    assert centroid.theta_rad is None
+    assert abs(ellipse.theta_rad + 0.4) < 0.05 and ellipse.quality > 0.4
+
+
+def test_ellipse_and_sphere_fits_on_exact_points():
+    t = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    xy = np.column_stack([0.1 * np.cos(t), 0.03 * np.sin(t)]) @ np.array([[np.cos(0.5), np.sin(0.5)],
+                                                                           [-np.sin(0.5), np.cos(0.5)]])
+    centre, major, minor, angle = fit_ellipse(xy + (0.7, 0.1))
+    assert np.allclose(centre, (0.7, 0.1)) and abs(angle - 0.5) < 1e-6 and major > 2 * minor
+    rng = np.random.default_rng(1)
+    directions = rng.normal(size=(300, 3))
+    directions[:, 2] = np.abs(directions[:, 2])  # the visible upper half
+    ball = (0.8, -0.1, 0.78) + 0.05 * directions / np.linalg.norm(directions, axis=1, keepdims=True)
+    outliers = rng.uniform((0.7, -0.2, 0.72), (0.9, 0.0, 0.8), size=(60, 3))
+    centre, radius, share = fit_sphere(np.vstack([ball, outliers]))
+    assert np.linalg.norm(centre - (0.8, -0.1, 0.78)) < 0.002 and abs(radius - 0.05) < 0.002 and share > 0.75
+    with pytest.raises(ProxyFailed, match="4 points"):
+        fit_sphere(ball[:3])
+
+
+def test_theta_is_unwrapped_through_a_half_turn_and_never_flips():
+    tracker = SingleObjectTracker(make_proxy("bounding_box"))
+    thetas = []
+    for k, yaw in enumerate(np.linspace(0.0, 3.6, 37)):  # past pi: an axis would flip without unwrapping
+        state = tracker.update(k * FRAME_NS, _clusters(Box(0.78, 0.0, (0.2, 0.08, 0.05), yaw=yaw)))
+        assert state.detected
+        thetas.append(state.theta_rad)
+    assert np.allclose(thetas, np.linspace(0.0, 3.6, 37), atol=0.03)
+    assert state.theta_dot_radps == pytest.approx(0.1 / (FRAME_NS * 1e-9), rel=0.3)
+
+
+def test_the_tracker_takes_the_largest_cluster_then_the_nearest_and_reports_no_detection_rather_than_jumping():
+    big, small = Box(0.75, -0.2, (0.2, 0.12, 0.06)), Box(0.75, 0.25, (0.06, 0.06, 0.06))
+    tracker = SingleObjectTracker(make_proxy("bounding_box"))
+    first = tracker.update(0, _clusters(big, small))
+    assert first.detected and abs(first.y_m + 0.2) < 0.01  # the largest
+    moved = Box(0.77, -0.2, big.size)
+    second = tracker.update(FRAME_NS, _clusters(moved, small))
+    assert second.detected and abs(second.x_m - 0.77) < 0.005 and second.x_dot_mps == pytest.approx(0.6, rel=0.15)
+    gone = tracker.update(2 * FRAME_NS, _clusters(small))  # the object vanished (fell, or fully occluded)
+    assert not gone.detected and "no cluster near" in gone.reason
+    assert (gone.x_m, gone.y_m) == (second.x_m, second.y_m) and gone.x_dot_mps == 0.0
+    back = tracker.update(3 * FRAME_NS, _clusters(moved, small))
+    assert back.detected and abs(back.y_m + 0.2) < 0.01
+    failed = tracker.update(4 * FRAME_NS, [], segmentation_reason="no_table: nothing horizontal")
+    assert not failed.detected and "segmentation failed" in failed.reason
+    tracker.reset()
+    assert abs(tracker.update(5 * FRAME_NS, _clusters(small)).y_m - 0.25) < 0.01  # after a reset: the largest
+
+
+def test_the_occluded_fraction_grows_when_part_of_the_object_is_hidden():
+    tracker = SingleObjectTracker(make_proxy("centroid"))
+    tracker.update(0, _clusters(Box(0.75, 0.0, (0.2, 0.1, 0.05))))
+    occluder = Box(0.72, 0.0, (0.08, 0.3, 0.04), base_z=0.72 + 0.2)  # an arm above, hiding a band of the box
+    camera = SyntheticCamera(boxes=[Box(0.75, 0.0, (0.2, 0.1, 0.05)), occluder])
+    mask = np.isfinite(SyntheticCamera(rects=[], boxes=[occluder]).depth())
+    clusters = segment(camera.depth(), camera.intrinsics, camera.pose, mask).clusters
+    state = tracker.update(FRAME_NS, clusters)
+    assert state.detected and 0.05 < state.occluded_fraction < 0.9

@@ -1,0 +1,167 @@
+"""The segmentation pipeline of one RGB-D frame (ch. 2.2.1, 3.3, 5.5.2), pure: arrays in, clusters out.
+
+1. Back-project the valid depth pixels (every ``stride``-th row and column) and move them into the robot frame.
+2. Remove the robot: pixels under the self-mask, grown by ``mask_dilation_px`` (the thesis projected the robot model
+   into the image; a grown mask absorbs small calibration error at the arm's silhouette).
+3. Find the table (`table.find_table`); keep the points between ``min_height_m`` and ``max_height_m`` above it
+   and inside its outline (points below the table and beyond its edges go). The lower bound grows with range to
+   ``noise_sigmas`` times the Kinect's axial noise, sigma_z = 0.0012 + 0.0019 (z - 0.4)^2 m (issue 3's model), so
+   far table pixels lifted by noise do not become objects.
+4. Downsample to ``voxel_m`` voxels, one representative point (and its pixel) per voxel.
+5. Euclidean clustering with tolerance ``cluster_tolerance_m`` (connected components of the neighbour graph;
+   scipy's k-d tree and csgraph) on a coarser ``cluster_voxel_m`` grid, each fine voxel taking its coarse voxel's
+   cluster: a gap wider than the tolerance still separates (representatives are real points on either side of
+   it), a surface stays connected, and the neighbour graph is a sixteenth of the size. Clusters of
+   ``min_cluster_points`` to ``max_cluster_points`` fine voxels are kept.
+6. Drop arm remnants the mask missed: a cluster whose pixels lie mostly (``robot_remnant_fraction``) in a ring of
+   ``robot_ring_px`` around the self-mask is a piece of arm, not an object. An object being pushed touches the
+   ring only along its contact side.
+7. Per cluster: centroid, point count, the concave footprint boundary and minimum-area rectangle, height.
+
+Defaults follow the original implementation (table 0.015 m / 5 degrees, voxel 0.005 m, cluster sizes) except the
+cluster tolerance: 0.02 m instead of 0.03, so objects 2 cm apart are told apart (ch. 2 reasons about separations).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
+
+from workers.segmenter.cloud import Intrinsics, backproject, transform
+from workers.segmenter.footprint import Rectangle, concave_boundary, min_area_rectangle
+from workers.segmenter.table import NO_DEPTH, OK, TableConfig, TableFit, find_table
+
+
+@dataclass(frozen=True)
+class SegmenterConfig:
+    """The pipeline's parameters (see the module docstring for each step)."""
+
+    stride: int = 2
+    table: TableConfig = field(default_factory=TableConfig)
+    min_height_m: float = 0.006
+    max_height_m: float = 0.5
+    table_margin_m: float = 0.0
+    mask_dilation_px: int = 3
+    robot_ring_px: int = 12
+    robot_remnant_fraction: float = 0.6
+    voxel_m: float = 0.005
+    cluster_tolerance_m: float = 0.02
+    cluster_voxel_m: float = 0.01
+    min_cluster_points: int = 30
+    max_cluster_points: int = 25000
+    footprint_cell_m: float = 0.005
+    noise_sigmas: float = 3.0
+    seed: int = 0
+
+
+@dataclass
+class SegmentedCluster:
+    """One cluster (see `schemas.perception.Cluster` for the fields' meaning)."""
+
+    points: np.ndarray  # (n, 3) float32, robot frame
+    pixels: np.ndarray  # (n, 2) uint16, column and row
+    point_count: int
+    centroid: np.ndarray
+    boundary: np.ndarray  # (m, 2), counter-clockwise
+    rectangle: Rectangle
+    height_m: float
+    robot_adjacent_fraction: float
+
+
+@dataclass
+class Segmentation:
+    """The result for one frame: the table and the clusters (largest first), or the reason there are none."""
+
+    status: str
+    reason: str
+    table: TableFit
+    clusters: list[SegmentedCluster]
+    robot_clusters_dropped: int = 0
+
+
+def _voxel_representatives(points: np.ndarray, voxel_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Indices of one point per occupied voxel, each point's voxel (an index into those), and each voxel's count."""
+    keys = np.floor(points / voxel_m).astype(np.int64)
+    keys -= keys.min(axis=0)
+    span = keys.max(axis=0) + 1
+    flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
+    _, first, inverse, counts = np.unique(flat, return_index=True, return_inverse=True, return_counts=True)
+    return first, inverse, counts
+
+
+def euclidean_clusters(points: np.ndarray, tolerance_m: float) -> np.ndarray:
+    """A label per point: points closer than ``tolerance_m`` share a cluster, transitively."""
+    if len(points) == 0:
+        return np.zeros(0, dtype=np.int64)
+    pairs = cKDTree(points).query_pairs(tolerance_m, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs), dtype=np.int8), (pairs[:, 0], pairs[:, 1])),
+                       shape=(len(points), len(points)))
+    _, labels = connected_components(graph, directed=False)
+    return labels
+
+
+def segment(depth_m: np.ndarray, intrinsics: Intrinsics, camera_to_robot: np.ndarray,
+            self_mask: np.ndarray | None = None, config: SegmenterConfig = SegmenterConfig()) -> Segmentation:
+    """Segments one frame (see the module docstring).
+
+    Args:
+        depth_m: (H, W) depth, metres, NaN where there is none.
+        intrinsics: The depth camera's pinhole model.
+        camera_to_robot: 4 x 4 pose of the optical frame in the robot frame.
+        self_mask: (H, W) bool, True on robot pixels; None when no robot is in view.
+        config: Parameters.
+    """
+    depth_m = np.asarray(depth_m, dtype=np.float32)
+    points_cam, pixels = backproject(depth_m, intrinsics, config.stride)
+    if len(points_cam) == 0:
+        fit = TableFit(NO_DEPTH, "the depth image has no valid pixel")
+        return Segmentation(fit.status, fit.reason, fit, [])
+    points = transform(points_cam, camera_to_robot)
+    grown = ring = None
+    if self_mask is not None and np.any(self_mask):
+        mask = np.asarray(self_mask, dtype=np.uint8)
+        grown = cv2.dilate(mask, np.ones((2 * config.mask_dilation_px + 1,) * 2, np.uint8)).astype(bool)
+        ring = cv2.dilate(mask, np.ones((2 * config.robot_ring_px + 1,) * 2, np.uint8)).astype(bool)
+        keep = ~grown[pixels[:, 1], pixels[:, 0]]
+        points, pixels, points_cam = points[keep], pixels[keep], points_cam[keep]
+    table = find_table(points, config.table, config.seed)
+    if not table.ok:
+        return Segmentation(table.status, table.reason, table, [])
+    heights = table.heights(points)
+    sigma_z = 0.0012 + 0.0019 * (points_cam[:, 2] - 0.4) ** 2
+    floor = np.maximum(config.min_height_m, config.noise_sigmas * sigma_z)
+    above = (heights > floor) & (heights < config.max_height_m)
+    above[above] = table.contains_xy(points[above, :2], config.table_margin_m)
+    points, pixels, heights = points[above], pixels[above], heights[above]
+    if len(points) == 0:
+        return Segmentation(OK, "", table, [])
+    first, _, counts = _voxel_representatives(points, config.voxel_m)
+    points, pixels, heights = points[first], pixels[first], heights[first]
+    coarse, coarse_of, _ = _voxel_representatives(points, config.cluster_voxel_m)
+    labels = euclidean_clusters(points[coarse], config.cluster_tolerance_m)[coarse_of]
+    clusters, dropped = [], 0
+    for label in np.unique(labels):
+        members = np.flatnonzero(labels == label)
+        if not config.min_cluster_points <= len(members) <= config.max_cluster_points:
+            continue
+        near_robot = 0.0
+        if ring is not None:
+            uv = pixels[members]
+            near_robot = float(ring[uv[:, 1], uv[:, 0]].mean())
+            if near_robot >= config.robot_remnant_fraction:
+                dropped += 1
+                continue
+        cluster_points = points[members]
+        xy = cluster_points[:, :2].astype(float)
+        clusters.append(SegmentedCluster(
+            points=cluster_points, pixels=pixels[members], point_count=int(counts[members].sum()),
+            centroid=cluster_points.mean(axis=0, dtype=np.float64), boundary=concave_boundary(xy, config.footprint_cell_m),
+            rectangle=min_area_rectangle(xy), height_m=float(heights[members].max()),
+            robot_adjacent_fraction=near_robot))
+    clusters.sort(key=lambda c: -c.point_count)
+    return Segmentation(OK, "", table, clusters, dropped)

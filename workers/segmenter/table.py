@@ -1,0 +1,172 @@
+"""The supporting table: the dominant near-horizontal plane of the cloud, by RANSAC (ch. 3.3, 5.5.2).
+
+RANSAC runs on a random subset of the points (`TableConfig.ransac_points`), as often as ``max_planes``: each plane
+found is set aside and the search goes on in the rest, so a floor, a wall or a second table in view is seen and
+passed over. Among the planes within ``max_tilt_deg`` of horizontal and at least ``min_height_m`` up (a floor is
+not a table), the one with the most support is the table. A table plane holding most of the sample ends the
+search early (no other plane can have more support).
+Its plane is then refitted by least squares to all its inliers in the full cloud, and its outline is the convex
+hull of the largest connected patch of inliers (on a 1 cm raster): a wall or an object behind the table crosses the
+table's plane in a line of inliers, which must not stretch the outline.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+import open3d as o3d
+import shapely
+
+OK = "ok"
+NO_DEPTH = "no_depth"
+NO_TABLE = "no_table"
+
+
+@dataclass(frozen=True)
+class TableConfig:
+    """Table finding (defaults: the original implementation's 0.015 m and 5 degrees).
+
+    Attributes:
+        distance_m: RANSAC inlier distance.
+        max_tilt_deg: Largest angle between a table's normal and the vertical.
+        ransac_points: Points RANSAC samples from (a random subset, for speed).
+        iterations: RANSAC iterations per plane.
+        max_planes: Planes looked for before choosing.
+        min_inliers: Support a plane needs (points of the full cloud).
+        min_height_m: Lowest table top (planes below are floors).
+    """
+
+    distance_m: float = 0.015
+    max_tilt_deg: float = 5.0
+    ransac_points: int = 4000
+    iterations: int = 200
+    max_planes: int = 3
+    min_inliers: int = 500
+    min_height_m: float = 0.2
+
+
+@dataclass
+class TableFit:
+    """A found table (``status`` ok) or why there is none.
+
+    Attributes:
+        status: ``ok``, ``no_depth`` or ``no_table``.
+        reason: Why, when not ok.
+        normal: (3,) unit normal, pointing up.
+        offset_m: d of n . p + d = 0.
+        tilt_rad: Angle of the normal from the vertical.
+        polygon: (m, 2) convex outline of the inliers, counter-clockwise.
+        inliers: Inlier count in the full cloud.
+        planes_seen: Planes RANSAC found.
+    """
+
+    status: str
+    reason: str = ""
+    normal: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    offset_m: float = 0.0
+    tilt_rad: float = 0.0
+    polygon: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    inliers: int = 0
+    planes_seen: int = 0
+
+    @property
+    def ok(self) -> bool:
+        return self.status == OK
+
+    def heights(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance of ``points`` (n, 3) above the plane, metres."""
+        return points @ self.normal.astype(np.float32) + np.float32(self.offset_m)
+
+    def contains_xy(self, xy: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
+        """Whether each (x, y) lies inside the outline, at least ``margin_m`` from its edge (negative: outside by)."""
+        if len(self.polygon) < 3:
+            return np.zeros(len(xy), dtype=bool)
+        outline = shapely.Polygon(self.polygon)
+        if margin_m:
+            outline = outline.buffer(-margin_m)
+        return shapely.contains_xy(outline, xy[:, 0], xy[:, 1])
+
+
+def _upward(plane: np.ndarray) -> tuple[np.ndarray, float]:
+    normal, offset = plane[:3], float(plane[3])
+    norm = float(np.linalg.norm(normal))
+    normal, offset = normal / norm, offset / norm
+    if normal[2] < 0:
+        normal, offset = -normal, -offset
+    return normal, offset
+
+
+def find_table(points: np.ndarray, config: TableConfig = TableConfig(), seed: int = 0) -> TableFit:
+    """The table in ``points`` (n, 3), robot frame with z up (see the module docstring)."""
+    if len(points) < config.min_inliers:
+        return TableFit(NO_DEPTH if len(points) == 0 else NO_TABLE,
+                        f"{len(points)} valid depth points; a table needs at least {config.min_inliers}")
+    rng = np.random.default_rng(seed)
+    sample = points[rng.choice(len(points), size=min(config.ransac_points, len(points)), replace=False)]
+    o3d.utility.random.seed(seed)
+    scale = len(points) / len(sample)
+    candidates: list[tuple[int, np.ndarray, float, float]] = []
+    planes_seen = 0
+    for _ in range(config.max_planes):
+        if len(sample) < 3 or len(sample) * scale < config.min_inliers:
+            break
+        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(sample.astype(np.float64)))
+        plane, inliers = cloud.segment_plane(config.distance_m, 3, config.iterations)
+        if len(inliers) * scale < config.min_inliers:
+            break
+        planes_seen += 1
+        normal, offset = _upward(np.asarray(plane, dtype=float))
+        tilt = float(np.arccos(np.clip(normal[2], -1.0, 1.0)))
+        if tilt <= np.radians(config.max_tilt_deg) and -offset / normal[2] >= config.min_height_m:
+            candidates.append((len(inliers), normal, offset, tilt))
+            if len(inliers) > len(sample) / 2:
+                break
+        sample = np.delete(sample, inliers, axis=0)
+    if not candidates:
+        return TableFit(NO_TABLE, f"no plane within {config.max_tilt_deg:g} deg of horizontal and "
+                                  f"{config.min_height_m:g} m up among the {planes_seen} found",
+                        planes_seen=planes_seen)
+    _, normal, offset, _ = max(candidates, key=lambda c: c[0])
+    distance = np.abs(points @ normal.astype(np.float32) + np.float32(offset))
+    on_plane = points[distance < config.distance_m]
+    if len(on_plane) < config.min_inliers:
+        return TableFit(NO_TABLE, f"the best horizontal plane has {len(on_plane)} inliers", planes_seen=planes_seen)
+    normal, offset = _refit(on_plane, rng)
+    tilt = float(np.arccos(np.clip(normal[2], -1.0, 1.0)))
+    outline_sample = on_plane if len(on_plane) <= 10000 else on_plane[rng.choice(len(on_plane), 10000, replace=False)]
+    hull = _outline(outline_sample[:, :2])
+    return TableFit(OK, normal=normal, offset_m=offset, tilt_rad=tilt, polygon=hull, inliers=len(on_plane),
+                    planes_seen=planes_seen)
+
+
+def _refit(points: np.ndarray, rng: np.random.Generator, limit: int = 20000) -> tuple[np.ndarray, float]:
+    """Least-squares plane through ``points`` (a random ``limit`` of them): the normal is the smallest principal axis."""
+    if len(points) > limit:
+        points = points[rng.choice(len(points), size=limit, replace=False)]
+    centre = points.mean(axis=0, dtype=np.float64)
+    _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
+    normal = vt[2]
+    return _upward(np.array([*normal, -float(normal @ centre)]))
+
+
+def _outline(xy: np.ndarray, cell_m: float = 0.01) -> np.ndarray:
+    """Convex hull of the largest 8-connected patch of ``xy`` on a ``cell_m`` raster (gaps of a cell closed)."""
+    origin = xy.min(axis=0) - 2 * cell_m
+    cells = np.floor((xy - origin) / cell_m).astype(np.int32)
+    shape = cells.max(axis=0) + 3
+    image = np.zeros((shape[1], shape[0]), np.uint8)
+    image[cells[:, 1], cells[:, 0]] = 1
+    image = cv2.morphologyEx(image, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(image, connectivity=8)
+    largest = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    rows, cols = np.nonzero(labels == largest)
+    patch = origin + (np.column_stack([cols, rows]) + 0.5) * cell_m
+    hull = cv2.convexHull(patch.astype(np.float32)).reshape(-1, 2).astype(float)
+    return hull if _signed_area(hull) >= 0 else hull[::-1]
+
+
+def _signed_area(polygon: np.ndarray) -> float:
+    x, y = polygon[:, 0], polygon[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))

@@ -1,0 +1,91 @@
+"""Driving the simulator's arms over a bus in lockstep: one command per arm per tick, then the tick's states.
+
+For scripted motions (evaluations, tests, demonstrations): a hand twist for some ticks, a pose move until the arm
+arrives, the ready pose. Behaviours proper are the executor's; this is the thin client it would use too.
+"""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from bus.base import Bus
+from schemas.geometry import Pose, Quaternion, Vector3
+from schemas.sim import ArmCommand, ArmState
+from schemas.topics import ARM_COMMAND, ARM_STATE
+from workers.sim.scene import _quaternion
+
+
+class MotionFailed(Exception):
+    """The arm rejected a command, or did not arrive in time; the message says why."""
+
+
+def pose_command(position, rpy, **fields) -> dict:
+    """ArmCommand fields of a pose move to ``position`` (m) with fixed-axis ``rpy`` (rad), robot frame."""
+    w, x, y, z = _quaternion(rpy)
+    return dict(pose=Pose(position=Vector3(*map(float, position)), orientation=Quaternion(x, y, z, w)), **fields)
+
+
+def hand_position(state: ArmState) -> np.ndarray:
+    """The hand's position (m) in an arm state."""
+    return np.array([state.hand.position.x, state.hand.position.y, state.hand.position.z])
+
+
+class ArmDriver:
+    """Sends lockstep commands for both arms and waits for each tick's states.
+
+    Args:
+        bus: The bus the simulator is on.
+        timeout_s: How long to wait for a tick's states (wall time).
+    """
+
+    def __init__(self, bus: Bus, timeout_s: float = 30.0) -> None:
+        self.bus, self.timeout_s = bus, timeout_s
+        self.states: dict[str, ArmState] = {}
+        self._tick = 0
+        self._changed = threading.Condition()
+        for side in "lr":
+            bus.subscribe(ARM_STATE[side], lambda state, side=side: self._on_state(side, state))
+
+    def _on_state(self, side: str, state: ArmState) -> None:
+        with self._changed:
+            self.states[side] = state
+            self._tick = max(self._tick, state.tick)
+            self._changed.notify_all()
+
+    def step(self, right: dict | None = None, left: dict | None = None) -> dict[str, ArmState]:
+        """One tick: the given ArmCommand fields for each arm (None: hold still with a zero twist)."""
+        with self._changed:
+            tick = self._tick + 1
+        for side, fields in (("l", left), ("r", right)):
+            self.bus.publish(ARM_COMMAND[side], ArmCommand(tick=tick, **(fields or {})))
+        with self._changed:
+            if not self._changed.wait_for(lambda: all(s in self.states and self.states[s].tick >= tick for s in "lr"),
+                                          self.timeout_s):
+                raise MotionFailed(f"no arm states for tick {tick} within {self.timeout_s:g} s")
+            return dict(self.states)
+
+    def hold(self, ticks: int) -> None:
+        """Both arms still for ``ticks`` ticks."""
+        for _ in range(ticks):
+            self.step()
+
+    def twist(self, side: str, v_xyz, ticks: int, w_z: float = 0.0) -> ArmState:
+        """The hand of ``side`` at velocity ``v_xyz`` (m/s) for ``ticks`` ticks; the other arm still."""
+        fields = dict(v_x_mps=float(v_xyz[0]), v_y_mps=float(v_xyz[1]), v_z_mps=float(v_xyz[2]), w_z_radps=w_z)
+        for _ in range(ticks):
+            state = self.step(**{("right" if side == "r" else "left"): fields})[side]
+            if state.status == "rejected":
+                raise MotionFailed(f"arm {side}: {state.reason}")
+        return state
+
+    def move(self, side: str, fields: dict, limit_ticks: int = 300) -> ArmState:
+        """Repeats a pose move (``pose_command(...)`` or ``dict(ready=True)``) until the arm arrives."""
+        for _ in range(limit_ticks):
+            state = self.step(**{("right" if side == "r" else "left"): fields})[side]
+            if state.status == "rejected":
+                raise MotionFailed(f"arm {side}: {state.reason}")
+            if state.arrived:
+                return state
+        raise MotionFailed(f"arm {side} did not arrive within {limit_ticks} ticks (hand at {hand_position(state)})")

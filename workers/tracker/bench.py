@@ -1,0 +1,84 @@
+"""`pushlab bench perception`: ms per 640 x 480 frame for segmentation and for each proxy, on one core.
+
+Frames: the simulator renders a table with five library objects (Kinect depth noise on), which are nudged between
+frames so no two frames are alike. The process is pinned to one CPU core for the measurement (the issue's
+budget: segmentation plus one proxy within 15 ms median, to keep up with a 30 Hz camera).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+
+from workers.segmenter.cloud import Intrinsics
+from workers.segmenter.segmentation import segment
+from workers.tracker.proxies import ProxyInput, make_proxy, proxy_names
+
+OBJECTS = (("food_box", 0.72, -0.2), ("mug", 0.65, 0.2), ("soap_box", 0.9, -0.05), ("tv_remote", 0.6, 0.0),
+           ("teddy_bear", 0.95, 0.25))
+
+
+def _frames(count: int):
+    from workers.sim.camera import CameraConfig, KinectCamera
+    from workers.sim.scene import SceneConfig, SimScene
+
+    world = SimScene(SceneConfig(render=True))
+    world.arms_to_ready()
+    ids = [world.spawn(name, x, y, 0.3) for name, x, y in OBJECTS]
+    world.step(60)
+    camera = KinectCamera(world, CameraConfig(depth_noise=True, seed=1))
+    frames = []
+    for k in range(count):
+        for i, (_, x, y) in zip(ids, OBJECTS):
+            world.set_pose(i, x + 0.002 * k, y, 0.3 + 0.01 * k)
+        world.step(2)
+        frames.append(camera.capture())
+    config = camera.config
+    return frames, Intrinsics(config.fx, config.fy, config.cx, config.cy)
+
+
+def _stats(samples_s: list[float]) -> dict:
+    ms = np.array(samples_s) * 1e3
+    return {"median": round(float(np.median(ms)), 2), "p99": round(float(np.percentile(ms, 99)), 2)}
+
+
+def run(quick: bool = False) -> list[dict]:
+    frames, intrinsics = _frames(10 if quick else 60)
+    pinned = None
+    if hasattr(os, "sched_setaffinity"):
+        previous = os.sched_getaffinity(0)
+        pinned = min(previous)
+        os.sched_setaffinity(0, {pinned})
+    try:
+        segment(frames[0].depth_m, intrinsics, frames[0].optical_pose, frames[0].self_mask)  # warm-up
+        segmentation_s, results = [], []
+        for frame in frames:
+            started = time.perf_counter()
+            result = segment(frame.depth_m, intrinsics, frame.optical_pose, frame.self_mask)
+            segmentation_s.append(time.perf_counter() - started)
+            results.append(result)
+        rows = [{"bench": "perception.segmentation", "image": "640x480", "frames": len(frames), "cpu_core": pinned,
+                 "clusters_per_frame": round(float(np.mean([len(r.clusters) for r in results])), 2),
+                 "ms_per_frame": _stats(segmentation_s)}]
+        segmentation_median = float(np.median(segmentation_s))
+        for name in proxy_names():
+            proxy = make_proxy(name)
+            samples = []
+            for frame, result in zip(frames, results):
+                cluster = result.clusters[0]
+                started = time.perf_counter()
+                try:
+                    proxy.estimate(ProxyInput(cluster, frame.rgb))
+                except Exception:  # noqa: BLE001  (a failed fit still costs its time)
+                    pass
+                samples.append(time.perf_counter() - started)
+            total_ms = 1e3 * (segmentation_median + float(np.median(samples)))
+            rows.append({"bench": "perception.proxy", "proxy": name, "ms_per_frame": _stats(samples),
+                         "segmentation_plus_proxy_median_ms": round(total_ms, 2), "target_ms": 15.0,
+                         "meets_target": total_ms <= 15.0})
+        return rows
+    finally:
+        if pinned is not None:
+            os.sched_setaffinity(0, previous)

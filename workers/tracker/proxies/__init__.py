@@ -1,0 +1,104 @@
+"""Perceptual proxies (ch. 3.3): what a controller sees of an object, computed from its cluster.
+
+A proxy is a class with a ``name``, registered with `register_proxy`; every module of this package is imported
+when the registry is first used, so adding a proxy is adding one file here. `make_proxy` builds one by name.
+
+Contract (`Proxy`): ``estimate`` takes a `ProxyInput` (the tracked cluster, and the colour image for proxies that
+set ``needs_color``) and returns a `ProxyEstimate` (x, y, theta or None, a fit quality), or raises `ProxyFailed`
+with the reason when it cannot fit this frame. ``reset`` forgets any model built from earlier frames.
+"""
+
+from __future__ import annotations
+
+import importlib
+import pkgutil
+from dataclasses import dataclass
+from typing import Any, ClassVar, Protocol
+
+import numpy as np
+
+from workers.segmenter.segmentation import SegmentedCluster
+
+
+class ProxyFailed(Exception):
+    """The proxy cannot estimate the object from this frame; the message says why."""
+
+
+@dataclass
+class ProxyInput:
+    """What a proxy sees of one frame: the tracked cluster (robot frame) and, on request, the colour image."""
+
+    cluster: SegmentedCluster
+    color: np.ndarray | None = None
+
+
+@dataclass
+class ProxyEstimate:
+    """A proxy's state estimate.
+
+    Attributes:
+        x_m: Position on the table.
+        y_m: Position on the table.
+        theta_rad: Orientation, or None for position-only proxies.
+        period_rad: The orientation's ambiguity: pi for an axis (ellipse, rectangle), 2 pi for a full heading.
+        quality: 0 (poor) .. 1 (good), the proxy's own measure.
+    """
+
+    x_m: float
+    y_m: float
+    theta_rad: float | None = None
+    period_rad: float = 2 * np.pi
+    quality: float = 1.0
+
+
+class Proxy(Protocol):
+    """A perceptual proxy (see the module docstring)."""
+
+    name: ClassVar[str]
+    needs_color: ClassVar[bool]
+
+    def reset(self) -> None: ...
+
+    def estimate(self, observation: ProxyInput) -> ProxyEstimate: ...
+
+
+_PROXIES: dict[str, type] = {}
+_loaded = False
+
+
+def register_proxy(cls: type) -> type:
+    """Class decorator: registers a proxy under its ``name``."""
+    name = getattr(cls, "name", None)
+    if not isinstance(name, str) or not name:
+        raise TypeError(f"{cls.__name__} needs a class attribute 'name'")
+    if name in _PROXIES and _PROXIES[name] is not cls:
+        raise ValueError(f"a proxy named {name!r} is already registered ({_PROXIES[name].__name__})")
+    _PROXIES[name] = cls
+    return cls
+
+
+def _load() -> None:
+    global _loaded
+    if not _loaded:
+        for module in pkgutil.iter_modules(__path__):
+            importlib.import_module(f"{__name__}.{module.name}")
+        _loaded = True
+
+
+def proxy_names() -> list[str]:
+    """The registered proxies' names."""
+    _load()
+    return sorted(_PROXIES)
+
+
+def make_proxy(name: str, **options: Any) -> Proxy:
+    """A new proxy of the registered ``name``.
+
+    Raises:
+        ValueError: no proxy of that name (the message lists the known ones).
+    """
+    _load()
+    try:
+        return _PROXIES[name](**options)
+    except KeyError:
+        raise ValueError(f"unknown proxy {name!r}; known: {', '.join(sorted(_PROXIES))}") from None

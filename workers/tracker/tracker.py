@@ -1,0 +1,126 @@
+"""Single-object tracking (ch. 3.3): which cluster is the object, and its state through a perceptual proxy.
+
+At start (or after `reset`) the object is the largest cluster, as in the thesis. Afterwards it is the cluster
+whose centroid is nearest the last detection's, if that is within ``max_jump_m`` plus ``max_speed_mps`` times the
+sim time since then; otherwise there is no detection this frame, and the state holds rather than jumping (onto an
+arm remnant, another object, or noise). Clusters the segmenter marked as next to the robot by more than
+``robot_adjacent_limit`` are never chosen.
+
+Orientation: a proxy's theta comes with its period (pi for an axis). Each new theta is the representative
+theta + k period nearest the previous one, so theta is unwrapped over time and an axis never flips by 180 degrees.
+Velocities are differences over sim time between detections. The occluded fraction is the share of the first
+detection's footprint area missing now.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from workers.segmenter.footprint import polygon_area
+from workers.segmenter.segmentation import SegmentedCluster
+from workers.tracker.proxies import Proxy, ProxyFailed, ProxyInput
+
+
+
+@dataclass(frozen=True)
+class TrackerConfig:
+    """Association limits.
+
+    Attributes:
+        max_jump_m: How far the object may seem to move between consecutive frames.
+        max_speed_mps: How fast it may move during a gap in detections.
+        robot_adjacent_limit: Clusters this close to the self-mask (share of pixels) are never the object.
+    """
+
+    max_jump_m: float = 0.05
+    max_speed_mps: float = 0.5
+    robot_adjacent_limit: float = 0.6
+
+
+@dataclass
+class TrackState:
+    """The tracker's output for one frame (see `schemas.perception.TrackedObject`)."""
+
+    detected: bool
+    reason: str = ""
+    x_m: float = 0.0
+    y_m: float = 0.0
+    theta_rad: float | None = None
+    x_dot_mps: float = 0.0
+    y_dot_mps: float = 0.0
+    theta_dot_radps: float | None = None
+    occluded_fraction: float = 0.0
+    fit_quality: float = 0.0
+    point_count: int = 0
+    cluster_index: int = -1
+
+
+class SingleObjectTracker:
+    """Tracks one object through ``proxy`` (see the module docstring)."""
+
+    def __init__(self, proxy: Proxy, config: TrackerConfig = TrackerConfig()) -> None:
+        self.proxy, self.config = proxy, config
+        self.reset()
+
+    def reset(self) -> None:
+        """Forgets the object: the next frame's largest cluster is taken."""
+        self.proxy.reset()
+        self.last: TrackState | None = None
+        self._last_centroid: np.ndarray | None = None
+        self._last_stamp_ns: int | None = None
+        self._initial_area: float | None = None
+
+    def _missing(self, reason: str) -> TrackState:
+        last = self.last
+        if last is None:
+            return TrackState(False, reason)
+        return TrackState(False, reason, last.x_m, last.y_m, last.theta_rad, 0.0, 0.0,
+                          None if last.theta_rad is None else 0.0, last.occluded_fraction)
+
+    def update(self, stamp_ns: int, clusters: list[SegmentedCluster], color: np.ndarray | None = None,
+               segmentation_reason: str = "") -> TrackState:
+        """The state at sim time ``stamp_ns`` from this frame's clusters (``segmentation_reason``: why the frame
+        has none, when segmentation failed)."""
+        if segmentation_reason:
+            return self._missing(f"segmentation failed: {segmentation_reason}")
+        candidates = [(i, c) for i, c in enumerate(clusters)
+                      if c.robot_adjacent_fraction < self.config.robot_adjacent_limit]
+        if not candidates:
+            return self._missing("no clusters")
+        if self._last_centroid is None:
+            index, cluster = max(candidates, key=lambda ic: ic[1].point_count)
+        else:
+            distances = [float(np.linalg.norm(c.centroid[:2] - self._last_centroid[:2])) for _, c in candidates]
+            nearest = int(np.argmin(distances))
+            gap_s = (stamp_ns - self._last_stamp_ns) * 1e-9
+            limit = self.config.max_jump_m + self.config.max_speed_mps * max(gap_s - 0.04, 0.0)
+            if distances[nearest] > limit:
+                return self._missing(f"no cluster near the last state (nearest {distances[nearest]:.3f} m away, "
+                                     f"limit {limit:.3f} m)")
+            index, cluster = candidates[nearest]
+        try:
+            estimate = self.proxy.estimate(ProxyInput(cluster, color))
+        except ProxyFailed as failure:
+            return self._missing(f"proxy failed: {failure}")
+        state = TrackState(True, "", estimate.x_m, estimate.y_m, estimate.theta_rad, fit_quality=estimate.quality,
+                           point_count=cluster.point_count, cluster_index=index)
+        last = self.last
+        if last is not None and estimate.theta_rad is not None and last.theta_rad is not None:
+            period = estimate.period_rad
+            state.theta_rad = estimate.theta_rad + period * round((last.theta_rad - estimate.theta_rad) / period)
+        if last is not None and self._last_stamp_ns is not None and stamp_ns > self._last_stamp_ns:
+            dt = (stamp_ns - self._last_stamp_ns) * 1e-9
+            state.x_dot_mps = (state.x_m - last.x_m) / dt
+            state.y_dot_mps = (state.y_m - last.y_m) / dt
+            if state.theta_rad is not None and last.theta_rad is not None:
+                state.theta_dot_radps = (state.theta_rad - last.theta_rad) / dt
+        elif state.theta_rad is not None:
+            state.theta_dot_radps = 0.0
+        area = polygon_area(cluster.boundary)
+        if self._initial_area is None:
+            self._initial_area = area
+        state.occluded_fraction = float(np.clip(1.0 - area / self._initial_area, 0.0, 1.0)) if self._initial_area else 0.0
+        self.last, self._last_centroid, self._last_stamp_ns = state, cluster.centroid.copy(), stamp_ns
+        return state
