@@ -288,6 +288,10 @@ class BusBase(abc.ABC):
     def _run_callback(self, key: str, callback: Callable[[Any], None], value: Any) -> None:
         try:
             callback(value)
+        except BusClosedError:
+            # A callback still running while the bus closes (a worker shutting down mid-frame): its outputs have
+            # nowhere to go, and that is not an error of the callback.
+            log.debug("%s: callback on %s published after the bus closed", self.source, key)
         except Exception as error:
             self.stats.callback_errors[key] += 1
             self.stats.last_error = f"callback on {key} raised {error!r}"

@@ -111,28 +111,30 @@ def test_echo_topics_and_health_against_a_live_publisher(router, tmp_path):
     assert code == 0, output
 
 
-def test_up_with_the_sim_profile_runs_the_simulator_and_records_its_clock(tmp_path):
-    from schemas.topics import CLOCK, TRUTH_OBJECTS
+def test_up_with_the_sim_profile_runs_simulator_and_perception_and_records_them(tmp_path):
+    from schemas.topics import CLOCK, PERCEPTION_CLUSTERS, PERCEPTION_TRACK, TRUTH_OBJECTS
 
-    env = {**_local_env(tmp_path), "PUSHLAB_SIM_RENDER": "false", "PUSHLAB_SIM_OBJECTS": "[mug]"}
+    env = {**_local_env(tmp_path), "PUSHLAB_SIM_OBJECTS": "[mug]", "PUSHLAB_SIM_CAMERA_WIDTH": "320",
+           "PUSHLAB_SIM_CAMERA_HEIGHT": "240"}
     log = tmp_path / "up.log"
     with open(log, "w") as out:
-        up = subprocess.Popen([sys.executable, "-m", "workers.cli", "up", "--profile", "sim", "router", "recorder",
-                               "sim"], cwd=REPO, env={**os.environ, **env}, stdout=out, stderr=subprocess.STDOUT)
+        up = subprocess.Popen([sys.executable, "-m", "workers.cli", "up", "--profile", "sim"], cwd=REPO,
+                              env={**os.environ, **env}, stdout=out, stderr=subprocess.STDOUT)
 
-    def clock_ticks() -> int:
+    def count(topic) -> int:
         try:
             keys = summarize(tmp_path / "run").keys
         except Exception:  # noqa: BLE001  (the file is not there yet)
             return 0
-        return keys[CLOCK.key("uptest")].count if CLOCK.key("uptest") in keys else 0
+        return keys[topic.key("uptest")].count if topic.key("uptest") in keys else 0
 
     try:
-        wait_until(lambda: clock_ticks() >= 30, 120, what="a second of sim clock in the log")
+        wait_until(lambda: count(PERCEPTION_TRACK) >= 10, 180, what="tracks of the mug in the log")
     finally:
         code, _ = stop(up, timeout_s=60)
     output = log.read_text()
     assert code == 0, output
-    assert "sim      | [up] stopped (exit 0)" in output, output
+    for service in ("sim", "segmenter", "tracker", "demo"):
+        assert f"{service:9s} | [up] stopped (exit 0)" in output or f"{service:9s} | [up] exited with 0" in output, output
     summary = summarize(tmp_path / "run")
-    assert summary.keys[TRUTH_OBJECTS.key("uptest")].count >= 30
+    assert all(summary.keys[t.key("uptest")].count >= 10 for t in (CLOCK, TRUTH_OBJECTS, PERCEPTION_CLUSTERS))
