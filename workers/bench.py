@@ -38,8 +38,15 @@ def _perception(quick: bool) -> list[dict]:
     return run(quick)
 
 
+def _mpc(quick: bool) -> list[dict]:
+    from workers.executor.bench import run
+
+    return run(quick)
+
+
 BENCHMARKS: dict[str, Callable[..., list[dict]]] = {
     "bus": _bus,
+    "mpc": _mpc,
     "perception": _perception,
     "recorder": _recorder,
     "replay": _replay,

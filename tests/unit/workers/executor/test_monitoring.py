@@ -1,0 +1,47 @@
+"""Controller monitoring (ch. 3.2.4): every abort reason fires, and success within epsilon."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from workers.executor.monitoring import (NO_OBJECT, NOT_BETWEEN, NOT_MOVING, SUCCESS, TIMEOUT, TOO_FAR, Monitor,
+                                         MonitorConfig, object_between)
+
+GOAL = np.array([0.9, 0.0])
+
+
+def _run(monitor, samples, dt=1 / 30):
+    for k, (obj, hand) in enumerate(samples):
+        outcome = monitor.update(None if obj is None else np.array(obj), np.array(hand), GOAL, k * dt)
+        if outcome:
+            return outcome, k
+    return None, len(samples)
+
+
+def _pushing(k):  # object and hand advancing together toward the goal
+    return (0.6 + 0.002 * k, 0.0), (0.5 + 0.002 * k, 0.0)
+
+
+def test_a_normal_push_goes_on_and_success_is_within_epsilon():
+    assert _run(Monitor(), [_pushing(k) for k in range(100)]) == (None, 100)
+    assert _run(Monitor(MonitorConfig(epsilon_m=0.01)), [((0.885, 0.0), (0.8, 0.0))])[0] is None
+    assert _run(Monitor(), [((0.885, 0.0), (0.8, 0.0))]) == (SUCCESS, 0)
+
+
+def test_each_abort_reason_fires_after_its_count():
+    lost = [_pushing(k) for k in range(3)] + [(None, (0.56, 0.0))] * 10
+    assert _run(Monitor(), lost) == (NO_OBJECT, 3 + 4)
+    still = [((0.6, 0.0), (0.5, 0.0))] * 30
+    assert _run(Monitor(), still) == (NOT_MOVING, 15)
+    far = [((0.6, 0.0), (0.5 - 0.05 * k, 0.0)) for k in range(20)]  # the hand drives away
+    assert _run(Monitor(MonitorConfig(still_ticks=100)), far)[0] == TOO_FAR
+    slipped = [((0.6 + 0.002 * k, 0.0), (0.65 + 0.004 * k, 0.1)) for k in range(20)]  # the hand passed the object
+    assert _run(Monitor(), slipped)[0] == NOT_BETWEEN
+    assert _run(Monitor(MonitorConfig(timeout_s=1.0)), [_pushing(k) for k in range(60)]) == (TIMEOUT, 31)
+
+
+def test_object_between():
+    hand, goal = np.array([0.5, 0.0]), np.array([0.9, 0.0])
+    assert object_between(hand, np.array([0.6, 0.02]), goal, 0.05)
+    assert not object_between(hand, np.array([0.4, 0.0]), goal, 0.05)  # behind the hand
+    assert not object_between(hand, np.array([0.95 + 0.06, 0.0]), goal, 0.05)  # past the goal

@@ -1,0 +1,123 @@
+"""`pushlab bench mpc`: OSQP MPC solve time against scipy's SLSQP (the thesis's solver) on the same problems.
+
+A closed loop of ``ticks`` steps pushes a naive-model plant from (0.7, -0.2) toward (0.9, 0.0) along a straight
+reference; at every step both solvers get the same state and reference (H = 10) and their own warm start (the
+previous solution shifted by one step). SLSQP runs as the original implementation ran it (10 iterations, ftol
+1e-4) and to convergence (ftol 1e-10); the largest difference between its first control and OSQP's is reported.
+Closed-loop latency from a tracked state in to a command out is the MPC law's `command` (reference sampling,
+linearisation, solve), measured the same way.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.optimize import minimize
+
+from workers.executor.controllers import ControlState, Goal, make_controller
+from workers.executor.dynamics import CONTROL_DIM, STATE_DIM, NaiveModel
+from workers.executor.mpc import ModelPredictiveController, MpcConfig, reference_along
+
+
+def _slsqp(x0: np.ndarray, reference: np.ndarray, config: MpcConfig, guess: np.ndarray, maxiter: int,
+           ftol: float) -> tuple[np.ndarray, float]:
+    """The thesis's formulation: q = (u_0, x_1, ..., u_{H-1}, x_H), dynamics as equality constraints."""
+    horizon, n, m, dt = config.horizon, STATE_DIM, CONTROL_DIM, config.dt_s
+    b = np.vstack([dt * np.eye(3), dt * np.eye(3)])
+    size = n + m
+
+    def split(q):
+        blocks = q.reshape(horizon, size)
+        return blocks[:, :m], blocks[:, m:]
+
+    def cost(q):
+        u, x = split(q)
+        return float(np.sum((x[:, :2] - reference) ** 2) + config.control_weight * np.sum(u ** 2))
+
+    def cost_jac(q):
+        u, x = split(q)
+        grad = np.zeros((horizon, size))
+        grad[:, :m] = 2 * config.control_weight * u
+        grad[:, m:m + 2] = 2 * (x[:, :2] - reference)
+        return grad.ravel()
+
+    def dynamics(q):
+        u, x = split(q)
+        previous = np.vstack([x0, x[:-1]])
+        return (x - previous - u @ b.T).ravel()
+
+    jac = np.zeros((horizon * n, horizon * size))
+    for k in range(horizon):
+        jac[k * n:(k + 1) * n, k * size:k * size + m] = -b
+        jac[k * n:(k + 1) * n, k * size + m:(k + 1) * size] = np.eye(n)
+        if k > 0:
+            jac[k * n:(k + 1) * n, (k - 1) * size + m:k * size] = -np.eye(n)
+    bounds = [(-config.u_max[j], config.u_max[j]) if j < m else (None, None) for _ in range(horizon)
+              for j in range(size)]
+    started = time.perf_counter()
+    result = minimize(cost, guess, jac=cost_jac, method="SLSQP", bounds=bounds,
+                      constraints=[{"type": "eq", "fun": dynamics, "jac": lambda q: jac}],
+                      options={"maxiter": maxiter, "ftol": ftol})
+    return result.x, time.perf_counter() - started
+
+
+def _stats(samples_s: list[float]) -> dict:
+    ms = np.array(samples_s) * 1e3
+    return {"median": round(float(np.median(ms)), 4), "p99": round(float(np.percentile(ms, 99)), 4)}
+
+
+def run(quick: bool = False) -> list[dict]:
+    ticks = 20 if quick else 100
+    config = MpcConfig()
+    model, mpc = NaiveModel(), ModelPredictiveController(config=config)
+    x = np.array([0.7, -0.2, 0.0, 0.6, -0.2, 0.0])
+    path = np.array([x[:2], [0.9, 0.0]])
+    step = 0.9 * config.u_max[0] * config.dt_s
+    osqp_s, osqp_wall_s, slsqp_s, converged_s, differences = [], [], [], [], []
+    guesses = {"original": None, "converged": None}
+    size = STATE_DIM + CONTROL_DIM
+    for _ in range(ticks):
+        reference = reference_along(path, x[:2], config.horizon, step)
+        started = time.perf_counter()
+        solution = mpc.solve(x, reference)
+        osqp_wall_s.append(time.perf_counter() - started)
+        osqp_s.append(solution.solve_time_s)
+        firsts = {}
+        for name, maxiter, ftol, samples in (("original", 10, 1e-4, slsqp_s), ("converged", 200, 1e-10, converged_s)):
+            guess = guesses[name]
+            if guess is None:
+                guess = np.zeros((config.horizon, size))
+                guess[:, CONTROL_DIM:] = x
+            q, elapsed = _slsqp(x, reference, config, guess.ravel(), maxiter, ftol)
+            samples.append(elapsed)
+            blocks = q.reshape(config.horizon, size)
+            guesses[name] = np.vstack([blocks[1:], blocks[-1:]])
+            firsts[name] = blocks[0, :CONTROL_DIM]
+        differences.append(float(np.max(np.abs(firsts["converged"] - solution.controls[0]))))
+        x = model.predict(x, solution.controls[0], config.dt_s)
+    law = make_controller("mpc")
+    state = ControlState(x_m=0.7, y_m=-0.2, hand_x_m=0.6, hand_y_m=-0.2)
+    goal = Goal(0.9, 0.0)
+    law.reset(state, goal)
+    latency_s = []
+    for _ in range(ticks):
+        started = time.perf_counter()
+        twist = law.command(state, goal)
+        latency_s.append(time.perf_counter() - started)
+        state = ControlState(x_m=state.x_m + twist.v_x_mps * config.dt_s, y_m=state.y_m + twist.v_y_mps * config.dt_s,
+                             hand_x_m=state.hand_x_m + twist.v_x_mps * config.dt_s,
+                             hand_y_m=state.hand_y_m + twist.v_y_mps * config.dt_s)
+    osqp_median = float(np.median(osqp_wall_s))
+    return [
+        {"bench": "mpc.osqp", "horizon": config.horizon, "solves": ticks, "solver_ms": _stats(osqp_s),
+         "wall_ms_including_update": _stats(osqp_wall_s), "target_median_ms": 0.3,
+         "meets_target": float(np.median(osqp_wall_s)) * 1e3 <= 0.3},
+        {"bench": "mpc.slsqp", "settings": "original (maxiter 10, ftol 1e-4)", "wall_ms": _stats(slsqp_s),
+         "osqp_speedup_median": round(float(np.median(slsqp_s)) / osqp_median, 1), "target_speedup": 100.0},
+        {"bench": "mpc.slsqp", "settings": "converged (ftol 1e-10)", "wall_ms": _stats(converged_s),
+         "osqp_speedup_median": round(float(np.median(converged_s)) / osqp_median, 1),
+         "max_first_control_difference_mps": float(np.max(differences))},
+        {"bench": "mpc.latency", "what": "mpc law: state in -> twist out (reference, linearisation, solve)",
+         "ms": _stats(latency_s)},
+    ]

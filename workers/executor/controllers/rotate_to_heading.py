@@ -1,0 +1,41 @@
+"""Rotate to heading (ch. 4.2.2, eqs. 19-20): push forward in the gripper frame, turn the wrist with the object.
+
+u_x[k+1] = sigma_g |theta* - theta[k]|     (forward, along the hand's heading phi)   # eq. (19)
+u_w[k+1] = -sigma_s theta_dot[k]                                                   # eq. (20)
+
+It does not force a rotation; it pushes through the contact and follows the object's turn. sigma_g = 0.1 and
+sigma_s = 0.9 as the thesis sets them; the forward speed is capped at max_heading_push_u_x 0.03 m/s (original).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+import numpy as np
+
+from workers.executor.controllers import (PUSH_PRIMITIVES, ControlState, Goal, HandTwist, Limits, clip,
+                                          register_controller)
+
+
+@register_controller
+class RotateToHeading:
+    name: ClassVar[str] = "rotate_to_heading"
+    needs_theta: ClassVar[bool] = True
+    primitives: ClassVar[tuple[str, ...]] = PUSH_PRIMITIVES
+
+    def __init__(self, sigma_g: float = 0.1, sigma_s: float = 0.9, max_forward_mps: float = 0.03,
+                 limits: Limits = Limits()) -> None:
+        self.sigma_g, self.sigma_s, self.max_forward_mps, self.limits = sigma_g, sigma_s, max_forward_mps, limits
+
+    def reset(self, state: ControlState, goal: Goal) -> None:
+        if goal.theta_rad is None:
+            raise ValueError("rotate to heading needs a goal heading (Goal.theta_rad)")
+
+    def command(self, state: ControlState, goal: Goal) -> HandTwist:
+        if state.theta_rad is None or state.theta_dot_radps is None or goal.theta_rad is None:
+            raise ValueError("rotate to heading needs the object's orientation, its rate and a goal heading")
+        forward = min(self.sigma_g * abs(goal.theta_rad - state.theta_rad), self.max_forward_mps)  # eq. (19)
+        heading = state.hand_phi_rad
+        v = forward * np.array([math.cos(heading), math.sin(heading)])
+        return clip(v, -self.sigma_s * state.theta_dot_radps, self.limits)  # eq. (20)
