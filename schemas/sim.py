@@ -24,7 +24,10 @@ class ArmCommand(Message, kw_only=True):
         pose: Target of a pose move: the gripper tool frame in ``base_footprint``.
         ready: Move to the arm's ready pose (beside the table, outside the camera's image).
         speed_mps: Speed of a pose move along its line.
-        angular_speed_radps: Rate at which a pose move turns the hand.
+        angular_speed_radps: Rate at which a pose move turns the hand (in joint space: the fastest joint's rate).
+        joint_space: Make the pose move in joint space: the joints go straight to an inverse-kinematics solution of
+            the pose (for large reorientations, such as bringing the fingers down over the table, where a straight
+            line of the hand would cross a joint limit); the hand's path is then not a line.
         gripper_width_m: Drive the fingers to this gap (0 closes, 0.09 at most); None leaves them as they are.
     """
 
@@ -39,6 +42,7 @@ class ArmCommand(Message, kw_only=True):
     ready: bool = False
     speed_mps: float = 0.1
     angular_speed_radps: float = 1.0
+    joint_space: bool = False
     gripper_width_m: float | None = None
 
 

@@ -5,14 +5,15 @@ and the sim time, and returns None (go on) or the outcome: ``success`` when the 
 the goal, or an abort reason:
 
 * ``no_object``: the object not detected for ``lost_ticks`` ticks in a row;
-* ``not_moving``: neither the hand nor the object moved more than ``still_m`` for ``still_ticks`` ticks (stuck);
+* ``not_moving``: neither the hand nor the object faster than ``still_mps`` for ``still_ticks`` ticks (stuck);
 * ``too_far``: the hand farther than ``max_hand_object_m`` from the object for ``far_ticks`` ticks (pushing air);
 * ``not_between``: (push laws) the object not between the hand and the goal, by ``between_epsilon_m``, for
   ``between_ticks`` ticks (the push has slipped past it);
 * ``timeout``: ``timeout_s`` of sim time since the start.
 
-Thresholds are the original implementation's (goal 0.02 m; hand-object 0.25 m; still 0.001 m over 15 hand /
-10 object ticks, taken together here as ``still_ticks``; counts 5; not-between epsilon 0.05 m).
+Thresholds are the original implementation's (goal 0.02 m; hand-object 0.25 m; counts 5; not-between epsilon
+0.05 m), except stillness: the original's 0.001 per frame at its frame rate is here a speed, 2 mm/s, so it does
+not depend on the tick rate (30 Hz here), over 15 ticks for hand and object together.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ class MonitorConfig:
 
     epsilon_m: float = 0.02
     lost_ticks: int = 5
-    still_m: float = 0.001
+    still_mps: float = 0.002
     still_ticks: int = 15
     max_hand_object_m: float = 0.25
     far_ticks: int = 5
@@ -70,6 +71,7 @@ class Monitor:
         self._lost = self._far = self._not_between = self._still = 0
         self._last_hand: np.ndarray | None = None
         self._last_object: np.ndarray | None = None
+        self._last_time_s = start_time_s
 
     def update(self, object_xy: np.ndarray | None, hand_xy: np.ndarray, goal_xy: np.ndarray,
                time_s: float) -> str | None:
@@ -85,12 +87,12 @@ class Monitor:
         object_xy = np.asarray(object_xy, dtype=float)
         if np.linalg.norm(object_xy - goal_xy) < config.epsilon_m:
             return SUCCESS
-        if self._last_hand is not None:
+        if self._last_hand is not None and time_s > self._last_time_s:
             moved = max(np.linalg.norm(hand_xy - self._last_hand), np.linalg.norm(object_xy - self._last_object))
-            self._still = self._still + 1 if moved < config.still_m else 0
+            self._still = self._still + 1 if moved / (time_s - self._last_time_s) < config.still_mps else 0
             if self._still >= config.still_ticks:
                 return NOT_MOVING
-        self._last_hand, self._last_object = hand_xy, object_xy
+        self._last_hand, self._last_object, self._last_time_s = hand_xy, object_xy, time_s
         self._far = self._far + 1 if np.linalg.norm(hand_xy - object_xy) > config.max_hand_object_m else 0
         if self._far >= config.far_ticks:
             return TOO_FAR

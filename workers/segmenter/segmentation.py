@@ -47,8 +47,8 @@ class SegmenterConfig:
     max_height_m: float = 0.5
     table_margin_m: float = 0.0
     mask_dilation_px: int = 3
-    robot_ring_px: int = 12
-    robot_remnant_fraction: float = 0.6
+    robot_ring_px: int = 6
+    robot_remnant_fraction: float = 0.8
     voxel_m: float = 0.005
     cluster_tolerance_m: float = 0.02
     cluster_voxel_m: float = 0.01

@@ -40,7 +40,7 @@ from schemas.sensors import CameraCalibration, DepthImage, RawImage
 from schemas.sim import ArmCommand, ArmState, ObjectPose, ObjectPoses, SimReply
 from schemas.topics import (ARM_COMMAND, ARM_STATE, CAMERA_COLOR, CAMERA_DEPTH, CAMERA_INFO, CAMERA_SELF_MASK, CLOCK,
                             SIM_LIST, SIM_REMOVE, SIM_RESET, SIM_SET_POSE, SIM_SPAWN, TF, TRUTH_OBJECTS)
-from workers.sim.cartesian_control import REJECTED
+from workers.sim.cartesian_control import REJECTED, TRACKING, ControlStep
 from workers.sim.objects import ObjectError
 from workers.sim.pr2_model import arm_joint_names
 from workers.sim.robot import GRIPPER_MAX_WIDTH_M, ik_seeds
@@ -94,9 +94,10 @@ class ArmMotion:
     """A validated command: what the arm's controller does this tick.
 
     Attributes:
-        kind: ``twist``, ``pose`` or ``ready``.
+        kind: ``twist``, ``pose``, ``ready`` or ``joint`` (a pose move in joint space).
         twist: (v_x, v_y, v_z, w_z) of a twist.
         target: The pose move's target as a 4 x 4 transform in the robot frame.
+        joints: A joint-space move's target joint positions.
         speed_mps: Pose moves: along the line.
         angular_speed_radps: Pose moves: turning.
         gripper_width_m: The finger gap to drive to, or None.
@@ -105,6 +106,7 @@ class ArmMotion:
     kind: str
     twist: np.ndarray | None = None
     target: np.ndarray | None = None
+    joints: np.ndarray | None = None
     speed_mps: float = 0.0
     angular_speed_radps: float = 0.0
     gripper_width_m: float | None = None
@@ -244,29 +246,39 @@ class Simulator:
         if not (command.speed_mps > 0 and command.angular_speed_radps > 0):
             raise CommandRejected(f"a pose move needs positive speeds, got {command.speed_mps!r} m/s and "
                                   f"{command.angular_speed_radps!r} rad/s")
+        joints = None
         if command.ready:
             target = self.world.ready_hand_pose(side)
+            if command.joint_space:
+                joints = self._reach(side, target, np.array([*target.p, *target.q]))
         else:
             p, o = command.pose.position, command.pose.orientation
             values = np.array([p.x, p.y, p.z, o.w, o.x, o.y, o.z])
             if not np.all(np.isfinite(values)) or np.linalg.norm(values[3:]) < 1e-6:
                 raise CommandRejected(f"a pose is a finite position and a non-zero quaternion, got {values.tolist()}")
             target = sapien.Pose(values[:3], values[3:] / np.linalg.norm(values[3:]))
-            self._check_reach(side, target, values)
-        return ArmMotion("ready" if command.ready else "pose", target=target.to_transformation_matrix(),
-                         speed_mps=command.speed_mps, angular_speed_radps=command.angular_speed_radps,
-                         gripper_width_m=width)
+            joints = self._reach(side, target, values)
+        kind = "joint" if command.joint_space else ("ready" if command.ready else "pose")
+        return ArmMotion(kind, target=target.to_transformation_matrix(), joints=joints, speed_mps=command.speed_mps,
+                         angular_speed_radps=command.angular_speed_radps, gripper_width_m=width)
 
-    def _check_reach(self, side: str, target, key: np.ndarray) -> None:
+    def _reach(self, side: str, target, key: np.ndarray) -> np.ndarray:
+        """Joint positions that put the hand of ``side`` at ``target`` (solved once per new target).
+
+        Raises:
+            CommandRejected: no solution within the joint limits.
+        """
         key = tuple(np.round(key, 6))
         checked = self._reach_checked.get(side)
         if checked is None or checked[0] != key:
             robot = self.world.robot
             current = robot.articulation.get_qpos()[robot.arm_joint_indices(side)].astype(float)
-            reachable = robot.arm_ik(side, target, [current, *ik_seeds(side)], margin_rad=0.0) is not None
-            self._reach_checked[side] = checked = (key, reachable)
-        if not checked[1]:
+            solution = robot.arm_ik(side, target, [current, *ik_seeds(side)], margin_rad=0.0,
+                                    links_above_z=self.world.config.table_height_m + 0.02)
+            self._reach_checked[side] = checked = (key, solution)
+        if checked[1] is None:
             raise CommandRejected(f"pose ({key[0]:.3f}, {key[1]:.3f}, {key[2]:.3f}) is out of reach of arm {side}")
+        return checked[1]
 
     # --- the tick -------------------------------------------------------------------------------------------------------
     def step_tick(self) -> None:
@@ -285,6 +297,11 @@ class Simulator:
                         continue
                     pose = robot.link_pose(robot.hand_link(side)).to_transformation_matrix()
                     q = robot.articulation.get_qpos()[robot.arm_joint_indices(side)]
+                    if motion.kind == "joint":
+                        step = self._joint_step(side, motion, q)
+                        self.status[side] = (step.status, step.reason)
+                        robot.apply_arm_velocities(side, step.joint_velocities, dt)
+                        continue
                     controller, jacobian = self.controllers[side], robot.hand_jacobian(side)
                     if motion.kind == "twist":
                         step = controller.step(motion.twist, jacobian, pose[:3, 3], pose[:3, :3], q, dt)
@@ -301,12 +318,31 @@ class Simulator:
                     self.arrived[side] = False
                 elif motion.kind == "twist":
                     self.arrived[side] = False
+                elif motion.kind == "joint":
+                    self.controllers[side].desired_position = None  # later Cartesian motion starts from here
+                    q = robot.articulation.get_qpos()[robot.arm_joint_indices(side)]
+                    self.arrived[side] = bool(np.max(np.abs(self._joint_error(side, motion, q))) < 0.01)
                 else:
                     pose = robot.link_pose(robot.hand_link(side)).to_transformation_matrix()
                     self.arrived[side] = self.controllers[side].arrived(motion.target[:3, 3], motion.target[:3, :3],
                                                                         pose[:3, 3], pose[:3, :3])
             self.tick += 1
             self._publish()
+
+    def _joint_error(self, side: str, motion: ArmMotion, q: np.ndarray) -> np.ndarray:
+        error = motion.joints - q
+        continuous = ~np.isfinite(self.controllers[side].lower)
+        error[continuous] = (error[continuous] + np.pi) % (2 * np.pi) - np.pi  # the short way round
+        return error
+
+    def _joint_step(self, side: str, motion: ArmMotion, q: np.ndarray) -> ControlStep:
+        """A joint-space move: every joint toward its target, the fastest at ``angular_speed_radps``."""
+        error = self._joint_error(side, motion, q)
+        qdot = 5.0 * error
+        fastest = float(np.max(np.abs(qdot)))
+        if fastest > motion.angular_speed_radps:
+            qdot *= motion.angular_speed_radps / fastest
+        return ControlStep(qdot, TRACKING, "")
 
     def _publish(self) -> None:
         bus, world, robot, tick = self._bus, self.world, self.world.robot, self.tick

@@ -36,7 +36,7 @@ class TrackerConfig:
 
     max_jump_m: float = 0.05
     max_speed_mps: float = 0.5
-    robot_adjacent_limit: float = 0.6
+    robot_adjacent_limit: float = 0.8
 
 
 @dataclass

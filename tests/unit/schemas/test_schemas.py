@@ -35,7 +35,11 @@ def _example(cls):
                 "SpawnRequest": dict(name="food_box", x_m=0.7, y_m=0.0),
                 "ArmState": dict(tick=1, joint_names=["j"], positions_rad=[0.1], velocities_radps=[0.0],
                                  hand=Pose()),
-                "TrackedObject": dict(proxy="ellipse", detected=True)}
+                "TrackedObject": dict(proxy="ellipse", detected=True),
+                "BehaviourRequest": dict(goal_x_m=0.8, goal_y_m=0.0),
+                "BehaviourResult": dict(success=True, outcome="success"),
+                "ControlRecord": dict(behaviour_id=1, tick=1, proxy="centroid", controller="mpc",
+                                      primitive="overhead_push", arm="r", x_m=0.7, y_m=0.0)}
     return cls(**required.get(cls.__name__, {}))
 
 

@@ -11,8 +11,11 @@ normalising it, which is dimensionally a length squared; the projection above is
 original implementation compute.) State (x, y). The variant adds u_phi = -k_s theta_dot (eq. 24), turning the wrist
 against the object's rotation, and needs an orientation.
 
-Gains from the original implementation: k_gc = push_control_contact_goal_gain 0.1, k_c = push_control_contact_gain
-0.2; k_s = 0.9 (rotate_to_heading_hand_spin_gain, the same role in eq. 20).
+Gains: the original implementation's were k_gc = push_control_contact_goal_gain 0.1 and k_c =
+push_control_contact_gain 0.2. Tuned for the simulator (30 Hz control, 0.05 m/s limit) to k_gc = 0.3, k_c = 0.3 and
+kept for every object: at 0.1 the goal term slows to 2 mm/s 2 cm from the goal and the push stalls before
+epsilon (measured: the food box stopped at 2.1 cm; 2.0 cm within 250 ticks at 0.3). k_s = 0.9
+(rotate_to_heading_hand_spin_gain, the same role in eq. 20).
 """
 
 from __future__ import annotations
@@ -42,7 +45,7 @@ class CentroidAlignment:
     needs_theta: ClassVar[bool] = False
     primitives: ClassVar[tuple[str, ...]] = PUSH_PRIMITIVES
 
-    def __init__(self, k_gc: float = 0.1, k_c: float = 0.2, limits: Limits = Limits()) -> None:
+    def __init__(self, k_gc: float = 0.3, k_c: float = 0.3, limits: Limits = Limits()) -> None:
         self.k_gc, self.k_c, self.limits = k_gc, k_c, limits
 
     def reset(self, state: ControlState, goal: Goal) -> None:
@@ -62,7 +65,7 @@ class CentroidAlignmentWrist(CentroidAlignment):
     name: ClassVar[str] = "centroid_alignment_wrist"
     needs_theta: ClassVar[bool] = True
 
-    def __init__(self, k_gc: float = 0.1, k_c: float = 0.2, k_s: float = 0.9, limits: Limits = Limits()) -> None:
+    def __init__(self, k_gc: float = 0.3, k_c: float = 0.3, k_s: float = 0.9, limits: Limits = Limits()) -> None:
         super().__init__(k_gc, k_c, limits)
         self.k_s = k_s
 

@@ -1,7 +1,8 @@
 """Perceptual proxies (ch. 3.3): what a controller sees of an object, computed from its cluster.
 
 A proxy is a class with a ``name``, registered with `register_proxy`; every module of this package is imported
-when the registry is first used, so adding a proxy is adding one file here. `make_proxy` builds one by name.
+when the registry is first used, so adding a proxy is adding one file here. `make_proxy` builds one by name; a
+proxy says whether it gives an orientation (``provides_theta``) and whether it needs the colour image.
 
 Contract (`Proxy`): ``estimate`` takes a `ProxyInput` (the tracked cluster, and the colour image for proxies that
 set ``needs_color``) and returns a `ProxyEstimate` (x, y, theta or None, a fit quality), or raises `ProxyFailed`
@@ -55,6 +56,7 @@ class Proxy(Protocol):
     """A perceptual proxy (see the module docstring)."""
 
     name: ClassVar[str]
+    provides_theta: ClassVar[bool]
     needs_color: ClassVar[bool]
 
     def reset(self) -> None: ...
@@ -91,14 +93,19 @@ def proxy_names() -> list[str]:
     return sorted(_PROXIES)
 
 
+def proxy_class(name: str) -> type:
+    """The registered proxy ``name`` (its class: ``provides_theta``, ``needs_color``)."""
+    _load()
+    try:
+        return _PROXIES[name]
+    except KeyError:
+        raise ValueError(f"unknown proxy {name!r}; known: {', '.join(sorted(_PROXIES))}") from None
+
+
 def make_proxy(name: str, **options: Any) -> Proxy:
     """A new proxy of the registered ``name``.
 
     Raises:
         ValueError: no proxy of that name (the message lists the known ones).
     """
-    _load()
-    try:
-        return _PROXIES[name](**options)
-    except KeyError:
-        raise ValueError(f"unknown proxy {name!r}; known: {', '.join(sorted(_PROXIES))}") from None
+    return proxy_class(name)(**options)

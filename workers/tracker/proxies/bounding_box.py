@@ -17,6 +17,7 @@ from workers.tracker.proxies import ProxyEstimate, ProxyInput, register_proxy
 @register_proxy
 class BoundingBoxProxy:
     name: ClassVar[str] = "bounding_box"
+    provides_theta: ClassVar[bool] = True
     needs_color: ClassVar[bool] = False
 
     def reset(self) -> None:

@@ -10,6 +10,7 @@ from workers.tracker.proxies import ProxyEstimate, ProxyInput, register_proxy
 @register_proxy
 class CentroidProxy:
     name: ClassVar[str] = "centroid"
+    provides_theta: ClassVar[bool] = False
     needs_color: ClassVar[bool] = False
 
     def reset(self) -> None:

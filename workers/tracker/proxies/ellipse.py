@@ -28,6 +28,7 @@ def fit_ellipse(xy: np.ndarray) -> tuple[np.ndarray, float, float, float]:
 @register_proxy
 class EllipseProxy:
     name: ClassVar[str] = "ellipse"
+    provides_theta: ClassVar[bool] = True
     needs_color: ClassVar[bool] = False
 
     def reset(self) -> None:

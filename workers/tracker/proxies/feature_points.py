@@ -38,6 +38,7 @@ def rigid_2d(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.nda
 @register_proxy
 class FeaturePointsProxy:
     name: ClassVar[str] = "feature_points"
+    provides_theta: ClassVar[bool] = True
     needs_color: ClassVar[bool] = True
 
     def __init__(self, max_features: int = 120, ratio: float = 0.85, ransac_iterations: int = 100,

@@ -69,6 +69,7 @@ def fit_sphere(points: np.ndarray, inlier_m: float = 0.004, iterations: int = 10
 @register_proxy
 class SphereProxy:
     name: ClassVar[str] = "sphere"
+    provides_theta: ClassVar[bool] = False
     needs_color: ClassVar[bool] = False
 
     def __init__(self, inlier_m: float = 0.004, iterations: int = 100, seed: int = 0) -> None:

@@ -51,10 +51,12 @@ def test_centroid_alignment_equations_7_to_13_and_the_wrist_variant():
     assert np.allclose(goal_line_point(np.zeros(2), np.array([0.3, 0.0]), np.array([-0.1, 0.05])), (-0.1, 0.0))
     state = ControlState(x_m=0.0, y_m=0.0, hand_x_m=-0.1, hand_y_m=0.05, theta_dot_radps=0.2)
     goal = Goal(0.3, 0.0)
-    twist = make_controller("centroid_alignment", limits=WIDE).command(state, goal)
+    twist = make_controller("centroid_alignment", k_gc=0.1, k_c=0.2, limits=WIDE).command(state, goal)
     assert (twist.v_x_mps, twist.v_y_mps) == pytest.approx((0.1 * 0.3, 0.2 * -0.05))
-    wrist = make_controller("centroid_alignment_wrist", limits=WIDE).command(state, goal)
+    wrist = make_controller("centroid_alignment_wrist", k_gc=0.1, k_c=0.2, limits=WIDE).command(state, goal)
     assert (wrist.v_x_mps, wrist.v_y_mps, wrist.w_phi_radps) == pytest.approx((0.03, -0.01, -0.9 * 0.2))
+    tuned = make_controller("centroid_alignment", limits=WIDE)  # the simulator's gains, fixed for every object
+    assert (tuned.k_gc, tuned.k_c) == (0.3, 0.3)
 
 
 def test_direct_goal_pull_and_rotate_to_heading():

@@ -1,0 +1,116 @@
+"""Behaviour messages: a behaviour request and its result (the executor's service), and the per-tick control record
+the learners of ch. 4 and 5 train on."""
+
+from __future__ import annotations
+
+from schemas.base import Message
+from schemas.perception import Point2
+
+
+class BehaviourRequest(Message, kw_only=True):
+    """Move the tracked object to a goal with one behaviour: proxy x controller x primitive (ch. 3).
+
+    Attributes:
+        goal_x_m: Goal position, robot frame.
+        goal_y_m: Goal position.
+        goal_theta_rad: Goal heading (rotate-to-heading only).
+        path: Reference trajectory of the object ending at the goal (MPC); empty: the straight line.
+        proxy: Perceptual proxy, by registered name.
+        controller: Control law, by registered name.
+        primitive: Behaviour primitive, by registered name.
+        arm: ``l``, ``r`` or ``auto`` (the arm on the object's side of the robot).
+        epsilon_m: Success when the object is this close to the goal.
+        timeout_s: Sim time the control phase may take.
+        max_speed_mps: Hand speed limit of the control law.
+    """
+
+    schema_name = "pushlab.control.BehaviourRequest"
+
+    goal_x_m: float
+    goal_y_m: float
+    goal_theta_rad: float | None = None
+    path: list[Point2] = []
+    proxy: str = "centroid"
+    controller: str = "centroid_alignment"
+    primitive: str = "fingertip_push"
+    arm: str = "auto"
+    epsilon_m: float = 0.02
+    timeout_s: float = 60.0
+    max_speed_mps: float = 0.05
+
+
+class BehaviourResult(Message, kw_only=True):
+    """How a behaviour ended.
+
+    Attributes:
+        success: The object ended within epsilon of the goal.
+        outcome: ``success`` or the abort reason (``no_object``, ``not_moving``, ``too_far``, ``not_between``,
+            ``timeout``) or why it could not start (``no_placement``, ``unreachable``).
+        reason: Details.
+        arm: The arm used.
+        position_error_m: Final distance of the object from the goal (as the proxy saw it); None if it never ran.
+        heading_error_rad: Final heading error (goal heading given and proxy with orientation), else None.
+        start_x_m, start_y_m: The object where the control phase began.
+        final_x_m, final_y_m: And where it ended.
+        duration_s: Sim time of the control phase.
+        ticks: Control ticks.
+    """
+
+    schema_name = "pushlab.control.BehaviourResult"
+
+    success: bool
+    outcome: str
+    reason: str = ""
+    arm: str = ""
+    position_error_m: float | None = None
+    heading_error_rad: float | None = None
+    start_x_m: float | None = None
+    start_y_m: float | None = None
+    final_x_m: float | None = None
+    final_y_m: float | None = None
+    duration_s: float = 0.0
+    ticks: int = 0
+
+
+class ControlRecord(Message, kw_only=True):
+    """One control tick (topic ``control/step``): what the law saw, what it commanded, what the model predicted.
+
+    Attributes:
+        behaviour_id: Which behaviour run (the executor counts them).
+        tick: The simulator tick commanded.
+        proxy, controller, primitive, arm: The behaviour.
+        x_m, y_m, theta_rad: The object's state from the proxy (theta None without orientation).
+        x_dot_mps, y_dot_mps, theta_dot_radps: Its velocities.
+        hand_x_m, hand_y_m, hand_phi_rad: The hand.
+        goal_x_m, goal_y_m: The goal.
+        u_x_mps, u_y_mps, u_phi_radps: The command.
+        predicted: The dynamics model's predicted next state (x_O, y_O, theta_O, x_EE, y_EE, phi_EE), model-based
+            laws only.
+    """
+
+    schema_name = "pushlab.control.ControlRecord"
+
+    behaviour_id: int
+    tick: int
+    proxy: str
+    controller: str
+    primitive: str
+    arm: str
+    x_m: float
+    y_m: float
+    theta_rad: float | None = None
+    x_dot_mps: float = 0.0
+    y_dot_mps: float = 0.0
+    theta_dot_radps: float | None = None
+    hand_x_m: float = 0.0
+    hand_y_m: float = 0.0
+    hand_phi_rad: float = 0.0
+    goal_x_m: float = 0.0
+    goal_y_m: float = 0.0
+    u_x_mps: float = 0.0
+    u_y_mps: float = 0.0
+    u_phi_radps: float = 0.0
+    predicted: list[float] | None = None
+
+
+__all__ = ["BehaviourRequest", "BehaviourResult", "ControlRecord"]

@@ -1,0 +1,102 @@
+"""The executor closing the loop on one in-memory bus with the rendering simulator, the segmenter and the tracker:
+the food box pushed 0.2 m, a pull, bad requests.
+
+Success is what the executor saw through its proxy (epsilon 0.02 m), as in the thesis, whose robot had no other
+measure; the tests also check the ground truth. The centroid proxy sits 1.5 to 2 cm from the food box's true centre
+(its visible side faces pull it toward the camera; `pushlab eval perception`), and the overhead hand hides the
+box's near side while it pushes, which pulls the centroid further (measured: the box ends 4.8 cm from the goal in
+truth with centroid alignment, 3.5 cm with MPC, while the proxy reports 1.9 cm). With the bounding-box proxy
+(0.1 cm off when unoccluded) the true error is within epsilon (measured 1.7 cm).
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from bus import InMemoryBus, InMemoryNetwork, QueryFailed
+from schemas.control import BehaviourRequest
+from schemas.sim import ResetRequest, SpawnRequest
+from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_STEP, SIM_RESET, SIM_SPAWN, TRUTH_OBJECTS
+from workers.executor.worker import Executor, ExecutorConfig
+from workers.segmenter.worker import Segmenter
+from workers.sim.worker import Simulator, SimulatorConfig
+from workers.tracker.worker import Tracker, TrackerWorkerConfig
+
+CENTROID_BIAS_M = 0.03  # the centroid proxy's error on the food box under the pushing hand, 2.4 to 2.9 cm measured
+
+
+class Rig:
+    def __init__(self) -> None:
+        network = InMemoryNetwork()
+        self.sim = Simulator(SimulatorConfig(render=True, camera_every_ticks=2, lockstep_timeout_s=60.0))
+        Segmenter().attach(InMemoryBus("exec", "segmenter", network))
+        Tracker(TrackerWorkerConfig(proxies=["centroid", "bounding_box"])).attach(InMemoryBus("exec", "tracker", network))
+        Executor(ExecutorConfig(camera_period_s=2 / 30)).attach(InMemoryBus("exec", "executor", network))
+        self.bus = InMemoryBus("exec", "experimenter", network)
+        self.truth, self.records = {}, []
+        self.bus.subscribe(TRUTH_OBJECTS, self._on_truth)
+        self.bus.subscribe(CONTROL_STEP, self.records.append)
+        self.sim.attach(InMemoryBus("exec", "sim", network))
+
+    def _on_truth(self, truth) -> None:
+        if truth.objects:
+            self.truth["last"] = truth.objects[0].pose.position
+
+    def run(self, name: str, x: float, y: float, **request):
+        self.bus.query(SIM_RESET, ResetRequest(), timeout_s=60)
+        self.bus.query(SIM_SPAWN, SpawnRequest(name=name, x_m=x, y_m=y, yaw_rad=0.1), timeout_s=60)
+        self.records.clear()
+        result = self.bus.query(CONTROL_BEHAVIOUR, BehaviourRequest(**request), timeout_s=900)
+        return result, self.truth["last"]
+
+
+@pytest.fixture(scope="module")
+def rig():
+    rig = Rig()
+    yield rig
+    rig.sim.close()
+
+
+@pytest.mark.parametrize("controller", ["centroid_alignment", "mpc"])
+def test_the_food_box_pushed_0_2_m_ends_within_epsilon_of_the_goal(rig, controller):
+    result, truth = rig.run("food_box", 0.7, 0.1, goal_x_m=0.7, goal_y_m=-0.1, proxy="centroid",
+                            controller=controller, primitive="overhead_push")
+    assert result.success and result.outcome == "success", result
+    assert result.arm == "l" and result.position_error_m < 0.02
+    assert math.hypot(truth.x - 0.7, truth.y + 0.1) < 0.02 + CENTROID_BIAS_M, truth
+    assert rig.records and rig.records[0].controller == controller and rig.records[-1].behaviour_id >= 1
+    if controller == "mpc":
+        assert all(r.predicted is not None and len(r.predicted) == 6 for r in rig.records)
+
+
+def test_with_an_unbiased_proxy_the_true_error_is_within_epsilon(rig):
+    result, truth = rig.run("food_box", 0.7, 0.1, goal_x_m=0.7, goal_y_m=-0.1, proxy="bounding_box",
+                            controller="centroid_alignment", primitive="overhead_push")
+    assert result.success and math.hypot(truth.x - 0.7, truth.y + 0.1) < 0.02, (result, truth)
+
+
+def test_a_pull_moves_an_object_toward_the_robot(rig):
+    result, truth = rig.run("tv_remote", 0.68, -0.15, goal_x_m=0.5, goal_y_m=-0.15, proxy="centroid",
+                            controller="direct_goal_pull", primitive="gripper_pull")
+    assert result.outcome in ("success", "not_moving", "timeout"), result
+    assert truth.x < 0.68 - 0.05, truth  # it came at least 5 cm toward the robot
+
+
+@pytest.mark.parametrize("request_fields, message", [
+    (dict(controller="pid"), "unknown controller"),
+    (dict(proxy="hull"), "unknown proxy"),
+    (dict(primitive="poke"), "unknown primitive"),
+    (dict(controller="direct_goal_pull", primitive="overhead_push"), "drives gripper_pull"),
+    (dict(controller="spin_correction", proxy="centroid"), "needs an orientation"),
+    (dict(arm="x"), "unknown arm"),
+    (dict(epsilon_m=0.0), "positive"),
+])
+def test_bad_requests_get_a_bad_request_reply_naming_the_problem(request_fields, message):
+    network = InMemoryNetwork()
+    Executor().attach(InMemoryBus("bad", "executor", network))
+    client = InMemoryBus("bad", "client", network)
+    with pytest.raises(QueryFailed, match=message) as failed:
+        client.query(CONTROL_BEHAVIOUR, BehaviourRequest(goal_x_m=0.8, goal_y_m=0.0, **request_fields), timeout_s=10)
+    assert failed.value.code == "bad_request"

@@ -1,0 +1,46 @@
+"""Behaviour primitives: hand placement on the goal-centroid ray, orientations, the registry."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from workers.executor.primitives import make_primitive, primitive_names, push_start, register_primitive
+from workers.executor.worker import hand_heading
+from schemas.geometry import Quaternion
+
+SQUARE = np.array([[0.6, -0.1], [0.8, -0.1], [0.8, 0.1], [0.6, 0.1]])  # a 20 cm footprint centred at (0.7, 0)
+
+
+def test_the_hand_starts_beyond_the_far_side_on_the_ray_from_the_goal_through_the_centroid():
+    start, heading = push_start(SQUARE, np.array([0.7, 0.0]), np.array([1.0, 0.0]), 0.03)
+    assert np.allclose(start, (0.57, 0.0)) and heading == pytest.approx(0.0)
+    start, heading = push_start(SQUARE, np.array([0.7, 0.0]), np.array([0.7, -0.5]), 0.03)  # push toward -y
+    assert np.allclose(start, (0.7, 0.13)) and heading == pytest.approx(-math.pi / 2)
+    start, _ = push_start(SQUARE, np.array([0.7, 0.0]), np.array([1.0, 0.3]), 0.0)  # diagonal: through a corner
+    assert np.allclose(start, (0.6, -0.1))
+    with pytest.raises(ValueError, match="at the object's centroid"):
+        push_start(SQUARE, np.array([0.7, 0.0]), np.array([0.7, 0.0]), 0.03)
+
+
+@pytest.mark.parametrize("name", ["fingertip_push", "overhead_push", "gripper_sweep"])
+def test_each_push_primitive_faces_its_push_axis_along_the_heading(name):
+    primitive = make_primitive(name)
+    for heading in (0.0, 1.0, -2.0):
+        x, y, z, w = Rotation.from_euler("xyz", primitive.hand_rpy(heading)).as_quat()
+        assert hand_heading(Quaternion(x, y, z, w), primitive.push_axis) == pytest.approx(heading, abs=1e-9)
+        assert 0.02 <= primitive.hand_height_m(0.06) <= 0.06
+
+
+def test_the_registry():
+    assert set(primitive_names()) == {"fingertip_push", "overhead_push", "gripper_sweep", "gripper_pull"}
+    assert make_primitive("gripper_pull").kind == "pull" and make_primitive("gripper_pull").gripper_width_m == 0.09
+    with pytest.raises(ValueError, match="unknown primitive 'poke'"):
+        make_primitive("poke")
+    with pytest.raises(ValueError, match="already registered"):
+        @register_primitive
+        class Impostor:
+            name = "overhead_push"

@@ -1,0 +1,27 @@
+"""Gripper sweep (ch. 3.4): the level hand, fingers pointing across the push, sweeps the object with the flat
+outer face of a finger and the side of the palm."""
+
+from __future__ import annotations
+
+import math
+from typing import ClassVar
+
+import numpy as np
+
+from workers.executor.primitives import PrimitiveBase, register_primitive
+
+
+@register_primitive
+class GripperSweep(PrimitiveBase):
+    name: ClassVar[str] = "gripper_sweep"
+    kind: ClassVar[str] = "push"
+    standoff_m: ClassVar[float] = 0.035
+    gripper_width_m: ClassVar[float] = 0.0
+    push_axis: ClassVar[tuple[float, float, float]] = (0.0, -1.0, 0.0)
+
+    def hand_rpy(self, heading_rad: float) -> tuple[float, float, float]:
+        # Level, fingers pointing a quarter turn to the left of the push: the gripper's -y face leads.
+        return (0.0, 0.0, heading_rad + math.pi / 2)
+
+    def hand_height_m(self, object_height_m: float) -> float:
+        return float(np.clip(0.5 * object_height_m, 0.02, 0.05))
