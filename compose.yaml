@@ -86,6 +86,7 @@ services:
       PUSHLAB_SIM_OBJECTS: ${PUSHLAB_SIM_OBJECTS:-[food_box]}
       PUSHLAB_SIM_CAMERA_WIDTH: ${PUSHLAB_SIM_CAMERA_WIDTH:-640}
       PUSHLAB_SIM_CAMERA_HEIGHT: ${PUSHLAB_SIM_CAMERA_HEIGHT:-480}
+      PUSHLAB_SIM_CAMERA_EVERY_TICKS: ${PUSHLAB_SIM_CAMERA_EVERY_TICKS:-1}
     depends_on:
       recorder:
         condition: service_healthy
@@ -131,3 +132,46 @@ services:
       timeout: 5s
       retries: 30
       start_period: 2s
+
+  # The behaviour executor (ch. 3): serves control/behaviour, closes the loop tracker -> law -> arm.
+  executor:
+    <<: *worker
+    profiles: [sim]
+    command: ["pushlab", "executor"]
+    environment:
+      PUSHLAB_CONNECT: ${PUSHLAB_CONNECT:-tcp/router:7447}
+      PUSHLAB_CELL: ${PUSHLAB_CELL:-cell0}
+      PUSHLAB_EXECUTOR_CAMERA_PERIOD_S: ${PUSHLAB_EXECUTOR_CAMERA_PERIOD_S:-0.0333333}
+    depends_on:
+      router:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "pushlab", "health", "executor", "--timeout", "2"]
+      interval: 1s
+      timeout: 5s
+      retries: 30
+      start_period: 2s
+
+  # One push-to-goal episode against the services above (what `pushlab demo` runs): it exits when done.
+  episode:
+    <<: *worker
+    profiles: [episode]
+    command: ["pushlab", "episode"]
+    environment:
+      PUSHLAB_CONNECT: ${PUSHLAB_CONNECT:-tcp/router:7447}
+      PUSHLAB_CELL: ${PUSHLAB_CELL:-cell0}
+      PUSHLAB_EPISODE_OUT: ${PUSHLAB_EPISODE_OUT:-}
+      PUSHLAB_EPISODE_OBJECT: ${PUSHLAB_EPISODE_OBJECT:-food_box}
+      PUSHLAB_EPISODE_CONTROLLER: ${PUSHLAB_EPISODE_CONTROLLER:-centroid_alignment}
+      PUSHLAB_EPISODE_PROXY: ${PUSHLAB_EPISODE_PROXY:-centroid}
+      PUSHLAB_EPISODE_PRIMITIVE: ${PUSHLAB_EPISODE_PRIMITIVE:-overhead_push}
+    depends_on:
+      sim:
+        condition: service_healthy
+      segmenter:
+        condition: service_healthy
+      tracker:
+        condition: service_healthy
+      executor:
+        condition: service_healthy
+    restart: "no"

@@ -165,12 +165,17 @@ class ZenohBus(BusBase):
         return _Undeclarable(self.session.declare_subscriber(key_expr, on_sample))
 
     def _serve_raw(self, key: str, callback: Callable[[RawQuery], None]) -> _Undeclarable:
-        def on_query(query: zenoh.Query) -> None:
+        def answer(query: zenoh.Query) -> None:
             with query:  # the final reply is sent when the query is dropped
                 payload = query.payload
                 attachment = query.attachment
                 callback(_ZenohQuery(key, payload.to_bytes() if payload is not None else b"",
                                      attachment.to_bytes() if attachment is not None else None, query))
+
+        def on_query(query: zenoh.Query) -> None:
+            # Each query is answered on its own thread: a long handler (a behaviour runs for a minute) must not
+            # hold Zenoh's callback thread, which also delivers the samples that handler waits for.
+            threading.Thread(target=answer, args=(query,), name=f"query {key}", daemon=True).start()
 
         return _Undeclarable(self.session.declare_queryable(key, on_query, complete=True))
 

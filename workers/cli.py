@@ -11,6 +11,8 @@
     pushlab sim                  the PR2 simulator worker (lockstep by default)
     pushlab segmenter            the table-top segmenter worker
     pushlab tracker              the object tracker worker
+    pushlab executor             the behaviour executor worker
+    pushlab episode              one push-to-goal episode (the main job's client)
     pushlab health [NAME]        exit 0 when worker NAME (or, with --router, the router) is up
     pushlab bench AREA           benchmarks, JSON lines (bus, recorder, replay, sim, perception)
     pushlab eval perception      every proxy on every object against the ground truth: table, CSV, PNG
@@ -111,8 +113,15 @@ register_command("up", "run the services of compose.yaml as local processes", _u
 
 def _demo_arguments(parser):
     parser.add_argument("-f", "--file", help="compose file (default ./compose.yaml)")
-    parser.add_argument("--out", help="recording directory (default datasets/runs/demo-<UTC time>)")
-    parser.add_argument("--duration", type=float, help="sim seconds the demo publishes (default 5)")
+    parser.add_argument("--out", help="recording directory (default datasets/runs/push-<UTC time>)")
+    parser.add_argument("--synthetic", action="store_true",
+                        help="the synthetic RGB-D publisher instead of the robot (no simulator, seconds)")
+    parser.add_argument("--duration", type=float, help="--synthetic: sim seconds it publishes (default 5)")
+
+
+# The main job's simulator runs in lockstep, rendering every other tick (15 Hz), which the executor knows.
+MAIN_JOB_ENV = {"PUSHLAB_SIM_LOCKSTEP": "true", "PUSHLAB_SIM_RENDER": "true", "PUSHLAB_SIM_OBJECTS": "[]",
+                "PUSHLAB_SIM_CAMERA_EVERY_TICKS": "2", "PUSHLAB_EXECUTOR_CAMERA_PERIOD_S": str(2 / 30)}
 
 
 def _demo(args) -> int:
@@ -120,14 +129,21 @@ def _demo(args) -> int:
     from workers.recorder.worker import run_name
 
     path = _compose_path(args)
-    out = Path(args.out or (path.parent / "datasets" / "runs" / f"demo-{run_name()}"))
+    kind = "demo" if args.synthetic else "push"
+    out = Path(args.out or (path.parent / "datasets" / "runs" / f"{kind}-{run_name()}"))
     os.environ["PUSHLAB_RECORD_OUT"] = str(out.resolve())
     if args.duration is not None:
         os.environ["PUSHLAB_DEMO_DURATION_S"] = str(args.duration)
+    if not args.synthetic:
+        for name, value in MAIN_JOB_ENV.items():
+            os.environ.setdefault(name, value)
+        os.environ["PUSHLAB_EPISODE_OUT"] = str(out.resolve())
+    services = (["router", "recorder", "demo"] if args.synthetic else
+                ["router", "recorder", "sim", "segmenter", "tracker", "executor", "episode"])
     try:
         launcher = Launcher(load_compose(path), path.parent.resolve())
         with _Stop() as stop:
-            code = launcher.run(["router", "recorder", "demo"], exit_code_from="demo", stop=stop)
+            code = launcher.run(services, exit_code_from=services[-1], stop=stop)
     except LauncherError as error:
         print(f"pushlab demo: {error}", file=sys.stderr)
         return 2
@@ -139,7 +155,8 @@ def _demo(args) -> int:
     return code
 
 
-register_command("demo", "the main job: a short recorded session of the local stack, then its summary", _demo_arguments, _demo)
+register_command("demo", "the main job: one recorded push-to-goal episode of the local stack, then its summary",
+                 _demo_arguments, _demo)
 
 
 # --- router / record / replay ------------------------------------------------------------------------------------------
@@ -471,7 +488,24 @@ def _tracker(args) -> int:
                       bus_config_from_args(args))
 
 
+def _executor(args) -> int:
+    from workers.base import load_config, run_worker
+    from workers.executor.worker import Executor, ExecutorConfig
+
+    return run_worker(Executor(load_config(ExecutorConfig, "executor", file=args.config)), bus_config_from_args(args))
+
+
+def _episode(args) -> int:
+    from workers.base import load_config, run_worker
+    from workers.executor.episode import Episode, EpisodeConfig
+
+    return run_worker(Episode(load_config(EpisodeConfig, "episode", file=args.config)), bus_config_from_args(args))
+
+
 register_command("segmenter", "the table-top segmenter worker (table, clusters)", _config_arguments, _segmenter)
+register_command("executor", "the behaviour executor worker (control/behaviour)", _config_arguments, _executor)
+register_command("episode", "one push-to-goal episode against running workers (the main job's client)",
+                 _config_arguments, _episode)
 register_command("tracker", "the object tracker worker (perceptual proxies)", _config_arguments, _tracker)
 
 

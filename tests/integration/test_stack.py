@@ -62,14 +62,31 @@ def test_up_starts_router_recorder_and_publisher_and_stops_cleanly(tmp_path):
     assert summary.keys[CAMERA_COLOR.key("uptest")].count == 16  # 1 s at 15 Hz, both ends included
 
 
-def test_the_main_job_records_and_prints_a_summary(tmp_path):
+def test_the_synthetic_demo_records_and_prints_a_summary(tmp_path):
     env = _local_env(tmp_path)
     env.pop("PUSHLAB_RECORD_OUT")
-    result = run_pushlab("demo", "--out", str(tmp_path / "demo"), "--duration", "1", env=env, timeout_s=120)
+    result = run_pushlab("demo", "--synthetic", "--out", str(tmp_path / "demo"), "--duration", "1", env=env,
+                         timeout_s=120)
     assert result.returncode == 0, result.stdout
     assert "pushlab/uptest/sensors/camera/depth" in result.stdout
     assert "pushlab.sensors.PointCloud" in result.stdout and "manifest:" in result.stdout
     assert (tmp_path / "demo" / "rec_0000.mcap").exists()
+
+
+def test_the_main_job_runs_a_recorded_push_to_goal_episode_across_processes(tmp_path):
+    """Router, recorder, simulator, segmenter, tracker, executor and the episode client as processes over Zenoh:
+    the executor's closed loop end to end between processes."""
+    from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_STEP, PERCEPTION_TRACK
+
+    env = _local_env(tmp_path)
+    env.pop("PUSHLAB_RECORD_OUT")
+    result = run_pushlab("demo", "--out", str(tmp_path / "push"), env=env, timeout_s=600)
+    assert result.returncode == 0, result.stdout
+    assert "episode: success with the l arm" in result.stdout, result.stdout
+    assert "in truth" in result.stdout and (tmp_path / "push" / "trajectory.png").stat().st_size > 10_000
+    keys = summarize(tmp_path / "push").keys
+    assert keys[CONTROL_STEP.key("uptest")].count > 50 and keys[PERCEPTION_TRACK.key("uptest")].count > 50
+    assert keys[CONTROL_BEHAVIOUR.key("uptest") + "/_reply"].count == 1
 
 
 @pytest.mark.parametrize("argv, message", [
