@@ -16,6 +16,7 @@
     pushlab health [NAME]        exit 0 when worker NAME (or, with --router, the router) is up
     pushlab bench AREA           benchmarks, JSON lines (bus, recorder, replay, sim, perception)
     pushlab eval perception      every proxy on every object against the ground truth: table, CSV, PNG
+    pushlab run EXPERIMENT       explore (ch. 3.6) or compare-controllers (ch. 5.2), resumable, --cells N
 
 Every sub-command that touches the bus takes ``--connect --listen --mode --cell``. Usage errors exit 2.
 """
@@ -552,6 +553,40 @@ def _eval(args) -> int:
 
 
 register_command("eval", "evaluate against the simulator's ground truth (perception)", _eval_arguments, _eval)
+
+
+def _run_arguments(parser):
+    parser.add_argument("experiment", choices=["explore", "compare-controllers"],
+                        help="explore: ch. 3.6, Tables 6-7, Figure 28; compare-controllers: ch. 5.2, Figure 42")
+    parser.add_argument("--objects", nargs="*", help="library objects (default: the chapter's)")
+    parser.add_argument("--out", help="results folder (default datasets/experiments/<experiment>); reruns resume")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--cells", type=int, default=1, help="robot cells run in parallel, one object each")
+    parser.add_argument("--attempts", type=int, default=3, help="explore: attempts per behaviour")
+    parser.add_argument("--arms", nargs="*", default=["l", "r"], help="explore: the arms to try")
+    parser.add_argument("--proxies", nargs="*", help="explore: proxies (default the four of ch. 3)")
+    parser.add_argument("--primitives", nargs="*", help="explore: primitives (default all four)")
+    parser.add_argument("--trials", type=int, default=10, help="compare-controllers: trials per object")
+
+
+def _run(args) -> int:
+    out = Path(args.out or Path("datasets") / "experiments" / args.experiment)
+    if args.experiment == "explore":
+        from workers.experiments.explore import PRIMITIVES, PROXIES, explore
+
+        explore(args.objects, out, seed=args.seed, cells=args.cells, arms=tuple(args.arms),
+                proxies=tuple(args.proxies or PROXIES), primitives=tuple(args.primitives or PRIMITIVES),
+                attempts=args.attempts)
+    else:
+        from workers.experiments.compare_controllers import compare_controllers
+
+        compare_controllers(args.objects, out, seed=args.seed, cells=args.cells, trials=args.trials)
+    print(f"results in {out}")
+    return 0
+
+
+register_command("run", "the thesis's experiments in the simulator (explore, compare-controllers)", _run_arguments,
+                 _run)
 
 
 # --- entry point --------------------------------------------------------------------------------------------------------

@@ -1,0 +1,72 @@
+"""The experiments' bookkeeping without a simulator: combinations, resumable logs, Tables 6 and 7, Figures 28 and
+42 from synthetic attempts."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from workers.experiments.cell import random_goal
+from workers.experiments.compare_controllers import box_plots, format_medians, write_medians
+from workers.experiments.explore import combinations, figure_28, format_table_6, format_table_7, table_6, table_7
+from workers.experiments.runner import AttemptLog, read_attempts
+from workers.sim.scenarios import Workspace
+
+
+def _row(name, primitive, proxy, controller, error, **fields):
+    row = dict(experiment="explore", object=name, arm="l", proxy=proxy, controller=controller, primitive=primitive,
+               trial=0, attempt=1, start_x_m=0.6, start_y_m=0.0, goal_x_m=0.8, goal_y_m=0.0, outcome="success",
+               tracked_error_m=error, true_error_m=error + 0.01, true_final_x_m=0.8, true_final_y_m=0.0,
+               duration_s=5.0, seed=0)
+    row.update(fields)
+    return row
+
+
+def test_the_valid_combinations_of_chapter_3():
+    combos = combinations()
+    assert len(combos) == 22  # spin correction x (box, ellipse) x 3 pushes + centroid x 4 x 3 + pull x 4
+    assert ("centroid", "spin_correction", "overhead_push") not in combos  # spin needs an orientation
+    assert all(primitive == "gripper_pull" for _, controller, primitive in combos if controller == "direct_goal_pull")
+
+
+def test_attempt_logs_resume_and_survive_a_truncated_line(tmp_path):
+    log = AttemptLog(tmp_path, "mug")
+    log.write(_row("mug", "overhead_push", "centroid", "centroid_alignment", 0.01))
+    with open(log.path, "a") as handle:
+        handle.write('{"object": "mug", "trunc')  # a crash mid-write
+    assert len(read_attempts(tmp_path)) == 1
+    assert len(AttemptLog(tmp_path, "mug").done) == 1
+
+
+def test_tables_6_and_7_pick_and_count_and_print_the_thesis_beside(tmp_path):
+    rows = [_row("food_box", "overhead_push", "centroid", "centroid_alignment", e) for e in (0.01, 0.03, 0.05)]
+    rows += [_row("food_box", "gripper_sweep", "bounding_box", "centroid_alignment", e) for e in (0.015, 0.02)]
+    six = table_6(rows)
+    assert len(six) == 1 and six[0]["primitive"] == "gripper_sweep" and abs(six[0]["mean_m"] - 0.0175) < 1e-12
+    seven = {(r["primitive"], r["proxy"]): r for r in table_7(rows)}
+    assert seven[("overhead_push", "centroid")]["within_0.02"] == 1 and seven[("overhead_push", "centroid")]["within_0.04"] == 2
+    assert seven[("gripper_sweep", "bounding_box")]["within_0.02"] == 2
+    printed = format_table_6(six)
+    assert "gripper_sweep, centroid, centroid_alignment" in printed and "0.056" in printed  # the thesis's food box
+    assert "0/1/6" in format_table_7(table_7(rows))  # the thesis: food box, overhead push, centroid, centroid
+    figure_28(rows, tmp_path / "figure28.png")
+    assert (tmp_path / "figure28.png").stat().st_size > 10_000
+
+
+def test_controller_medians_and_box_plots(tmp_path):
+    rows = [dict(_row("bowl", "overhead_push", "feature_points", c, e), experiment="compare_controllers")
+            for c, errors in (("mpc", (0.01, 0.02, 0.03)), ("open_loop_naive", (0.05, 0.07)),
+                              ("centroid_alignment_wrist", (0.02, 0.04))) for e in errors]
+    medians = write_medians(rows, tmp_path / "medians.csv")
+    assert {m["controller"]: m["median_m"] for m in medians}["mpc"] == 0.02
+    text = format_medians(medians)
+    assert "mpc" in text.splitlines()[-1] and text.splitlines()[-1].rstrip().endswith("no")  # the thesis: not on the bowl
+    box_plots(rows, tmp_path / "figure42.png")
+    assert (tmp_path / "figure42.png").stat().st_size > 10_000
+
+
+def test_random_goals_are_far_enough_and_inside_the_workspace():
+    rng, workspace = np.random.default_rng(0), Workspace()
+    for _ in range(50):
+        start = np.array([0.6, 0.0])
+        goal = random_goal(rng, start, workspace)
+        assert np.linalg.norm(goal - start) >= 0.2 and workspace.contains(*goal)

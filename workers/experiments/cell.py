@@ -1,0 +1,118 @@
+"""A robot cell for experiments: simulator (rendering), segmenter, tracker and executor on one in-memory bus, and
+the experimenter's hands (place, replace, reset) through the simulator's services.
+
+The experimenter may read ``truth/`` (the thesis's human operator saw where the object was); the robot's workers
+never do. Trials record both the final error as the robot tracked it (what the thesis measured) and in truth.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from bus import InMemoryBus, InMemoryNetwork
+from schemas.control import BehaviourRequest
+from schemas.sim import ObjectRequest, ResetRequest, SpawnRequest
+from schemas.topics import CONTROL_BEHAVIOUR, SIM_RESET, SIM_SET_POSE, SIM_SPAWN, TRUTH_OBJECTS
+from workers.executor.worker import Executor, ExecutorConfig
+from workers.segmenter.worker import Segmenter
+from workers.sim.scenarios import Workspace
+from workers.sim.worker import Simulator, SimulatorConfig
+from workers.tracker.worker import Tracker, TrackerWorkerConfig
+
+CAMERA_EVERY_TICKS = 2  # 15 Hz tracking, as the original system's rate was near 10 Hz
+
+
+@dataclass
+class Attempt:
+    """One behaviour attempt, as the experiments record it (one JSON line each)."""
+
+    experiment: str
+    object: str
+    arm: str
+    proxy: str
+    controller: str
+    primitive: str
+    trial: int
+    attempt: int
+    start_x_m: float
+    start_y_m: float
+    goal_x_m: float
+    goal_y_m: float
+    outcome: str
+    tracked_error_m: float | None
+    true_error_m: float
+    true_final_x_m: float
+    true_final_y_m: float
+    duration_s: float
+    seed: int
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+class Cell:
+    """One cell (see the module docstring)."""
+
+    def __init__(self, proxies: list[str], seed: int = 0) -> None:
+        network = InMemoryNetwork()
+        self.sim = Simulator(SimulatorConfig(render=True, camera_every_ticks=CAMERA_EVERY_TICKS, seed=seed,
+                                             lockstep_timeout_s=120.0))
+        Segmenter().attach(InMemoryBus("cell", "segmenter", network))
+        Tracker(TrackerWorkerConfig(proxies=proxies)).attach(InMemoryBus("cell", "tracker", network))
+        Executor(ExecutorConfig(camera_period_s=CAMERA_EVERY_TICKS / 30)).attach(InMemoryBus("cell", "executor",
+                                                                                             network))
+        self.bus = InMemoryBus("cell", "experimenter", network)
+        self.truth: dict = {}
+        self.bus.subscribe(TRUTH_OBJECTS, self._on_truth)
+        self.sim.attach(InMemoryBus("cell", "sim", network))
+        self.object_id: str | None = None
+
+    def _on_truth(self, truth) -> None:
+        if truth.objects:
+            self.truth["pose"] = truth.objects[0].pose
+
+    def place(self, name: str, x: float, y: float, yaw: float) -> None:
+        """Clears the table and places ``name``."""
+        self.bus.query(SIM_RESET, ResetRequest(), timeout_s=120)
+        reply = self.bus.query(SIM_SPAWN, SpawnRequest(name=name, x_m=x, y_m=y, yaw_rad=yaw), timeout_s=120)
+        self.object_id = reply.object_ids[0]
+        self.truth["pose"] = reply.placed[0].pose  # until the next tick's truth/objects
+
+    def replace(self, x: float, y: float, yaw: float) -> None:
+        """Puts the object back, upright and at rest (the experimenter's hands)."""
+        reply = self.bus.query(SIM_SET_POSE, ObjectRequest(object_id=self.object_id, x_m=x, y_m=y, yaw_rad=yaw),
+                               timeout_s=120)
+        self.truth["pose"] = next(p.pose for p in reply.placed if p.object_id == self.object_id)
+
+    def object_xy(self) -> np.ndarray:
+        p = self.truth["pose"].position
+        return np.array([p.x, p.y])
+
+    def upright_and_in(self, workspace: Workspace) -> bool:
+        """Whether the object stands as placed (not tipped over) inside the workspace."""
+        pose = self.truth["pose"]
+        q = pose.orientation
+        tilt = math.acos(max(-1.0, min(1.0, 1 - 2 * (q.x * q.x + q.y * q.y))))
+        return tilt < 0.3 and workspace.contains(pose.position.x, pose.position.y)
+
+    def attempt(self, request: BehaviourRequest) -> tuple[object, float, np.ndarray]:
+        """Runs one behaviour; (its result, the true final error, the true final position)."""
+        result = self.bus.query(CONTROL_BEHAVIOUR, request, timeout_s=1800)
+        final = self.object_xy()
+        return result, float(np.hypot(*(final - (request.goal_x_m, request.goal_y_m)))), final
+
+    def close(self) -> None:
+        self.sim.close()
+
+
+def random_goal(rng: np.random.Generator, start: np.ndarray, workspace: Workspace, min_distance_m: float = 0.2
+                ) -> np.ndarray:
+    """A goal in ``workspace`` at least ``min_distance_m`` from ``start`` (ch. 3.6)."""
+    for _ in range(1000):
+        goal = np.array([rng.uniform(workspace.x_min, workspace.x_max), rng.uniform(workspace.y_min, workspace.y_max)])
+        if np.linalg.norm(goal - start) >= min_distance_m:
+            return goal
+    raise ValueError(f"no goal {min_distance_m} m from {start} fits the workspace")

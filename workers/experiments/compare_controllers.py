@@ -1,0 +1,139 @@
+"""`pushlab run compare-controllers`: the chapter 5.2 comparison of three controllers with the naive model.
+
+Centroid alignment (the wrist-turning variant of ch. 5.5.1, as the thesis used), the open-loop plan of the naive
+model (planned once, replayed), and MPC with the naive model, on the chapter 5 objects: for each trial a random
+start in the workspace and a random goal at least 0.2 m away, the overhead push, the feature-point proxy of
+ch. 5.5.2, epsilon 0.02 m. Outputs in ``out``: ``attempts/<object>.jsonl`` (resumable), ``medians.csv``, the box
+plots of Figure 42 as ``figure42.png``, and the medians printed beside the thesis's findings.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import zlib
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from schemas.control import BehaviourRequest
+from workers.experiments.cell import Attempt, Cell, random_goal
+from workers.experiments.runner import AttemptLog, read_attempts, run_objects
+from workers.sim.objects import CHAPTER_OBJECTS
+from workers.sim.scenarios import Workspace
+
+CONTROLLERS = ("centroid_alignment_wrist", "open_loop_naive", "mpc")
+PROXY = "feature_points"
+PRIMITIVE = "overhead_push"
+# The thesis reports no numbers for Figure 42, only its reading of it (ch. 5.2).
+THESIS_FINDINGS = ("MPC has the lowest median final error for every object except the camcorder, the salt and "
+                   "the bowl; feedback (MPC) clearly beats the open-loop plan; MPC's errors are the most tightly "
+                   "distributed.")
+THESIS_MPC_NOT_BEST = {"camcorder", "salt", "bowl"}
+
+
+def _compare_object(name: str, out: Path, seed: int, trials: int, proxy: str) -> None:
+    log = AttemptLog(out, name)
+    done = {(r["controller"], r["trial"]) for r in log.done}
+    rng = np.random.default_rng([seed, zlib.crc32(name.encode())])
+    workspace = Workspace()
+    cell = Cell([proxy], seed)
+    try:
+        for trial in range(trials):
+            start = workspace.draw(rng)
+            goal = random_goal(rng, np.array(start[:2]), workspace)
+            for controller in CONTROLLERS:
+                if (controller, trial) in done:
+                    continue
+                cell.place(name, *start)
+                request = BehaviourRequest(goal_x_m=float(goal[0]), goal_y_m=float(goal[1]), proxy=proxy,
+                                           controller=controller, primitive=PRIMITIVE)
+                result, true_error, final = cell.attempt(request)
+                log.write(Attempt("compare_controllers", name, result.arm, proxy, controller, PRIMITIVE, trial, 1,
+                                  start[0], start[1], float(goal[0]), float(goal[1]), result.outcome,
+                                  result.position_error_m, true_error, float(final[0]), float(final[1]),
+                                  result.duration_s, seed).to_json())
+    finally:
+        cell.close()
+
+
+def compare_controllers(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1, trials: int = 10,
+                        proxy: str = PROXY) -> list[dict]:
+    """Runs (or resumes) the comparison and writes its medians and box plots; returns every attempt."""
+    names = objects or list(CHAPTER_OBJECTS[5])
+    run_objects(names, functools.partial(_compare_object, out=Path(out), seed=seed, trials=trials, proxy=proxy),
+                cells)
+    rows = [r for r in read_attempts(Path(out)) if r["object"] in names and r["experiment"] == "compare_controllers"]
+    medians = write_medians(rows, Path(out) / "medians.csv")
+    print(format_medians(medians))
+    box_plots(rows, Path(out) / "figure42.png")
+    return rows
+
+
+def _final_error(row: dict) -> float:
+    return row["tracked_error_m"] if row["tracked_error_m"] is not None else row["true_error_m"]
+
+
+def write_medians(rows: list[dict], path: Path) -> list[dict]:
+    groups = defaultdict(list)
+    for row in rows:
+        groups[(row["object"], row["controller"])].append(row)
+    table = []
+    for (name, controller), members in sorted(groups.items()):
+        table.append({"object": name, "controller": controller, "trials": len(members),
+                      "median_m": float(np.median([_final_error(r) for r in members])),
+                      "true_median_m": float(np.median([r["true_error_m"] for r in members])),
+                      "successes": sum(r["outcome"] == "success" for r in members)})
+    if table:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "w", newline="") as handle:
+            writer = csv.DictWriter(handle, fieldnames=list(table[0]))
+            writer.writeheader()
+            writer.writerows(table)
+    return table
+
+
+def format_medians(table: list[dict]) -> str:
+    by_object = defaultdict(dict)
+    for row in table:
+        by_object[row["object"]][row["controller"]] = row
+    lines = ["Median final error [m] (tracked / true) per controller; thesis: " + THESIS_FINDINGS,
+             f"{'object':16s}" + "".join(f"{c:>28s}" for c in CONTROLLERS) + "   lowest median   thesis: MPC lowest?"]
+    for name, rows in sorted(by_object.items()):
+        cells = "".join(f"{rows[c]['median_m']:>12.3f} / {rows[c]['true_median_m']:.3f} (n={rows[c]['trials']})"
+                        if c in rows else f"{'-':>28s}" for c in CONTROLLERS)
+        lowest = min(rows, key=lambda c: rows[c]["median_m"])
+        lines.append(f"{name:16s}{cells}   {lowest:14s}  {'no' if name in THESIS_MPC_NOT_BEST else 'yes'}")
+    return "\n".join(lines)
+
+
+def box_plots(rows: list[dict], path: Path) -> None:
+    """Figure 42: per object, box plots of the final error for each controller."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    objects = sorted({r["object"] for r in rows})
+    if not objects:
+        return
+    figure, ax = plt.subplots(figsize=(max(6, 1.6 * len(objects)), 4.5))
+    colours = {"centroid_alignment_wrist": "tab:gray", "open_loop_naive": "tab:orange", "mpc": "tab:blue"}
+    width = 0.25
+    for k, controller in enumerate(CONTROLLERS):
+        data = [[_final_error(r) for r in rows if r["object"] == name and r["controller"] == controller] or [np.nan]
+                for name in objects]
+        positions = np.arange(len(objects)) + (k - 1) * width
+        boxes = ax.boxplot(data, positions=positions, widths=width * 0.9, patch_artist=True, whis=(0, 100))
+        for box in boxes["boxes"]:
+            box.set_facecolor(colours[controller])
+        ax.plot([], [], "s", color=colours[controller], label=controller)
+    ax.set_xticks(np.arange(len(objects)), objects, rotation=30, ha="right")
+    ax.set_ylabel("final position error [m] (tracked)")
+    ax.axhline(0.02, color="r", linestyle="--", linewidth=0.8, label="epsilon 0.02 m")
+    ax.legend(fontsize=8)
+    ax.set_title("Figure 42: centroid alignment vs open-loop naive vs MPC naive (min, quartiles, max)", fontsize=9)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)

@@ -1,0 +1,277 @@
+"""`pushlab run explore`: the chapter 3 exploration (ch. 3.6) of every behaviour on every object.
+
+Protocol, as the thesis ran it: each object is placed at a random pose in the workspace; for each arm and each valid
+(proxy, controller, primitive) combination the robot gets a random goal at least 0.2 m away and tries, up to three
+attempts while the controller aborts, to bring the object within epsilon = 0.01 m. Then the next combination
+starts from where the object is. An object that leaves the workspace is put back by the experimenter; one knocked
+over is put back upright once the trial is over.
+
+Outputs in ``out``: ``attempts/<object>.jsonl`` (every attempt; resumable), ``table6.csv`` and ``table7.csv``,
+``figure28.png``, and both tables printed beside the thesis's. Errors are the final position error as the robot
+tracked it (the thesis's only measure) and, beside it, in ground truth.
+"""
+
+from __future__ import annotations
+
+import csv
+import functools
+import math
+import zlib
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from schemas.control import BehaviourRequest
+from workers.executor.controllers import controller_class
+from workers.executor.primitives import make_primitive
+from workers.experiments.cell import Attempt, Cell, random_goal
+from workers.experiments.runner import AttemptLog, read_attempts, run_objects
+from workers.sim.objects import CHAPTER_OBJECTS
+from workers.sim.scenarios import Workspace
+from workers.tracker.proxies import proxy_class
+
+PROXIES = ("centroid", "sphere", "bounding_box", "ellipse")  # ch. 3.3 (feature points arrive in ch. 5)
+CONTROLLERS = ("spin_correction", "centroid_alignment", "direct_goal_pull")  # ch. 3.2
+PRIMITIVES = ("overhead_push", "fingertip_push", "gripper_sweep", "gripper_pull")  # ch. 3.4
+EPSILON_M = 0.01  # ch. 3.6
+ATTEMPTS = 3
+
+# Table 6 of the thesis: object -> (primitive, proxy, controller, mean score m, variance).
+THESIS_TABLE_6 = {
+    "plate": ("gripper_sweep", "centroid", "centroid_alignment", 0.085, 1.99e-05),
+    "towel": ("overhead_push", "centroid", "centroid_alignment", 0.036, 5.40e-05),
+    "hair_brush": ("overhead_push", "centroid", "centroid_alignment", 0.136, 0.001),
+    "toothpaste": ("overhead_push", "bounding_box", "centroid_alignment", 0.126, 0.015),
+    "food_box": ("gripper_sweep", "centroid", "centroid_alignment", 0.056, 0.002),
+    "shampoo": ("overhead_push", "bounding_box", "centroid_alignment", 0.159, 0.032),
+    "telephone": ("overhead_push", "bounding_box", "spin_correction", 0.032, 5.21e-05),
+    "soap_box": ("overhead_push", "bounding_box", "spin_correction", 0.086, 0.003),
+    "mug": ("overhead_push", "centroid", "centroid_alignment", 0.034, 2.69e-04),
+    "medicine_bottle": ("overhead_push", "bounding_box", "centroid_alignment", 0.032, 9.12e-05),
+    "teddy_bear": ("overhead_push", "bounding_box", "centroid_alignment", 0.083, 2.15e-04),
+    "red_bottle": ("overhead_push", "bounding_box", "centroid_alignment", 0.084, 0.001),
+    "tv_remote": ("overhead_push", "bounding_box", "centroid_alignment", 0.147, 0.007),
+    "bowl": ("gripper_sweep", "centroid", "centroid_alignment", 0.020, 3.52e-05),
+    "salt": ("overhead_push", "centroid", "centroid_alignment", 0.015, 1.02e-04),
+}
+
+# Table 7 of the thesis: object -> [(primitive, proxy, controller, within 0.02 m, within 0.04 m, attempts)].
+THESIS_TABLE_7 = {
+    "plate": [("overhead_push", "sphere", "centroid_alignment", 0, 2, 5), ("overhead_push", "centroid", "centroid_alignment", 0, 1, 6),
+              ("fingertip_push", "centroid", "centroid_alignment", 0, 1, 4), ("fingertip_push", "sphere", "centroid_alignment", 0, 1, 6)],
+    "towel": [("overhead_push", "bounding_box", "centroid_alignment", 1, 1, 5), ("overhead_push", "centroid", "centroid_alignment", 0, 4, 5),
+              ("gripper_sweep", "ellipse", "spin_correction", 0, 1, 6), ("overhead_push", "sphere", "centroid_alignment", 0, 1, 6)],
+    "hair_brush": [("gripper_sweep", "centroid", "centroid_alignment", 2, 3, 6)],
+    "toothpaste": [("overhead_push", "bounding_box", "centroid_alignment", 2, 2, 6), ("overhead_push", "ellipse", "spin_correction", 1, 1, 4),
+                   ("overhead_push", "centroid", "centroid_alignment", 0, 3, 6)],
+    "food_box": [("overhead_push", "ellipse", "spin_correction", 2, 2, 5), ("gripper_sweep", "centroid", "centroid_alignment", 1, 1, 4),
+                 ("overhead_push", "sphere", "centroid_alignment", 1, 1, 6), ("overhead_push", "bounding_box", "centroid_alignment", 1, 2, 6),
+                 ("overhead_push", "bounding_box", "spin_correction", 0, 3, 6), ("overhead_push", "centroid", "centroid_alignment", 0, 1, 6)],
+    "shampoo": [("overhead_push", "bounding_box", "spin_correction", 0, 1, 6)],
+    "telephone": [("overhead_push", "centroid", "centroid_alignment", 0, 3, 6), ("overhead_push", "bounding_box", "spin_correction", 0, 3, 4)],
+    "soap_box": [("overhead_push", "bounding_box", "spin_correction", 0, 2, 6), ("gripper_sweep", "bounding_box", "centroid_alignment", 0, 1, 6)],
+    "mug": [("overhead_push", "bounding_box", "centroid_alignment", 2, 2, 5), ("overhead_push", "sphere", "centroid_alignment", 2, 2, 6),
+            ("overhead_push", "centroid", "centroid_alignment", 1, 2, 4), ("gripper_sweep", "bounding_box", "centroid_alignment", 0, 3, 6),
+            ("gripper_sweep", "centroid", "centroid_alignment", 0, 1, 4), ("gripper_sweep", "bounding_box", "spin_correction", 0, 1, 6)],
+    "medicine_bottle": [("gripper_sweep", "sphere", "centroid_alignment", 3, 3, 6), ("gripper_sweep", "centroid", "centroid_alignment", 1, 2, 5),
+                        ("overhead_push", "bounding_box", "centroid_alignment", 1, 5, 6), ("gripper_sweep", "bounding_box", "centroid_alignment", 0, 3, 6)],
+    "teddy_bear": [("overhead_push", "centroid", "centroid_alignment", 3, 3, 6), ("gripper_sweep", "ellipse", "spin_correction", 0, 1, 6),
+                   ("gripper_sweep", "bounding_box", "centroid_alignment", 0, 1, 5)],
+    "red_bottle": [("gripper_sweep", "centroid", "centroid_alignment", 1, 1, 5), ("overhead_push", "centroid", "centroid_alignment", 0, 3, 6),
+                   ("gripper_sweep", "bounding_box", "centroid_alignment", 0, 1, 6), ("overhead_push", "bounding_box", "centroid_alignment", 0, 1, 6)],
+    "tv_remote": [("overhead_push", "ellipse", "spin_correction", 0, 3, 6)],
+    "bowl": [("overhead_push", "ellipse", "spin_correction", 2, 3, 6), ("overhead_push", "bounding_box", "centroid_alignment", 2, 3, 6),
+             ("gripper_sweep", "centroid", "centroid_alignment", 1, 3, 3), ("overhead_push", "centroid", "centroid_alignment", 0, 1, 4),
+             ("gripper_sweep", "bounding_box", "centroid_alignment", 0, 1, 6)],
+    "salt": [("overhead_push", "bounding_box", "spin_correction", 2, 2, 6), ("gripper_sweep", "bounding_box", "centroid_alignment", 2, 3, 4),
+             ("overhead_push", "centroid", "centroid_alignment", 1, 2, 2), ("overhead_push", "bounding_box", "centroid_alignment", 1, 1, 4),
+             ("gripper_sweep", "centroid", "centroid_alignment", 0, 2, 6), ("gripper_sweep", "bounding_box", "spin_correction", 0, 1, 6)],
+}
+
+PRIMITIVE_COLOURS = {"gripper_sweep": "tab:green", "fingertip_push": "tab:blue", "overhead_push": "tab:red",
+                     "gripper_pull": "gold"}
+
+
+def combinations(proxies=PROXIES, controllers=CONTROLLERS, primitives=PRIMITIVES) -> list[tuple[str, str, str]]:
+    """Every valid (proxy, controller, primitive): the law drives the primitive; an orienting law gets an
+    orienting proxy."""
+    valid = []
+    for controller in controllers:
+        law = controller_class(controller)
+        for primitive in primitives:
+            make_primitive(primitive)  # validates the name
+            if primitive not in law.primitives:
+                continue
+            for proxy in proxies:
+                if law.needs_theta and not proxy_class(proxy).provides_theta:
+                    continue
+                valid.append((proxy, controller, primitive))
+    return valid
+
+
+def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], combos: list, attempts: int) -> None:
+    log = AttemptLog(out, name)
+    done = defaultdict(list)
+    for row in log.done:
+        done[(row["arm"], row["proxy"], row["controller"], row["primitive"])].append(row)
+    finished = {key for key, rows in done.items() if any(r["outcome"] == "success" for r in rows) or len(rows) >= attempts}
+    rng = np.random.default_rng([seed, zlib.crc32(name.encode())])
+    workspace = Workspace()
+    cell = Cell(sorted({c[0] for c in combos}), seed)
+    try:
+        x, y, yaw = workspace.draw(rng)
+        cell.place(name, x, y, yaw)
+        for trial, (arm, (proxy, controller, primitive)) in enumerate(
+                (arm, combo) for arm in arms for combo in combos):
+            goal = random_goal(rng, cell.object_xy(), workspace)  # drawn even when skipped: the same goals on rerun
+            if (arm, proxy, controller, primitive) in finished:
+                continue
+            for attempt in range(len(done[(arm, proxy, controller, primitive)]) + 1, attempts + 1):
+                if not cell.upright_and_in(workspace):
+                    cell.replace(*workspace.draw(rng))
+                start = cell.object_xy()
+                request = BehaviourRequest(goal_x_m=float(goal[0]), goal_y_m=float(goal[1]), proxy=proxy,
+                                           controller=controller, primitive=primitive, arm=arm, epsilon_m=EPSILON_M)
+                result, true_error, final = cell.attempt(request)
+                log.write(Attempt("explore", name, arm, proxy, controller, primitive, trial, attempt,
+                                  float(start[0]), float(start[1]), float(goal[0]), float(goal[1]), result.outcome,
+                                  result.position_error_m, true_error, float(final[0]), float(final[1]),
+                                  result.duration_s, seed).to_json())
+                if result.success:
+                    break
+            if not cell.upright_and_in(Workspace(0.42, 1.17, -0.65, 0.65)):
+                cell.replace(*workspace.draw(rng))
+    finally:
+        cell.close()
+
+
+def explore(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1, arms: tuple[str, ...] = ("l", "r"),
+            proxies=PROXIES, controllers=CONTROLLERS, primitives=PRIMITIVES, attempts: int = ATTEMPTS) -> list[dict]:
+    """Runs (or resumes) the exploration and writes its tables and figure; returns every attempt."""
+    names = objects or list(CHAPTER_OBJECTS[3])
+    combos = combinations(proxies, controllers, primitives)
+    run_objects(names, functools.partial(_explore_object, out=Path(out), seed=seed, arms=tuple(arms), combos=combos,
+                                         attempts=attempts), cells)
+    rows = [r for r in read_attempts(Path(out)) if r["object"] in names]
+    write_tables(rows, Path(out))
+    figure_28(rows, Path(out) / "figure28.png")
+    return rows
+
+
+def _error(row: dict) -> float:
+    return row["tracked_error_m"] if row["tracked_error_m"] is not None else row["true_error_m"]
+
+
+def table_6(rows: list[dict]) -> list[dict]:
+    """Per object, the combination with the lowest mean final error (arms pooled, every attempt)."""
+    groups = defaultdict(list)
+    for row in rows:
+        groups[(row["object"], row["primitive"], row["proxy"], row["controller"])].append(row)
+    best: dict[str, dict] = {}
+    for (name, primitive, proxy, controller), members in groups.items():
+        errors = np.array([_error(r) for r in members])
+        entry = {"object": name, "primitive": primitive, "proxy": proxy, "controller": controller,
+                 "mean_m": float(errors.mean()), "variance": float(errors.var()),
+                 "true_mean_m": float(np.mean([r["true_error_m"] for r in members])), "attempts": len(members)}
+        if name not in best or entry["mean_m"] < best[name]["mean_m"]:
+            best[name] = entry
+    return [best[name] for name in sorted(best)]
+
+
+def table_7(rows: list[dict]) -> list[dict]:
+    """Per object and combination with any attempt within 0.04 m: the attempts within 0.02 and 0.04 m."""
+    groups = defaultdict(list)
+    for row in rows:
+        groups[(row["object"], row["primitive"], row["proxy"], row["controller"])].append(row)
+    table = []
+    for (name, primitive, proxy, controller), members in sorted(groups.items()):
+        errors = [_error(r) for r in members]
+        within_4 = sum(e <= 0.04 for e in errors)
+        if within_4:
+            table.append({"object": name, "primitive": primitive, "proxy": proxy, "controller": controller,
+                          "within_0.02": sum(e <= 0.02 for e in errors), "within_0.04": within_4,
+                          "true_within_0.02": sum(r["true_error_m"] <= 0.02 for r in members),
+                          "attempts": len(members)})
+    table.sort(key=lambda r: (r["object"], -r["within_0.02"], -r["within_0.04"]))
+    return table
+
+
+def write_tables(rows: list[dict], out: Path) -> None:
+    """table6.csv, table7.csv, and both printed beside the thesis's values."""
+    six, seven = table_6(rows), table_7(rows)
+    for path, table in ((out / "table6.csv", six), (out / "table7.csv", seven)):
+        if table:
+            with open(path, "w", newline="") as handle:
+                writer = csv.DictWriter(handle, fieldnames=list(table[0]))
+                writer.writeheader()
+                writer.writerows(table)
+    print(format_table_6(six))
+    print()
+    print(format_table_7(seven))
+
+
+def format_table_6(six: list[dict]) -> str:
+    lines = ["Table 6: lowest mean final error behaviour per object (ours: tracked / true; thesis beside)",
+             f"{'object':16s} {'ours: primitive, proxy, controller':52s} {'mean':>6s} {'true':>6s} {'n':>3s} | "
+             f"{'thesis: primitive, proxy, controller':52s} {'mean':>6s}"]
+    for entry in six:
+        thesis = THESIS_TABLE_6.get(entry["object"])
+        ours = f"{entry['primitive']}, {entry['proxy']}, {entry['controller']}"
+        theirs = f"{thesis[0]}, {thesis[1]}, {thesis[2]}" if thesis else "-"
+        lines.append(f"{entry['object']:16s} {ours:52s} {entry['mean_m']:6.3f} {entry['true_mean_m']:6.3f} "
+                     f"{entry['attempts']:3d} | {theirs:52s} {thesis[3] if thesis else math.nan:6.3f}")
+    return "\n".join(lines)
+
+
+def format_table_7(seven: list[dict]) -> str:
+    lines = ["Table 7: behaviours with attempts within 0.02 / 0.04 m (ours tracked, true within 0.02, attempts; "
+             "thesis beside)",
+             f"{'object':16s} {'primitive, proxy, controller':52s} {'2cm':>4s} {'4cm':>4s} {'true':>4s} {'n':>3s} | "
+             f"{'thesis 2cm/4cm/n':>16s}"]
+    for entry in seven:
+        key = (entry["primitive"], entry["proxy"], entry["controller"])
+        thesis = next((t for t in THESIS_TABLE_7.get(entry["object"], []) if t[:3] == key), None)
+        theirs = f"{thesis[3]}/{thesis[4]}/{thesis[5]}" if thesis else "-"
+        lines.append(f"{entry['object']:16s} {', '.join(key):52s} {entry['within_0.02']:4d} {entry['within_0.04']:4d} "
+                     f"{entry['true_within_0.02']:4d} {entry['attempts']:3d} | {theirs:>16s}")
+    return "\n".join(lines)
+
+
+def figure_28(rows: list[dict], path: Path, cell_m: float = 0.05) -> None:
+    """The best primitive (lowest mean error) per start cell (0.05 m) for each of eight push directions."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    groups = defaultdict(list)
+    for row in rows:
+        angle = math.atan2(row["goal_y_m"] - row["start_y_m"], row["goal_x_m"] - row["start_x_m"])
+        direction = int(round(angle / (math.pi / 4))) % 8
+        cell = (round(row["start_x_m"] / cell_m) * cell_m, round(row["start_y_m"] / cell_m) * cell_m)
+        groups[(direction, cell, row["primitive"])].append(_error(row))
+    figure, axes = plt.subplots(2, 4, figsize=(14, 7.5), sharex=True, sharey=True)
+    workspace = Workspace()
+    for direction, ax in enumerate(axes.ravel()):
+        best: dict[tuple, tuple[float, str]] = {}
+        for (d, cell, primitive), errors in groups.items():
+            if d == direction and (cell not in best or np.mean(errors) < best[cell][0]):
+                best[cell] = (float(np.mean(errors)), primitive)
+        for (x, y), (_, primitive) in best.items():
+            ax.add_patch(plt.Rectangle((y - cell_m / 2, x - cell_m / 2), cell_m, cell_m,
+                                       color=PRIMITIVE_COLOURS.get(primitive, "grey")))
+        ax.set_xlim(workspace.y_max + cell_m, workspace.y_min - cell_m)  # left of the image: +y
+        ax.set_ylim(workspace.x_min - cell_m, workspace.x_max + cell_m)
+        ax.set_aspect("equal")
+        ax.set_title(f"push toward {direction * 45} deg", fontsize=9)
+        ax.grid(True, alpha=0.3)
+    figure.supxlabel("start y [m] (left +)")
+    figure.supylabel("start x [m] (bottom: nearer the robot)")
+    figure.legend(handles=[Patch(color=c, label=p) for p, c in PRIMITIVE_COLOURS.items()], loc="lower center", ncol=4)
+    figure.suptitle("Figure 28: best primitive by start cell and push direction (mean final error)")
+    figure.tight_layout(rect=(0, 0.05, 1, 0.95))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
