@@ -4,13 +4,20 @@ A closed loop of ``ticks`` steps pushes a naive-model plant from (0.7, -0.2) tow
 reference; at every step both solvers get the same state and reference (H = 10) and their own warm start (the
 previous solution shifted by one step). SLSQP runs as the original implementation ran it (10 iterations, ftol
 1e-4) and to convergence (ftol 1e-10); the largest difference between its first control and OSQP's is reported.
-Closed-loop latency from a tracked state in to a command out is the MPC law's `command` (reference sampling,
-linearisation, solve), measured the same way.
+The law's own latency (state in, twist out: reference sampling, linearisation, solve) is measured the same way.
+Closed-loop latency across the bus (without ``--quick``): the main job runs (`pushlab demo`, every worker its own
+process over Zenoh), and in its recording each arm command is paired with the track of the same camera frame;
+the difference of their receive times at the recorder is the time from the track reaching the bus to the command
+reaching it (the executor's wait, state building, law and publish, plus one Zenoh hop).
 """
 
 from __future__ import annotations
 
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize
@@ -60,6 +67,20 @@ def _slsqp(x0: np.ndarray, reference: np.ndarray, config: MpcConfig, guess: np.n
                       constraints=[{"type": "eq", "fun": dynamics, "jac": lambda q: jac}],
                       options={"maxiter": maxiter, "ftol": ftol})
     return result.x, time.perf_counter() - started
+
+
+def closed_loop_latency_ms(log: Path, proxy: str = "centroid") -> list[float]:
+    """Track-to-command latencies (ms) in a recording of the main job (see the module docstring)."""
+    from replay.reader import LogReader
+
+    tracks, commands = {}, []
+    for logged, message in LogReader(log).iter_messages():
+        if logged.key.endswith("/perception/track") and message is not None and message.proxy == proxy:
+            tracks[message.header.stamp_ns] = logged.log_time_ns
+        elif "/sim/arm/" in logged.key and logged.key.endswith("/cmd") and message is not None and (
+                message.v_x_mps or message.v_y_mps):
+            commands.append((message.header.stamp_ns, logged.log_time_ns))
+    return [(sent - tracks[stamp]) / 1e6 for stamp, sent in commands if stamp in tracks]
 
 
 def _stats(samples_s: list[float]) -> dict:
@@ -120,4 +141,17 @@ def run(quick: bool = False) -> list[dict]:
          "max_first_control_difference_mps": float(np.max(differences))},
         {"bench": "mpc.latency", "what": "mpc law: state in -> twist out (reference, linearisation, solve)",
          "ms": _stats(latency_s)},
-    ]
+    ] + ([] if quick else [_main_job_latency()])
+
+
+def _main_job_latency() -> dict:
+    with tempfile.TemporaryDirectory() as folder:
+        out = Path(folder) / "push"
+        done = subprocess.run([sys.executable, "-m", "workers.cli", "demo", "--out", str(out)], capture_output=True,
+                              text=True, timeout=900)
+        if done.returncode != 0:
+            return {"bench": "executor.closed_loop_latency", "error": done.stdout[-2000:] + done.stderr[-2000:]}
+        samples = closed_loop_latency_ms(out)
+    return {"bench": "executor.closed_loop_latency", "what": "track on the bus -> arm command on the bus, main job "
+            "(centroid alignment, processes over Zenoh)", "commands": len(samples),
+            "ms": {"median": round(float(np.median(samples)), 3), "p99": round(float(np.percentile(samples, 99)), 3)}}

@@ -4,16 +4,16 @@ Each tick `Monitor.update` takes the tracked object (or None when it was not det
 and the sim time, and returns None (go on) or the outcome: ``success`` when the object is within ``epsilon_m`` of
 the goal, or an abort reason:
 
-* ``no_object``: the object not detected for ``lost_ticks`` ticks in a row;
-* ``not_moving``: neither the hand nor the object faster than ``still_mps`` for ``still_ticks`` ticks (stuck);
-* ``too_far``: the hand farther than ``max_hand_object_m`` from the object for ``far_ticks`` ticks (pushing air);
+* ``no_object``: the object not detected for ``lost_s`` of sim time;
+* ``not_moving``: neither the hand nor the object faster than ``still_mps`` for ``still_s`` (stuck);
+* ``too_far``: the hand farther than ``max_hand_object_m`` from the object for ``far_s`` (pushing air);
 * ``not_between``: (push laws) the object not between the hand and the goal, by ``between_epsilon_m``, for
-  ``between_ticks`` ticks (the push has slipped past it);
+  ``between_s`` (the push has slipped past it);
 * ``timeout``: ``timeout_s`` of sim time since the start.
 
-Thresholds are the original implementation's (goal 0.02 m; hand-object 0.25 m; counts 5; not-between epsilon
-0.05 m), except stillness: the original's 0.001 per frame at its frame rate is here a speed, 2 mm/s, so it does
-not depend on the tick rate (30 Hz here), over 15 ticks for hand and object together.
+Thresholds are the original implementation's (goal 0.02 m; hand-object 0.25 m; not-between epsilon 0.05 m), with
+its frame counts turned into sim time so they do not depend on the tick or camera rate: 5 frames of its ~10 Hz
+tracking are 0.5 s; stillness, 0.001 per frame over 10 to 15 frames, is 2 mm/s for 1 s.
 """
 
 from __future__ import annotations
@@ -36,13 +36,13 @@ class MonitorConfig:
     """Thresholds (see the module docstring)."""
 
     epsilon_m: float = 0.02
-    lost_ticks: int = 5
+    lost_s: float = 0.5
     still_mps: float = 0.002
-    still_ticks: int = 15
+    still_s: float = 1.0
     max_hand_object_m: float = 0.25
-    far_ticks: int = 5
+    far_s: float = 0.5
     between_epsilon_m: float = 0.05
-    between_ticks: int = 5
+    between_s: float = 0.5
     timeout_s: float = 60.0
     check_between: bool = True
 
@@ -68,7 +68,8 @@ class Monitor:
     def reset(self, start_time_s: float) -> None:
         """A new run starting at sim time ``start_time_s``."""
         self.start_time_s = start_time_s
-        self._lost = self._far = self._not_between = self._still = 0
+        # When each condition began to hold (None: it does not hold now).
+        self._since: dict[str, float | None] = {NO_OBJECT: None, NOT_MOVING: None, TOO_FAR: None, NOT_BETWEEN: None}
         self._last_hand: np.ndarray | None = None
         self._last_object: np.ndarray | None = None
         self._last_time_s = start_time_s
@@ -80,25 +81,32 @@ class Monitor:
         hand_xy, goal_xy = np.asarray(hand_xy, dtype=float), np.asarray(goal_xy, dtype=float)
         if time_s - self.start_time_s > config.timeout_s:
             return TIMEOUT
+        if self._held(NO_OBJECT, object_xy is None, time_s, config.lost_s):
+            return NO_OBJECT
         if object_xy is None:
-            self._lost += 1
-            return NO_OBJECT if self._lost >= config.lost_ticks else None
-        self._lost = 0
+            return None
         object_xy = np.asarray(object_xy, dtype=float)
         if np.linalg.norm(object_xy - goal_xy) < config.epsilon_m:
             return SUCCESS
         if self._last_hand is not None and time_s > self._last_time_s:
             moved = max(np.linalg.norm(hand_xy - self._last_hand), np.linalg.norm(object_xy - self._last_object))
-            self._still = self._still + 1 if moved / (time_s - self._last_time_s) < config.still_mps else 0
-            if self._still >= config.still_ticks:
+            if self._held(NOT_MOVING, moved / (time_s - self._last_time_s) < config.still_mps, time_s,
+                          config.still_s):
                 return NOT_MOVING
         self._last_hand, self._last_object, self._last_time_s = hand_xy, object_xy, time_s
-        self._far = self._far + 1 if np.linalg.norm(hand_xy - object_xy) > config.max_hand_object_m else 0
-        if self._far >= config.far_ticks:
+        if self._held(TOO_FAR, np.linalg.norm(hand_xy - object_xy) > config.max_hand_object_m, time_s, config.far_s):
             return TOO_FAR
-        if config.check_between:
-            between = object_between(hand_xy, object_xy, goal_xy, config.between_epsilon_m)
-            self._not_between = 0 if between else self._not_between + 1
-            if self._not_between >= config.between_ticks:
-                return NOT_BETWEEN
+        if config.check_between and self._held(
+                NOT_BETWEEN, not object_between(hand_xy, object_xy, goal_xy, config.between_epsilon_m), time_s,
+                config.between_s):
+            return NOT_BETWEEN
         return None
+
+    def _held(self, condition: str, holds: bool, time_s: float, limit_s: float) -> bool:
+        """Whether ``condition`` has held for ``limit_s`` of sim time (and records when it began)."""
+        if not holds:
+            self._since[condition] = None
+            return False
+        if self._since[condition] is None:
+            self._since[condition] = time_s
+        return time_s - self._since[condition] >= limit_s - 1e-9  # (tick times are sums of 1/30 s)

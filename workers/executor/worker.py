@@ -60,7 +60,6 @@ class ExecutorConfig(msgspec.Struct, kw_only=True):
         camera_period_s: Sim time between camera frames (a track is current if it is at most this old).
         face_gain: 1/s, how fast a push primitive's hand turns to face the goal (see the module docstring).
         detect_ticks: Ticks to wait for the object at the start.
-        tick_s: Sim time per control tick (the simulator's 30 Hz).
     """
 
     table_height_m: float = 0.72
@@ -70,7 +69,6 @@ class ExecutorConfig(msgspec.Struct, kw_only=True):
     camera_period_s: float = 1.0 / 30.0
     face_gain: float = 1.0
     detect_ticks: int = 30
-    tick_s: float = 1.0 / 30.0
 
 
 class BehaviourRejected(Exception):

@@ -24,6 +24,11 @@ from workers.tracker.worker import Tracker, TrackerWorkerConfig
 
 CAMERA_EVERY_TICKS = 2  # 15 Hz tracking, as the original system's rate was near 10 Hz
 
+# Where objects start and goals lie. The overhead push needs the hand with its fingers pointing at the table on the
+# far side of the object; measured by inverse kinematics (8 headings, table + 3.5 cm, elbow above the table), each
+# arm reaches that up to x = 0.75 m only (0.55 m on its far side), so objects stay within x 0.50-0.68 m, |y| <= 0.25 m.
+EXPERIMENT_WORKSPACE = Workspace(0.50, 0.68, -0.25, 0.25)
+
 
 @dataclass
 class Attempt:

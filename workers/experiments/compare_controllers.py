@@ -18,10 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from schemas.control import BehaviourRequest
-from workers.experiments.cell import Attempt, Cell, random_goal
+from workers.experiments.cell import EXPERIMENT_WORKSPACE, Attempt, Cell, random_goal
 from workers.experiments.runner import AttemptLog, read_attempts, run_objects
 from workers.sim.objects import CHAPTER_OBJECTS
-from workers.sim.scenarios import Workspace
 
 CONTROLLERS = ("centroid_alignment_wrist", "open_loop_naive", "mpc")
 PROXY = "feature_points"
@@ -37,7 +36,7 @@ def _compare_object(name: str, out: Path, seed: int, trials: int, proxy: str) ->
     log = AttemptLog(out, name)
     done = {(r["controller"], r["trial"]) for r in log.done}
     rng = np.random.default_rng([seed, zlib.crc32(name.encode())])
-    workspace = Workspace()
+    workspace = EXPERIMENT_WORKSPACE
     cell = Cell([proxy], seed)
     try:
         for trial in range(trials):
@@ -133,7 +132,7 @@ def box_plots(rows: list[dict], path: Path) -> None:
     ax.set_ylabel("final position error [m] (tracked)")
     ax.axhline(0.02, color="r", linestyle="--", linewidth=0.8, label="epsilon 0.02 m")
     ax.legend(fontsize=8)
-    ax.set_title("Figure 42: centroid alignment vs open-loop naive vs MPC naive (min, quartiles, max)", fontsize=9)
+    ax.set_title("Figure 42: final error per controller, naive model (min, quartiles, max)", fontsize=9)
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)

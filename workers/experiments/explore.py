@@ -25,10 +25,9 @@ import numpy as np
 from schemas.control import BehaviourRequest
 from workers.executor.controllers import controller_class
 from workers.executor.primitives import make_primitive
-from workers.experiments.cell import Attempt, Cell, random_goal
+from workers.experiments.cell import EXPERIMENT_WORKSPACE, Attempt, Cell, random_goal
 from workers.experiments.runner import AttemptLog, read_attempts, run_objects
 from workers.sim.objects import CHAPTER_OBJECTS
-from workers.sim.scenarios import Workspace
 from workers.tracker.proxies import proxy_class
 
 PROXIES = ("centroid", "sphere", "bounding_box", "ellipse")  # ch. 3.3 (feature points arrive in ch. 5)
@@ -117,7 +116,7 @@ def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], comb
         done[(row["arm"], row["proxy"], row["controller"], row["primitive"])].append(row)
     finished = {key for key, rows in done.items() if any(r["outcome"] == "success" for r in rows) or len(rows) >= attempts}
     rng = np.random.default_rng([seed, zlib.crc32(name.encode())])
-    workspace = Workspace()
+    workspace = EXPERIMENT_WORKSPACE
     cell = Cell(sorted({c[0] for c in combos}), seed)
     try:
         x, y, yaw = workspace.draw(rng)
@@ -140,7 +139,7 @@ def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], comb
                                   result.duration_s, seed).to_json())
                 if result.success:
                     break
-            if not cell.upright_and_in(Workspace(0.42, 1.17, -0.65, 0.65)):
+            if not cell.upright_and_in(workspace):  # the experimenter returns it to a canonical pose
                 cell.replace(*workspace.draw(rng))
     finally:
         cell.close()
@@ -252,8 +251,8 @@ def figure_28(rows: list[dict], path: Path, cell_m: float = 0.05) -> None:
         direction = int(round(angle / (math.pi / 4))) % 8
         cell = (round(row["start_x_m"] / cell_m) * cell_m, round(row["start_y_m"] / cell_m) * cell_m)
         groups[(direction, cell, row["primitive"])].append(_error(row))
-    figure, axes = plt.subplots(2, 4, figsize=(14, 7.5), sharex=True, sharey=True)
-    workspace = Workspace()
+    figure, axes = plt.subplots(2, 4, figsize=(14, 6.5), sharex=True, sharey=True)
+    workspace = EXPERIMENT_WORKSPACE
     for direction, ax in enumerate(axes.ravel()):
         best: dict[tuple, tuple[float, str]] = {}
         for (d, cell, primitive), errors in groups.items():
@@ -265,13 +264,14 @@ def figure_28(rows: list[dict], path: Path, cell_m: float = 0.05) -> None:
         ax.set_xlim(workspace.y_max + cell_m, workspace.y_min - cell_m)  # left of the image: +y
         ax.set_ylim(workspace.x_min - cell_m, workspace.x_max + cell_m)
         ax.set_aspect("equal")
+        ax.set_xticks([0.2, 0.0, -0.2])
         ax.set_title(f"push toward {direction * 45} deg", fontsize=9)
         ax.grid(True, alpha=0.3)
-    figure.supxlabel("start y [m] (left +)")
+    figure.supxlabel("start y [m] (left +)", y=0.09)
     figure.supylabel("start x [m] (bottom: nearer the robot)")
     figure.legend(handles=[Patch(color=c, label=p) for p, c in PRIMITIVE_COLOURS.items()], loc="lower center", ncol=4)
     figure.suptitle("Figure 28: best primitive by start cell and push direction (mean final error)")
-    figure.tight_layout(rect=(0, 0.05, 1, 0.95))
+    figure.tight_layout(rect=(0, 0.1, 1, 0.95))
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=100)
     plt.close(figure)

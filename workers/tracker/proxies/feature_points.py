@@ -5,7 +5,11 @@ found in the colour image inside the cluster's pixels, ORB descriptors computed 
 the 3D point of its nearest cluster pixel. That is the model. Each later frame: the same extraction, ORB matches
 to the model (Hamming distance, Lowe's ratio test ``ratio``), and a rigid transform between the matched points by
 RANSAC (OpenCV's, ``ransac_iterations``, inlier distance ``inlier_m``), planar since objects slide on the table:
-x, y and the rotation about the vertical, refitted without scale (Kabsch) on the inliers. The object's pose is the model pose moved by that transform; theta is a full
+x, y and the rotation about the vertical, refitted without scale (Kabsch) on the inliers.
+
+When a frame's features do not match (the hand covers the object, it turned too far, a plain surface), the proxy
+falls back on the ellipse for that frame, with theta the ellipse axis nearest its last heading, and starts a new
+model there; the quality says so (``fallback_quality``). Tracking goes on instead of stopping the behaviour. The object's pose is the model pose moved by that transform; theta is a full
 heading (no 180-degree ambiguity). Quality: the share of matches that are inliers.
 
 Defaults are the original implementation's (ratio 0.85, 100 RANSAC iterations), except the inlier distance:
@@ -42,9 +46,10 @@ class FeaturePointsProxy:
     needs_color: ClassVar[bool] = True
 
     def __init__(self, max_features: int = 120, ratio: float = 0.85, ransac_iterations: int = 100,
-                 inlier_m: float = 0.005, min_inliers: int = 5, seed: int = 0) -> None:
+                 inlier_m: float = 0.005, min_inliers: int = 5, seed: int = 0, fallback_quality: float = 0.1) -> None:
         self.max_features, self.ratio = max_features, ratio
         self.ransac_iterations, self.inlier_m, self.min_inliers, self.seed = ransac_iterations, inlier_m, min_inliers, seed
+        self.fallback_quality = fallback_quality
         self._orb = cv2.ORB_create()
         self._matcher = cv2.BFMatcher(cv2.NORM_HAMMING)
         self.reset()
@@ -52,6 +57,7 @@ class FeaturePointsProxy:
     def reset(self) -> None:
         self._model: tuple[np.ndarray, np.ndarray] | None = None  # descriptors, (k, 2) x-y of the keypoints
         self._model_pose: tuple[float, float, float] | None = None
+        self._last_theta: float | None = None
 
     def _features(self, observation: ProxyInput) -> tuple[np.ndarray, np.ndarray]:
         if observation.color is None:
@@ -80,11 +86,33 @@ class FeaturePointsProxy:
         return descriptors, cluster.points[nearest, :2].astype(float)
 
     def estimate(self, observation: ProxyInput) -> ProxyEstimate:
-        descriptors, xy = self._features(observation)
+        try:
+            descriptors, xy = self._features(observation)
+        except ProxyFailed:
+            return self._fallback(observation, None)
         if self._model is None:
-            start = EllipseProxy().estimate(observation)
-            self._model, self._model_pose = (descriptors, xy), (start.x_m, start.y_m, start.theta_rad)
-            return ProxyEstimate(start.x_m, start.y_m, start.theta_rad, quality=1.0)
+            return self._fallback(observation, (descriptors, xy), quality=1.0)
+        try:
+            x, y, theta, quality = self._match(descriptors, xy)
+        except ProxyFailed:
+            return self._fallback(observation, (descriptors, xy))
+        self._last_theta = theta
+        return ProxyEstimate(x, y, theta, quality=quality)
+
+    def _fallback(self, observation: ProxyInput, features, quality: float | None = None) -> ProxyEstimate:
+        """The ellipse's pose, theta its axis nearest the last heading; a new model there when features exist."""
+        start = EllipseProxy().estimate(observation)
+        theta = start.theta_rad
+        if self._last_theta is not None:
+            theta += np.pi * round((self._last_theta - theta) / np.pi)
+        self._last_theta = theta
+        if features is not None:
+            self._model, self._model_pose = features, (start.x_m, start.y_m, theta)
+        return ProxyEstimate(start.x_m, start.y_m, theta,
+                             quality=self.fallback_quality if quality is None else quality)
+
+    def _match(self, descriptors: np.ndarray, xy: np.ndarray) -> tuple[float, float, float, float]:
+        """The pose moved by the rigid transform from the model's features to this frame's, and the inlier share."""
         model_descriptors, model_xy = self._model
         pairs = self._matcher.knnMatch(descriptors, model_descriptors, k=2)
         good = [p[0] for p in pairs if len(p) == 2 and p[0].distance < self.ratio * p[1].distance]
@@ -101,5 +129,4 @@ class FeaturePointsProxy:
         rotation, translation = rigid_2d(source[best], target[best])
         x0, y0, theta0 = self._model_pose
         x, y = rotation @ np.array([x0, y0]) + translation
-        theta = theta0 + float(np.arctan2(rotation[1, 0], rotation[0, 0]))
-        return ProxyEstimate(float(x), float(y), theta, quality=float(best.mean()))
+        return float(x), float(y), theta0 + float(np.arctan2(rotation[1, 0], rotation[0, 0])), float(best.mean())

@@ -28,14 +28,14 @@ def test_a_normal_push_goes_on_and_success_is_within_epsilon():
     assert _run(Monitor(), [((0.885, 0.0), (0.8, 0.0))]) == (SUCCESS, 0)
 
 
-def test_each_abort_reason_fires_after_its_count():
-    lost = [_pushing(k) for k in range(3)] + [(None, (0.56, 0.0))] * 10
-    assert _run(Monitor(), lost) == (NO_OBJECT, 3 + 4)
-    still = [((0.6, 0.0), (0.5, 0.0))] * 30
-    assert _run(Monitor(), still) == (NOT_MOVING, 15)
-    far = [((0.6, 0.0), (0.5 - 0.05 * k, 0.0)) for k in range(20)]  # the hand drives away
-    assert _run(Monitor(MonitorConfig(still_ticks=100)), far)[0] == TOO_FAR
-    slipped = [((0.6 + 0.002 * k, 0.0), (0.65 + 0.004 * k, 0.1)) for k in range(20)]  # the hand passed the object
+def test_each_abort_reason_fires_after_its_time():
+    lost = [_pushing(k) for k in range(3)] + [(None, (0.56, 0.0))] * 30
+    assert _run(Monitor(), lost) == (NO_OBJECT, 3 + 15)  # 0.5 s at 30 Hz after the first miss
+    still = [((0.6, 0.0), (0.5, 0.0))] * 60
+    assert _run(Monitor(), still) == (NOT_MOVING, 31)  # still from the second sample on, for 1 s
+    far = [((0.6, 0.0), (0.5 - 0.05 * k, 0.0)) for k in range(30)]  # the hand drives away
+    assert _run(Monitor(MonitorConfig(still_s=100)), far)[0] == TOO_FAR
+    slipped = [((0.6 + 0.002 * k, 0.0), (0.65 + 0.004 * k, 0.1)) for k in range(40)]  # the hand passed the object
     assert _run(Monitor(), slipped)[0] == NOT_BETWEEN
     assert _run(Monitor(MonitorConfig(timeout_s=1.0)), [_pushing(k) for k in range(60)]) == (TIMEOUT, 31)
 
