@@ -11,12 +11,12 @@ already within ``max_speed_mps`` and ``max_turn_radps``.
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
 from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
+
+from workers.registry import Registry
 
 PUSH_PRIMITIVES = ("overhead_push", "fingertip_push", "gripper_sweep")
 PULL_PRIMITIVES = ("gripper_pull",)
@@ -111,44 +111,12 @@ def clip(v_xy: np.ndarray, w_phi: float, limits: Limits) -> HandTwist:
                                                                   limits.max_turn_radps)))
 
 
-_CONTROLLERS: dict[str, type] = {}
-_loaded = False
-
-
-def register_controller(cls: type) -> type:
-    """Class decorator: registers a control law under its ``name``."""
-    name = getattr(cls, "name", None)
-    if not isinstance(name, str) or not name:
-        raise TypeError(f"{cls.__name__} needs a class attribute 'name'")
-    if name in _CONTROLLERS and _CONTROLLERS[name] is not cls:
-        raise ValueError(f"a controller named {name!r} is already registered ({_CONTROLLERS[name].__name__})")
-    _CONTROLLERS[name] = cls
-    return cls
-
-
-def _load() -> None:
-    global _loaded
-    if not _loaded:
-        for module in pkgutil.iter_modules(__path__):
-            importlib.import_module(f"{__name__}.{module.name}")
-        _loaded = True
-
-
-def controller_names() -> list[str]:
-    """The registered laws' names."""
-    _load()
-    return sorted(_CONTROLLERS)
-
-
-def controller_class(name: str) -> type:
-    """The registered law ``name`` (its class: ``needs_theta``, ``primitives``)."""
-    _load()
-    try:
-        return _CONTROLLERS[name]
-    except KeyError:
-        raise ValueError(f"unknown controller {name!r}; known: {', '.join(sorted(_CONTROLLERS))}") from None
+CONTROLLERS = Registry("controller", __name__)
+register_controller = CONTROLLERS.register
+controller_names = CONTROLLERS.names
+controller_class = CONTROLLERS.get  # the class: ``needs_theta``, ``primitives``
 
 
 def make_controller(name: str, **options: Any) -> Controller:
     """A new law of the registered ``name``, with ``options`` (gains, limits)."""
-    return controller_class(name)(**options)
+    return CONTROLLERS.make(name, **options)

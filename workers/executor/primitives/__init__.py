@@ -12,12 +12,12 @@ steps before and after the control phase (``before_control``, ``after_control``:
 
 from __future__ import annotations
 
-import importlib
 import math
-import pkgutil
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
+
+from workers.registry import Registry
 
 
 class Primitive(Protocol):
@@ -80,37 +80,11 @@ def push_start(boundary: np.ndarray, centroid: np.ndarray, goal: np.ndarray, sta
     return start, math.atan2(direction[1], direction[0])
 
 
-_PRIMITIVES: dict[str, type] = {}
-_loaded = False
-
-
-def register_primitive(cls: type) -> type:
-    """Class decorator: registers a primitive under its ``name``."""
-    name = getattr(cls, "name", None)
-    if not isinstance(name, str) or not name:
-        raise TypeError(f"{cls.__name__} needs a class attribute 'name'")
-    if name in _PRIMITIVES and _PRIMITIVES[name] is not cls:
-        raise ValueError(f"a primitive named {name!r} is already registered ({_PRIMITIVES[name].__name__})")
-    _PRIMITIVES[name] = cls
-    return cls
-
-
-def _load() -> None:
-    global _loaded
-    if not _loaded:
-        for module in pkgutil.iter_modules(__path__):
-            importlib.import_module(f"{__name__}.{module.name}")
-        _loaded = True
-
-
-def primitive_names() -> list[str]:
-    _load()
-    return sorted(_PRIMITIVES)
+PRIMITIVES = Registry("primitive", __name__)
+register_primitive = PRIMITIVES.register
+primitive_names = PRIMITIVES.names
 
 
 def make_primitive(name: str, **options: Any) -> Primitive:
-    _load()
-    try:
-        return _PRIMITIVES[name](**options)
-    except KeyError:
-        raise ValueError(f"unknown primitive {name!r}; known: {', '.join(sorted(_PRIMITIVES))}") from None
+    """A new primitive of the registered ``name`` (ValueError, listing the known ones, for an unknown name)."""
+    return PRIMITIVES.make(name, **options)

@@ -11,13 +11,12 @@ with the reason when it cannot fit this frame. ``reset`` forgets any model built
 
 from __future__ import annotations
 
-import importlib
-import pkgutil
 from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
+from workers.registry import Registry
 from workers.segmenter.segmentation import SegmentedCluster
 
 
@@ -64,48 +63,12 @@ class Proxy(Protocol):
     def estimate(self, observation: ProxyInput) -> ProxyEstimate: ...
 
 
-_PROXIES: dict[str, type] = {}
-_loaded = False
-
-
-def register_proxy(cls: type) -> type:
-    """Class decorator: registers a proxy under its ``name``."""
-    name = getattr(cls, "name", None)
-    if not isinstance(name, str) or not name:
-        raise TypeError(f"{cls.__name__} needs a class attribute 'name'")
-    if name in _PROXIES and _PROXIES[name] is not cls:
-        raise ValueError(f"a proxy named {name!r} is already registered ({_PROXIES[name].__name__})")
-    _PROXIES[name] = cls
-    return cls
-
-
-def _load() -> None:
-    global _loaded
-    if not _loaded:
-        for module in pkgutil.iter_modules(__path__):
-            importlib.import_module(f"{__name__}.{module.name}")
-        _loaded = True
-
-
-def proxy_names() -> list[str]:
-    """The registered proxies' names."""
-    _load()
-    return sorted(_PROXIES)
-
-
-def proxy_class(name: str) -> type:
-    """The registered proxy ``name`` (its class: ``provides_theta``, ``needs_color``)."""
-    _load()
-    try:
-        return _PROXIES[name]
-    except KeyError:
-        raise ValueError(f"unknown proxy {name!r}; known: {', '.join(sorted(_PROXIES))}") from None
+PROXIES = Registry("proxy", __name__)
+register_proxy = PROXIES.register
+proxy_names = PROXIES.names
+proxy_class = PROXIES.get  # the class: ``provides_theta``, ``needs_color``
 
 
 def make_proxy(name: str, **options: Any) -> Proxy:
-    """A new proxy of the registered ``name``.
-
-    Raises:
-        ValueError: no proxy of that name (the message lists the known ones).
-    """
-    return proxy_class(name)(**options)
+    """A new proxy of the registered ``name`` (ValueError, listing the known ones, for an unknown name)."""
+    return PROXIES.make(name, **options)
