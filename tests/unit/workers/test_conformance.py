@@ -19,15 +19,19 @@ from workers.segmenter.worker import Segmenter
 from workers.tracker.worker import Tracker, TrackerWorkerConfig
 
 
-def _camera_frame(feeder: InMemoryBus, stamp_ns: int = 1_000_000) -> None:
-    """One synthetic camera frame (depth, calibration, an empty self-mask, the camera pose) at ``stamp_ns``."""
+def _camera_frame(feeder: InMemoryBus, stamp_ns: int = 1_000_000, depth: bool = True,
+                  mask: RawImage | None = None) -> None:
+    """One synthetic camera frame (depth, calibration, an empty self-mask, the camera pose) at ``stamp_ns``;
+    without the depth when ``depth`` is False, with ``mask`` in place of the empty one."""
     camera = SyntheticCamera(boxes=[Box(0.75, 0.0, (0.2, 0.1, 0.06))])
-    depth, k, pose = camera.depth(), camera.intrinsics, camera.pose
+    image, k, pose = camera.depth(), camera.intrinsics, camera.pose
     header = lambda: Header(stamp_ns=stamp_ns, frame_id="head_mount_kinect_rgb_optical_frame")  # noqa: E731
-    feeder.publish(CAMERA_DEPTH, DepthImage.from_array(depth, "32FC1", header=header()))
+    if depth:
+        feeder.publish(CAMERA_DEPTH, DepthImage.from_array(image, "32FC1", header=header()))
     feeder.publish(CAMERA_INFO, CameraCalibration.pinhole(camera.width, camera.height, k.fx, k.fy, k.cx, k.cy,
                                                           header=header()))
-    feeder.publish(CAMERA_SELF_MASK, RawImage.from_array(np.zeros(depth.shape, np.uint8), "mono8", header=header()))
+    feeder.publish(CAMERA_SELF_MASK, mask or RawImage.from_array(np.zeros(image.shape, np.uint8), "mono8",
+                                                                 header=header()))
     from scipy.spatial.transform import Rotation
 
     x, y, z, w = Rotation.from_matrix(pose[:3, :3]).as_quat()
