@@ -53,9 +53,10 @@ def frame_message(size: int, seq: int = 0) -> bytes:
     return codec.encode(image)
 
 
-def _stats_ms(samples_s: list[float]) -> dict[str, float]:
+def stats_ms(samples_s: list[float], digits: int = 4) -> dict[str, float]:
+    """Median and 99th percentile of durations in seconds, as milliseconds (every benchmark reports these)."""
     values = np.asarray(samples_s) * 1e3
-    return {"median": round(float(np.median(values)), 4), "p99": round(float(np.percentile(values, 99)), 4)}
+    return {"median": round(float(np.median(values)), digits), "p99": round(float(np.percentile(values, 99)), digits)}
 
 
 class BenchStack:
@@ -123,7 +124,7 @@ def bench_latency(stack: BenchStack, size: int, rounds: int) -> dict:
     bus.close()
     one_way = [r / 2 for r in rtts]
     return {"bench": "bus.latency", "pixel_bytes": size, "payload_bytes": len(payload), "rounds": rounds,
-            "one_way_ms": _stats_ms(one_way), "round_trip_ms": _stats_ms(rtts)}
+            "one_way_ms": stats_ms(one_way), "round_trip_ms": stats_ms(rtts)}
 
 
 def bench_throughput(stack: BenchStack, size: int, count: int, with_recorder: bool) -> dict:

@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize
 
+from bus.bench import stats_ms
 from workers.executor.controllers import ControlState, Goal, make_controller
 from workers.executor.dynamics import CONTROL_DIM, STATE_DIM, NaiveModel
 from workers.executor.mpc import ModelPredictiveController, MpcConfig, reference_along
@@ -83,11 +84,6 @@ def closed_loop_latency_ms(log: Path, proxy: str = "centroid") -> list[float]:
     return [(sent - tracks[stamp]) / 1e6 for stamp, sent in commands if stamp in tracks]
 
 
-def _stats(samples_s: list[float]) -> dict:
-    ms = np.array(samples_s) * 1e3
-    return {"median": round(float(np.median(ms)), 4), "p99": round(float(np.percentile(ms, 99)), 4)}
-
-
 def run(quick: bool = False) -> list[dict]:
     ticks = 20 if quick else 100
     config = MpcConfig()
@@ -131,16 +127,16 @@ def run(quick: bool = False) -> list[dict]:
                              hand_y_m=state.hand_y_m + twist.v_y_mps * config.dt_s)
     osqp_median = float(np.median(osqp_wall_s))
     return [
-        {"bench": "mpc.osqp", "horizon": config.horizon, "solves": ticks, "solver_ms": _stats(osqp_s),
-         "wall_ms_including_update": _stats(osqp_wall_s), "target_median_ms": 0.3,
+        {"bench": "mpc.osqp", "horizon": config.horizon, "solves": ticks, "solver_ms": stats_ms(osqp_s),
+         "wall_ms_including_update": stats_ms(osqp_wall_s), "target_median_ms": 0.3,
          "meets_target": float(np.median(osqp_wall_s)) * 1e3 <= 0.3},
-        {"bench": "mpc.slsqp", "settings": "original (maxiter 10, ftol 1e-4)", "wall_ms": _stats(slsqp_s),
+        {"bench": "mpc.slsqp", "settings": "original (maxiter 10, ftol 1e-4)", "wall_ms": stats_ms(slsqp_s),
          "osqp_speedup_median": round(float(np.median(slsqp_s)) / osqp_median, 1), "target_speedup": 100.0},
-        {"bench": "mpc.slsqp", "settings": "converged (ftol 1e-10)", "wall_ms": _stats(converged_s),
+        {"bench": "mpc.slsqp", "settings": "converged (ftol 1e-10)", "wall_ms": stats_ms(converged_s),
          "osqp_speedup_median": round(float(np.median(converged_s)) / osqp_median, 1),
          "max_first_control_difference_mps": float(np.max(differences))},
         {"bench": "mpc.latency", "what": "mpc law: state in -> twist out (reference, linearisation, solve)",
-         "ms": _stats(latency_s)},
+         "ms": stats_ms(latency_s)},
     ] + ([] if quick else [_main_job_latency()])
 
 

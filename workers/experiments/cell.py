@@ -61,13 +61,14 @@ class Attempt:
 class Cell:
     """One cell (see the module docstring)."""
 
-    def __init__(self, proxies: list[str], seed: int = 0) -> None:
+    def __init__(self, proxies: list[str], seed: int = 0, camera_every_ticks: int = CAMERA_EVERY_TICKS,
+                 depth_noise: bool = False) -> None:
         network = InMemoryNetwork()
-        self.sim = Simulator(SimulatorConfig(render=True, camera_every_ticks=CAMERA_EVERY_TICKS, seed=seed,
-                                             lockstep_timeout_s=120.0))
+        self.sim = Simulator(SimulatorConfig(render=True, camera_every_ticks=camera_every_ticks, seed=seed,
+                                             depth_noise=depth_noise, lockstep_timeout_s=120.0))
         Segmenter().attach(InMemoryBus("cell", "segmenter", network))
         Tracker(TrackerWorkerConfig(proxies=proxies)).attach(InMemoryBus("cell", "tracker", network))
-        Executor(ExecutorConfig(camera_period_s=CAMERA_EVERY_TICKS / 30)).attach(InMemoryBus("cell", "executor",
+        Executor(ExecutorConfig(camera_period_s=camera_every_ticks / 30)).attach(InMemoryBus("cell", "executor",
                                                                                              network))
         self.bus = InMemoryBus("cell", "experimenter", network)
         self.truth: dict = {}

@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 
+from bus.bench import stats_ms
 from workers.segmenter.cloud import Intrinsics
 from workers.segmenter.segmentation import segment
 from workers.tracker.proxies import ProxyInput, make_proxy, proxy_names
@@ -39,11 +40,6 @@ def _frames(count: int):
     return frames, Intrinsics(config.fx, config.fy, config.cx, config.cy)
 
 
-def _stats(samples_s: list[float]) -> dict:
-    ms = np.array(samples_s) * 1e3
-    return {"median": round(float(np.median(ms)), 2), "p99": round(float(np.percentile(ms, 99)), 2)}
-
-
 def run(quick: bool = False) -> list[dict]:
     frames, intrinsics = _frames(10 if quick else 60)
     pinned = None
@@ -61,7 +57,7 @@ def run(quick: bool = False) -> list[dict]:
             results.append(result)
         rows = [{"bench": "perception.segmentation", "image": "640x480", "frames": len(frames), "cpu_core": pinned,
                  "clusters_per_frame": round(float(np.mean([len(r.clusters) for r in results])), 2),
-                 "ms_per_frame": _stats(segmentation_s)}]
+                 "ms_per_frame": stats_ms(segmentation_s, digits=2)}]
         segmentation_median = float(np.median(segmentation_s))
         for name in proxy_names():
             proxy = make_proxy(name)
@@ -75,7 +71,7 @@ def run(quick: bool = False) -> list[dict]:
                     pass
                 samples.append(time.perf_counter() - started)
             total_ms = 1e3 * (segmentation_median + float(np.median(samples)))
-            rows.append({"bench": "perception.proxy", "proxy": name, "ms_per_frame": _stats(samples),
+            rows.append({"bench": "perception.proxy", "proxy": name, "ms_per_frame": stats_ms(samples, digits=2),
                          "segmentation_plus_proxy_median_ms": round(total_ms, 2), "target_ms": 15.0,
                          "meets_target": total_ms <= 15.0})
         return rows

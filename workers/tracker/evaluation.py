@@ -28,16 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
-from bus import InMemoryBus, InMemoryNetwork
 from schemas.sim import ResetRequest, SpawnRequest
 from schemas.topics import PERCEPTION_TRACK, PERCEPTION_TRACK_RESET, SIM_RESET, SIM_SPAWN, TRUTH_OBJECTS
 from schemas.perception import TrackerResetRequest
-from workers.segmenter.worker import Segmenter
+from workers.experiments.cell import Cell
 from workers.sim.driver import ArmDriver, MotionFailed, hand_position, pose_command
 from workers.sim.objects import load_library
-from workers.sim.worker import Simulator, SimulatorConfig
 from workers.tracker.proxies import proxy_names
-from workers.tracker.worker import Tracker
 
 PLACE = (0.72, -0.2)
 FINGERS_PITCH_RAD = 0.35
@@ -66,29 +63,21 @@ def _yaw(quaternion) -> float:
     return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
-class _Rig:
-    """Simulator, segmenter and tracker on one in-memory bus, and what they publish."""
+class _Rig(Cell):
+    """A cell (every proxy, a frame every tick) that also keeps every track and the truth of every tick."""
 
     def __init__(self, depth_noise: bool, seed: int) -> None:
-        network = InMemoryNetwork()
-        self.sim = Simulator(SimulatorConfig(render=True, depth_noise=depth_noise, seed=seed, lockstep_timeout_s=60.0))
-        Segmenter().attach(InMemoryBus("eval", "segmenter", network))
-        Tracker().attach(InMemoryBus("eval", "tracker", network))
-        self.bus = InMemoryBus("eval", "evaluation", network)
+        super().__init__(proxy_names(), seed, camera_every_ticks=1, depth_noise=depth_noise)
         self.tracks: list = []
-        self.truth: dict[int, tuple[float, float, float]] = {}
+        self.truth_by_stamp: dict[int, tuple[float, float, float]] = {}
         self.bus.subscribe(PERCEPTION_TRACK, self.tracks.append)
-        self.bus.subscribe(TRUTH_OBJECTS, self._on_truth)
-        self.sim.attach(InMemoryBus("eval", "sim", network))
+        self.bus.subscribe(TRUTH_OBJECTS, self._on_truth_history)
         self.driver = ArmDriver(self.bus, timeout_s=60.0)
 
-    def _on_truth(self, truth) -> None:
+    def _on_truth_history(self, truth) -> None:
         if truth.objects:
             pose = truth.objects[0].pose
-            self.truth[truth.header.stamp_ns] = (pose.position.x, pose.position.y, _yaw(pose.orientation))
-
-    def close(self) -> None:
-        self.sim.close()
+            self.truth_by_stamp[truth.header.stamp_ns] = (pose.position.x, pose.position.y, _yaw(pose.orientation))
 
 
 def _phase_rows(name: str, phase: str, tracks: list, truth: dict, proxies: list[str]) -> list[ProxyResult]:
@@ -164,7 +153,7 @@ def evaluate(objects: list[str] | None = None, out: Path = Path("datasets/eval/p
             rig.bus.query(PERCEPTION_TRACK_RESET, TrackerResetRequest(), timeout_s=60)
             rig.tracks.clear()
             rig.driver.hold(static_frames)
-            rows += _phase_rows(name, "static", list(rig.tracks), rig.truth, proxies)
+            rows += _phase_rows(name, "static", list(rig.tracks), rig.truth_by_stamp, proxies)
             rig.tracks.clear()
             try:
                 begin, end = _push(rig, library[name], yaw, push_ticks)
@@ -172,7 +161,7 @@ def evaluate(objects: list[str] | None = None, out: Path = Path("datasets/eval/p
                 print(f"{name}: push not carried out: {failure}")
                 continue
             pushed = [t for t in rig.tracks if begin <= t.header.stamp_ns <= end]
-            rows += _phase_rows(name, "pushed", pushed, rig.truth, proxies)
+            rows += _phase_rows(name, "pushed", pushed, rig.truth_by_stamp, proxies)
     finally:
         rig.close()
     out.mkdir(parents=True, exist_ok=True)

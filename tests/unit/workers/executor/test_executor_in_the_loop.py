@@ -17,39 +17,26 @@ import pytest
 
 from bus import InMemoryBus, InMemoryNetwork, QueryFailed
 from schemas.control import BehaviourRequest
-from schemas.sim import ResetRequest, SpawnRequest
-from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_STEP, SIM_RESET, SIM_SPAWN, TRUTH_OBJECTS
-from workers.executor.worker import Executor, ExecutorConfig
-from workers.segmenter.worker import Segmenter
-from workers.sim.worker import Simulator, SimulatorConfig
-from workers.tracker.worker import Tracker, TrackerWorkerConfig
+from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_STEP
+from workers.executor.worker import Executor
+from workers.experiments.cell import Cell
 
 CENTROID_BIAS_M = 0.03  # the centroid proxy's error on the food box under the pushing hand, 2.4 to 2.9 cm measured
 
 
-class Rig:
-    def __init__(self) -> None:
-        network = InMemoryNetwork()
-        self.sim = Simulator(SimulatorConfig(render=True, camera_every_ticks=2, lockstep_timeout_s=60.0))
-        Segmenter().attach(InMemoryBus("exec", "segmenter", network))
-        Tracker(TrackerWorkerConfig(proxies=["centroid", "bounding_box"])).attach(InMemoryBus("exec", "tracker", network))
-        Executor(ExecutorConfig(camera_period_s=2 / 30)).attach(InMemoryBus("exec", "executor", network))
-        self.bus = InMemoryBus("exec", "experimenter", network)
-        self.truth, self.records = {}, []
-        self.bus.subscribe(TRUTH_OBJECTS, self._on_truth)
-        self.bus.subscribe(CONTROL_STEP, self.records.append)
-        self.sim.attach(InMemoryBus("exec", "sim", network))
+class Rig(Cell):
+    """An experiment cell that also keeps the control records of the last behaviour."""
 
-    def _on_truth(self, truth) -> None:
-        if truth.objects:
-            self.truth["last"] = truth.objects[0].pose.position
+    def __init__(self) -> None:
+        super().__init__(["centroid", "bounding_box"])
+        self.records = []
+        self.bus.subscribe(CONTROL_STEP, self.records.append)
 
     def run(self, name: str, x: float, y: float, **request):
-        self.bus.query(SIM_RESET, ResetRequest(), timeout_s=60)
-        self.bus.query(SIM_SPAWN, SpawnRequest(name=name, x_m=x, y_m=y, yaw_rad=0.1), timeout_s=60)
+        self.place(name, x, y, 0.1)
         self.records.clear()
         result = self.bus.query(CONTROL_BEHAVIOUR, BehaviourRequest(**request), timeout_s=900)
-        return result, self.truth["last"]
+        return result, self.truth["pose"].position
 
 
 @pytest.fixture(scope="module")
