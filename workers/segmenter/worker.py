@@ -51,6 +51,7 @@ class SegmenterWorkerConfig(msgspec.Struct, kw_only=True):
         table_distance_m: Table RANSAC inlier distance.
         table_max_tilt_deg: Largest table tilt.
         mask_dilation_px: Growth of the self-mask.
+        robot_ring_px: Width of the ring around the self-mask in which a cluster counts as an arm remnant.
         seed: RANSAC seed.
         max_pending_frames: Incomplete frames kept while their parts arrive.
     """
@@ -65,6 +66,7 @@ class SegmenterWorkerConfig(msgspec.Struct, kw_only=True):
     table_distance_m: float = 0.015
     table_max_tilt_deg: float = 5.0
     mask_dilation_px: int = 3
+    robot_ring_px: int = 6
     seed: int = 0
     max_pending_frames: int = 4
 
@@ -72,7 +74,8 @@ class SegmenterWorkerConfig(msgspec.Struct, kw_only=True):
         """The pure pipeline's config."""
         return SegmenterConfig(stride=self.stride, voxel_m=self.voxel_m, cluster_tolerance_m=self.cluster_tolerance_m,
                                min_cluster_points=self.min_cluster_points, max_cluster_points=self.max_cluster_points,
-                               mask_dilation_px=self.mask_dilation_px, seed=self.seed,
+                               mask_dilation_px=self.mask_dilation_px, robot_ring_px=self.robot_ring_px,
+                               seed=self.seed,
                                table=TableConfig(distance_m=self.table_distance_m,
                                                  max_tilt_deg=self.table_max_tilt_deg))
 

@@ -7,10 +7,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import sapien
 
 from workers.segmenter.cloud import Intrinsics
 from workers.segmenter.segmentation import segment
 from workers.sim.camera import CameraConfig, KinectCamera
+from workers.sim.robot import ik_seeds
 from workers.sim.scenarios import place_touching
 from workers.sim.scene import SceneConfig, SimScene
 from workers.tracker.proxies import ProxyInput, make_proxy
@@ -76,3 +78,39 @@ def test_round_objects_are_located_by_each_proxy_within_its_bound(rendered, name
         estimate = make_proxy(proxy).estimate(ProxyInput(result.clusters[0], frame.rgb))
         error = float(np.hypot(estimate.x_m - truth[0], estimate.y_m - truth[1]))
         assert error < bound, (name, proxy, error)
+
+
+def test_half_resolution_at_stride_1_segments_as_full_resolution_at_stride_2(rendered):
+    """The experiments' cells render 320 x 240 and segment every pixel (`HALF_RESOLUTION`): the same rays as the
+    main job's 640 x 480 at stride 2, so the same clusters, with an arm reaching over the table in view."""
+    from workers.experiments.cell import FULL_RESOLUTION, HALF_RESOLUTION
+    from workers.segmenter.segmentation import SegmenterConfig
+
+    world, full_camera, _ = rendered
+    _clear(world)
+    for name, x, y in SPREAD[:4]:
+        world.spawn(name, x, y, 0.2)
+    world.step(60)
+    robot, q = world.robot, world.robot.articulation.get_qpos().astype(float)
+    arm = robot.arm_ik("l", sapien.Pose([0.75, 0.2, world.config.table_height_m + 0.1]), ik_seeds("l"))
+    assert arm is not None
+    q[robot.arm_joint_indices("l")] = arm
+    robot.set_qpos(q)  # the left hand over the table, between the mug and the soap box
+    half_camera = KinectCamera(world, CameraConfig(width=HALF_RESOLUTION.width, height=HALF_RESOLUTION.height))
+    results = []
+    for camera, setup in ((full_camera, FULL_RESOLUTION), (half_camera, HALF_RESOLUTION)):
+        config = camera.config
+        frame = camera.capture()
+        assert frame.self_mask.mean() > 0.01  # the arm is in view
+        pipeline = SegmenterConfig(stride=setup.stride, mask_dilation_px=setup.mask_dilation_px,
+                                   robot_ring_px=setup.robot_ring_px)
+        results.append(segment(frame.depth_m, Intrinsics(config.fx, config.fy, config.cx, config.cy),
+                               frame.optical_pose, frame.self_mask, pipeline))
+    world.arms_to_ready()
+    full, half = results
+    assert len(full.clusters) == len(half.clusters) == 4
+    for a, b in zip(sorted(full.clusters, key=lambda c: tuple(c.centroid)),
+                    sorted(half.clusters, key=lambda c: tuple(c.centroid))):
+        assert np.linalg.norm(a.centroid - b.centroid) < 0.003
+        assert abs(a.height_m - b.height_m) < 0.005
+        assert abs(a.rectangle.width_m * a.rectangle.length_m - b.rectangle.width_m * b.rectangle.length_m) < 2e-3
