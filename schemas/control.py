@@ -45,7 +45,7 @@ class BehaviourResult(Message, kw_only=True):
     Attributes:
         success: The object ended within epsilon of the goal.
         outcome: ``success`` or the abort reason (``no_object``, ``not_moving``, ``too_far``, ``not_between``,
-            ``timeout``) or why it could not start (``no_placement``, ``unreachable``).
+            ``timeout``) or why it could not start (``no_placement``, ``unreachable``, ``blocked``).
         reason: Details.
         arm: The arm used.
         position_error_m: Final distance of the object from the goal (as the proxy saw it); None if it never ran.

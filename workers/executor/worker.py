@@ -19,7 +19,8 @@ combination (the law drives that primitive; a law that needs an orientation gets
 
 It drives the simulator in lockstep (every tick is its command), through `workers.sim.driver.ArmDriver`; the other
 arm holds still. A bad request (unknown names, an invalid combination, an arm that is neither) gets a
-``bad_request`` error reply; a placement out of reach ends the behaviour with outcome ``unreachable``.
+``bad_request`` error reply; a placement out of reach ends the behaviour with outcome ``unreachable``, a hand stopped
+on its way down more than ``contact_tolerance_m`` short of its start (on the object) with ``blocked``.
 """
 
 from __future__ import annotations
@@ -55,6 +56,8 @@ class ExecutorConfig(msgspec.Struct, kw_only=True):
     Attributes:
         table_height_m: The table top (the segmenter's table model agrees within millimetres).
         approach_clearance_m: How far above its start the hand comes first.
+        contact_tolerance_m: A hand stopped this close to its start on the way down (on an edge of the object the
+            camera did not see) starts the control phase from there.
         move_speed_mps: Pose moves of the placement and the retreat.
         track_wait_s: Wall time to wait for a tick's track before using the last one.
         camera_period_s: Sim time between camera frames (a track is current if it is at most this old).
@@ -64,6 +67,7 @@ class ExecutorConfig(msgspec.Struct, kw_only=True):
 
     table_height_m: float = 0.72
     approach_clearance_m: float = 0.1
+    contact_tolerance_m: float = 0.015
     move_speed_mps: float = 0.15
     track_wait_s: float = 5.0
     camera_period_s: float = 1.0 / 30.0
@@ -210,11 +214,16 @@ class Executor:
         try:
             driver.move(side, pose_command((*start, height + config.approach_clearance_m), rpy, joint_space=True,
                                            gripper_width_m=primitive.gripper_width_m))
-            driver.move(side, pose_command((*start, height), rpy, speed_mps=0.05))
+            try:
+                driver.move(side, pose_command((*start, height), rpy, speed_mps=0.05))
+            except MotionFailed as failure:  # come down on an edge the camera did not see: close enough to push
+                if failure.kind != "blocked" or failure.distance_m > config.contact_tolerance_m:
+                    raise
             primitive.before_control(driver, side)
         except MotionFailed as failure:
             self._retreat(side)
-            return BehaviourResult(success=False, outcome="unreachable", arm=side, reason=str(failure))
+            return BehaviourResult(success=False, outcome="unreachable" if failure.kind == "rejected" else "blocked",
+                                   arm=side, reason=str(failure))
 
         monitor = Monitor(MonitorConfig(epsilon_m=request.epsilon_m, timeout_s=request.timeout_s,
                                         check_between=primitive.kind == "push"))

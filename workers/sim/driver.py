@@ -18,7 +18,17 @@ from workers.sim.scene import _quaternion
 
 
 class MotionFailed(Exception):
-    """The arm rejected a command, or did not arrive in time; the message says why."""
+    """The arm rejected a command, stopped short of its target, or did not arrive in time; the message says why.
+
+    Attributes:
+        kind: ``rejected`` (the simulator refused it: out of reach, bad values), ``blocked`` (the hand stopped
+            moving before it arrived: something is in its way), or ``timeout``.
+        distance_m: A blocked pose move's distance from its target, metres (None otherwise).
+    """
+
+    def __init__(self, message: str, kind: str = "timeout", distance_m: float | None = None) -> None:
+        super().__init__(message)
+        self.kind, self.distance_m = kind, distance_m
 
 
 def pose_command(position, rpy, **fields) -> dict:
@@ -77,15 +87,38 @@ class ArmDriver:
         for _ in range(ticks):
             state = self.step(**{("right" if side == "r" else "left"): fields})[side]
             if state.status == "rejected":
-                raise MotionFailed(f"arm {side}: {state.reason}")
+                raise MotionFailed(f"arm {side}: {state.reason}", "rejected")
         return state
 
-    def move(self, side: str, fields: dict, limit_ticks: int = 300) -> ArmState:
-        """Repeats a pose move (``pose_command(...)`` or ``dict(ready=True)``) until the arm arrives."""
+    def move(self, side: str, fields: dict, limit_ticks: int = 300, stall_ticks: int = 30,
+             stall_m: float = 0.001, stall_rad: float = 0.01) -> ArmState:
+        """Repeats a pose move (``pose_command(...)`` or ``dict(ready=True)``) until the arm arrives.
+
+        Raises:
+            MotionFailed: ``rejected``; ``blocked`` when over ``stall_ticks`` ticks a straight-line pose move came
+                less than ``stall_m`` nearer its target, or any move's hand moved less than ``stall_m`` and turned
+                less than ``stall_rad``, short of arriving; ``timeout`` after ``limit_ticks``.
+        """
+        pose = fields.get("pose")
+        target = None if pose is None else np.array([pose.position.x, pose.position.y, pose.position.z])
+        straight = target is not None and not fields.get("joint_space", False)
+        history = []
         for _ in range(limit_ticks):
             state = self.step(**{("right" if side == "r" else "left"): fields})[side]
             if state.status == "rejected":
-                raise MotionFailed(f"arm {side}: {state.reason}")
+                raise MotionFailed(f"arm {side}: {state.reason}", "rejected")
             if state.arrived:
                 return state
+            q = state.hand.orientation
+            history.append((hand_position(state), np.array([q.w, q.x, q.y, q.z])))
+            if len(history) <= stall_ticks:
+                continue
+            (before, turned), (now, facing) = history[-stall_ticks - 1], history[-1]
+            distance = None if target is None else float(np.linalg.norm(now - target))
+            no_progress = straight and float(np.linalg.norm(before - target)) - distance < stall_m
+            still = (np.linalg.norm(now - before) < stall_m
+                     and 2 * np.arccos(min(1.0, abs(float(turned @ facing)))) < stall_rad)
+            if no_progress or still:
+                raise MotionFailed(f"arm {side} blocked at {np.round(now, 3)}" + (
+                    "" if distance is None else f", {distance:.3f} m from its target"), "blocked", distance)
         raise MotionFailed(f"arm {side} did not arrive within {limit_ticks} ticks (hand at {hand_position(state)})")

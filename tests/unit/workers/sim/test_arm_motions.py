@@ -9,6 +9,7 @@ from schemas.geometry import Pose, Quaternion, Vector3
 from schemas.sim import SpawnRequest
 from schemas.topics import SIM_SPAWN
 from tests.unit.workers.sim.test_worker import client  # noqa: F401  (the fixture)
+from workers.sim.driver import ArmDriver, MotionFailed, hand_position, pose_command
 from workers.sim.scene import _quaternion
 
 
@@ -120,3 +121,25 @@ def test_a_spawn_or_a_replace_inside_the_robot_is_refused_and_nothing_changes(cl
     with pytest.raises(QueryFailed, match="would overlap the robot's"):
         c.bus.query(SIM_SET_POSE, ObjectRequest(object_id=elsewhere.object_ids[0], x_m=0.7, y_m=-0.2), timeout_s=10)
     assert abs(c.sim.world.object_pose(elsewhere.object_ids[0]).p[1] - 0.2) < 0.01  # still where it was
+
+
+def test_a_pose_move_onto_an_object_fails_as_blocked_with_its_distance_and_out_of_reach_as_rejected(client):  # noqa: F811
+    c = client(lockstep_timeout_s=5.0)
+    driver = ArmDriver(c.bus)
+    table = c.sim.world.config.table_height_m
+    box_id = c.bus.query(SIM_SPAWN, SpawnRequest(name="food_box", x_m=0.65, y_m=-0.2), timeout_s=10).object_ids[0]
+    top = table + c.sim.world.objects[box_id].spec.extent_m[1][2]
+    level = (0.0, 0.0, 0.0)
+    above = driver.move("r", pose_command((0.65, -0.2, top + 0.1), level, speed_mps=0.15)).tick
+    target = (0.65, -0.2, table + 0.02)  # inside the box
+    with pytest.raises(MotionFailed) as blocked:
+        driver.move("r", pose_command(target, level, speed_mps=0.05))
+    assert blocked.value.kind == "blocked", blocked.value
+    # Stopped on the box top (the level gripper's lowest part some 5 cm under its tool frame), and reported within
+    # a second or two of touching it rather than after the move's 300 ticks.
+    stopped = hand_position(driver.states["r"])
+    assert top < stopped[2] < top + 0.07 and abs(blocked.value.distance_m - (stopped[2] - target[2])) < 0.005
+    assert driver.states["r"].tick - above < 3 * 30, driver.states["r"].tick - above
+    with pytest.raises(MotionFailed) as rejected:
+        driver.move("r", pose_command((1.6, -0.2, table + 0.1), level))
+    assert rejected.value.kind == "rejected" and "out of reach" in str(rejected.value)
