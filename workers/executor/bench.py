@@ -3,7 +3,9 @@
 A closed loop of ``ticks`` steps pushes a naive-model plant from (0.7, -0.2) toward (0.9, 0.0) along a straight
 reference; at every step both solvers get the same state and reference (H = 10) and their own warm start (the
 previous solution shifted by one step). SLSQP runs as the original implementation ran it (10 iterations, ftol
-1e-4) and to convergence (ftol 1e-10); the largest difference between its first control and OSQP's is reported.
+1e-4, analytic Jacobians) and to convergence (ftol 1e-10); the largest difference between its first control and
+OSQP's is reported. A third run leaves the gradients to scipy's finite differences, to show what the Jacobians buy
+(the speed-up target is against the original's settings).
 The law's own latency (state in, twist out: reference sampling, linearisation, solve) is measured the same way.
 Closed-loop latency across the bus (without ``--quick``): the main job runs (`pushlab demo`, every worker its own
 process over Zenoh), and in its recording each arm command is paired with the track of the same camera frame;
@@ -29,8 +31,9 @@ from workers.executor.mpc import ModelPredictiveController, MpcConfig, reference
 
 
 def _slsqp(x0: np.ndarray, reference: np.ndarray, config: MpcConfig, guess: np.ndarray, maxiter: int,
-           ftol: float) -> tuple[np.ndarray, float]:
-    """The thesis's formulation: q = (u_0, x_1, ..., u_{H-1}, x_H), dynamics as equality constraints."""
+           ftol: float, analytic: bool = True) -> tuple[np.ndarray, float]:
+    """The thesis's formulation: q = (u_0, x_1, ..., u_{H-1}, x_H), dynamics as equality constraints, with the
+    analytic Jacobians the original passed (``analytic``) or scipy's finite differences."""
     horizon, n, m, dt = config.horizon, STATE_DIM, CONTROL_DIM, config.dt_s
     b = np.vstack([dt * np.eye(3), dt * np.eye(3)])
     size = n + m
@@ -64,9 +67,9 @@ def _slsqp(x0: np.ndarray, reference: np.ndarray, config: MpcConfig, guess: np.n
     bounds = [(-config.u_max[j], config.u_max[j]) if j < m else (None, None) for _ in range(horizon)
               for j in range(size)]
     started = time.perf_counter()
-    result = minimize(cost, guess, jac=cost_jac, method="SLSQP", bounds=bounds,
-                      constraints=[{"type": "eq", "fun": dynamics, "jac": lambda q: jac}],
-                      options={"maxiter": maxiter, "ftol": ftol})
+    constraint = {"type": "eq", "fun": dynamics, **({"jac": lambda q: jac} if analytic else {})}
+    result = minimize(cost, guess, jac=cost_jac if analytic else None, method="SLSQP", bounds=bounds,
+                      constraints=[constraint], options={"maxiter": maxiter, "ftol": ftol})
     return result.x, time.perf_counter() - started
 
 
@@ -91,8 +94,8 @@ def run(quick: bool = False) -> list[dict]:
     x = np.array([0.7, -0.2, 0.0, 0.6, -0.2, 0.0])
     path = np.array([x[:2], [0.9, 0.0]])
     step = 0.9 * config.u_max[0] * config.dt_s
-    osqp_s, osqp_wall_s, slsqp_s, converged_s, differences = [], [], [], [], []
-    guesses = {"original": None, "converged": None}
+    osqp_s, osqp_wall_s, slsqp_s, converged_s, numeric_s, differences = [], [], [], [], [], []
+    guesses = {"original": None, "converged": None, "numeric": None}
     size = STATE_DIM + CONTROL_DIM
     for _ in range(ticks):
         reference = reference_along(path, x[:2], config.horizon, step)
@@ -101,12 +104,13 @@ def run(quick: bool = False) -> list[dict]:
         osqp_wall_s.append(time.perf_counter() - started)
         osqp_s.append(solution.solve_time_s)
         firsts = {}
-        for name, maxiter, ftol, samples in (("original", 10, 1e-4, slsqp_s), ("converged", 200, 1e-10, converged_s)):
+        for name, maxiter, ftol, samples in (("original", 10, 1e-4, slsqp_s), ("converged", 200, 1e-10, converged_s),
+                                             ("numeric", 10, 1e-4, numeric_s)):
             guess = guesses[name]
             if guess is None:
                 guess = np.zeros((config.horizon, size))
                 guess[:, CONTROL_DIM:] = x
-            q, elapsed = _slsqp(x, reference, config, guess.ravel(), maxiter, ftol)
+            q, elapsed = _slsqp(x, reference, config, guess.ravel(), maxiter, ftol, analytic=name != "numeric")
             samples.append(elapsed)
             blocks = q.reshape(config.horizon, size)
             guesses[name] = np.vstack([blocks[1:], blocks[-1:]])
@@ -135,6 +139,9 @@ def run(quick: bool = False) -> list[dict]:
         {"bench": "mpc.slsqp", "settings": "converged (ftol 1e-10)", "wall_ms": stats_ms(converged_s),
          "osqp_speedup_median": round(float(np.median(converged_s)) / osqp_median, 1),
          "max_first_control_difference_mps": float(np.max(differences))},
+        {"bench": "mpc.slsqp", "settings": "original iterations, finite-difference gradients (not the original's: it "
+         "passed analytic Jacobians)", "wall_ms": stats_ms(numeric_s),
+         "osqp_speedup_median": round(float(np.median(numeric_s)) / osqp_median, 1)},
         {"bench": "mpc.latency", "what": "mpc law: state in -> twist out (reference, linearisation, solve)",
          "ms": stats_ms(latency_s)},
     ] + ([] if quick else [_main_job_latency()])
