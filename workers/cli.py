@@ -567,6 +567,8 @@ def _run_arguments(parser):
     parser.add_argument("--proxies", nargs="*", help="explore: proxies (default the four of ch. 3)")
     parser.add_argument("--primitives", nargs="*", help="explore: primitives (default all four)")
     parser.add_argument("--trials", type=int, default=10, help="compare-controllers: trials per object")
+    parser.add_argument("--report", action="store_true",
+                        help="only rebuild the tables and figures from the attempts already in --out")
 
 
 def _run(args) -> int:
@@ -576,11 +578,12 @@ def _run(args) -> int:
 
         explore(args.objects, out, seed=args.seed, cells=args.cells, arms=tuple(args.arms),
                 proxies=tuple(args.proxies or PROXIES), primitives=tuple(args.primitives or PRIMITIVES),
-                attempts=args.attempts)
+                attempts=args.attempts, report_only=args.report)
     else:
         from workers.experiments.compare_controllers import compare_controllers
 
-        compare_controllers(args.objects, out, seed=args.seed, cells=args.cells, trials=args.trials)
+        compare_controllers(args.objects, out, seed=args.seed, cells=args.cells, trials=args.trials,
+                            report_only=args.report)
     print(f"results in {out}")
     return 0
 

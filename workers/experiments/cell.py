@@ -17,7 +17,7 @@ from schemas.control import BehaviourRequest
 from schemas.sim import ObjectRequest, ResetRequest, SpawnRequest
 from schemas.topics import CONTROL_BEHAVIOUR, SIM_RESET, SIM_SET_POSE, SIM_SPAWN, TRUTH_OBJECTS
 from workers.executor.worker import Executor, ExecutorConfig
-from workers.segmenter.worker import Segmenter
+from workers.segmenter.worker import Segmenter, SegmenterWorkerConfig
 from workers.sim.scenarios import Workspace
 from workers.sim.worker import Simulator, SimulatorConfig
 from workers.tracker.worker import Tracker, TrackerWorkerConfig
@@ -28,6 +28,39 @@ CAMERA_EVERY_TICKS = 2  # 15 Hz tracking, as the original system's rate was near
 # far side of the object; measured by inverse kinematics (8 headings, table + 3.5 cm, elbow above the table), each
 # arm reaches that up to x = 0.75 m only (0.55 m on its far side), so objects stay within x 0.50-0.68 m, |y| <= 0.25 m.
 EXPERIMENT_WORKSPACE = Workspace(0.50, 0.68, -0.25, 0.25)
+
+# Each arm's part of it: its own side and 0.15 m past the midline. The same map shows an arm placing the
+# fingers-down hand at every heading only up to about 0.2 m across the midline (at y = -0.3 m the left hand reaches
+# x 0.60 m and no further), and the part is wide enough that every start has a goal 0.2 m away (the centre is
+# 0.22 m from the corners). An object out of the arm's part is put back into it by the experimenter, as the
+# thesis's operator put back objects that left the robot's workspace.
+ARM_WORKSPACES = {"l": Workspace(0.50, 0.68, -0.15, 0.25), "r": Workspace(0.50, 0.68, -0.25, 0.15)}
+
+
+@dataclass(frozen=True)
+class CameraSetup:
+    """The cell's Kinect resolution and the segmenter's pixel parameters that go with it.
+
+    The camera's image is the cell's largest cost (lavapipe renders 640 x 480 in about 35 ms, 320 x 240 in about
+    10 ms). At half the resolution and stride 1 the segmenter sees the same rays, on the same angular grid, as at
+    full resolution and stride 2, so the point clouds match; the self-mask's growth and the arm-remnant ring, given
+    in pixels, are halved with it.
+    """
+
+    width: int
+    height: int
+    stride: int
+    mask_dilation_px: int
+    robot_ring_px: int
+
+
+FULL_RESOLUTION = CameraSetup(640, 480, stride=2, mask_dilation_px=3, robot_ring_px=6)
+HALF_RESOLUTION = CameraSetup(320, 240, stride=1, mask_dilation_px=2, robot_ring_px=3)
+
+
+# Outcomes of behaviours whose control phase never started: the hand could not be placed (out of reach, stopped on
+# the object on its way down) or the footprint gave no placement. The tables average executed attempts only.
+NOT_EXECUTED = ("unreachable", "blocked", "no_placement")
 
 
 @dataclass
@@ -53,6 +86,16 @@ class Attempt:
     true_final_y_m: float
     duration_s: float
     seed: int
+    reason: str = ""
+
+    @classmethod
+    def of(cls, experiment: str, name: str, trial: int, attempt: int, start, request: BehaviourRequest, result,
+           true_error_m: float, true_final, seed: int) -> "Attempt":
+        """The record of ``request`` run on ``name`` from ``start`` with its ``result`` (a BehaviourResult)."""
+        return cls(experiment, name, result.arm or request.arm, request.proxy, request.controller, request.primitive,
+                   trial, attempt, float(start[0]), float(start[1]), request.goal_x_m, request.goal_y_m,
+                   result.outcome, result.position_error_m, float(true_error_m), float(true_final[0]),
+                   float(true_final[1]), result.duration_s, seed, result.reason)
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -62,11 +105,14 @@ class Cell:
     """One cell (see the module docstring)."""
 
     def __init__(self, proxies: list[str], seed: int = 0, camera_every_ticks: int = CAMERA_EVERY_TICKS,
-                 depth_noise: bool = False) -> None:
+                 depth_noise: bool = False, camera: CameraSetup = FULL_RESOLUTION) -> None:
         network = InMemoryNetwork()
         self.sim = Simulator(SimulatorConfig(render=True, camera_every_ticks=camera_every_ticks, seed=seed,
-                                             depth_noise=depth_noise, lockstep_timeout_s=120.0))
-        Segmenter().attach(InMemoryBus("cell", "segmenter", network))
+                                             depth_noise=depth_noise, lockstep_timeout_s=120.0,
+                                             camera_width=camera.width, camera_height=camera.height))
+        Segmenter(SegmenterWorkerConfig(stride=camera.stride, mask_dilation_px=camera.mask_dilation_px,
+                                        robot_ring_px=camera.robot_ring_px)).attach(
+            InMemoryBus("cell", "segmenter", network))
         Tracker(TrackerWorkerConfig(proxies=proxies)).attach(InMemoryBus("cell", "tracker", network))
         Executor(ExecutorConfig(camera_period_s=camera_every_ticks / 30)).attach(InMemoryBus("cell", "executor",
                                                                                              network))

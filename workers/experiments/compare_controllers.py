@@ -5,6 +5,11 @@ model (planned once, replayed), and MPC with the naive model, on the chapter 5 o
 start in the workspace and a random goal at least 0.2 m away, the overhead push, the feature-point proxy of
 ch. 5.5.2, epsilon 0.02 m. Outputs in ``out``: ``attempts/<object>.jsonl`` (resumable), ``medians.csv``, the box
 plots of Figure 42 as ``figure42.png``, and the medians printed beside the thesis's findings.
+
+The arm is the one on the start's side, and the goal lies in that arm's part of the workspace (`ARM_WORKSPACES`).
+Every controller of a trial starts from the same placement, so when the hand cannot be placed (`NOT_EXECUTED`,
+recorded) the trial draws a new start and goal, up to `MAX_DRAWS` times; the medians count executed trials only.
+The cells render at 320 x 240 (`HALF_RESOLUTION`).
 """
 
 from __future__ import annotations
@@ -18,7 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from schemas.control import BehaviourRequest
-from workers.experiments.cell import EXPERIMENT_WORKSPACE, Attempt, Cell, random_goal
+from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED, Attempt,
+                                     Cell, random_goal)
 from workers.experiments.runner import AttemptLog, read_attempts, run_objects
 from workers.sim.objects import CHAPTER_OBJECTS
 
@@ -30,40 +36,54 @@ THESIS_FINDINGS = ("MPC has the lowest median final error for every object excep
                    "the bowl; feedback (MPC) clearly beats the open-loop plan; MPC's errors are the most tightly "
                    "distributed.")
 THESIS_MPC_NOT_BEST = {"camcorder", "salt", "bowl"}
+MAX_DRAWS = 20  # start and goal pairs drawn for a trial until the hand can be placed
 
 
 def _compare_object(name: str, out: Path, seed: int, trials: int, proxy: str) -> None:
     log = AttemptLog(out, name)
-    done = {(r["controller"], r["trial"]) for r in log.done}
-    rng = np.random.default_rng([seed, zlib.crc32(name.encode())])
-    workspace = EXPERIMENT_WORKSPACE
-    cell = Cell([proxy], seed)
+    done = {(r["controller"], r["trial"]): r["attempt"] for r in log.done if r["outcome"] not in NOT_EXECUTED}
+    cell = Cell([proxy], seed, camera=HALF_RESOLUTION)
     try:
         for trial in range(trials):
-            start = workspace.draw(rng)
-            goal = random_goal(rng, np.array(start[:2]), workspace)
-            for controller in CONTROLLERS:
-                if (controller, trial) in done:
-                    continue
-                cell.place(name, *start)
-                request = BehaviourRequest(goal_x_m=float(goal[0]), goal_y_m=float(goal[1]), proxy=proxy,
-                                           controller=controller, primitive=PRIMITIVE)
-                result, true_error, final = cell.attempt(request)
-                log.write(Attempt("compare_controllers", name, result.arm, proxy, controller, PRIMITIVE, trial, 1,
-                                  start[0], start[1], float(goal[0]), float(goal[1]), result.outcome,
-                                  result.position_error_m, true_error, float(final[0]), float(final[1]),
-                                  result.duration_s, seed).to_json())
+            if all((c, trial) in done for c in CONTROLLERS):
+                continue
+            rng = np.random.default_rng([seed, zlib.crc32(name.encode()), trial])  # this trial's, also on a rerun
+            for draw in range(1, MAX_DRAWS + 1):
+                start = EXPERIMENT_WORKSPACE.draw(rng)
+                arm = "l" if start[1] > 0 else "r"
+                goal = random_goal(rng, np.array(start[:2]), ARM_WORKSPACES[arm])
+                drawn = {done[(c, trial)] for c in CONTROLLERS if (c, trial) in done}
+                if drawn and draw not in drawn:
+                    continue  # a rerun: this trial's start and goal were drawn later
+                reachable = True
+                for controller in CONTROLLERS:
+                    if (controller, trial) in done:
+                        continue
+                    cell.place(name, *start)
+                    request = BehaviourRequest(goal_x_m=float(goal[0]), goal_y_m=float(goal[1]), proxy=proxy,
+                                               controller=controller, primitive=PRIMITIVE, arm=arm)
+                    result, true_error, final = cell.attempt(request)
+                    log.write(Attempt.of("compare_controllers", name, trial, draw, start, request, result,
+                                         true_error, final, seed).to_json())
+                    if result.outcome in NOT_EXECUTED:  # the same placement for every controller: draw again
+                        reachable = False
+                        break
+                if reachable:
+                    break
     finally:
         cell.close()
 
 
 def compare_controllers(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1, trials: int = 10,
-                        proxy: str = PROXY) -> list[dict]:
-    """Runs (or resumes) the comparison and writes its medians and box plots; returns every attempt."""
+                        proxy: str = PROXY, report_only: bool = False) -> list[dict]:
+    """Runs (or resumes; with ``report_only`` only reads) the comparison and writes its medians and box plots;
+    returns every executed attempt."""
     names = objects or list(CHAPTER_OBJECTS[5])
-    run_objects(names, functools.partial(_compare_object, out=Path(out), seed=seed, trials=trials, proxy=proxy),
-                cells)
-    rows = [r for r in read_attempts(Path(out)) if r["object"] in names and r["experiment"] == "compare_controllers"]
+    if not report_only:
+        run_objects(names, functools.partial(_compare_object, out=Path(out), seed=seed, trials=trials, proxy=proxy),
+                    cells)
+    rows = [r for r in read_attempts(Path(out)) if r["object"] in names and r["experiment"] == "compare_controllers"
+            and r["outcome"] not in NOT_EXECUTED]
     medians = write_medians(rows, Path(out) / "medians.csv")
     print(format_medians(medians))
     box_plots(rows, Path(out) / "figure42.png")

@@ -6,6 +6,19 @@ attempts while the controller aborts, to bring the object within epsilon = 0.01 
 starts from where the object is. An object that leaves the workspace is put back by the experimenter; one knocked
 over is put back upright once the trial is over.
 
+Where the thesis is silent or its robot differs:
+- Each arm works in its own part of the workspace (`ARM_WORKSPACES`): at a combination's start, an object out of
+  the arm's part is put back into it, and the goal is drawn in it.
+- A placement out of the arm's reach (outcome ``unreachable``) ends the combination's trial: nothing moved, so
+  another attempt would fail the same way. Attempts whose control phase never started (`NOT_EXECUTED`: out of
+  reach, the hand stopped on the object, no footprint) are not executions: Tables 6 and 7 leave them out and count
+  them per primitive and arm beside the tables.
+- The thesis's 36 behaviours are its 18 valid push combinations (4 proxies x centroid alignment x 3 push
+  primitives, and the 2 orienting proxies x spin correction x 3) with each arm; the gripper pull with the direct
+  goal controller adds 4 per arm here (`--primitives` leaves it out). Tables 6 and 7 have no pull row.
+- The cells render at 320 x 240 (`HALF_RESOLUTION`: the same rays as 640 x 480 at the segmenter's stride 2), which
+  halves an attempt's time on a CPU renderer.
+
 Outputs in ``out``: ``attempts/<object>.jsonl`` (every attempt; resumable), ``table6.csv`` and ``table7.csv``,
 ``figure28.png``, and both tables printed beside the thesis's. Errors are the final position error as the robot
 tracked it (the thesis's only measure) and, beside it, in ground truth.
@@ -25,7 +38,8 @@ import numpy as np
 from schemas.control import BehaviourRequest
 from workers.executor.controllers import controller_class
 from workers.executor.primitives import make_primitive
-from workers.experiments.cell import EXPERIMENT_WORKSPACE, Attempt, Cell, random_goal
+from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED, Attempt,
+                                     Cell, random_goal)
 from workers.experiments.runner import AttemptLog, read_attempts, run_objects
 from workers.sim.objects import CHAPTER_OBJECTS
 from workers.tracker.proxies import proxy_class
@@ -114,30 +128,30 @@ def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], comb
     done = defaultdict(list)
     for row in log.done:
         done[(row["arm"], row["proxy"], row["controller"], row["primitive"])].append(row)
-    finished = {key for key, rows in done.items() if any(r["outcome"] == "success" for r in rows) or len(rows) >= attempts}
-    rng = np.random.default_rng([seed, zlib.crc32(name.encode())])
-    workspace = EXPERIMENT_WORKSPACE
-    cell = Cell(sorted({c[0] for c in combos}), seed)
+    finished = {key for key, rows in done.items()
+                if any(r["outcome"] in ("success", "unreachable") for r in rows) or len(rows) >= attempts}
+    cell = Cell(sorted({c[0] for c in combos}), seed, camera=HALF_RESOLUTION)
     try:
-        x, y, yaw = workspace.draw(rng)
-        cell.place(name, x, y, yaw)
+        cell.place(name, *EXPERIMENT_WORKSPACE.draw(np.random.default_rng([seed, zlib.crc32(name.encode())])))
         for trial, (arm, (proxy, controller, primitive)) in enumerate(
                 (arm, combo) for arm in arms for combo in combos):
-            goal = random_goal(rng, cell.object_xy(), workspace)  # drawn even when skipped: the same goals on rerun
             if (arm, proxy, controller, primitive) in finished:
                 continue
+            rng = np.random.default_rng([seed, zlib.crc32(name.encode()), trial])  # this trial's, also on a rerun
+            workspace = ARM_WORKSPACES[arm]
+            if not cell.upright_and_in(workspace):
+                cell.replace(*workspace.draw(rng))
+            goal = random_goal(rng, cell.object_xy(), workspace)
             for attempt in range(len(done[(arm, proxy, controller, primitive)]) + 1, attempts + 1):
-                if not cell.upright_and_in(workspace):
+                if not cell.upright_and_in(EXPERIMENT_WORKSPACE):
                     cell.replace(*workspace.draw(rng))
                 start = cell.object_xy()
                 request = BehaviourRequest(goal_x_m=float(goal[0]), goal_y_m=float(goal[1]), proxy=proxy,
                                            controller=controller, primitive=primitive, arm=arm, epsilon_m=EPSILON_M)
                 result, true_error, final = cell.attempt(request)
-                log.write(Attempt("explore", name, arm, proxy, controller, primitive, trial, attempt,
-                                  float(start[0]), float(start[1]), float(goal[0]), float(goal[1]), result.outcome,
-                                  result.position_error_m, true_error, float(final[0]), float(final[1]),
-                                  result.duration_s, seed).to_json())
-                if result.success:
+                log.write(Attempt.of("explore", name, trial, attempt, start, request, result, true_error, final,
+                                     seed).to_json())
+                if result.success or result.outcome == "unreachable":  # out of reach: nothing moved, no retry
                     break
             if not cell.upright_and_in(workspace):  # the experimenter returns it to a canonical pose
                 cell.replace(*workspace.draw(rng))
@@ -146,15 +160,18 @@ def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], comb
 
 
 def explore(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1, arms: tuple[str, ...] = ("l", "r"),
-            proxies=PROXIES, controllers=CONTROLLERS, primitives=PRIMITIVES, attempts: int = ATTEMPTS) -> list[dict]:
-    """Runs (or resumes) the exploration and writes its tables and figure; returns every attempt."""
+            proxies=PROXIES, controllers=CONTROLLERS, primitives=PRIMITIVES, attempts: int = ATTEMPTS,
+            report_only: bool = False) -> list[dict]:
+    """Runs (or resumes; with ``report_only`` only reads) the exploration and writes its tables and figure;
+    returns every attempt."""
     names = objects or list(CHAPTER_OBJECTS[3])
     combos = combinations(proxies, controllers, primitives)
-    run_objects(names, functools.partial(_explore_object, out=Path(out), seed=seed, arms=tuple(arms), combos=combos,
-                                         attempts=attempts), cells)
+    if not report_only:
+        run_objects(names, functools.partial(_explore_object, out=Path(out), seed=seed, arms=tuple(arms),
+                                             combos=combos, attempts=attempts), cells)
     rows = [r for r in read_attempts(Path(out)) if r["object"] in names]
     write_tables(rows, Path(out))
-    figure_28(rows, Path(out) / "figure28.png")
+    figure_28(executed(rows), Path(out) / "figure28.png")
     return rows
 
 
@@ -162,10 +179,15 @@ def _error(row: dict) -> float:
     return row["tracked_error_m"] if row["tracked_error_m"] is not None else row["true_error_m"]
 
 
+def executed(rows: list[dict]) -> list[dict]:
+    """The attempts the robot executed (its hand was placed and the control phase ran)."""
+    return [row for row in rows if row["outcome"] not in NOT_EXECUTED]
+
+
 def table_6(rows: list[dict]) -> list[dict]:
-    """Per object, the combination with the lowest mean final error (arms pooled, every attempt)."""
+    """Per object, the combination with the lowest mean final error (arms pooled, every executed attempt)."""
     groups = defaultdict(list)
-    for row in rows:
+    for row in executed(rows):
         groups[(row["object"], row["primitive"], row["proxy"], row["controller"])].append(row)
     best: dict[str, dict] = {}
     for (name, primitive, proxy, controller), members in groups.items():
@@ -179,9 +201,9 @@ def table_6(rows: list[dict]) -> list[dict]:
 
 
 def table_7(rows: list[dict]) -> list[dict]:
-    """Per object and combination with any attempt within 0.04 m: the attempts within 0.02 and 0.04 m."""
+    """Per object and combination with any executed attempt within 0.04 m: the attempts within 0.02 and 0.04 m."""
     groups = defaultdict(list)
-    for row in rows:
+    for row in executed(rows):
         groups[(row["object"], row["primitive"], row["proxy"], row["controller"])].append(row)
     table = []
     for (name, primitive, proxy, controller), members in sorted(groups.items()):
@@ -208,6 +230,21 @@ def write_tables(rows: list[dict], out: Path) -> None:
     print(format_table_6(six))
     print()
     print(format_table_7(seven))
+    print()
+    print(format_outcomes(rows))
+
+
+def format_outcomes(rows: list[dict]) -> str:
+    """Attempts per primitive and arm by outcome (placements out of reach included)."""
+    counts = defaultdict(lambda: defaultdict(int))
+    for row in rows:
+        counts[(row["primitive"], row["arm"])][row["outcome"]] += 1
+    outcomes = sorted({row["outcome"] for row in rows})
+    lines = ["Attempts by primitive and arm, per outcome",
+             f"{'primitive':16s} {'arm':3s} " + " ".join(f"{o:>12s}" for o in outcomes)]
+    for (primitive, arm), by_outcome in sorted(counts.items()):
+        lines.append(f"{primitive:16s} {arm:3s} " + " ".join(f"{by_outcome[o]:12d}" for o in outcomes))
+    return "\n".join(lines)
 
 
 def format_table_6(six: list[dict]) -> str:

@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from workers.experiments.cell import random_goal
+from schemas.control import BehaviourRequest, BehaviourResult
+from workers.experiments.cell import Attempt, random_goal
 from workers.experiments.compare_controllers import box_plots, format_medians, write_medians
-from workers.experiments.explore import combinations, figure_28, format_table_6, format_table_7, table_6, table_7
+from workers.experiments.explore import (combinations, figure_28, format_outcomes, format_table_6, format_table_7,
+                                         table_6, table_7)
 from workers.experiments.runner import AttemptLog, read_attempts
 from workers.sim.scenarios import Workspace
 
@@ -70,3 +72,45 @@ def test_random_goals_are_far_enough_and_inside_the_workspace():
         start = np.array([0.6, 0.0])
         goal = random_goal(rng, start, workspace)
         assert np.linalg.norm(goal - start) >= 0.2 and workspace.contains(*goal)
+
+
+def test_placements_out_of_reach_are_counted_but_not_averaged():
+    rows = [_row("mug", "overhead_push", "centroid", "centroid_alignment", 0.05),
+            _row("mug", "fingertip_push", "centroid", "centroid_alignment", 0.24, outcome="unreachable",
+                 tracked_error_m=None, duration_s=0.0, reason="pose out of reach of arm l")]
+    six = table_6(rows)
+    assert [r["primitive"] for r in six] == ["overhead_push"]  # the unreachable one had no execution to average
+    assert all(r["primitive"] != "fingertip_push" for r in table_7(rows))
+    counts = format_outcomes(rows).splitlines()
+    assert "unreachable" in counts[1]
+    fingertip = next(line.split() for line in counts if line.startswith("fingertip_push"))
+    assert fingertip[1] == "l" and fingertip[2:] == ["0", "1"]  # (success, unreachable)
+
+
+def test_an_attempt_row_carries_the_request_the_result_and_its_reason():
+    request = BehaviourRequest(goal_x_m=0.6, goal_y_m=0.2, proxy="ellipse", controller="spin_correction",
+                               primitive="gripper_sweep", arm="r")
+    result = BehaviourResult(success=False, outcome="unreachable", arm="r", reason="pose out of reach of arm r")
+    row = Attempt.of("explore", "mug", 3, 1, (0.55, -0.1), request, result, 0.3, (0.55, -0.1), 7).to_json()
+    assert row["proxy"] == "ellipse" and row["primitive"] == "gripper_sweep" and row["arm"] == "r"
+    assert row["goal_y_m"] == 0.2 and row["tracked_error_m"] is None and row["reason"].startswith("pose out")
+    assert set(row) == set(_row("mug", "", "", "", 0.0)) | {"reason"}
+
+
+def test_a_report_only_run_rebuilds_the_tables_and_figures_from_the_logs(tmp_path, capsys):
+    from workers.experiments.compare_controllers import compare_controllers
+    from workers.experiments.explore import explore
+
+    explore_log, compare_log = AttemptLog(tmp_path / "explore", "mug"), AttemptLog(tmp_path / "compare", "mug")
+    for error in (0.01, 0.03):
+        explore_log.write(_row("mug", "overhead_push", "centroid", "centroid_alignment", error))
+        compare_log.write(dict(_row("mug", "overhead_push", "feature_points", "mpc", error),
+                               experiment="compare_controllers"))
+    compare_log.write(dict(_row("mug", "overhead_push", "feature_points", "open_loop_naive", 0.2, outcome="blocked"),
+                           experiment="compare_controllers"))
+    rows = explore(["mug"], tmp_path / "explore", report_only=True)
+    assert len(rows) == 2 and (tmp_path / "explore" / "table6.csv").exists()
+    assert (tmp_path / "explore" / "figure28.png").stat().st_size > 10_000
+    executed = compare_controllers(["mug"], tmp_path / "compare", report_only=True)
+    assert {r["controller"] for r in executed} == {"mpc"}  # the blocked placement is not an execution
+    assert (tmp_path / "compare" / "figure42.png").exists() and "0.020" in capsys.readouterr().out
