@@ -205,7 +205,8 @@ class Executor:
                 start, heading = segmented.rectangle.centre, segmented.rectangle.angle_rad + math.pi / 2
                 start = np.asarray(start)
             else:
-                start, heading = push_start(segmented.boundary, centroid, goal.xy, primitive.standoff_m)
+                start, heading = push_start(segmented.boundary, centroid, goal.xy, primitive.standoff_m,
+                                            primitive.half_width_m)
         except ValueError as error:
             return BehaviourResult(success=False, outcome="no_placement", arm=side, reason=str(error))
         height = config.table_height_m + primitive.hand_height_m(segmented.height_m)

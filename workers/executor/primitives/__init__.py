@@ -6,7 +6,8 @@ imported when the registry is first used, so adding one is adding a file. Its ``
 footprint (`push_start`); ``pull`` primitives grasp across the footprint's rectangle at its centre. Each gives
 the hand's orientation for a push heading (``hand_rpy``), the hand-frame axis that faces the push
 (``push_axis``: the hand's heading phi is this axis's heading), its height over the table for an object's height
-(``hand_height_m``), how far from the contact the hand starts (``standoff_m``) and its gripper width, and may add
+(``hand_height_m``), how far from the contact the hand starts (``standoff_m``), how far its pushing face reaches
+either side of the push line (``half_width_m``) and its gripper width, and may add
 steps before and after the control phase (``before_control``, ``after_control``: the pull's grasp and release).
 """
 
@@ -24,6 +25,7 @@ class Primitive(Protocol):
     name: ClassVar[str]
     kind: ClassVar[str]
     standoff_m: ClassVar[float]
+    half_width_m: ClassVar[float]
     gripper_width_m: ClassVar[float]
     push_axis: ClassVar[tuple[float, float, float]]
 
@@ -46,37 +48,46 @@ class PrimitiveBase:
         pass
 
 
-def _ray_exit(boundary: np.ndarray, origin: np.ndarray, direction: np.ndarray) -> float | None:
-    """The largest t >= 0 with origin + t direction on the polygon ``boundary``, or None."""
+def _extent_behind(boundary: np.ndarray, centroid: np.ndarray, direction: np.ndarray, half_width_m: float
+                   ) -> float | None:
+    """How far the polygon ``boundary`` reaches behind ``centroid`` (against ``direction``) within the band of
+    ``half_width_m`` either side of the line through it, or None where the band misses the polygon's edges."""
+    lateral = np.array([-direction[1], direction[0]])
     best = None
     for a, b in zip(boundary, np.roll(boundary, -1, axis=0)):
-        edge = b - a
-        matrix = np.array([[direction[0], -edge[0]], [direction[1], -edge[1]]])
-        if abs(np.linalg.det(matrix)) < 1e-12:
-            continue
-        t, s = np.linalg.solve(matrix, a - origin)
-        if t >= 0 and -1e-9 <= s <= 1 + 1e-9 and (best is None or t > best):
-            best = float(t)
+        s_a, s_b = float((a - centroid) @ lateral), float((b - centroid) @ lateral)
+        if abs(s_b - s_a) < 1e-12:  # parallel to the band: in it whole, or not at all
+            ends = [a, b] if abs(s_a) <= half_width_m else []
+        else:  # the part of the edge with |s| <= half_width_m (s is linear along it)
+            t0, t1 = sorted(((-half_width_m - s_a) / (s_b - s_a), (half_width_m - s_a) / (s_b - s_a)))
+            t0, t1 = max(t0, 0.0), min(t1, 1.0)
+            ends = [a + t * (b - a) for t in (t0, t1)] if t0 <= t1 else []
+        for point in ends:
+            behind = float(-(point - centroid) @ direction)
+            best = behind if best is None or behind > best else best
     return best
 
 
-def push_start(boundary: np.ndarray, centroid: np.ndarray, goal: np.ndarray, standoff_m: float
-               ) -> tuple[np.ndarray, float]:
+def push_start(boundary: np.ndarray, centroid: np.ndarray, goal: np.ndarray, standoff_m: float,
+               half_width_m: float = 0.0) -> tuple[np.ndarray, float]:
     """(hand start (x, y), push heading): on the ray from the goal through the centroid, ``standoff_m`` beyond the
-    far side of the footprint (ch. 3.2.1), the hand facing the goal.
+    far side of the footprint (ch. 3.2.1), the hand facing the goal. The far side is the footprint's farthest
+    point behind the centroid across the hand's width (``half_width_m`` either side of the ray), so a footprint
+    turned to the push, whose corners reach back past the ray's exit, does not end up under the hand.
 
     Raises:
         ValueError: the goal is at the centroid, or the footprint is degenerate.
     """
-    offset = np.asarray(goal, dtype=float) - np.asarray(centroid, dtype=float)
+    centroid = np.asarray(centroid, dtype=float)
+    offset = np.asarray(goal, dtype=float) - centroid
     distance = float(np.linalg.norm(offset))
     if distance < 1e-6:
         raise ValueError("the goal is at the object's centroid: no push direction")
     direction = offset / distance
-    exit_t = _ray_exit(np.asarray(boundary, dtype=float), np.asarray(centroid, dtype=float), -direction)
-    if exit_t is None:
+    behind = _extent_behind(np.asarray(boundary, dtype=float), centroid, direction, half_width_m)
+    if behind is None or behind < 0:
         raise ValueError("the footprint boundary does not surround the centroid")
-    start = np.asarray(centroid, dtype=float) - direction * (exit_t + standoff_m)
+    start = centroid - direction * (behind + standoff_m)
     return start, math.atan2(direction[1], direction[0])
 
 

@@ -14,6 +14,7 @@ class FingertipPush(PrimitiveBase):
     name: ClassVar[str] = "fingertip_push"
     kind: ClassVar[str] = "push"
     standoff_m: ClassVar[float] = 0.04  # the fingertips reach 1 cm past the tool frame
+    half_width_m: ClassVar[float] = 0.015  # the closed fingertips
     gripper_width_m: ClassVar[float] = 0.0
     push_axis: ClassVar[tuple[float, float, float]] = (1.0, 0.0, 0.0)
     pitch_rad: ClassVar[float] = 0.35

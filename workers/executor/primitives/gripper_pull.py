@@ -20,6 +20,7 @@ class GripperPull(PrimitiveBase):
     name: ClassVar[str] = "gripper_pull"
     kind: ClassVar[str] = "pull"
     standoff_m: ClassVar[float] = 0.0
+    half_width_m: ClassVar[float] = 0.0  # grasps at the centre: no push line
     gripper_width_m: ClassVar[float] = GRIPPER_MAX_WIDTH_M
     push_axis: ClassVar[tuple[float, float, float]] = (0.0, 0.0, -1.0)  # pulling: the gripper's back leads
     grasp_depth_m: ClassVar[float] = 0.02

@@ -16,6 +16,7 @@ class GripperSweep(PrimitiveBase):
     name: ClassVar[str] = "gripper_sweep"
     kind: ClassVar[str] = "push"
     standoff_m: ClassVar[float] = 0.035
+    half_width_m: ClassVar[float] = 0.04  # the palm's side around the tool frame
     gripper_width_m: ClassVar[float] = 0.0
     push_axis: ClassVar[tuple[float, float, float]] = (0.0, -1.0, 0.0)
 

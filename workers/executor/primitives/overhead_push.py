@@ -18,6 +18,7 @@ class OverheadPush(PrimitiveBase):
     name: ClassVar[str] = "overhead_push"
     kind: ClassVar[str] = "push"
     standoff_m: ClassVar[float] = 0.03  # the fingers' faces are 1.1 cm ahead of the tool frame's axis
+    half_width_m: ClassVar[float] = 0.065  # the opened fingers' outer faces
     gripper_width_m: ClassVar[float] = GRIPPER_MAX_WIDTH_M
     push_axis: ClassVar[tuple[float, float, float]] = (0.0, 0.0, 1.0)
 

@@ -26,6 +26,23 @@ def test_the_hand_starts_beyond_the_far_side_on_the_ray_from_the_goal_through_th
         push_start(SQUARE, np.array([0.7, 0.0]), np.array([0.7, 0.0]), 0.03)
 
 
+@pytest.mark.parametrize("yaw", [0.5, 2.0, -2.7])  # about 45 degrees to the push
+def test_the_hand_clears_a_turned_footprint_across_its_whole_width(yaw):
+    """A box turned to the push reaches back past the ray's exit at its corners: the hand, 13 cm wide, starts
+    behind the farthest footprint point within its width (tight: some point is exactly the standoff ahead)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    box = np.array([[0.7 + c * x - s * y, s * x + c * y] for x, y in ((-0.045, -0.03), (0.045, -0.03),
+                                                                      (0.045, 0.03), (-0.045, 0.03))])
+    centroid, goal, standoff, half_width = np.array([0.7, 0.0]), np.array([0.4, 0.1]), 0.03, 0.065
+    on_ray, _ = push_start(box, centroid, goal, standoff)
+    start, _ = push_start(box, centroid, goal, standoff, half_width)
+    direction = (goal - centroid) / np.linalg.norm(goal - centroid)
+    lateral = np.array([-direction[1], direction[0]])
+    ahead = [(p - start) @ direction for p in box if abs((p - centroid) @ lateral) <= half_width]
+    assert min(ahead) == pytest.approx(standoff)
+    assert (on_ray - start) @ direction > 0.005  # the ray alone would have put the hand on a corner
+
+
 @pytest.mark.parametrize("name", ["fingertip_push", "overhead_push", "gripper_sweep"])
 def test_each_push_primitive_faces_its_push_axis_along_the_heading(name):
     primitive = make_primitive(name)
