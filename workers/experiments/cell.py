@@ -143,12 +143,18 @@ class Cell:
         p = self.truth["pose"].position
         return np.array([p.x, p.y])
 
+    def upright(self) -> bool:
+        """Whether the object stands as placed (not tipped over)."""
+        q = self.truth["pose"].orientation
+        return math.acos(max(-1.0, min(1.0, 1 - 2 * (q.x * q.x + q.y * q.y)))) < 0.3
+
+    def inside(self, workspace: Workspace) -> bool:
+        """Whether the object's centre lies inside ``workspace``."""
+        return workspace.contains(*self.object_xy())
+
     def upright_and_in(self, workspace: Workspace) -> bool:
-        """Whether the object stands as placed (not tipped over) inside the workspace."""
-        pose = self.truth["pose"]
-        q = pose.orientation
-        tilt = math.acos(max(-1.0, min(1.0, 1 - 2 * (q.x * q.x + q.y * q.y))))
-        return tilt < 0.3 and workspace.contains(pose.position.x, pose.position.y)
+        """Whether the object stands as placed inside ``workspace``."""
+        return self.upright() and self.inside(workspace)
 
     def attempt(self, request: BehaviourRequest) -> tuple[object, float, np.ndarray]:
         """Runs one behaviour; (its result, the true final error, the true final position)."""
