@@ -91,13 +91,13 @@ class ArmDriver:
         return state
 
     def move(self, side: str, fields: dict, limit_ticks: int = 300, stall_ticks: int = 30,
-             stall_m: float = 0.001, stall_rad: float = 0.01) -> ArmState:
+             stall_m: float = 0.001, stall_rad: float = 0.005) -> ArmState:
         """Repeats a pose move (``pose_command(...)`` or ``dict(ready=True)``) until the arm arrives.
 
         Raises:
-            MotionFailed: ``rejected``; ``blocked`` when over ``stall_ticks`` ticks a straight-line pose move came
-                less than ``stall_m`` nearer its target, or any move's hand moved less than ``stall_m`` and turned
-                less than ``stall_rad``, short of arriving; ``timeout`` after ``limit_ticks``.
+            MotionFailed: ``rejected``; ``blocked`` when, short of arriving, over ``stall_ticks`` ticks a
+                straight-line pose move came less than ``stall_m`` nearer its target, or no joint of the arm moved
+                ``stall_rad``; ``timeout`` after ``limit_ticks``.
         """
         pose = fields.get("pose")
         target = None if pose is None else np.array([pose.position.x, pose.position.y, pose.position.z])
@@ -109,16 +109,13 @@ class ArmDriver:
                 raise MotionFailed(f"arm {side}: {state.reason}", "rejected")
             if state.arrived:
                 return state
-            q = state.hand.orientation
-            history.append((hand_position(state), np.array([q.w, q.x, q.y, q.z])))
+            history.append((hand_position(state), np.asarray(state.positions_rad)))
             if len(history) <= stall_ticks:
                 continue
-            (before, turned), (now, facing) = history[-stall_ticks - 1], history[-1]
+            (before, joints_before), (now, joints) = history[-stall_ticks - 1], history[-1]
             distance = None if target is None else float(np.linalg.norm(now - target))
             no_progress = straight and float(np.linalg.norm(before - target)) - distance < stall_m
-            still = (np.linalg.norm(now - before) < stall_m
-                     and 2 * np.arccos(min(1.0, abs(float(turned @ facing)))) < stall_rad)
-            if no_progress or still:
+            if no_progress or np.max(np.abs(joints - joints_before)) < stall_rad:
                 raise MotionFailed(f"arm {side} blocked at {np.round(now, 3)}" + (
                     "" if distance is None else f", {distance:.3f} m from its target"), "blocked", distance)
         raise MotionFailed(f"arm {side} did not arrive within {limit_ticks} ticks (hand at {hand_position(state)})")

@@ -14,8 +14,8 @@ import numpy as np
 import sapien
 
 from workers.sim.cartesian_control import CartesianControlConfig, CartesianVelocityController
-from workers.sim.pr2_model import (ARM_EFFORT_LIMITS, ARM_SPEED_LIMITS, FINGER_STROKE_M, ModelError, PR2ModelOptions,
-                                   arm_joint_names, write_pr2_urdf)
+from workers.sim.pr2_model import (ARM_EFFORT_LIMITS, ARM_SPEED_LIMITS, COLLISION_BOXES, FINGER_STROKE_M, ModelError,
+                                   PR2ModelOptions, arm_joint_names, write_pr2_urdf)
 
 ROBOT_COLLISION_BIT = 1 << 29
 
@@ -59,10 +59,29 @@ _SEEDS_R = ((-0.88, 0.552, -1.573, -2.036, 2.967, -1.17, -1.922), (-0.3, 0.4, 0.
 _MIRROR = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
 
 
+def table_clearance(table_height_m: float) -> dict[str, float]:
+    """`PR2.arm_ik`'s height limits for a pose reached over a table: the elbow's, forearm's and wrist's frames 2 cm
+    above it (beside a level hand the wrist comes that low) and the bulky upper arm's and elbow's collision boxes
+    1 cm above it (measured: IK solutions whose elbow frame was 4.5 to 10 cm over the table had the upper arm's
+    box on the table, which stalled the joint-space approach). The forearm's box, the whole forearm's bounding
+    box, is not checked: it would rule out every level hand near the table, which the real forearm, thinner at
+    the wrist, allows."""
+    return dict(links_above_z=table_height_m + 0.02, elbow_above_z=table_height_m + 0.01)
+
+
+# The right arm's soft joint limits (pr2_kinematics.md; continuous joints over a full turn), for the random seeds.
+_SEED_RANGES_R = ((-2.135, 0.565), (-0.354, 1.296), (-3.75, 0.65), (-2.121, -0.15), (-np.pi, np.pi), (-2.0, -0.1),
+                  (-np.pi, np.pi))
+_RANDOM_SEEDS_R = np.random.default_rng(20140101).uniform(*np.array(_SEED_RANGES_R).T, size=(40, 7))
+
+
 def ik_seeds(side: str) -> list[np.ndarray]:
-    """Fixed arm poses of ``side`` that `PR2.arm_ik` starts from (they cover the table between them)."""
+    """Arm poses of ``side`` that `PR2.arm_ik` starts from: four fixed ones that cover the table between them,
+    then 40 spread over the joint ranges (fixed too). The 7-joint arm reaches most hand poses in many ways, and
+    only some keep the elbow off the table: with the four alone, the gripper sweep's level hand was placed in
+    0-3 % of the experiments' pushes, with all of them in 58-63 % (measured)."""
     arm_joint_names(side)  # validates the side
-    return [np.asarray(seed) * (_MIRROR if side == "l" else 1.0) for seed in _SEEDS_R]
+    return [np.asarray(seed) * (_MIRROR if side == "l" else 1.0) for seed in (*_SEEDS_R, *_RANDOM_SEEDS_R)]
 
 
 class PR2:
@@ -180,13 +199,15 @@ class PR2:
                                            joint_names=arm_joint_names(side), config=config)
 
     def arm_ik(self, side: str, target: sapien.Pose, seeds: list[np.ndarray], tolerance_m: float = 0.002,
-               margin_rad: float = 0.02, links_above_z: float | None = None) -> np.ndarray | None:
+               margin_rad: float = 0.02, links_above_z: float | None = None,
+               elbow_above_z: float | None = None) -> np.ndarray | None:
         """Arm joint positions that put the hand at ``target`` (root frame) within the joint limits, or None.
 
         Pinocchio's solver ignores joint limits, so each seed's solution is checked (continuous joints wrapped to
         [-pi, pi)) and the first one inside every limit by ``margin_rad``, with its position error below
         ``tolerance_m``, is returned. With ``links_above_z``, the elbow, forearm and wrist must also be above that
-        height (an arm that starts inside the table is thrown out of it by the physics).
+        height, and with ``elbow_above_z`` the upper arm's and elbow's collision boxes wholly above that one (an arm that starts inside the table is thrown out of it by the physics; one whose path passes
+        through it is stopped there).
         """
         indices = self.arm_joint_indices(side)
         limits = np.array([self._joint_list[i].get_limits()[0] for i in indices], dtype=float)
@@ -204,14 +225,24 @@ class PR2:
             inside = np.all((arm >= limits[:, 0] + margin_rad) | continuous) and np.all(
                 (arm <= limits[:, 1] - margin_rad) | continuous)
             if converged and inside and np.linalg.norm(np.asarray(error)[:3]) < tolerance_m:
-                if links_above_z is None or self._arm_above(side, np.asarray(solution, dtype=float), links_above_z):
+                if links_above_z is None or self._arm_above(side, np.asarray(solution, dtype=float), links_above_z,
+                                                            elbow_above_z):
                     return arm
         return None
 
-    def _arm_above(self, side: str, q: np.ndarray, z: float) -> bool:
+    def _arm_above(self, side: str, q: np.ndarray, z: float, boxes_z: float | None) -> bool:
         self._kinematics.compute_forward_kinematics(q)
-        return all(self._kinematics.get_link_pose(self._link_index[f"{side}_{name}"]).p[2] > z
-                   for name in ("elbow_flex_link", "forearm_link", "wrist_flex_link"))
+        pose = lambda name: self._kinematics.get_link_pose(self._link_index[f"{side}_{name}"])  # noqa: E731
+        if any(pose(name).p[2] <= z for name in ("elbow_flex_link", "forearm_link", "wrist_flex_link")):
+            return False
+        for name in () if boxes_z is None else ("upper_arm_link", "elbow_flex_link"):  # every box corner
+            low, high = COLLISION_BOXES[name]
+            corners = np.array([[x, y, w] for x in (low[0], high[0]) for y in (low[1], high[1])
+                                for w in (low[2], high[2])])
+            link = pose(name)
+            if np.min(corners @ link.to_transformation_matrix()[2, :3] + link.p[2]) <= boxes_z:
+                return False
+        return True
 
     def apply_arm_velocities(self, side: str, joint_velocities: np.ndarray, dt: float,
                              max_lead_rad: float = 0.05) -> None:

@@ -43,7 +43,7 @@ from schemas.topics import (ARM_COMMAND, ARM_STATE, CAMERA_COLOR, CAMERA_DEPTH, 
 from workers.sim.cartesian_control import REJECTED, TRACKING, ControlStep
 from workers.sim.objects import ObjectError
 from workers.sim.pr2_model import arm_joint_names
-from workers.sim.robot import GRIPPER_MAX_WIDTH_M, ik_seeds
+from workers.sim.robot import GRIPPER_MAX_WIDTH_M, ik_seeds, table_clearance
 from workers.sim.scenarios import place_single, place_touching
 from workers.sim.scene import SceneConfig, SimScene
 
@@ -274,7 +274,7 @@ class Simulator:
             robot = self.world.robot
             current = robot.articulation.get_qpos()[robot.arm_joint_indices(side)].astype(float)
             solution = robot.arm_ik(side, target, [current, *ik_seeds(side)], margin_rad=0.0,
-                                    links_above_z=self.world.config.table_height_m + 0.02)
+                                    **table_clearance(self.world.config.table_height_m))
             self._reach_checked[side] = checked = (key, solution)
         if checked[1] is None:
             raise CommandRejected(f"pose ({key[0]:.3f}, {key[1]:.3f}, {key[2]:.3f}) is out of reach of arm {side}")

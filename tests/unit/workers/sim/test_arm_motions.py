@@ -135,10 +135,10 @@ def test_a_pose_move_onto_an_object_fails_as_blocked_with_its_distance_and_out_o
     with pytest.raises(MotionFailed) as blocked:
         driver.move("r", pose_command(target, level, speed_mps=0.05))
     assert blocked.value.kind == "blocked", blocked.value
-    # Stopped on the box top (the level gripper's lowest part some 5 cm under its tool frame), and reported within
-    # a second or two of touching it rather than after the move's 300 ticks.
+    # Stopped on its way down (from 10 cm over the box), above the box top, and reported within a second or two of
+    # touching it rather than after the move's 300 ticks.
     stopped = hand_position(driver.states["r"])
-    assert top < stopped[2] < top + 0.07 and abs(blocked.value.distance_m - (stopped[2] - target[2])) < 0.005
+    assert top < stopped[2] < top + 0.09 and abs(blocked.value.distance_m - (stopped[2] - target[2])) < 0.005
     assert driver.states["r"].tick - above < 3 * 30, driver.states["r"].tick - above
     with pytest.raises(MotionFailed) as rejected:
         driver.move("r", pose_command((1.6, -0.2, table + 0.1), level))
