@@ -206,8 +206,9 @@ class PR2:
         Pinocchio's solver ignores joint limits, so each seed's solution is checked (continuous joints wrapped to
         [-pi, pi)) and the first one inside every limit by ``margin_rad``, with its position error below
         ``tolerance_m``, is returned. With ``links_above_z``, the elbow, forearm and wrist must also be above that
-        height, and with ``elbow_above_z`` the upper arm's and elbow's collision boxes wholly above that one (an arm that starts inside the table is thrown out of it by the physics; one whose path passes
-        through it is stopped there).
+        height, and with ``elbow_above_z`` the upper arm's and elbow's collision boxes wholly above that one (an arm
+        that starts inside the table is thrown out of it by the physics; one whose path passes through it is stopped
+        there).
         """
         indices = self.arm_joint_indices(side)
         limits = np.array([self._joint_list[i].get_limits()[0] for i in indices], dtype=float)
