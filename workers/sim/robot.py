@@ -78,8 +78,8 @@ _RANDOM_SEEDS_R = np.random.default_rng(20140101).uniform(*np.array(_SEED_RANGES
 def ik_seeds(side: str) -> list[np.ndarray]:
     """Arm poses of ``side`` that `PR2.arm_ik` starts from: four fixed ones that cover the table between them,
     then 40 spread over the joint ranges (fixed too). The 7-joint arm reaches most hand poses in many ways, and
-    only some keep the elbow off the table: with the four alone, the gripper sweep's level hand was placed in
-    0-3 % of the experiments' pushes, with all of them in 58-63 % (measured)."""
+    only some keep the elbow off the table: with the four alone, a level hand 2-5 cm over the table (a sweep's)
+    was placed in 0-3 % of the experiments' pushes, with all of them in 58-63 % (measured)."""
     arm_joint_names(side)  # validates the side
     return [np.asarray(seed) * (_MIRROR if side == "l" else 1.0) for seed in (*_SEEDS_R, *_RANDOM_SEEDS_R)]
 

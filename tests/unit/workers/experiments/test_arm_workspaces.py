@@ -58,7 +58,7 @@ def test_each_arm_places_the_overhead_push_across_its_part(world, side):
 
 @pytest.mark.parametrize("side", ["l", "r"])
 def test_each_arm_places_the_level_sweeping_hand_in_most_pushes(world, side):
-    """The sweep's level hand 2-5 cm over the table needs an elbow-up arm: the many IK seeds find one."""
+    """The sweep's hand 2-5 cm over the table needs an elbow-up arm: the many IK seeds find one."""
     rng, primitive = np.random.default_rng(0), make_primitive("gripper_sweep")
     part = ARM_WORKSPACES[side]
     pairs = []
@@ -66,7 +66,7 @@ def test_each_arm_places_the_level_sweeping_hand_in_most_pushes(world, side):
         start = np.array(part.draw(rng)[:2])
         pairs.append((start, random_goal(rng, start, part)))
     placed = np.mean([_placed(world, side, start, goal, primitive) for start, goal in pairs])
-    assert placed >= 0.45, placed  # measured 0.60 (left) and 0.62 (right) on 60 pairs; 0.00-0.03 with 4 seeds
+    assert placed >= 0.45, placed  # measured 0.62 (left) and 0.77 (right) on 60 pairs; 0.00-0.03 with 4 seeds
 
 
 def test_a_solution_with_the_upper_arm_on_the_table_is_refused(world):
