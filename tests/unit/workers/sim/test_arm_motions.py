@@ -143,3 +143,28 @@ def test_a_pose_move_onto_an_object_fails_as_blocked_with_its_distance_and_out_o
     with pytest.raises(MotionFailed) as rejected:
         driver.move("r", pose_command((1.6, -0.2, table + 0.1), level))
     assert rejected.value.kind == "rejected" and "out of reach" in str(rejected.value)
+
+
+@pytest.mark.parametrize("x, y, heading", [(0.64, 0.17, -1.35), (0.51, 0.0, -2.86), (0.57, 0.05, -2.76)])
+def test_the_sweeping_hand_comes_down_to_its_start_where_a_level_one_stops_short(client, x, y, heading):  # noqa: F811
+    """Measured placements of the left arm's sweep where a level hand stopped 5-7 cm short of its start, its
+    forearm on the table; the sweep's pitched hand comes down to within the executor's contact tolerance."""
+    from workers.executor.primitives import make_primitive
+    from workers.executor.worker import ExecutorConfig
+
+    c = client(lockstep_timeout_s=5.0)
+    driver, sweep = ArmDriver(c.bus), make_primitive("gripper_sweep")
+    start = (x, y, c.sim.world.config.table_height_m + sweep.hand_height_m(0.06))
+    rpy = sweep.hand_rpy(heading)
+    driver.move("l", pose_command((x, y, start[2] + 0.1), rpy, joint_space=True))
+    try:
+        state = driver.move("l", pose_command(start, rpy, speed_mps=0.05))
+    except MotionFailed as failure:
+        assert failure.kind == "blocked" and failure.distance_m < ExecutorConfig().contact_tolerance_m, failure
+        state = driver.states["l"]
+    assert np.linalg.norm(hand_position(state) - start) < ExecutorConfig().contact_tolerance_m
+    level = (0.0, 0.0, rpy[2])
+    driver.move("l", pose_command((x, y, start[2] + 0.1), level, joint_space=True))
+    with pytest.raises(MotionFailed) as stopped:
+        driver.move("l", pose_command(start, level, speed_mps=0.05))
+    assert stopped.value.kind == "blocked" and stopped.value.distance_m > 0.03
