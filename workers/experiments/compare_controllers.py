@@ -82,12 +82,21 @@ def compare_controllers(objects: list[str] | None, out: Path, seed: int = 0, cel
     if not report_only:
         run_objects(names, functools.partial(_compare_object, out=Path(out), seed=seed, trials=trials, proxy=proxy),
                     cells)
-    rows = [r for r in read_attempts(Path(out)) if r["object"] in names and r["experiment"] == "compare_controllers"
-            and r["outcome"] not in NOT_EXECUTED]
+    rows = final_draws([r for r in read_attempts(Path(out)) if r["object"] in names
+                        and r["experiment"] == "compare_controllers" and r["outcome"] not in NOT_EXECUTED])
     medians = write_medians(rows, Path(out) / "medians.csv")
     print(format_medians(medians))
     box_plots(rows, Path(out) / "figure42.png")
     return rows
+
+
+def final_draws(rows: list[dict]) -> list[dict]:
+    """Each trial's attempts at its last draw: when a later controller could not be placed, the trial was drawn
+    again and every controller ran anew, so the earlier draw's attempts do not count."""
+    last = defaultdict(int)
+    for row in rows:
+        last[(row["object"], row["trial"])] = max(last[(row["object"], row["trial"])], row["attempt"])
+    return [row for row in rows if row["attempt"] == last[(row["object"], row["trial"])]]
 
 
 def _final_error(row: dict) -> float:

@@ -7,7 +7,7 @@ import numpy as np
 
 from schemas.control import BehaviourRequest, BehaviourResult
 from workers.experiments.cell import Attempt, random_goal
-from workers.experiments.compare_controllers import box_plots, format_medians, write_medians
+from workers.experiments.compare_controllers import box_plots, final_draws, format_medians, write_medians
 from workers.experiments.explore import (combinations, figure_28, format_outcomes, format_table_6, format_table_7,
                                          table_6, table_7)
 from workers.experiments.runner import AttemptLog, read_attempts
@@ -114,3 +114,15 @@ def test_a_report_only_run_rebuilds_the_tables_and_figures_from_the_logs(tmp_pat
     executed = compare_controllers(["mug"], tmp_path / "compare", report_only=True)
     assert {r["controller"] for r in executed} == {"mpc"}  # the blocked placement is not an execution
     assert (tmp_path / "compare" / "figure42.png").exists() and "0.020" in capsys.readouterr().out
+
+
+def test_a_trial_drawn_again_counts_only_its_last_draw():
+    rows = [dict(_row("mug", "overhead_push", "feature_points", c, e, attempt=draw, trial=0),
+                 experiment="compare_controllers") for c, e, draw in
+            (("centroid_alignment_wrist", 0.05, 1), ("centroid_alignment_wrist", 0.03, 2), ("open_loop_naive", 0.04, 2),
+             ("mpc", 0.02, 2))]
+    rows.append(dict(_row("mug", "overhead_push", "feature_points", "mpc", 0.09, attempt=1, trial=1),
+                     experiment="compare_controllers"))
+    kept = final_draws(rows)
+    assert sorted((r["trial"], r["controller"], r["attempt"]) for r in kept) == [
+        (0, "centroid_alignment_wrist", 2), (0, "mpc", 2), (0, "open_loop_naive", 2), (1, "mpc", 1)]
