@@ -44,28 +44,26 @@ def test_the_arm_parts_lie_in_the_workspace_and_every_start_has_a_goal_0_2_m_awa
             assert np.linalg.norm(random_goal(rng, start, part) - start) >= 0.2
 
 
+def _placed_fraction(world, side: str, primitive_name: str, pushes: int = 40) -> float:
+    """The fraction of random pushes (start and goal 0.2 m apart in the arm's part) whose hand ``side`` places."""
+    rng, primitive, part = np.random.default_rng(0), make_primitive(primitive_name), ARM_WORKSPACES[side]
+    placed = []
+    for _ in range(pushes):
+        start = np.array(part.draw(rng)[:2])
+        placed.append(_placed(world, side, start, random_goal(rng, start, part), primitive))
+    return float(np.mean(placed))
+
+
 @pytest.mark.parametrize("side", ["l", "r"])
 def test_each_arm_places_the_overhead_push_across_its_part(world, side):
-    rng, primitive = np.random.default_rng(0), make_primitive("overhead_push")
-    part = ARM_WORKSPACES[side]
-    pairs = []
-    for _ in range(40):
-        start = np.array(part.draw(rng)[:2])
-        pairs.append((start, random_goal(rng, start, part)))
-    placed = np.mean([_placed(world, side, start, goal, primitive) for start, goal in pairs])
+    placed = _placed_fraction(world, side, "overhead_push")
     assert placed >= 0.9, placed  # measured 0.97 (left) and 0.98 (right) on 60 pairs
 
 
 @pytest.mark.parametrize("side", ["l", "r"])
-def test_each_arm_places_the_level_sweeping_hand_in_most_pushes(world, side):
+def test_each_arm_places_the_sweeping_hand_in_most_pushes(world, side):
     """The sweep's hand 2-5 cm over the table needs an elbow-up arm: the many IK seeds find one."""
-    rng, primitive = np.random.default_rng(0), make_primitive("gripper_sweep")
-    part = ARM_WORKSPACES[side]
-    pairs = []
-    for _ in range(40):
-        start = np.array(part.draw(rng)[:2])
-        pairs.append((start, random_goal(rng, start, part)))
-    placed = np.mean([_placed(world, side, start, goal, primitive) for start, goal in pairs])
+    placed = _placed_fraction(world, side, "gripper_sweep")
     assert placed >= 0.45, placed  # measured 0.62 (left) and 0.77 (right) on 60 pairs; 0.00-0.03 with 4 seeds
 
 
