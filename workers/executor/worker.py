@@ -229,40 +229,40 @@ class Executor:
         monitor = Monitor(MonitorConfig(epsilon_m=request.epsilon_m, timeout_s=request.timeout_s,
                                         check_between=primitive.kind == "push"))
         arm_state = driver.states[side]
-        track = self._track_at(request.proxy, arm_state.header.stamp_ns)
+        held = track  # the last track message: while the object is hidden it repeats the last estimate
+        track = self._track_at(request.proxy, arm_state.header.stamp_ns) or held
         start_time = arm_state.header.stamp_ns * 1e-9
         monitor.reset(start_time)
         state = self._control_state(track, arm_state, primitive.push_axis)
         law.reset(state, goal)
         start_xy, ticks, outcome, reason = (state.x_m, state.y_m), 0, None, ""
         while True:
-            detected = track is not None and track.detected
+            # A hand that covers the object hides it; holding still would keep it hidden until the monitor gives up
+            # (lost_s), so through a gap the law goes on from the last estimate and the hand's current pose. Only
+            # ticks with a detection are recorded: a held state is not something a learner should fit.
+            detected = track.detected
             outcome = monitor.update(state.object_xy if detected else None, state.hand_xy, goal.xy, state.time_s)
             if outcome:
                 break
             try:
-                twist = law.command(state, goal) if detected else None
+                twist = law.command(state, goal)
             except (ValueError, RuntimeError) as error:
                 outcome, reason = "controller_failed", str(error)
                 break
-            if twist is not None and primitive.kind == "push" and twist.w_phi_radps == 0.0:
+            if primitive.kind == "push" and twist.w_phi_radps == 0.0:
                 facing = math.atan2(goal.y_m - state.y_m, goal.x_m - state.x_m)
                 twist.w_phi_radps = config.face_gain * _wrap(facing - state.hand_phi_rad)
-            fields = {} if twist is None else dict(v_x_mps=twist.v_x_mps, v_y_mps=twist.v_y_mps,
-                                                   w_z_radps=twist.w_phi_radps)
-            states = driver.step(**{which: fields})
+            states = driver.step(**{which: dict(v_x_mps=twist.v_x_mps, v_y_mps=twist.v_y_mps,
+                                                w_z_radps=twist.w_phi_radps)})
             ticks += 1
-            if twist is not None:
+            if detected:
                 self._record(request, side, states[side].tick, state, goal, twist, getattr(law, "last_prediction", None))
             arm_state = states[side]
             if arm_state.status == "rejected":
                 outcome, reason = "arm_rejected", arm_state.reason
                 break
-            track = self._track_at(request.proxy, arm_state.header.stamp_ns)
-            if track is not None and track.detected:
-                state = self._control_state(track, arm_state, primitive.push_axis)
-            else:
-                state.time_s = arm_state.header.stamp_ns * 1e-9
+            track = self._track_at(request.proxy, arm_state.header.stamp_ns) or track
+            state = self._control_state(track, arm_state, primitive.push_axis)
         final = (state.x_m, state.y_m)
         duration = state.time_s - start_time
         primitive.after_control(driver, side)

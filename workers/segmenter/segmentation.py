@@ -12,7 +12,10 @@
    scipy's k-d tree and csgraph) on a coarser ``cluster_voxel_m`` grid, each fine voxel taking its coarse voxel's
    cluster: a gap wider than the tolerance still separates (representatives are real points on either side of
    it), a surface stays connected, and the neighbour graph is a sixteenth of the size. Clusters of
-   ``min_cluster_points`` to ``max_cluster_points`` fine voxels are kept.
+   ``min_cluster_points`` to ``max_cluster_points`` fine voxels are kept, and smaller ones down to
+   ``min_occluded_cluster_points`` when some of their pixels lie in the ring around the self-mask (step 6): an
+   object the arm covers shows only a sliver (a 4 cm bottle under the overhead hand: 14-16 voxels of its 196),
+   while noise speckles away from the arm still need the full size.
 6. Drop arm remnants the mask missed: a cluster whose pixels lie mostly (``robot_remnant_fraction``) in a ring of
    ``robot_ring_px`` around the self-mask is a piece of arm, not an object. An object being pushed touches the
    ring only along its contact side.
@@ -53,6 +56,7 @@ class SegmenterConfig:
     cluster_tolerance_m: float = 0.02
     cluster_voxel_m: float = 0.01
     min_cluster_points: int = 30
+    min_occluded_cluster_points: int = 10
     max_cluster_points: int = 25000
     footprint_cell_m: float = 0.005
     noise_sigmas: float = 3.0
@@ -147,7 +151,7 @@ def segment(depth_m: np.ndarray, intrinsics: Intrinsics, camera_to_robot: np.nda
     clusters, dropped = [], 0
     for label in np.unique(labels):
         members = np.flatnonzero(labels == label)
-        if not config.min_cluster_points <= len(members) <= config.max_cluster_points:
+        if not config.min_occluded_cluster_points <= len(members) <= config.max_cluster_points:
             continue
         near_robot = 0.0
         if ring is not None:
@@ -156,6 +160,8 @@ def segment(depth_m: np.ndarray, intrinsics: Intrinsics, camera_to_robot: np.nda
             if near_robot >= config.robot_remnant_fraction:
                 dropped += 1
                 continue
+        if len(members) < config.min_cluster_points and near_robot == 0.0:
+            continue
         cluster_points = points[members]
         xy = cluster_points[:, :2].astype(float)
         clusters.append(SegmentedCluster(

@@ -47,6 +47,7 @@ class SegmenterWorkerConfig(msgspec.Struct, kw_only=True):
         voxel_m: Voxel size.
         cluster_tolerance_m: Euclidean clustering distance.
         min_cluster_points: Smallest cluster kept, voxels.
+        min_occluded_cluster_points: Smallest cluster kept next to the robot (an object the arm covers), voxels.
         max_cluster_points: Largest cluster kept, voxels.
         table_distance_m: Table RANSAC inlier distance.
         table_max_tilt_deg: Largest table tilt.
@@ -62,6 +63,7 @@ class SegmenterWorkerConfig(msgspec.Struct, kw_only=True):
     voxel_m: float = 0.005
     cluster_tolerance_m: float = 0.02
     min_cluster_points: int = 30
+    min_occluded_cluster_points: int = 10
     max_cluster_points: int = 25000
     table_distance_m: float = 0.015
     table_max_tilt_deg: float = 5.0
@@ -73,7 +75,9 @@ class SegmenterWorkerConfig(msgspec.Struct, kw_only=True):
     def pipeline(self) -> SegmenterConfig:
         """The pure pipeline's config."""
         return SegmenterConfig(stride=self.stride, voxel_m=self.voxel_m, cluster_tolerance_m=self.cluster_tolerance_m,
-                               min_cluster_points=self.min_cluster_points, max_cluster_points=self.max_cluster_points,
+                               min_cluster_points=self.min_cluster_points,
+                               min_occluded_cluster_points=self.min_occluded_cluster_points,
+                               max_cluster_points=self.max_cluster_points,
                                mask_dilation_px=self.mask_dilation_px, robot_ring_px=self.robot_ring_px,
                                seed=self.seed,
                                table=TableConfig(distance_m=self.table_distance_m,

@@ -19,7 +19,7 @@ from bus import InMemoryBus, InMemoryNetwork, QueryFailed
 from schemas.control import BehaviourRequest
 from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_STEP
 from workers.executor.worker import Executor
-from workers.experiments.cell import Cell
+from workers.experiments.cell import HALF_RESOLUTION, Cell
 
 CENTROID_BIAS_M = 0.03  # the centroid proxy's error on the food box under the pushing hand, 2.4 to 2.9 cm measured
 
@@ -69,6 +69,23 @@ def test_a_pull_moves_an_object_toward_the_robot(rig):
                             controller="direct_goal_pull", primitive="gripper_pull")
     assert result.outcome in ("success", "not_moving", "timeout"), result
     assert truth.x < 0.68 - 0.05, truth  # it came at least 5 cm toward the robot
+
+
+def test_a_small_bottle_the_reaching_arm_covers_is_tracked_through_the_gap_and_pushed():
+    # At the experiments' camera setup the left forearm, reaching across the medicine bottle to push it left, leaves
+    # 14-19 of its 196 voxels in view and for a few frames none. Before, that ended `no_object` 0.5 s into the push
+    # with the bottle untouched.
+    cell = Cell(["bounding_box"], camera=HALF_RESOLUTION)
+    try:
+        x, y = 0.593, -0.017
+        cell.place("medicine_bottle", x, y, 0.1)
+        result, _, final = cell.attempt(BehaviourRequest(goal_x_m=0.62, goal_y_m=0.2, proxy="bounding_box",
+                                                         controller="spin_correction", primitive="overhead_push",
+                                                         arm="l"))
+    finally:
+        cell.close()
+    assert result.duration_s > 2.0, result
+    assert final[1] > y + 0.03, (result, final)  # it went at least 3 cm toward the goal
 
 
 @pytest.mark.parametrize("request_fields, message", [

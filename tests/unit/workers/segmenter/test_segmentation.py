@@ -67,6 +67,17 @@ def test_arm_points_never_form_a_cluster_even_where_the_mask_misses_their_rim():
     assert len(unmasked.clusters) == 2  # without the mask the arm is an object: the mask does the work
 
 
+def test_a_sliver_next_to_the_arm_is_kept_as_an_occluded_object_and_the_same_sliver_alone_is_noise():
+    sliver = Box(0.7, 0.0, (0.015, 0.02, 0.025))  # 24 fine voxels: under min_cluster_points (30)
+    arm = Box(0.7, -0.045, (0.3, 0.06, 0.06), base_z=TABLE + 0.04)  # a hand just beside it
+    mask = np.isfinite(SyntheticCamera(rects=[], boxes=[arm]).depth())
+    beside = _run(SyntheticCamera(boxes=[arm, sliver]), mask)
+    (cluster,) = beside.clusters
+    assert 10 <= len(cluster.points) < 30 and 0 < cluster.robot_adjacent_fraction < 0.8
+    assert np.hypot(cluster.centroid[0] - 0.7, cluster.centroid[1]) < 0.01
+    assert _run(SyntheticCamera(boxes=[sliver])).clusters == []  # away from the arm: a speckle
+
+
 def _erode(mask: np.ndarray, pixels: int) -> np.ndarray:
     import cv2
 
