@@ -42,7 +42,7 @@ from schemas.perception import TrackerResetRequest
 from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_STEP, PERCEPTION_CLUSTERS, PERCEPTION_TRACK, PERCEPTION_TRACK_RESET
 from workers.executor.controllers import ControlState, Goal, Limits, controller_class, make_controller
 from workers.executor.monitoring import SUCCESS, Monitor, MonitorConfig
-from workers.executor.primitives import make_primitive, push_start
+from workers.executor.primitives import make_primitive, push_start, width_across
 from workers.segmenter.messages import cluster_from_message
 from workers.sim.driver import ArmDriver, MotionFailed, pose_command
 from workers.tracker.proxies import proxy_class
@@ -204,9 +204,12 @@ class Executor:
             if primitive.kind == "pull":
                 start, heading = segmented.rectangle.centre, segmented.rectangle.angle_rad + math.pi / 2
                 start = np.asarray(start)
+                gripper_width = primitive.gripper_width_m
             else:
-                start, heading = push_start(segmented.boundary, centroid, goal.xy, primitive.standoff_m,
-                                            primitive.half_width_m)
+                toward = np.asarray(goal.xy) - centroid
+                gripper_width, half_width = primitive.hand_for(
+                    width_across(segmented.boundary, toward / max(float(np.linalg.norm(toward)), 1e-9)))
+                start, heading = push_start(segmented.boundary, centroid, goal.xy, primitive.standoff_m, half_width)
         except ValueError as error:
             return BehaviourResult(success=False, outcome="no_placement", arm=side, reason=str(error))
         height = config.table_height_m + primitive.hand_height_m(segmented.height_m)
@@ -214,7 +217,7 @@ class Executor:
         which = "right" if side == "r" else "left"
         try:
             driver.move(side, pose_command((*start, height + config.approach_clearance_m), rpy, joint_space=True,
-                                           gripper_width_m=primitive.gripper_width_m))
+                                           gripper_width_m=gripper_width))
             try:
                 driver.move(side, pose_command((*start, height), rpy, speed_mps=0.05))
             except MotionFailed as failure:  # come down on an edge the camera did not see: close enough to push

@@ -7,8 +7,9 @@ footprint (`push_start`); ``pull`` primitives grasp across the footprint's recta
 the hand's orientation for a push heading (``hand_rpy``), the hand-frame axis that faces the push
 (``push_axis``: the hand's heading phi is this axis's heading), its height over the table for an object's height
 (``hand_height_m``), how far from the contact the hand starts (``standoff_m``), how far its pushing face reaches
-either side of the push line (``half_width_m``) and its gripper width, and may add
-steps before and after the control phase (``before_control``, ``after_control``: the pull's grasp and release).
+either side of the push line (``half_width_m``) and its gripper width (``gripper_width_m``); a primitive whose hand
+depends on how wide the object is across the push (`width_across`) overrides ``hand_for``. It may add steps
+before and after the control phase (``before_control``, ``after_control``: the pull's grasp and release).
 """
 
 from __future__ import annotations
@@ -33,19 +34,32 @@ class Primitive(Protocol):
 
     def hand_height_m(self, object_height_m: float) -> float: ...
 
+    def hand_for(self, across_m: float) -> tuple[float, float]: ...
+
     def before_control(self, driver, side: str) -> None: ...
 
     def after_control(self, driver, side: str) -> None: ...
 
 
 class PrimitiveBase:
-    """Defaults: no steps around the control phase."""
+    """Defaults: the same hand for every object, no steps around the control phase."""
+
+    def hand_for(self, across_m: float) -> tuple[float, float]:
+        """(gripper width, half width of the pushing face) for an object ``across_m`` wide across the push."""
+        return self.gripper_width_m, self.half_width_m
 
     def before_control(self, driver, side: str) -> None:
         pass
 
     def after_control(self, driver, side: str) -> None:
         pass
+
+
+def width_across(boundary: np.ndarray, direction: np.ndarray) -> float:
+    """How wide the polygon ``boundary`` is across the unit ``direction`` (its extent along the perpendicular)."""
+    lateral = np.array([-direction[1], direction[0]])
+    spread = np.asarray(boundary, dtype=float) @ lateral
+    return float(spread.max() - spread.min())
 
 
 def _extent_behind(boundary: np.ndarray, centroid: np.ndarray, direction: np.ndarray, half_width_m: float

@@ -71,21 +71,21 @@ def test_a_pull_moves_an_object_toward_the_robot(rig):
     assert truth.x < 0.68 - 0.05, truth  # it came at least 5 cm toward the robot
 
 
-def test_a_small_bottle_the_reaching_arm_covers_is_tracked_through_the_gap_and_pushed():
-    # At the experiments' camera setup the left forearm, reaching across the medicine bottle to push it left, leaves
-    # 14-19 of its 196 voxels in view and for a few frames none. Before, that ended `no_object` 0.5 s into the push
-    # with the bottle untouched.
+def test_a_small_bottle_under_the_reaching_arm_is_met_by_both_fingers_and_tracked_through_the_gaps():
+    # At the experiments' camera setup the left forearm, reaching across the medicine bottle (4.4 cm) to push it
+    # left, leaves 14-19 of its 196 voxels in view and for a few frames none. Before, the wide-open fingers passed
+    # either side of it, and the held hand kept it hidden until `no_object`; now it goes 18 cm toward the goal.
     cell = Cell(["bounding_box"], camera=HALF_RESOLUTION)
     try:
         x, y = 0.593, -0.017
         cell.place("medicine_bottle", x, y, 0.1)
         result, _, final = cell.attempt(BehaviourRequest(goal_x_m=0.62, goal_y_m=0.2, proxy="bounding_box",
-                                                         controller="spin_correction", primitive="overhead_push",
+                                                         controller="centroid_alignment", primitive="overhead_push",
                                                          arm="l"))
     finally:
         cell.close()
     assert result.duration_s > 2.0, result
-    assert final[1] > y + 0.03, (result, final)  # it went at least 3 cm toward the goal
+    assert final[1] > y + 0.12, (result, final)
 
 
 @pytest.mark.parametrize("request_fields, message", [

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from workers.executor.primitives import make_primitive, primitive_names, push_start, register_primitive
+from workers.executor.primitives import make_primitive, primitive_names, push_start, register_primitive, width_across
 from workers.executor.worker import hand_heading
 from schemas.geometry import Quaternion
 
@@ -50,6 +50,20 @@ def test_each_push_primitive_faces_its_push_axis_along_the_heading(name):
         x, y, z, w = Rotation.from_euler("xyz", primitive.hand_rpy(heading)).as_quat()
         assert hand_heading(Quaternion(x, y, z, w), primitive.push_axis) == pytest.approx(heading, abs=1e-9)
         assert 0.02 <= primitive.hand_height_m(0.06) <= 0.06
+
+
+def test_the_overhead_fingers_open_to_meet_the_object_with_both_fingers_and_the_others_keep_their_hand():
+    assert width_across(SQUARE, np.array([1.0, 0.0])) == pytest.approx(0.2)
+    diagonal = np.array([1.0, 1.0]) / math.sqrt(2)
+    assert width_across(SQUARE, diagonal) == pytest.approx(0.2 * math.sqrt(2))
+    overhead = make_primitive("overhead_push")
+    assert overhead.hand_for(0.044) == pytest.approx((0.014, 0.027))  # the pill bottle: both fingers 1.5 cm on it
+    assert overhead.hand_for(0.2) == pytest.approx((0.09, 0.065))  # a wide box: opened wide, 11 cm between faces
+    assert overhead.hand_for(0.01) == pytest.approx((0.0, 0.02))  # narrower than the overlap: closed
+    for name in ("fingertip_push", "gripper_sweep", "gripper_pull"):
+        primitive = make_primitive(name)
+        assert primitive.hand_for(0.044) == primitive.hand_for(0.2) == (primitive.gripper_width_m,
+                                                                         primitive.half_width_m)
 
 
 def test_the_registry():
