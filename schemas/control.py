@@ -54,6 +54,8 @@ class BehaviourResult(Message, kw_only=True):
         final_x_m, final_y_m: And where it ended.
         duration_s: Sim time of the control phase.
         ticks: Control ticks.
+        retreated: The hand got back to its ready pose afterwards (False: the arm is stuck somewhere, and the next
+            behaviour starts from there unless somebody puts it back).
     """
 
     schema_name = "pushlab.control.BehaviourResult"
@@ -70,6 +72,7 @@ class BehaviourResult(Message, kw_only=True):
     final_y_m: float | None = None
     duration_s: float = 0.0
     ticks: int = 0
+    retreated: bool = True
 
 
 class ControlRecord(Message, kw_only=True):

@@ -225,9 +225,8 @@ class Executor:
                     raise
             primitive.before_control(driver, side)
         except MotionFailed as failure:
-            self._retreat(side)
             return BehaviourResult(success=False, outcome="unreachable" if failure.kind == "rejected" else "blocked",
-                                   arm=side, reason=str(failure))
+                                   arm=side, reason=str(failure), retreated=self._retreat(side))
 
         monitor = Monitor(MonitorConfig(epsilon_m=request.epsilon_m, timeout_s=request.timeout_s,
                                         check_between=primitive.kind == "push"))
@@ -269,7 +268,7 @@ class Executor:
         final = (state.x_m, state.y_m)
         duration = state.time_s - start_time
         primitive.after_control(driver, side)
-        self._retreat(side)
+        retreated = self._retreat(side)
         error = math.hypot(final[0] - goal.x_m, final[1] - goal.y_m)
         heading_error = None
         if goal.theta_rad is not None and state.theta_rad is not None:
@@ -277,9 +276,10 @@ class Executor:
         return BehaviourResult(success=outcome == SUCCESS, outcome=outcome, arm=side, position_error_m=error,
                                heading_error_rad=heading_error, start_x_m=start_xy[0], start_y_m=start_xy[1],
                                final_x_m=final[0], final_y_m=final[1], duration_s=duration, ticks=ticks,
-                               reason=reason)
+                               reason=reason, retreated=retreated)
 
-    def _retreat(self, side: str) -> None:
+    def _retreat(self, side: str) -> bool:
+        """Raises the hand and takes it to the ready pose; whether it got there."""
         driver = self._driver
         try:
             hand = driver.states[side].hand  # straight up, the hand's orientation kept
@@ -293,6 +293,8 @@ class Executor:
             driver.move(side, dict(ready=True, joint_space=True))
         except MotionFailed as failure:
             log.warning("executor: the retreat to the ready pose failed: %s", failure)
+            return False
+        return True
 
     @staticmethod
     def _control_state(track, arm_state, push_axis) -> ControlState:

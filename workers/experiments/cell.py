@@ -120,6 +120,7 @@ class Cell:
         self.truth: dict = {}
         self.bus.subscribe(TRUTH_OBJECTS, self._on_truth)
         self.sim.attach(InMemoryBus("cell", "sim", network))
+        self.name: str | None = None
         self.object_id: str | None = None
 
     def _on_truth(self, truth) -> None:
@@ -130,7 +131,7 @@ class Cell:
         """Clears the table and places ``name``."""
         self.bus.query(SIM_RESET, ResetRequest(), timeout_s=120)
         reply = self.bus.query(SIM_SPAWN, SpawnRequest(name=name, x_m=x, y_m=y, yaw_rad=yaw), timeout_s=120)
-        self.object_id = reply.object_ids[0]
+        self.name, self.object_id = name, reply.object_ids[0]
         self.truth["pose"] = reply.placed[0].pose  # until the next tick's truth/objects
 
     def replace(self, x: float, y: float, yaw: float) -> None:
@@ -157,10 +158,22 @@ class Cell:
         return self.upright() and self.inside(workspace)
 
     def attempt(self, request: BehaviourRequest) -> tuple[object, float, np.ndarray]:
-        """Runs one behaviour; (its result, the true final error, the true final position)."""
+        """Runs one behaviour; (its result, the true final error, the true final position). An arm that did not get
+        back to its ready pose (stuck on the table's edge or against the robot: every later behaviour of the cell
+        failed from there) is put back by the experimenter, with the object left where it ended."""
         result = self.bus.query(CONTROL_BEHAVIOUR, request, timeout_s=1800)
         final = self.object_xy()
+        if not result.retreated:
+            self.reset_arms()
         return result, float(np.hypot(*(final - (request.goal_x_m, request.goal_y_m)))), final
+
+    def reset_arms(self) -> None:
+        """Both arms back in their ready pose (a reset, which clears the table); the object placed again, upright,
+        at its position and yaw."""
+        pose = self.truth["pose"]
+        q = pose.orientation
+        yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
+        self.place(self.name, pose.position.x, pose.position.y, yaw)
 
     def close(self) -> None:
         self.sim.close()

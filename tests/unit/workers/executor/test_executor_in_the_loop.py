@@ -51,7 +51,7 @@ def test_the_food_box_pushed_0_2_m_ends_within_epsilon_of_the_goal(rig, controll
     result, truth = rig.run("food_box", 0.7, 0.1, goal_x_m=0.7, goal_y_m=-0.1, proxy="centroid",
                             controller=controller, primitive="overhead_push")
     assert result.success and result.outcome == "success", result
-    assert result.arm == "l" and result.position_error_m < 0.02
+    assert result.arm == "l" and result.position_error_m < 0.02 and result.retreated
     assert math.hypot(truth.x - 0.7, truth.y + 0.1) < 0.02 + CENTROID_BIAS_M, truth
     assert rig.records and rig.records[0].controller == controller and rig.records[-1].behaviour_id >= 1
     if controller == "mpc":
