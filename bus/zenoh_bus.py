@@ -31,6 +31,7 @@ from bus.errors import BusError
 from schemas.topics import Delivery
 
 log = logging.getLogger("pushlab.bus.zenoh")
+CLOSE_WAIT_S = 5.0  # how long closing waits for puts in progress
 
 _log_initialised = False
 _log_lock = threading.Lock()
@@ -135,6 +136,10 @@ class ZenohBus(BusBase):
         self.session = open_session(mode, connect or [], listen or [], shared_memory)
         self._publishers: dict[tuple[str, Delivery], zenoh.Publisher] = {}
         self._publishers_lock = threading.Lock()
+        # Puts in progress: closing waits for them, since undeclaring a publisher another thread is putting on
+        # fails ("Already borrowed") and took a worker's exit status with it.
+        self._puts = threading.Condition()
+        self._puts_in_flight = 0
         self._start()
 
     def _publisher(self, key: str, delivery: Delivery) -> zenoh.Publisher:
@@ -154,7 +159,15 @@ class ZenohBus(BusBase):
         return publisher
 
     def _put(self, key: str, payload: bytes, encoding: str, attachment: bytes | None, delivery: Delivery) -> None:
-        self._publisher(key, delivery).put(payload, encoding=encoding, attachment=attachment)
+        with self._puts:
+            self._check_open()
+            self._puts_in_flight += 1
+        try:
+            self._publisher(key, delivery).put(payload, encoding=encoding, attachment=attachment)
+        finally:
+            with self._puts:
+                self._puts_in_flight -= 1
+                self._puts.notify_all()
 
     def _subscribe_raw(self, key_expr: str, callback: Callable[[RawSample], None]) -> _Undeclarable:
         def on_sample(sample: zenoh.Sample) -> None:
@@ -203,10 +216,16 @@ class ZenohBus(BusBase):
                 if reply.ok is not None]
 
     def _close(self) -> None:
+        with self._puts:  # `close` has marked the bus closed: no put starts after this
+            if not self._puts.wait_for(lambda: self._puts_in_flight == 0, timeout=CLOSE_WAIT_S):
+                log.warning("closing with %d puts still in progress after %g s", self._puts_in_flight, CLOSE_WAIT_S)
         with self._publishers_lock:
             publishers, self._publishers = list(self._publishers.values()), {}
         for publisher in publishers:
-            publisher.undeclare()
+            try:
+                publisher.undeclare()
+            except RuntimeError as error:  # still in use by a put that outlived the wait: the session's close frees it
+                log.warning("undeclaring a publisher failed: %s", error)
         self.session.close()
 
 

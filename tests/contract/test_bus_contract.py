@@ -208,3 +208,33 @@ def test_close_is_idempotent_and_final(pair):
         extra.publish(PING, EchoRequest(text="closed"))
     with pytest.raises(BusClosedError):
         extra.query(ECHO, EchoRequest(text="closed"))
+
+
+def _publish_until_closed(bus, started: threading.Event, unexpected: list) -> None:
+    while True:
+        try:
+            bus.publish(PING, EchoRequest(text="x" * 2000))
+        except BusClosedError:
+            return
+        except BaseException as error:  # noqa: BLE001 - anything else is the failure under test
+            unexpected.append(error)
+            return
+        started.set()
+
+
+def test_closing_while_another_thread_publishes_ends_cleanly(pair):
+    """A worker's callbacks publish on their own threads while its main thread closes the bus: every publish
+    either goes out or raises BusClosedError, and close itself never fails (it once raised "Already borrowed" from
+    undeclaring a publisher in use, and the worker exited 1)."""
+    for round_ in range(5):
+        extra, started, unexpected = pair.make_bus(f"closing-{round_}"), threading.Event(), []
+        publishers = [threading.Thread(target=_publish_until_closed, args=(extra, started, unexpected))
+                      for _ in range(3)]
+        for thread in publishers:
+            thread.start()
+        assert started.wait(10)
+        extra.close()
+        for thread in publishers:
+            thread.join(10)
+            assert not thread.is_alive()
+        assert unexpected == []
