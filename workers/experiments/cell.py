@@ -171,12 +171,16 @@ class Cell:
         """Both arms back in their ready pose (a reset, which clears the table); the object placed again, upright,
         at its position and yaw."""
         pose = self.truth["pose"]
-        q = pose.orientation
-        yaw = math.atan2(2 * (q.w * q.z + q.x * q.y), 1 - 2 * (q.y * q.y + q.z * q.z))
-        self.place(self.name, pose.position.x, pose.position.y, yaw)
+        self.place(self.name, pose.position.x, pose.position.y, yaw_of(pose.orientation))
 
     def close(self) -> None:
         self.sim.close()
+
+
+def yaw_of(quaternion) -> float:
+    """The heading about z of a (x, y, z, w) quaternion message."""
+    x, y, z, w = quaternion.x, quaternion.y, quaternion.z, quaternion.w
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
 def random_goal(rng: np.random.Generator, start: np.ndarray, workspace: Workspace, min_distance_m: float = 0.2

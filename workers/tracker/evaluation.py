@@ -31,7 +31,7 @@ import numpy as np
 from schemas.sim import ResetRequest, SpawnRequest
 from schemas.topics import PERCEPTION_TRACK, PERCEPTION_TRACK_RESET, SIM_RESET, SIM_SPAWN, TRUTH_OBJECTS
 from schemas.perception import TrackerResetRequest
-from workers.experiments.cell import Cell
+from workers.experiments.cell import Cell, yaw_of
 from workers.sim.driver import ArmDriver, MotionFailed, hand_position, pose_command
 from workers.sim.objects import load_library
 from workers.tracker.proxies import proxy_names
@@ -58,11 +58,6 @@ class ProxyResult:
     jitter_theta_rad: float
 
 
-def _yaw(quaternion) -> float:
-    x, y, z, w = quaternion.x, quaternion.y, quaternion.z, quaternion.w
-    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-
-
 class _Rig(Cell):
     """A cell (every proxy, a frame every tick) that also keeps every track and the truth of every tick."""
 
@@ -77,7 +72,7 @@ class _Rig(Cell):
     def _on_truth_history(self, truth) -> None:
         if truth.objects:
             pose = truth.objects[0].pose
-            self.truth_by_stamp[truth.header.stamp_ns] = (pose.position.x, pose.position.y, _yaw(pose.orientation))
+            self.truth_by_stamp[truth.header.stamp_ns] = (pose.position.x, pose.position.y, yaw_of(pose.orientation))
 
 
 def _phase_rows(name: str, phase: str, tracks: list, truth: dict, proxies: list[str]) -> list[ProxyResult]:
