@@ -87,15 +87,18 @@ class Attempt:
     duration_s: float
     seed: int
     reason: str = ""
+    true_final_yaw_rad: float | None = None  # absent from logs written before it was recorded
 
     @classmethod
     def of(cls, experiment: str, name: str, trial: int, attempt: int, start, request: BehaviourRequest, result,
            true_error_m: float, true_final, seed: int) -> "Attempt":
-        """The record of ``request`` run on ``name`` from ``start`` with its ``result`` (a BehaviourResult)."""
+        """The record of ``request`` run on ``name`` from ``start`` with its ``result`` (a BehaviourResult);
+        ``true_final`` is the object's true final (x, y) or (x, y, yaw)."""
         return cls(experiment, name, result.arm or request.arm, request.proxy, request.controller, request.primitive,
                    trial, attempt, float(start[0]), float(start[1]), request.goal_x_m, request.goal_y_m,
                    result.outcome, result.position_error_m, float(true_error_m), float(true_final[0]),
-                   float(true_final[1]), result.duration_s, seed, result.reason)
+                   float(true_final[1]), result.duration_s, seed, result.reason,
+                   float(true_final[2]) if len(true_final) > 2 else None)
 
     def to_json(self) -> dict:
         return asdict(self)
@@ -144,6 +147,10 @@ class Cell:
         p = self.truth["pose"].position
         return np.array([p.x, p.y])
 
+    def object_pose(self) -> np.ndarray:
+        """The object's true (x, y, yaw)."""
+        return np.append(self.object_xy(), yaw_of(self.truth["pose"].orientation))
+
     def upright(self) -> bool:
         """Whether the object stands as placed (not tipped over)."""
         q = self.truth["pose"].orientation
@@ -158,14 +165,14 @@ class Cell:
         return self.upright() and self.inside(workspace)
 
     def attempt(self, request: BehaviourRequest) -> tuple[object, float, np.ndarray]:
-        """Runs one behaviour; (its result, the true final error, the true final position). An arm that did not get
+        """Runs one behaviour; (its result, the true final error, the true final (x, y, yaw)). An arm that did not get
         back to its ready pose (stuck on the table's edge or against the robot: every later behaviour of the cell
         failed from there) is put back by the experimenter, with the object left where it ended."""
         result = self.bus.query(CONTROL_BEHAVIOUR, request, timeout_s=1800)
-        final = self.object_xy()
+        final = self.object_pose()
         if not result.retreated:
             self.reset_arms()
-        return result, float(np.hypot(*(final - (request.goal_x_m, request.goal_y_m)))), final
+        return result, float(np.hypot(*(final[:2] - (request.goal_x_m, request.goal_y_m)))), final
 
     def reset_arms(self) -> None:
         """Both arms back in their ready pose (a reset, which clears the table); the object placed again, upright,

@@ -13,6 +13,9 @@ Where the thesis is silent or its robot differs:
   another attempt would fail the same way. Attempts whose control phase never started (`NOT_EXECUTED`: out of
   reach, the hand stopped on the object, no footprint) are not executions: Tables 6 and 7 leave them out and count
   them per primitive and arm beside the tables.
+- A resumed run (the same command again, e.g. with more ``--attempts``) goes on with a trial's unfinished
+  combination from where its last recorded attempt left the object, toward the same goal, as if the attempts had
+  followed one another; the combinations after it had already started from that attempt's end.
 - The thesis's 36 behaviours are its 18 valid push combinations (4 proxies x centroid alignment x 3 push
   primitives, and the 2 orienting proxies x spin correction x 3) with each arm; the gripper pull with the direct
   goal controller adds 4 per arm here (`--primitives` leaves it out). Tables 6 and 7 have no pull row.
@@ -139,9 +142,13 @@ def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], comb
                 continue
             rng = np.random.default_rng([seed, zlib.crc32(name.encode()), trial])  # this trial's, also on a rerun
             workspace = ARM_WORKSPACES[arm]
-            if not cell.upright_and_in(workspace):
-                cell.replace(*workspace.draw(rng))
-            goal = random_goal(rng, cell.object_xy(), workspace)
+            earlier = done[(arm, proxy, controller, primitive)]
+            if earlier:  # resumed: go on from where the last attempt left the object, toward the same goal
+                goal = _resume(cell, earlier[-1], np.random.default_rng([seed, zlib.crc32(name.encode()), trial, 1]))
+            else:
+                if not cell.upright_and_in(workspace):
+                    cell.replace(*workspace.draw(rng))
+                goal = random_goal(rng, cell.object_xy(), workspace)
             for attempt in range(len(done[(arm, proxy, controller, primitive)]) + 1, attempts + 1):
                 if not cell.inside(EXPERIMENT_WORKSPACE):  # knocked over, it stays so until the trial ends
                     cell.replace(*workspace.draw(rng))
@@ -157,6 +164,15 @@ def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], comb
                 cell.replace(*workspace.draw(rng))
     finally:
         cell.close()
+
+
+def _resume(cell: Cell, last: dict, rng: np.random.Generator) -> np.ndarray:
+    """Puts the object back where ``last`` (a recorded attempt) left it, upright, and returns that attempt's goal.
+    A log written before headings were recorded gets a random heading from ``rng``."""
+    yaw = last.get("true_final_yaw_rad")
+    cell.replace(last["true_final_x_m"], last["true_final_y_m"], float(rng.uniform(-np.pi, np.pi)) if yaw is None
+                 else yaw)
+    return np.array([last["goal_x_m"], last["goal_y_m"]])
 
 
 def explore(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1, arms: tuple[str, ...] = ("l", "r"),

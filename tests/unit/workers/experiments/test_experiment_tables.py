@@ -94,7 +94,10 @@ def test_an_attempt_row_carries_the_request_the_result_and_its_reason():
     row = Attempt.of("explore", "mug", 3, 1, (0.55, -0.1), request, result, 0.3, (0.55, -0.1), 7).to_json()
     assert row["proxy"] == "ellipse" and row["primitive"] == "gripper_sweep" and row["arm"] == "r"
     assert row["goal_y_m"] == 0.2 and row["tracked_error_m"] is None and row["reason"].startswith("pose out")
-    assert set(row) == set(_row("mug", "", "", "", 0.0)) | {"reason"}
+    assert set(row) == set(_row("mug", "", "", "", 0.0)) | {"reason", "true_final_yaw_rad"}
+    assert row["true_final_yaw_rad"] is None
+    row = Attempt.of("explore", "mug", 3, 1, (0.55, -0.1), request, result, 0.3, (0.55, -0.1, 0.25), 7).to_json()
+    assert row["true_final_yaw_rad"] == 0.25
 
 
 def test_a_report_only_run_rebuilds_the_tables_and_figures_from_the_logs(tmp_path, capsys):
@@ -126,3 +129,20 @@ def test_a_trial_drawn_again_counts_only_its_last_draw():
     kept = final_draws(rows)
     assert sorted((r["trial"], r["controller"], r["attempt"]) for r in kept) == [
         (0, "centroid_alignment_wrist", 2), (0, "mpc", 2), (0, "open_loop_naive", 2), (1, "mpc", 1)]
+
+
+def test_a_resumed_trial_goes_on_from_where_its_last_attempt_left_the_object_toward_its_goal():
+    from workers.experiments.explore import _resume
+
+    class PlacingCell:
+        def replace(self, x, y, yaw):
+            self.placed = (x, y, yaw)
+
+    cell = PlacingCell()
+    last = _row("mug", "overhead_push", "centroid", "centroid_alignment", 0.05, outcome="no_object",
+                true_final_x_m=0.61, true_final_y_m=0.07, true_final_yaw_rad=0.4, goal_x_m=0.55, goal_y_m=-0.12)
+    goal = _resume(cell, last, np.random.default_rng(0))
+    assert cell.placed == (0.61, 0.07, 0.4) and goal.tolist() == [0.55, -0.12]
+    del last["true_final_yaw_rad"]  # a log from before headings were recorded: a random heading, same place
+    _resume(cell, last, np.random.default_rng(0))
+    assert cell.placed[:2] == (0.61, 0.07) and -np.pi <= cell.placed[2] <= np.pi
