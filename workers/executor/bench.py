@@ -6,7 +6,7 @@ previous solution shifted by one step). SLSQP runs as the original implementatio
 1e-4, analytic Jacobians) and to convergence (ftol 1e-10); the largest difference between its first control and
 OSQP's is reported. A third run leaves the gradients to scipy's finite differences, to show what the Jacobians buy
 (the speed-up target is against the original's settings).
-The law's own latency (state in, twist out: reference sampling, linearisation, solve) is measured the same way.
+The law's own latency (state in, twist out: reference sampling, QP update, solve) is measured the same way.
 Closed-loop latency across the bus (without ``--quick``): the main job runs (`pushlab demo`, every worker its own
 process over Zenoh), and in its recording each arm command is paired with the track of the same camera frame;
 the difference of their receive times at the recorder is the time from the track reaching the bus to the command
@@ -142,7 +142,7 @@ def run(quick: bool = False) -> list[dict]:
         {"bench": "mpc.slsqp", "settings": "original iterations, finite-difference gradients (not the original's: it "
          "passed analytic Jacobians)", "wall_ms": stats_ms(numeric_s),
          "osqp_speedup_median": round(float(np.median(numeric_s)) / osqp_median, 1)},
-        {"bench": "mpc.latency", "what": "mpc law: state in -> twist out (reference, linearisation, solve)",
+        {"bench": "mpc.latency", "what": "mpc law: state in -> twist out (reference sampling, QP update and solve)",
          "ms": stats_ms(latency_s)},
     ] + ([] if quick else [_main_job_latency()])
 

@@ -20,6 +20,7 @@ class DynamicsModel(Protocol):
     """What the MPC needs of a model."""
 
     name: ClassVar[str]
+    linear: ClassVar[bool]  # its linearisation does not depend on the nominal trajectory (LTI or LTV)
 
     def predict(self, x: np.ndarray, u: np.ndarray, dt: float) -> np.ndarray:
         """The next state (6,) from state ``x`` (6,) under control ``u`` (3,) for ``dt`` seconds."""
@@ -37,6 +38,7 @@ class NaiveModel:
     """
 
     name: ClassVar[str] = "naive"
+    linear: ClassVar[bool] = True
 
     def __init__(self) -> None:
         self._b_of_dt: dict[float, np.ndarray] = {}

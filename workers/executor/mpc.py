@@ -7,8 +7,14 @@ Over a horizon of H steps of ``dt`` the controller chooses u[0..H-1] minimising
 subject to x[k+1] = A_k x[k] + B_k u[k] + c_k (the model's linearisation, eq. 22) and |u[k]| <= u_max elementwise.
 Only the object's planar position is specified, as in the thesis (its orientation is free). The first control is
 applied and the problem is solved again at the next tick from the newly observed state; the previous solution,
-shifted by one step, is the warm start (the thesis's initialisation, ch. 5.5.1). The QP's sparsity pattern is
-fixed at construction, so a time-varying model only updates the matrix values.
+shifted by one step, is the warm start (the thesis's initialisation, ch. 5.5.1).
+
+The dynamics are eliminated (the condensed form): the states are an affine function of the controls, so the QP
+is in the 3H controls alone, with box constraints only. Its Hessian depends on the model's matrices, not on the
+state or the reference: for a linear model (naive, or learned linear time-varying: `DynamicsModel.linear`) the
+problem is set up once and each tick changes only the linear term; a nonlinear model is linearised along the
+shifted previous solution every tick and OSQP gets the new Hessian values (a new setup only if its sparsity
+pattern grows).
 
 The thesis solved the same problem with SLSQP (scipy's fmin_slsqp, 10 iterations); `bench` compares the two.
 `plan_once` is the ch. 5.2 open-loop baseline: one QP over the whole reference, replayed without feedback.
@@ -17,7 +23,7 @@ References need not be straight: `reference_along` follows any polyline.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import osqp
@@ -80,57 +86,96 @@ def reference_along(path: np.ndarray, position: np.ndarray, count: int, step_m: 
     return np.column_stack([np.interp(arc, cumulative, path[:, 0]), np.interp(arc, cumulative, path[:, 1])])
 
 
+@dataclass(frozen=True)
+class _Condensed:
+    """The horizon's states as an affine function of its controls, X = Phi x0 + Gamma U + C (X and U stacked
+    step-major), and the QP in U alone: cost ||G U + F x0 + C_xy - R||^2 + r ||U||^2, G, F and C_xy the object
+    position rows of Gamma, Phi and C."""
+
+    phi: np.ndarray  # (6H, 6)
+    gamma: np.ndarray  # (6H, 3H)
+    offset: np.ndarray  # (6H,)
+    hessian: np.ndarray  # P = 2 (G^T G + r I), (3H, 3H)
+    gradient_of_error: np.ndarray  # 2 G^T, (3H, 2H): q = 2 G^T (F x0 + C_xy - R)
+    position_phi: np.ndarray  # F, (2H, 6)
+    position_offset: np.ndarray  # C_xy, (2H,)
+
+    @classmethod
+    def of(cls, A: np.ndarray, B: np.ndarray, c: np.ndarray, control_weight: float) -> "_Condensed":
+        """From the model's (A (H, 6, 6), B (H, 6, 3), c (H, 6)): x[k+1] = A_k x[k] + B_k u[k] + c_k unrolled."""
+        horizon, n, m = len(A), STATE_DIM, CONTROL_DIM
+        phi, gamma, offset = np.zeros((horizon, n, n)), np.zeros((horizon, n, m * horizon)), np.zeros((horizon, n))
+        phi_k, gamma_k, offset_k = np.eye(n), np.zeros((n, m * horizon)), np.zeros(n)
+        for k in range(horizon):
+            phi_k, gamma_k, offset_k = A[k] @ phi_k, A[k] @ gamma_k, A[k] @ offset_k + c[k]
+            gamma_k[:, m * k:m * (k + 1)] += B[k]
+            phi[k], gamma[k], offset[k] = phi_k, gamma_k, offset_k
+        G = gamma[:, :2].reshape(2 * horizon, m * horizon)
+        hessian = 2.0 * (G.T @ G + control_weight * np.eye(m * horizon))
+        return cls(phi.reshape(-1, n), gamma.reshape(-1, m * horizon), offset.ravel(), hessian, 2.0 * G.T,
+                   phi[:, :2].reshape(-1, n), offset[:, :2].ravel())
+
+    def q(self, x0: np.ndarray, reference_xy: np.ndarray) -> np.ndarray:
+        return self.gradient_of_error @ (self.position_phi @ x0 + self.position_offset - reference_xy.ravel())
+
+    def states(self, x0: np.ndarray, controls: np.ndarray) -> np.ndarray:
+        """x[0..H] (H + 1, 6) under ``controls`` (H, 3)."""
+        return np.vstack([x0, (self.phi @ x0 + self.gamma @ controls.ravel() + self.offset).reshape(-1, STATE_DIM)])
+
+
 class ModelPredictiveController:
     """The MPC of the module docstring, for one dynamics model."""
 
     def __init__(self, model: DynamicsModel | None = None, config: MpcConfig = MpcConfig()) -> None:
         self.model = model or NaiveModel()
         self.config = config
-        self._horizon = config.horizon
+        self._horizon = horizon = config.horizon
         self._previous: np.ndarray | None = None
-        self._setup(config.horizon)
+        self._condensed: _Condensed | None = None  # kept for a linear model: the same every tick
+        self._solver: osqp.OSQP | None = None
+        self._hessian_pattern: tuple[np.ndarray, np.ndarray] | None = None
+        self._hessian_mask: np.ndarray | None = None
+        self._hessian: np.ndarray | None = None
+        self._u_max = np.asarray(config.u_max, dtype=float)
+        if self.model.linear:  # set up now, so the first tick is as quick as the others
+            self._linearised(np.zeros(STATE_DIM), np.zeros((horizon, CONTROL_DIM)))
 
-    def _setup(self, horizon: int) -> None:
-        config, n, m = self.config, STATE_DIM, CONTROL_DIM
-        self._horizon = horizon
-        nx, nu = n * horizon, m * horizon
-        q_state = np.zeros(n)
-        q_state[:2] = 1.0
-        P = sparse.block_diag([sparse.diags(np.tile(2.0 * q_state, horizon)),
-                               sparse.diags(np.full(nu, 2.0 * config.control_weight))], format="csc")
-        # Dynamics rows: x[k+1] - A_k x[k] - B_k u[k] = c_k (with x[0] known, moved to the right-hand side).
-        rows, cols = [], []
-        for k in range(horizon):
-            for i in range(n):
-                rows.append(k * n + i), cols.append(k * n + i)  # +x[k+1]
-                if k > 0:
-                    for j in range(n):
-                        rows.append(k * n + i), cols.append((k - 1) * n + j)  # -A_k x[k]
-                for j in range(m):
-                    rows.append(k * n + i), cols.append(nx + k * m + j)  # -B_k u[k]
-        rows += list(range(nx, nx + nu))
-        cols += list(range(nx, nx + nu))
-        self._pattern = (np.array(rows), np.array(cols))
-        values = np.ones(len(rows))
-        A = sparse.csc_matrix((values, self._pattern), shape=(nx + nu, nx + nu))
-        # OSQP keeps A's values in CSC order: remember where each (row, col) lands.
-        order = sparse.csc_matrix((np.arange(1, len(rows) + 1, dtype=float), self._pattern), shape=A.shape)
-        self._csc_index = order.data.astype(int) - 1
-        u_max = np.tile(np.asarray(config.u_max, dtype=float), horizon)
-        self._l = np.concatenate([np.zeros(nx), -u_max])
-        self._u = np.concatenate([np.zeros(nx), u_max])
-        self._solver = osqp.OSQP()
-        self._solver.setup(P, np.zeros(nx + nu), A, self._l, self._u, eps_abs=config.eps, eps_rel=config.eps,
-                           warm_starting=True, polishing=False, verbose=False)
-        self._previous = None
-        self._model_matrices: tuple[np.ndarray, np.ndarray] | None = None
+    def _linearised(self, x0: np.ndarray, u_nominal: np.ndarray) -> _Condensed:
+        """The condensed problem along the model's rollout of ``u_nominal`` from ``x0``, loaded into OSQP; kept for
+        a linear model, whose linearisation is the same along any nominal trajectory."""
+        dt = self.config.dt_s
+        x_nominal = [x0]
+        for u in u_nominal:
+            x_nominal.append(self.model.predict(x_nominal[-1], u, dt))
+        condensed = _Condensed.of(*self.model.linearize(np.array(x_nominal), u_nominal, dt),
+                                  self.config.control_weight)
+        self._load(condensed.hessian)
+        if self.model.linear:
+            self._condensed = condensed
+        return condensed
 
-    def _matrix_values(self, A_k: np.ndarray, B_k: np.ndarray) -> np.ndarray:
-        """The constraint matrix's values in OSQP's (CSC) order, for this step's model matrices."""
-        n, horizon = STATE_DIM, self._horizon
-        first = np.concatenate([np.ones((n, 1)), -B_k[0]], axis=1).ravel()  # x[1] rows: no A term
-        rest = np.concatenate([np.ones((horizon - 1, n, 1)), -A_k[1:], -B_k[1:]], axis=2).ravel()
-        return np.concatenate([first, rest, np.ones(CONTROL_DIM * horizon)])[self._csc_index]
+    def _load(self, hessian: np.ndarray) -> None:
+        """Gives OSQP this tick's Hessian: new values in the same sparsity pattern, or (the first time, or a
+        pattern that grew) a new setup."""
+        if self._hessian is not None and np.array_equal(hessian, self._hessian):
+            return
+        nonzero = np.abs(hessian) > 0.0
+        if self._solver is not None and not np.any(nonzero & ~self._hessian_mask):
+            self._solver.update(Px=hessian[self._hessian_pattern])
+        else:
+            size = len(hessian)
+            self._hessian_mask = nonzero | np.eye(size, dtype=bool)
+            upper = sparse.triu(sparse.csc_matrix(self._hessian_mask.astype(float)), format="csc")
+            upper.sort_indices()
+            columns = np.repeat(np.arange(size), np.diff(upper.indptr))
+            self._hessian_pattern = (upper.indices, columns)  # OSQP's (CSC) order of the upper triangle
+            P = sparse.csc_matrix((hessian[self._hessian_pattern], upper.indices, upper.indptr), shape=upper.shape)
+            u_max = np.tile(self._u_max, self._horizon)
+            self._solver = osqp.OSQP()
+            self._solver.setup(P, np.zeros(size), sparse.identity(size, format="csc"), -u_max, u_max,
+                               eps_abs=self.config.eps, eps_rel=self.config.eps, warm_starting=True,
+                               polishing=False, verbose=False)
+        self._hessian = hessian
 
     def reset(self) -> None:
         """Forgets the warm start (a new behaviour)."""
@@ -149,46 +194,25 @@ class ModelPredictiveController:
             raise ValueError(f"an MPC state is 6 finite numbers, got {x0!r}")
         if reference_xy.shape != (horizon, 2) or not np.all(np.isfinite(reference_xy)):
             raise ValueError(f"an MPC reference is ({horizon}, 2) finite positions, got shape {reference_xy.shape}")
-        dt = self.config.dt_s
         if self._previous is None:
             u_nominal = np.zeros((horizon, m))
         else:
             u_nominal = np.vstack([self._previous[1:], self._previous[-1:]])
-        x_nominal = [x0]
-        for u in u_nominal:
-            x_nominal.append(self.model.predict(x_nominal[-1], u, dt))
-        x_nominal = np.array(x_nominal)
-        A_k, B_k, c_k = self.model.linearize(x_nominal, u_nominal, dt)
-        equality = c_k.copy()
-        equality[0] += A_k[0] @ x0
-        q_state = np.zeros((horizon, n))
-        q_state[:, :2] = -2.0 * reference_xy
-        l, u = self._l.copy(), self._u.copy()
-        l[:n * horizon] = u[:n * horizon] = equality.ravel()
-        update = dict(q=np.concatenate([q_state.ravel(), np.zeros(m * horizon)]), l=l, u=u)
-        if self._model_matrices is None or not (np.array_equal(A_k, self._model_matrices[0])
-                                                and np.array_equal(B_k, self._model_matrices[1])):
-            update["Ax"] = self._matrix_values(A_k, B_k)  # a time-varying model: new values, same pattern
-            self._model_matrices = (A_k, B_k)
-        self._solver.update(**update)
-        self._solver.warm_start(x=np.concatenate([x_nominal[1:].ravel(), u_nominal.ravel()]))
+        condensed = self._condensed or self._linearised(x0, u_nominal)
+        self._solver.update(q=condensed.q(x0, reference_xy))
+        self._solver.warm_start(x=u_nominal.ravel())
         result = self._solver.solve(raise_error=False)
         status = str(result.info.status)
         if result.x is None or not np.all(np.isfinite(result.x)):
-            return MpcSolution(np.zeros((horizon, m)), x_nominal, status, float(result.info.solve_time),
-                               int(result.info.iter))
-        controls = np.clip(result.x[n * horizon:].reshape(horizon, m), -np.asarray(self.config.u_max),
-                           np.asarray(self.config.u_max))
-        states = np.vstack([x0, result.x[:n * horizon].reshape(horizon, n)])
+            return MpcSolution(np.zeros((horizon, m)), condensed.states(x0, u_nominal), status,
+                               float(result.info.solve_time), int(result.info.iter))
+        controls = np.clip(result.x.reshape(horizon, m), -self._u_max, self._u_max)
         self._previous = controls
-        return MpcSolution(controls, states, status, float(result.info.solve_time), int(result.info.iter))
+        return MpcSolution(controls, condensed.states(x0, controls), status, float(result.info.solve_time),
+                           int(result.info.iter))
 
     def plan_once(self, x0: np.ndarray, reference_xy: np.ndarray) -> MpcSolution:
         """The open-loop baseline (ch. 5.2): one solve over the whole ``reference_xy`` (N, 2); replay its controls."""
         reference_xy = np.asarray(reference_xy, dtype=float).reshape(-1, 2)
-        horizon = self._horizon
-        self._setup(len(reference_xy))
-        try:
-            return self.solve(x0, reference_xy)
-        finally:
-            self._setup(horizon)
+        whole = ModelPredictiveController(self.model, replace(self.config, horizon=len(reference_xy)))
+        return whole.solve(x0, reference_xy)

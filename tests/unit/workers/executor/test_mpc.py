@@ -90,3 +90,75 @@ def test_the_mpc_and_open_loop_laws_push_toward_the_goal():
         law.reset(state, Goal(0.9, 0.0))
         twist = law.command(state, Goal(0.9, 0.0))
         assert twist.v_x_mps > 0.03 and twist.v_y_mps > 0.03 and law.last_prediction is not None
+
+
+class _TimeVarying:
+    """A linear, time-varying model with coupled states and a drift: what a learned model (ch. 5.3) looks like."""
+
+    name = "time_varying"
+    linear = True
+
+    def __init__(self, horizon, seed=0):
+        rng = np.random.default_rng(seed)
+        self.A = np.eye(6) + 0.05 * rng.standard_normal((horizon, 6, 6))
+        self.B = 0.11 * np.vstack([np.eye(3), np.eye(3)])[None] + 0.03 * rng.standard_normal((horizon, 6, 3))
+        self.c = 0.002 * rng.standard_normal((horizon, 6))
+
+    def predict(self, x, u, dt):  # noqa: ARG002 - the step is the model's own
+        return self.A[0] @ x + self.B[0] @ u + self.c[0]
+
+    def linearize(self, x_nominal, u_nominal, dt):  # noqa: ARG002
+        return self.A, self.B, self.c
+
+
+def test_the_qp_over_a_time_varying_model_has_the_optimum_of_its_rollout_cost():
+    from scipy.optimize import minimize
+
+    config = MpcConfig(u_max=(0.05, 0.05, 0.1))
+    model = _TimeVarying(config.horizon)
+    mpc = ModelPredictiveController(model, config)
+    x0 = np.array([0.7, -0.2, 0.1, 0.6, -0.2, 0.0])
+    reference = np.column_stack([np.linspace(0.71, 0.8, 10), np.linspace(-0.19, -0.1, 10)])
+    solution = mpc.solve(x0, reference)
+
+    def rollout(U):  # x[k+1] = A_k x[k] + B_k u[k] + c_k, step by step
+        xs, x = [], x0
+        for A, B, c, u in zip(model.A, model.B, model.c, U.reshape(10, 3)):
+            x = A @ x + B @ u + c
+            xs.append(x)
+        return np.array(xs)
+
+    def cost(U):
+        return np.sum((rollout(U)[:, :2] - reference) ** 2) + config.control_weight * np.sum(U ** 2)
+
+    best = minimize(cost, np.zeros(30), method="L-BFGS-B", bounds=[(-b, b) for b in config.u_max] * 10,
+                    options={"ftol": 1e-15, "gtol": 1e-12, "maxiter": 5000})
+    assert solution.ok
+    assert np.allclose(solution.states[1:], rollout(solution.controls.ravel()), atol=1e-9)
+    assert cost(solution.controls.ravel()) <= best.fun + 1e-7
+    assert np.allclose(solution.controls, best.x.reshape(10, 3), atol=2e-3)
+
+
+def test_a_nonlinear_model_is_linearised_every_tick_and_a_hessian_that_gains_entries_gets_a_new_setup():
+    class ContactAfterFirstTick(NaiveModel):  # first linearisation: no contact, the object stands still
+        linear = False
+        calls = 0
+
+        def linearize(self, x_nominal, u_nominal, dt):
+            A, B, c = super().linearize(x_nominal, u_nominal, dt)
+            type(self).calls += 1
+            if type(self).calls == 1:
+                B = B.copy()
+                B[:, :3] = 0.0
+            return A, B, c
+
+    mpc = ModelPredictiveController(ContactAfterFirstTick())
+    x = np.array([0.7, -0.2, 0.0, 0.6, -0.2, 0.0])
+    reference = np.column_stack([np.linspace(0.702, 0.72, 10), np.full(10, -0.2)])  # within the limits
+    first = mpc.solve(x, reference)
+    assert first.ok and np.allclose(first.controls, 0.0, atol=1e-6)  # nothing it does moves the object
+    second = mpc.solve(x, reference)
+    assert ContactAfterFirstTick.calls == 2
+    naive = ModelPredictiveController().solve(x, reference)  # what the model now is, solved afresh
+    assert second.ok and np.abs(second.controls).max() < 0.04
+    assert np.allclose(second.controls, naive.controls, atol=1e-5)
