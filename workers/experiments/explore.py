@@ -45,6 +45,7 @@ from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF
                                      Cell, random_goal)
 from workers.experiments.runner import AttemptLog, read_attempts, run_objects
 from workers.sim.objects import CHAPTER_OBJECTS
+from workers.sim.scenarios import Workspace
 from workers.tracker.proxies import proxy_class
 
 PROXIES = ("centroid", "sphere", "bounding_box", "ellipse")  # ch. 3.3 (feature points arrive in ch. 5)
@@ -144,7 +145,8 @@ def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], comb
             workspace = ARM_WORKSPACES[arm]
             earlier = done[(arm, proxy, controller, primitive)]
             if earlier:  # resumed: go on from where the last attempt left the object, toward the same goal
-                goal = _resume(cell, earlier[-1], np.random.default_rng([seed, zlib.crc32(name.encode()), trial, 1]))
+                goal = _resume(cell, earlier[-1], workspace,
+                               np.random.default_rng([seed, zlib.crc32(name.encode()), trial, 1]))
             else:
                 if not cell.upright_and_in(workspace):
                     cell.replace(*workspace.draw(rng))
@@ -166,12 +168,15 @@ def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], comb
         cell.close()
 
 
-def _resume(cell: Cell, last: dict, rng: np.random.Generator) -> np.ndarray:
+def _resume(cell: Cell, last: dict, workspace: Workspace, rng: np.random.Generator) -> np.ndarray:
     """Puts the object back where ``last`` (a recorded attempt) left it, upright, and returns that attempt's goal.
-    A log written before headings were recorded gets a random heading from ``rng``."""
-    yaw = last.get("true_final_yaw_rad")
-    cell.replace(last["true_final_x_m"], last["true_final_y_m"], float(rng.uniform(-np.pi, np.pi)) if yaw is None
-                 else yaw)
+    An object that had left the experiment's workspace (off the table, say) is put at a random pose in the arm's
+    ``workspace`` instead, as between attempts; a log written before headings were recorded gets a random heading.
+    ``rng`` draws both."""
+    x, y, yaw = last["true_final_x_m"], last["true_final_y_m"], last.get("true_final_yaw_rad")
+    if not EXPERIMENT_WORKSPACE.contains(x, y):
+        x, y, yaw = workspace.draw(rng)
+    cell.replace(x, y, float(rng.uniform(-np.pi, np.pi)) if yaw is None else yaw)
     return np.array([last["goal_x_m"], last["goal_y_m"]])
 
 

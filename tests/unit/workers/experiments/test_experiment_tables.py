@@ -141,8 +141,12 @@ def test_a_resumed_trial_goes_on_from_where_its_last_attempt_left_the_object_tow
     cell = PlacingCell()
     last = _row("mug", "overhead_push", "centroid", "centroid_alignment", 0.05, outcome="no_object",
                 true_final_x_m=0.61, true_final_y_m=0.07, true_final_yaw_rad=0.4, goal_x_m=0.55, goal_y_m=-0.12)
-    goal = _resume(cell, last, np.random.default_rng(0))
+    arm_workspace = Workspace(0.50, 0.68, -0.15, 0.25)
+    goal = _resume(cell, last, arm_workspace, np.random.default_rng(0))
     assert cell.placed == (0.61, 0.07, 0.4) and goal.tolist() == [0.55, -0.12]
     del last["true_final_yaw_rad"]  # a log from before headings were recorded: a random heading, same place
-    _resume(cell, last, np.random.default_rng(0))
+    _resume(cell, last, arm_workspace, np.random.default_rng(0))
     assert cell.placed[:2] == (0.61, 0.07) and -np.pi <= cell.placed[2] <= np.pi
+    last.update(true_final_x_m=0.375, true_final_y_m=-0.144)  # pulled off the table's edge: a fresh pose
+    goal = _resume(cell, last, arm_workspace, np.random.default_rng(0))
+    assert arm_workspace.contains(*cell.placed[:2]) and goal.tolist() == [0.55, -0.12]
