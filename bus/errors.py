@@ -1,4 +1,9 @@
-"""The bus's exceptions. `BusError` is the base of all of them."""
+"""The bus's exceptions. `BusError` is the base of all of them.
+
+Each pickles with its own fields (``__reduce__``), so one raised in a worker process reaches the parent intact: the
+default pickling calls the class with the formatted message alone, and a multiprocessing pool that gets such an
+error cannot rebuild it and hangs.
+"""
 
 from __future__ import annotations
 
@@ -28,6 +33,9 @@ class DecodeError(BusError):
         super().__init__(f"payload on {key} is not a valid {type_name}: {reason}")
         self.key, self.type_name, self.reason = key, type_name, reason
 
+    def __reduce__(self):
+        return type(self), (self.key, self.type_name, self.reason)
+
 
 class QueryError(BusError):
     """Base of the errors a query can end with.
@@ -40,6 +48,9 @@ class QueryError(BusError):
     def __init__(self, key: str, reason: str) -> None:
         super().__init__(f"query {key}: {reason}")
         self.key, self.reason = key, reason
+
+    def __reduce__(self):
+        return type(self), (self.key, self.reason)
 
 
 class QueryTimeout(QueryError):
@@ -57,6 +68,9 @@ class QueryFailed(QueryError):
         super().__init__(key, f"{code}: {reason}")
         self.code = code
         self.reason = reason
+
+    def __reduce__(self):
+        return type(self), (self.key, self.code, self.reason)
 
 
 class ServiceError(BusError):

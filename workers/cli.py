@@ -572,7 +572,21 @@ def _run_arguments(parser):
 
 
 def _run(args) -> int:
+    from workers.experiments.runner import ObjectsFailed
+
     out = Path(args.out or Path("datasets") / "experiments" / args.experiment)
+    try:
+        _run_experiment(args, out)
+    except ObjectsFailed as error:
+        for name, text in sorted(error.failures.items()):
+            print(f"--- {name} failed:\n{text}", file=sys.stderr)
+        print(f"pushlab run: {error}", file=sys.stderr)
+        return 1
+    print(f"results in {out}")
+    return 0
+
+
+def _run_experiment(args, out: Path) -> None:
     if args.experiment == "explore":
         from workers.experiments.explore import PRIMITIVES, PROXIES, explore
 
@@ -584,8 +598,6 @@ def _run(args) -> int:
 
         compare_controllers(args.objects, out, seed=args.seed, cells=args.cells, trials=args.trials,
                             report_only=args.report)
-    print(f"results in {out}")
-    return 0
 
 
 register_command("run", "the thesis's experiments in the simulator (explore, compare-controllers)", _run_arguments,

@@ -25,7 +25,7 @@ import numpy as np
 from schemas.control import BehaviourRequest
 from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED, Attempt,
                                      Cell, random_goal)
-from workers.experiments.runner import AttemptLog, read_attempts, run_objects
+from workers.experiments.runner import AttemptLog, ObjectsFailed, read_attempts, run_objects
 from workers.sim.objects import CHAPTER_OBJECTS
 
 CONTROLLERS = ("centroid_alignment_wrist", "open_loop_naive", "mpc")
@@ -79,14 +79,15 @@ def compare_controllers(objects: list[str] | None, out: Path, seed: int = 0, cel
     """Runs (or resumes; with ``report_only`` only reads) the comparison and writes its medians and box plots;
     returns every executed attempt."""
     names = objects or list(CHAPTER_OBJECTS[5])
-    if not report_only:
-        run_objects(names, functools.partial(_compare_object, out=Path(out), seed=seed, trials=trials, proxy=proxy),
-                    cells)
+    failures = {} if report_only else run_objects(
+        names, functools.partial(_compare_object, out=Path(out), seed=seed, trials=trials, proxy=proxy), cells)
     rows = final_draws([r for r in read_attempts(Path(out)) if r["object"] in names
                         and r["experiment"] == "compare_controllers" and r["outcome"] not in NOT_EXECUTED])
     medians = write_medians(rows, Path(out) / "medians.csv")
     print(format_medians(medians))
     box_plots(rows, Path(out) / "figure42.png")
+    if failures:
+        raise ObjectsFailed(failures)
     return rows
 
 

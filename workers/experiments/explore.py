@@ -43,7 +43,7 @@ from workers.executor.controllers import controller_class
 from workers.executor.primitives import make_primitive
 from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED, Attempt,
                                      Cell, random_goal)
-from workers.experiments.runner import AttemptLog, read_attempts, run_objects
+from workers.experiments.runner import AttemptLog, ObjectsFailed, read_attempts, run_objects
 from workers.sim.objects import CHAPTER_OBJECTS
 from workers.sim.scenarios import Workspace
 from workers.tracker.proxies import proxy_class
@@ -187,12 +187,14 @@ def explore(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1,
     returns every attempt."""
     names = objects or list(CHAPTER_OBJECTS[3])
     combos = combinations(proxies, controllers, primitives)
-    if not report_only:
-        run_objects(names, functools.partial(_explore_object, out=Path(out), seed=seed, arms=tuple(arms),
-                                             combos=combos, attempts=attempts), cells)
+    failures = {} if report_only else run_objects(
+        names, functools.partial(_explore_object, out=Path(out), seed=seed, arms=tuple(arms), combos=combos,
+                                 attempts=attempts), cells)
     rows = [r for r in read_attempts(Path(out)) if r["object"] in names]
     write_tables(rows, Path(out))
     figure_28(executed(rows), Path(out) / "figure28.png")
+    if failures:
+        raise ObjectsFailed(failures)
     return rows
 
 

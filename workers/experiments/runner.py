@@ -2,13 +2,17 @@
 
 Each object runs on one cell in its own process (``cells`` at a time); every attempt is appended, as it finishes,
 to ``<out>/attempts/<object>.jsonl`` and flushed, so a crash or Ctrl-C loses at most the attempt under way. A
-rerun reads what is there and skips the trials already finished.
+rerun reads what is there and skips the trials already finished. An object whose run fails does not stop the
+others: its error comes back as text (whatever the exception, nothing has to be unpickled) and the experiment ends
+with `ObjectsFailed` once the rest have run and the tables are written.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import multiprocessing
+import traceback
 from pathlib import Path
 from typing import Callable
 
@@ -45,13 +49,40 @@ class AttemptLog:
         self.done.append(row)
 
 
-def run_objects(objects: list[str], run_one: Callable[[str], None], cells: int) -> None:
-    """``run_one(object)`` for every object, ``cells`` processes at a time (in this process for one cell)."""
+class ObjectsFailed(RuntimeError):
+    """Some objects' runs failed (the others ran to the end).
+
+    Attributes:
+        failures: object name -> the error's traceback, as text.
+    """
+
+    def __init__(self, failures: dict[str, str]) -> None:
+        lines = [f"{name}: {text.strip().splitlines()[-1]}" for name, text in sorted(failures.items())]
+        super().__init__(f"{len(failures)} object(s) failed (their finished attempts are kept; the same command "
+                         "resumes them): " + "; ".join(lines))
+        self.failures = failures
+
+    def __reduce__(self):
+        return type(self), (self.failures,)
+
+
+def _guarded(run_one: Callable[[str], None], name: str) -> tuple[str, str | None]:
+    """(name, None) when ``run_one(name)`` returns, (name, its traceback) when it raises."""
+    try:
+        run_one(name)
+    except Exception:  # noqa: BLE001 - any failure of one object is reported, the others go on
+        return name, traceback.format_exc()
+    return name, None
+
+
+def run_objects(objects: list[str], run_one: Callable[[str], None], cells: int) -> dict[str, str]:
+    """``run_one(object)`` for every object, ``cells`` processes at a time (in this process for one cell); returns
+    the failures (object -> traceback text), having run every object."""
+    guarded = functools.partial(_guarded, run_one)
     if cells <= 1:
-        for name in objects:
-            run_one(name)
-        return
-    context = multiprocessing.get_context("spawn")  # a fresh process: its own renderer and physics
-    with context.Pool(cells) as pool:
-        for _ in pool.imap_unordered(run_one, objects):
-            pass
+        outcomes = [guarded(name) for name in objects]
+    else:
+        context = multiprocessing.get_context("spawn")  # a fresh process: its own renderer and physics
+        with context.Pool(cells) as pool:
+            outcomes = list(pool.imap_unordered(guarded, objects))
+    return {name: text for name, text in outcomes if text is not None}

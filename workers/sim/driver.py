@@ -30,6 +30,9 @@ class MotionFailed(Exception):
         super().__init__(message)
         self.kind, self.distance_m = kind, distance_m
 
+    def __reduce__(self):  # pickled whole, so a cell's process passes it on intact
+        return type(self), (self.args[0], self.kind, self.distance_m)
+
 
 def pose_command(position, rpy, **fields) -> dict:
     """ArmCommand fields of a pose move to ``position`` (m) with fixed-axis ``rpy`` (rad), robot frame."""

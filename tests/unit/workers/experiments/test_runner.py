@@ -1,0 +1,39 @@
+"""Running an experiment's objects: one object's failure is reported and the others run, in one process or on
+parallel cells."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import pytest
+
+from bus.errors import QueryFailed
+from workers.cli import main
+from workers.experiments.runner import ObjectsFailed, run_objects
+
+
+def _run_one(name: str, out: Path) -> None:  # module level: a spawned cell imports it
+    if name == "salt":
+        raise QueryFailed("pushlab/cell/sim/set_pose", "bad_request", "(0.375, -0.144) is not on the table")
+    (out / name).write_text("done")
+
+
+@pytest.mark.parametrize("cells", [1, 2])
+def test_a_failing_object_is_reported_and_the_others_run(tmp_path, cells):
+    failures = run_objects(["mug", "salt", "bowl"], functools.partial(_run_one, out=tmp_path), cells)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bowl", "mug"]
+    assert list(failures) == ["salt"] and "is not on the table" in failures["salt"]
+    assert "QueryFailed" in failures["salt"]  # the whole traceback, as text
+
+
+def test_the_run_command_names_the_failed_objects_and_exits_1(monkeypatch, tmp_path, capsys):
+    import workers.experiments.explore as explore_module
+
+    def failing(*args, **kwargs):
+        raise ObjectsFailed({"salt": "Traceback ...\nQueryFailed: query pushlab/cell/sim/set_pose: bad_request"})
+
+    monkeypatch.setattr(explore_module, "explore", failing)
+    assert main(["run", "explore", "--out", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert "1 object(s) failed" in err and "salt: QueryFailed" in err and "resumes them" in err
