@@ -2,8 +2,9 @@
 
 State x = (x_O, y_O, theta_O, x_EE, y_EE, phi_EE) (object and hand poses in the robot frame), control
 u = (v_x, v_y, v_phi) (the hand's velocities). A model gives its one-step prediction and, for the optimiser, its
-linearisation along a nominal trajectory; a linear model's is the same at every step, a learned time-varying
-model (ch. 5.3) returns one (A_k, B_k, c_k) per step.
+linearisation along a nominal trajectory, one (A_k, B_k, c_k) per step: the same at every step for a linear
+time-invariant model, per step for a learned time-varying one (ch. 5.3). A model that declares itself ``linear``
+(its linearisation does not depend on the nominal trajectory) lets the MPC set its problem up once.
 """
 
 from __future__ import annotations

@@ -151,7 +151,7 @@ def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], comb
                 if not cell.upright_and_in(workspace):
                     cell.replace(*workspace.draw(rng))
                 goal = random_goal(rng, cell.object_xy(), workspace)
-            for attempt in range(len(done[(arm, proxy, controller, primitive)]) + 1, attempts + 1):
+            for attempt in range(len(earlier) + 1, attempts + 1):
                 if not cell.inside(EXPERIMENT_WORKSPACE):  # knocked over, it stays so until the trial ends
                     cell.replace(*workspace.draw(rng))
                 start = cell.object_xy()

@@ -62,9 +62,6 @@ class ObjectsFailed(RuntimeError):
                          "resumes them): " + "; ".join(lines))
         self.failures = failures
 
-    def __reduce__(self):
-        return type(self), (self.failures,)
-
 
 def _guarded(run_one: Callable[[str], None], name: str) -> tuple[str, str | None]:
     """(name, None) when ``run_one(name)`` returns, (name, its traceback) when it raises."""
