@@ -1,6 +1,7 @@
-"""The bus's errors survive pickling whole (a multiprocessing pool that cannot rebuild one hangs)."""
+"""The bus's errors cross a process boundary whole: a multiprocessing pool passes a worker's exception to the parent
+with its pickler, and one it cannot rebuild hangs the pool."""
 
-import pickle
+from multiprocessing.reduction import ForkingPickler
 
 import pytest
 
@@ -14,7 +15,7 @@ from bus.errors import DecodeError, QueryError, QueryFailed, QueryTimeout
     (QueryFailed("pushlab/c/sim/set_pose", "bad_request", "(0.375, -0.144) is not on the table"),
      ("key", "code", "reason")),
 ])
-def test_a_bus_error_pickles_with_its_fields(error, fields):
-    copy = pickle.loads(pickle.dumps(error))
+def test_a_bus_error_reaches_another_process_with_its_fields(error, fields):
+    copy = ForkingPickler.loads(ForkingPickler.dumps(error))
     assert type(copy) is type(error) and str(copy) == str(error)
     assert all(getattr(copy, field) == getattr(error, field) for field in fields)
