@@ -129,7 +129,7 @@ class ModelPredictiveController:
     def __init__(self, model: DynamicsModel | None = None, config: MpcConfig = MpcConfig()) -> None:
         self.model = model or NaiveModel()
         self.config = config
-        self._horizon = horizon = config.horizon
+        horizon = config.horizon
         self._previous: np.ndarray | None = None
         self._condensed: _Condensed | None = None  # kept for a linear model: the same every tick
         self._solver: osqp.OSQP | None = None
@@ -170,7 +170,7 @@ class ModelPredictiveController:
             columns = np.repeat(np.arange(size), np.diff(upper.indptr))
             self._hessian_pattern = (upper.indices, columns)  # OSQP's (CSC) order of the upper triangle
             P = sparse.csc_matrix((hessian[self._hessian_pattern], upper.indices, upper.indptr), shape=upper.shape)
-            u_max = np.tile(self._u_max, self._horizon)
+            u_max = np.tile(self._u_max, self.config.horizon)
             self._solver = osqp.OSQP()
             self._solver.setup(P, np.zeros(size), sparse.identity(size, format="csc"), -u_max, u_max,
                                eps_abs=self.config.eps, eps_rel=self.config.eps, warm_starting=True,
@@ -189,7 +189,7 @@ class ModelPredictiveController:
         """
         x0 = np.asarray(x0, dtype=float)
         reference_xy = np.asarray(reference_xy, dtype=float)
-        horizon, n, m = self._horizon, STATE_DIM, CONTROL_DIM
+        horizon, n, m = self.config.horizon, STATE_DIM, CONTROL_DIM
         if x0.shape != (n,) or not np.all(np.isfinite(x0)):
             raise ValueError(f"an MPC state is 6 finite numbers, got {x0!r}")
         if reference_xy.shape != (horizon, 2) or not np.all(np.isfinite(reference_xy)):
