@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 
 @dataclass(frozen=True)
@@ -48,14 +47,3 @@ def transform(points: np.ndarray, matrix: np.ndarray) -> np.ndarray:
     """``points`` (n, 3) mapped by the 4 x 4 rigid transform ``matrix``."""
     matrix = np.asarray(matrix, dtype=np.float32)
     return points @ matrix[:3, :3].T + matrix[:3, 3]
-
-
-def pose_matrix(position, quaternion_xyzw) -> np.ndarray:
-    """The 4 x 4 transform of a position and an (x, y, z, w) unit quaternion."""
-    quaternion = np.asarray(quaternion_xyzw, dtype=float)
-    if not np.all(np.isfinite(quaternion)) or np.linalg.norm(quaternion) < 1e-9:
-        raise ValueError("a pose's quaternion must be finite and non-zero")
-    matrix = np.eye(4)
-    matrix[:3, :3] = Rotation.from_quat(quaternion).as_matrix()
-    matrix[:3, 3] = [float(v) for v in position]
-    return matrix

@@ -25,7 +25,8 @@ from schemas.perception import Clusters
 from schemas.sensors import PointCloud
 from schemas.topics import (CAMERA_DEPTH, CAMERA_INFO, CAMERA_SELF_MASK, PERCEPTION_CLUSTER_POINTS,
                             PERCEPTION_CLUSTERS, PERCEPTION_TABLE, TF)
-from workers.segmenter.cloud import Intrinsics, pose_matrix
+from workers.geometry import pose_matrix
+from workers.segmenter.cloud import Intrinsics
 from workers.segmenter.messages import cluster_message, table_message
 from workers.segmenter.segmentation import SegmenterConfig, segment
 from workers.segmenter.table import TableConfig

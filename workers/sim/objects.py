@@ -31,6 +31,8 @@ import msgspec
 import numpy as np
 import yaml
 
+from workers.geometry import matrix_from_rpy
+
 LIBRARY_DIR = Path(__file__).with_name("objects")
 
 # The objects of each chapter's experiments, as the thesis lists them (ch. 5's "bear" and "phone" are the teddy bear
@@ -89,7 +91,7 @@ class ObjectSpec(msgspec.Struct, forbid_unknown_fields=True):
         lows, highs = [], []
         for part in self.parts:
             half = _half_extent(part)
-            rotation = _rotation(part.rpy_rad)
+            rotation = matrix_from_rpy(part.rpy_rad)
             corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
             world = corners @ rotation.T + np.asarray(part.xyz_m)
             lows.append(world.min(axis=0))
@@ -105,14 +107,6 @@ def _half_extent(part: PartSpec) -> np.ndarray:
     radius, length = part.size_m
     extra = radius if part.shape == "capsule" else 0.0
     return np.array([radius, radius, length / 2 + extra])
-
-
-def _rotation(rpy) -> np.ndarray:
-    roll, pitch, yaw = rpy
-    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
 
 
 def _validate(spec: ObjectSpec, source: str) -> ObjectSpec:

@@ -1,6 +1,6 @@
 """The PR2 model the simulator loads: example-robot-data's BSD PR2 URDF, prepared for SAPIEN.
 
-What `build_pr2_urdf` changes, and why (facts: shared/reference/pr2_kinematics.md):
+What `build_pr2_urdf` changes, and why (dimensions from the PR2's own URDF, ROS ``pr2_description``):
 
 * ``<transmission>`` and ``<gazebo>`` elements are removed: SAPIEN's URDF parser rejects the old-style transmissions.
 * Mesh paths become absolute, so the prepared file can live anywhere.
@@ -34,6 +34,8 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from workers.arm.gripper import FINGER_STROKE_M
+
 PACKAGE_PREFIX = "package://example-robot-data/robots"
 
 # Collision boxes: link-name suffix -> (AABB min, AABB max) of the upstream collision mesh in the link frame, metres.
@@ -59,7 +61,6 @@ COLLISION_BOXES: dict[str, tuple[tuple[float, float, float], tuple[float, float,
 # (for the left finger; the right one mirrors y), stroke per finger, and the finger's mass.
 FINGER_ROOT_X = 0.07691
 FINGER_BOX = ((0.0, 0.0, -0.011), (0.113, 0.016, 0.011))
-FINGER_STROKE_M = 0.045
 FINGER_MASS_KG = 0.17
 GRIPPER_LINKAGE = ("gripper_l_finger_link", "gripper_r_finger_link", "gripper_l_parallel_link",
                    "gripper_r_parallel_link", "gripper_l_finger_tip_link", "gripper_r_finger_tip_link",

@@ -14,7 +14,8 @@ import numpy as np
 import sapien
 
 from workers.sim.robot import ik_seeds
-from workers.sim.scene import SimScene, _quaternion
+from workers.geometry import wxyz_from_rpy
+from workers.sim.scene import SimScene
 
 @dataclass
 class ReachabilityMap:
@@ -45,7 +46,7 @@ def reachability_map(world: SimScene, side: str, cell_m: float = 0.05, height_ab
     xs = np.arange(config.table_front_x_m + cell_m / 2, config.table_front_x_m + config.table_depth_m, cell_m)
     ys = np.arange(-config.table_width_m / 2 + cell_m / 2, config.table_width_m / 2, cell_m)
     reachable = np.zeros((len(ys), len(xs)), dtype=bool)
-    orientation = _quaternion((0.0, pitch_rad, 0.0))
+    orientation = wxyz_from_rpy((0.0, pitch_rad, 0.0))
     fixed = ik_seeds(side)
     for j, x in enumerate(xs):
         previous = None

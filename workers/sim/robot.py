@@ -13,8 +13,9 @@ from pathlib import Path
 import numpy as np
 import sapien
 
+from workers.arm.gripper import GRIPPER_MAX_WIDTH_M
 from workers.sim.cartesian_control import CartesianControlConfig, CartesianVelocityController
-from workers.sim.pr2_model import (ARM_EFFORT_LIMITS, ARM_SPEED_LIMITS, COLLISION_BOXES, FINGER_STROKE_M, ModelError,
+from workers.sim.pr2_model import (ARM_EFFORT_LIMITS, ARM_SPEED_LIMITS, COLLISION_BOXES, ModelError,
                                    PR2ModelOptions, arm_joint_names, write_pr2_urdf)
 
 ROBOT_COLLISION_BIT = 1 << 29
@@ -51,7 +52,6 @@ def gripper_joint_names(side: str) -> tuple[str, str]:
     return f"{side}_gripper_l_finger_joint", f"{side}_gripper_r_finger_joint"
 
 
-GRIPPER_MAX_WIDTH_M = 2 * FINGER_STROKE_M
 
 # Fixed IK seeds for the right arm (the left arm mirrors them: joints about z and x change sign).
 _SEEDS_R = ((-0.88, 0.552, -1.573, -2.036, 2.967, -1.17, -1.922), (-0.3, 0.4, 0.0, -1.6, 0.0, -0.9, 0.0),
@@ -69,7 +69,7 @@ def table_clearance(table_height_m: float) -> dict[str, float]:
     return dict(links_above_z=table_height_m + 0.02, elbow_above_z=table_height_m + 0.01)
 
 
-# The right arm's soft joint limits (pr2_kinematics.md; continuous joints over a full turn), for the random seeds.
+# The right arm's soft joint limits (ROS pr2_description; continuous joints over a full turn), for the random seeds.
 _SEED_RANGES_R = ((-2.135, 0.565), (-0.354, 1.296), (-3.75, 0.65), (-2.121, -0.15), (-np.pi, np.pi), (-2.0, -0.1),
                   (-np.pi, np.pi))
 _RANDOM_SEEDS_R = np.random.default_rng(20140101).uniform(*np.array(_SEED_RANGES_R).T, size=(40, 7))
@@ -174,8 +174,8 @@ class PR2:
     def hand_jacobian(self, side: str) -> np.ndarray:
         """The 6 x 7 Jacobian of the hand point (linear rows first) in the root frame, for the arm's joints.
 
-        SAPIEN's linear rows give the velocity of the point at the root origin; the hand point's is
-        v - p x w (stack_facts.md), so the rows are corrected by -[p]x times the angular rows.
+        SAPIEN 3.0's linear rows (``get_link_jacobian(i, local=False)``) give the velocity of the point at the root
+        origin; the hand point's is v - p x w, so the rows are corrected by -[p]x times the angular rows.
         """
         q = self.articulation.get_qpos()
         index = self._link_index[self.hand_link(side)]

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import sapien
 
+from workers.geometry import wxyz_from_rpy
 from workers.sim.objects import ObjectError, ObjectSpec, get_object, load_library
 from workers.sim.pr2_model import PR2ModelOptions
 from workers.sim.robot import PR2, ik_seeds
@@ -160,10 +161,10 @@ class SimScene:
         builder = self.scene.create_actor_builder()
         for part in spec.parts:
             material = self.scene.create_physical_material(part.friction[0], part.friction[1], spec.restitution)
-            pose = sapien.Pose(part.xyz_m, _quaternion(part.rpy_rad))
+            pose = sapien.Pose(part.xyz_m, wxyz_from_rpy(part.rpy_rad))
             if part.shape in ("cylinder", "capsule"):
                 # SAPIEN's cylinders and capsules run along x; the library's along z.
-                pose = pose * sapien.Pose(q=_quaternion((0.0, -np.pi / 2, 0.0)))
+                pose = pose * sapien.Pose(q=wxyz_from_rpy((0.0, -np.pi / 2, 0.0)))
                 geometry = {"radius": part.size_m[0], "half_length": part.size_m[1] / 2}
             elif part.shape == "sphere":
                 geometry = {"radius": part.size_m[0]}
@@ -204,7 +205,7 @@ class SimScene:
         if not self.on_table(x, y):
             raise ObjectError(f"({x:.3f}, {y:.3f}) is not on the table")
         previous = placed.entity.pose
-        placed.entity.set_pose(sapien.Pose([x, y, self.config.table_height_m + 1e-4], _quaternion((0.0, 0.0, yaw))))
+        placed.entity.set_pose(sapien.Pose([x, y, self.config.table_height_m + 1e-4], wxyz_from_rpy((0.0, 0.0, yaw))))
         link = self._robot_link_overlapping(placed)
         if link is not None:
             placed.entity.set_pose(previous)
@@ -244,11 +245,3 @@ class SimScene:
     def time_ns(self) -> int:
         """Simulated time since the scene was built, ns (steps times the timestep, without accumulated rounding)."""
         return round(self.steps * self.config.timestep_s * 1e9)
-
-
-def _quaternion(rpy) -> np.ndarray:
-    """(w, x, y, z) of fixed-axis roll, pitch, yaw (SAPIEN's quaternion order)."""
-    roll, pitch, yaw = (value / 2 for value in rpy)
-    cr, sr, cp, sp, cy, sy = np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch), np.cos(yaw), np.sin(yaw)
-    return np.array([cr * cp * cy + sr * sp * sy, sr * cp * cy - cr * sp * sy,
-                     cr * sp * cy + sr * cp * sy, cr * cp * sy - sr * sp * cy])

@@ -11,8 +11,11 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
-from workers.executor.primitives import PrimitiveBase, register_primitive
-from workers.sim.robot import GRIPPER_MAX_WIDTH_M
+import numpy as np
+
+from schemas.perception import Footprint
+from workers.arm.gripper import GRIPPER_MAX_WIDTH_M
+from workers.executor.primitives import Placement, PrimitiveBase, register_primitive
 
 
 @register_primitive
@@ -25,6 +28,12 @@ class GripperPull(PrimitiveBase):
     push_axis: ClassVar[tuple[float, float, float]] = (0.0, 0.0, -1.0)  # pulling: the gripper's back leads
     grasp_depth_m: ClassVar[float] = 0.02
     close_ticks: ClassVar[int] = 20
+
+    def place(self, footprint: Footprint, centroid: np.ndarray, goal: np.ndarray) -> Placement:
+        """The rectangle's centre, the fingers closing across its narrow side."""
+        rectangle = footprint.rectangle
+        return Placement(np.array([rectangle.centre.x, rectangle.centre.y]), rectangle.angle_rad + math.pi / 2,
+                         self.gripper_width_m)
 
     def hand_rpy(self, across_rad: float) -> tuple[float, float, float]:
         # Fingers down; the opening axis (the gripper's y) across the object.

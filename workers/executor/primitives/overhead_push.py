@@ -12,8 +12,8 @@ from typing import ClassVar
 
 import numpy as np
 
+from workers.arm.gripper import GRIPPER_MAX_WIDTH_M
 from workers.executor.primitives import PrimitiveBase, register_primitive
-from workers.sim.robot import GRIPPER_MAX_WIDTH_M
 
 
 @register_primitive

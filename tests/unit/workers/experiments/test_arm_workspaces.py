@@ -13,7 +13,8 @@ import sapien
 from workers.executor.primitives import make_primitive
 from workers.experiments.cell import ARM_WORKSPACES, EXPERIMENT_WORKSPACE, random_goal
 from workers.sim.robot import ik_seeds, table_clearance
-from workers.sim.scene import SceneConfig, SimScene, _quaternion
+from workers.geometry import wxyz_from_rpy
+from workers.sim.scene import SceneConfig, SimScene
 
 HALF_EXTENT_M = 0.06  # a food-box-sized footprint's half length along the push
 
@@ -26,7 +27,7 @@ def world():
 def _placed(world, side: str, start: np.ndarray, goal: np.ndarray, primitive) -> bool:
     direction = (goal - start) / np.linalg.norm(goal - start)
     hand = start - direction * (HALF_EXTENT_M + primitive.standoff_m)
-    orientation = _quaternion(primitive.hand_rpy(math.atan2(direction[1], direction[0])))
+    orientation = wxyz_from_rpy(primitive.hand_rpy(math.atan2(direction[1], direction[0])))
     table = world.config.table_height_m
     height = table + primitive.hand_height_m(0.06)
     return all(world.robot.arm_ik(side, sapien.Pose([hand[0], hand[1], z], orientation), ik_seeds(side),

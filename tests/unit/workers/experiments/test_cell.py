@@ -9,7 +9,7 @@ import pytest
 from schemas.control import BehaviourRequest, BehaviourResult
 from schemas.topics import CONTROL_BEHAVIOUR
 from workers.experiments.cell import HALF_RESOLUTION, Cell
-from workers.sim.driver import ArmDriver, pose_command
+from workers.arm.driver import ArmDriver, pose_command
 
 
 def _hand(driver: ArmDriver, side: str) -> np.ndarray:

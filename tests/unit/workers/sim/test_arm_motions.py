@@ -5,17 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from schemas.geometry import Pose, Quaternion, Vector3
 from schemas.sim import SpawnRequest
 from schemas.topics import SIM_SPAWN
 from tests.unit.workers.sim.test_worker import client  # noqa: F401  (the fixture)
-from workers.sim.driver import ArmDriver, MotionFailed, hand_position, pose_command
-from workers.sim.scene import _quaternion
+from workers.arm.driver import ArmDriver, MotionFailed, hand_position, pose_command
+from workers.geometry import pose_from_rpy
 
 
 def _pose(position, rpy) -> dict:
-    w, x, y, z = _quaternion(rpy)
-    return dict(pose=Pose(position=Vector3(*map(float, position)), orientation=Quaternion(x, y, z, w)))
+    return dict(pose=pose_from_rpy(position, rpy))
 
 
 class Ticks:
@@ -150,7 +148,7 @@ def test_the_sweeping_hand_comes_down_to_its_start_where_a_level_one_stops_short
     """Measured placements of the left arm's sweep where a level hand stopped 5-7 cm short of its start, its
     forearm on the table; the sweep's pitched hand comes down to within the executor's contact tolerance."""
     from workers.executor.primitives import make_primitive
-    from workers.executor.worker import ExecutorConfig
+    from workers.executor.behaviour import BehaviourConfig
 
     c = client(lockstep_timeout_s=5.0)
     driver, sweep = ArmDriver(c.bus), make_primitive("gripper_sweep")
@@ -160,9 +158,9 @@ def test_the_sweeping_hand_comes_down_to_its_start_where_a_level_one_stops_short
     try:
         state = driver.move("l", pose_command(start, rpy, speed_mps=0.05))
     except MotionFailed as failure:
-        assert failure.kind == "blocked" and failure.distance_m < ExecutorConfig().contact_tolerance_m, failure
+        assert failure.kind == "blocked" and failure.distance_m < BehaviourConfig().contact_tolerance_m, failure
         state = driver.states["l"]
-    assert np.linalg.norm(hand_position(state) - start) < ExecutorConfig().contact_tolerance_m
+    assert np.linalg.norm(hand_position(state) - start) < BehaviourConfig().contact_tolerance_m
     level = (0.0, 0.0, rpy[2])
     driver.move("l", pose_command((x, y, start[2] + 0.1), level, joint_space=True))
     with pytest.raises(MotionFailed) as stopped:

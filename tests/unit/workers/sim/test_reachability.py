@@ -8,7 +8,8 @@ import pytest
 import sapien
 
 from workers.sim.reachability import reachability_map, save_reachability_png
-from workers.sim.scene import SceneConfig, SimScene, _quaternion
+from workers.geometry import wxyz_from_rpy
+from workers.sim.scene import SceneConfig, SimScene
 
 
 @pytest.fixture(scope="module")
@@ -33,7 +34,7 @@ def test_each_arm_reaches_its_side_of_the_table_and_they_mirror(maps):
 def test_the_solutions_really_put_the_hand_there(maps):
     world, _ = maps
     robot = world.robot
-    target = sapien.Pose([0.65, -0.2, world.config.table_height_m + 0.04], _quaternion((0.0, 0.2, 0.0)))
+    target = sapien.Pose([0.65, -0.2, world.config.table_height_m + 0.04], wxyz_from_rpy((0.0, 0.2, 0.0)))
     from workers.sim.robot import ik_seeds
 
     solution = robot.arm_ik("r", target, ik_seeds("r"))
@@ -51,7 +52,7 @@ def test_start_poses_can_be_required_to_keep_the_arm_above_the_table(maps):
     from workers.sim.robot import ik_seeds
 
     above = world.config.table_height_m + 0.06
-    target = sapien.Pose([0.6, -0.2, world.config.table_height_m + 0.05], _quaternion((0.0, 0.1, 0.0)))
+    target = sapien.Pose([0.6, -0.2, world.config.table_height_m + 0.05], wxyz_from_rpy((0.0, 0.1, 0.0)))
     seeds = ik_seeds("r") + [np.random.default_rng(k).uniform(-2, 1, 7) for k in range(150)]
     solution = robot.arm_ik("r", target, seeds, margin_rad=0.15, links_above_z=above)
     assert solution is not None

@@ -1,7 +1,9 @@
 """Driving the simulator's arms over a bus in lockstep: one command per arm per tick, then the tick's states.
 
-For scripted motions (evaluations, tests, demonstrations): a hand twist for some ticks, a pose move until the arm
-arrives, the ready pose. Behaviours proper are the executor's; this is the thin client it would use too.
+The arm port of behaviours over the bus (`workers.executor.behaviour.ArmPort`), and the client of scripted motions
+(evaluations, tests, demonstrations): a hand twist for some ticks, a pose move until the arm arrives, the ready
+pose. It speaks only the arm topics (`sim/arm/<side>/cmd` and `.../state`), so it drives the simulator and a real
+robot's driver alike.
 """
 
 from __future__ import annotations
@@ -11,10 +13,9 @@ import threading
 import numpy as np
 
 from bus.base import Bus
-from schemas.geometry import Pose, Quaternion, Vector3
 from schemas.sim import ArmCommand, ArmState
 from schemas.topics import ARM_COMMAND, ARM_STATE
-from workers.sim.scene import _quaternion
+from workers.geometry import pose_from_rpy
 
 
 class MotionFailed(Exception):
@@ -36,8 +37,7 @@ class MotionFailed(Exception):
 
 def pose_command(position, rpy, **fields) -> dict:
     """ArmCommand fields of a pose move to ``position`` (m) with fixed-axis ``rpy`` (rad), robot frame."""
-    w, x, y, z = _quaternion(rpy)
-    return dict(pose=Pose(position=Vector3(*map(float, position)), orientation=Quaternion(x, y, z, w)), **fields)
+    return dict(pose=pose_from_rpy(position, rpy), **fields)
 
 
 def hand_position(state: ArmState) -> np.ndarray:
