@@ -3,8 +3,10 @@ the learners of ch. 4 and 5 train on."""
 
 from __future__ import annotations
 
+import msgspec
+
 from schemas.base import Message
-from schemas.perception import Point2
+from schemas.perception import ObjectState, Point2
 
 
 class BehaviourRequest(Message, kw_only=True):
@@ -78,12 +80,13 @@ class BehaviourResult(Message, kw_only=True):
 class ControlRecord(Message, kw_only=True):
     """One control tick (topic ``control/step``): what the law saw, what it commanded, what the model predicted.
 
+    Version 2 nests the object's state in `ObjectState` (version 1 had its fields flat).
+
     Attributes:
         behaviour_id: Which behaviour run (the executor counts them).
         tick: The simulator tick commanded.
         proxy, controller, primitive, arm: The behaviour.
-        x_m, y_m, theta_rad: The object's state from the proxy (theta None without orientation).
-        x_dot_mps, y_dot_mps, theta_dot_radps: Its velocities.
+        object: The object's state from the proxy.
         hand_x_m, hand_y_m, hand_phi_rad: The hand.
         goal_x_m, goal_y_m: The goal.
         u_x_mps, u_y_mps, u_phi_radps: The command.
@@ -92,6 +95,7 @@ class ControlRecord(Message, kw_only=True):
     """
 
     schema_name = "pushlab.control.ControlRecord"
+    schema_version = 2
 
     behaviour_id: int
     tick: int
@@ -99,12 +103,7 @@ class ControlRecord(Message, kw_only=True):
     controller: str
     primitive: str
     arm: str
-    x_m: float
-    y_m: float
-    theta_rad: float | None = None
-    x_dot_mps: float = 0.0
-    y_dot_mps: float = 0.0
-    theta_dot_radps: float | None = None
+    object: ObjectState = msgspec.field(default_factory=ObjectState)
     hand_x_m: float = 0.0
     hand_y_m: float = 0.0
     hand_phi_rad: float = 0.0

@@ -15,12 +15,16 @@ class Clock(Message, kw_only=True):
     Attributes:
         tick: Control-tick index since reset.
         lockstep: True when the simulator waits for each tick's commands before advancing.
+        camera_stamp_ns: Sim time of the newest camera frame at or before this tick (None: no camera, or no frame
+            yet). Timing travels as data: a client that must wait for the perception of the current frame (the
+            executor, in lockstep) reads which frame that is here, not from a configured camera rate.
     """
 
     schema_name = "pushlab.meta.Clock"
 
     tick: int = 0
     lockstep: bool = False
+    camera_stamp_ns: int | None = None
 
 
 class EpisodeEvent(Message, kw_only=True):

@@ -130,31 +130,23 @@ class Clusters(Message, kw_only=True):
     image_height: int = 0
 
 
-class TrackedObject(Message, kw_only=True):
-    """The tracked object's state in one frame (topic ``perception/track``), as one perceptual proxy sees it.
+class ObjectState(msgspec.Struct, kw_only=True):
+    """An object's planar state in the robot frame and how sure the estimate is: the one object-state contract.
+
+    The tracker publishes it (`TrackedObject.object`), the control laws read it (``ControlState.object``) and the
+    control record logs it (`schemas.control.ControlRecord.object`), the same struct throughout.
 
     Attributes:
-        proxy: The proxy's registered name.
-        detected: False when the object was not found this frame (the pose fields then repeat the last estimate,
-            the velocities are zero).
-        reason: Why not detected.
-        x_m: Object position.
-        y_m: Object position.
-        theta_rad: Orientation, unwrapped over time (None for proxies without one).
-        x_dot_mps: Velocity from the previous detection, sim time.
+        x_m: Position, robot frame.
+        y_m: Position.
+        theta_rad: Orientation about the vertical, unwrapped over time (None for proxies without one).
+        x_dot_mps: Velocity, from the previous detection over sim time.
         y_dot_mps: Velocity.
         theta_dot_radps: Angular velocity (None without orientation).
         occluded_fraction: Share of the object's first-seen footprint area missing now, 0..1.
         fit_quality: The proxy's own quality, 0 (poor) .. 1 (good).
-        point_count: Points of the tracked cluster.
-        cluster_id: The cluster chosen in this frame's `Clusters`, -1 when none.
     """
 
-    schema_name = "pushlab.perception.TrackedObject"
-
-    proxy: str
-    detected: bool
-    reason: str = ""
     x_m: float = 0.0
     y_m: float = 0.0
     theta_rad: float | None = None
@@ -163,11 +155,59 @@ class TrackedObject(Message, kw_only=True):
     theta_dot_radps: float | None = None
     occluded_fraction: float = 0.0
     fit_quality: float = 0.0
+
+    @property
+    def xy(self) -> np.ndarray:
+        """(x, y) as an array, metres."""
+        return np.array([self.x_m, self.y_m])
+
+
+class Footprint(msgspec.Struct, kw_only=True):
+    """The outline of a tracked cluster on the table: what a behaviour plans its contact from.
+
+    Attributes:
+        boundary: Ordered boundary (concave hull) of the cluster's points on the table, counter-clockwise.
+        rectangle: Its minimum-area rectangle.
+        height_m: The cluster's top above the table.
+    """
+
+    boundary: list[Point2]
+    rectangle: Rectangle2
+    height_m: float
+
+    @property
+    def boundary_array(self) -> np.ndarray:
+        """``boundary`` as an (m, 2) float array."""
+        return np.array([(p.x, p.y) for p in self.boundary], dtype=float).reshape(-1, 2)
+
+
+class TrackedObject(Message, kw_only=True):
+    """The tracked object in one frame (topic ``perception/track``), as one perceptual proxy sees it.
+
+    Version 2 nests the state in `ObjectState` and carries the tracked cluster's footprint (version 1 had the
+    state's fields flat and no footprint).
+
+    Attributes:
+        proxy: The proxy's registered name.
+        detected: False when the object was not found this frame (the state then repeats the last estimate with
+            zero velocities, and there is no footprint).
+        reason: Why not detected.
+        object: The object's state.
+        point_count: Points of the tracked cluster.
+        cluster_id: The cluster chosen in this frame's `Clusters`, -1 when none.
+        footprint: The tracked cluster's outline (None when not detected).
+    """
+
+    schema_name = "pushlab.perception.TrackedObject"
+    schema_version = 2
+
+    proxy: str
+    detected: bool
+    reason: str = ""
+    object: ObjectState = msgspec.field(default_factory=ObjectState)
     point_count: int = 0
     cluster_id: int = -1
-
-
-
+    footprint: Footprint | None = None
 
 
 class TrackerResetRequest(Message, kw_only=True):
@@ -183,5 +223,5 @@ class TrackerResetReply(Message, kw_only=True):
 
     proxies: list[str] = []
 
-__all__ = ["Cluster", "Clusters", "Point2", "Rectangle2", "TableModel", "TrackedObject", "TrackerResetReply",
-           "TrackerResetRequest"]
+__all__ = ["Cluster", "Clusters", "Footprint", "ObjectState", "Point2", "Rectangle2", "TableModel", "TrackedObject",
+           "TrackerResetReply", "TrackerResetRequest"]

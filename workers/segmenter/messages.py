@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 
 from schemas.geometry import Vector3
-from schemas.perception import Cluster, Point2, Rectangle2, TableModel
+from schemas.perception import Cluster, Footprint, Point2, Rectangle2, TableModel
 from workers.segmenter.footprint import Rectangle
-from workers.segmenter.segmentation import SegmentedCluster
+from workers.segmenter.cluster import SegmentedCluster
 from workers.segmenter.table import TableFit
 
 
@@ -21,16 +21,23 @@ def table_message(table: TableFit, **fields) -> TableModel:
                       inliers=int(table.inliers), planes_seen=int(table.planes_seen), **fields)
 
 
+def footprint_message(cluster: SegmentedCluster) -> Footprint:
+    """The `Footprint` of a segmented cluster: its boundary, minimum-area rectangle and height."""
+    r = cluster.rectangle
+    return Footprint(boundary=[Point2(float(x), float(y)) for x, y in cluster.boundary],
+                     rectangle=Rectangle2(centre=Point2(*r.centre), length_m=r.length_m, width_m=r.width_m,
+                                          angle_rad=r.angle_rad),
+                     height_m=cluster.height_m)
+
+
 def cluster_message(index: int, cluster: SegmentedCluster) -> Cluster:
     """The `Cluster` message of a segmented cluster."""
-    r = cluster.rectangle
+    footprint = footprint_message(cluster)
     return Cluster(cluster_id=index, centroid=Vector3(*map(float, cluster.centroid)), point_count=cluster.point_count,
                    points_xyz=np.ascontiguousarray(cluster.points, dtype="<f4").tobytes(),
                    pixels_uv=np.ascontiguousarray(cluster.pixels, dtype="<u2").tobytes(),
-                   footprint=[Point2(float(x), float(y)) for x, y in cluster.boundary],
-                   rectangle=Rectangle2(centre=Point2(*r.centre), length_m=r.length_m, width_m=r.width_m,
-                                        angle_rad=r.angle_rad),
-                   height_m=cluster.height_m, robot_adjacent_fraction=cluster.robot_adjacent_fraction)
+                   footprint=footprint.boundary, rectangle=footprint.rectangle, height_m=footprint.height_m,
+                   robot_adjacent_fraction=cluster.robot_adjacent_fraction)
 
 
 def cluster_from_message(message: Cluster) -> SegmentedCluster:

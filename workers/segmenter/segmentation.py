@@ -5,8 +5,8 @@
    into the image; a grown mask absorbs small calibration error at the arm's silhouette).
 3. Find the table (`table.find_table`); keep the points between ``min_height_m`` and ``max_height_m`` above it
    and inside its outline (points below the table and beyond its edges go). The lower bound grows with range to
-   ``noise_sigmas`` times the Kinect's axial noise, sigma_z = 0.0012 + 0.0019 (z - 0.4)^2 m (issue 3's model), so
-   far table pixels lifted by noise do not become objects.
+   ``noise_sigmas`` times the Kinect's axial noise, sigma_z = 0.0012 + 0.0019 (z - 0.4)^2 m (Nguyen, Izadi and
+   Lovell 2012), so far table pixels lifted by noise do not become objects.
 4. Downsample to ``voxel_m`` voxels, one representative point (and its pixel) per voxel.
 5. Euclidean clustering with tolerance ``cluster_tolerance_m`` (connected components of the neighbour graph;
    scipy's k-d tree and csgraph) on a coarser ``cluster_voxel_m`` grid, each fine voxel taking its coarse voxel's
@@ -36,7 +36,8 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from workers.segmenter.cloud import Intrinsics, backproject, transform
-from workers.segmenter.footprint import Rectangle, concave_boundary, min_area_rectangle
+from workers.segmenter.cluster import SegmentedCluster
+from workers.segmenter.footprint import concave_boundary, min_area_rectangle
 from workers.segmenter.table import NO_DEPTH, OK, TableConfig, TableFit, find_table
 
 
@@ -61,20 +62,6 @@ class SegmenterConfig:
     footprint_cell_m: float = 0.005
     noise_sigmas: float = 3.0
     seed: int = 0
-
-
-@dataclass
-class SegmentedCluster:
-    """One cluster (see `schemas.perception.Cluster` for the fields' meaning)."""
-
-    points: np.ndarray  # (n, 3) float32, robot frame
-    pixels: np.ndarray  # (n, 2) uint16, column and row
-    point_count: int
-    centroid: np.ndarray
-    boundary: np.ndarray  # (m, 2), counter-clockwise
-    rectangle: Rectangle
-    height_m: float
-    robot_adjacent_fraction: float
 
 
 @dataclass

@@ -34,16 +34,18 @@ import sapien
 from bus.base import Bus
 from bus.errors import ServiceError
 from schemas.base import Header
-from schemas.geometry import FrameTransform, FrameTransforms, Pose, Quaternion, Vector3
+from schemas.geometry import FrameTransform, FrameTransforms, Pose
 from schemas.meta import Clock
 from schemas.sensors import CameraCalibration, DepthImage, RawImage
 from schemas.sim import ArmCommand, ArmState, ObjectPose, ObjectPoses, SimReply
 from schemas.topics import (ARM_COMMAND, ARM_STATE, CAMERA_COLOR, CAMERA_DEPTH, CAMERA_INFO, CAMERA_SELF_MASK, CLOCK,
                             SIM_LIST, SIM_REMOVE, SIM_RESET, SIM_SET_POSE, SIM_SPAWN, TF, TRUTH_OBJECTS)
+from workers.arm.gripper import GRIPPER_MAX_WIDTH_M
+from workers.geometry import from_wxyz, pose_message
 from workers.sim.cartesian_control import REJECTED, TRACKING, ControlStep
 from workers.sim.objects import ObjectError
 from workers.sim.pr2_model import arm_joint_names
-from workers.sim.robot import GRIPPER_MAX_WIDTH_M, ik_seeds, table_clearance
+from workers.sim.robot import ik_seeds, table_clearance
 from workers.sim.scenarios import place_single, place_touching
 from workers.sim.scene import SceneConfig, SimScene
 
@@ -117,9 +119,8 @@ class CommandRejected(Exception):
 
 
 def _pose(sapien_pose) -> Pose:
-    w, x, y, z = (float(v) for v in sapien_pose.q)
-    px, py, pz = (float(v) for v in sapien_pose.p)
-    return Pose(position=Vector3(px, py, pz), orientation=Quaternion(x, y, z, w))
+    """The `Pose` message of a SAPIEN pose (whose quaternion is (w, x, y, z))."""
+    return pose_message(sapien_pose.p, from_wxyz(sapien_pose.q))
 
 
 class Simulator:
@@ -171,6 +172,7 @@ class Simulator:
         self.status = {side: ("idle", "") for side in ("l", "r")}
         self.motion = {side: "hold" for side in ("l", "r")}
         self.arrived = {side: False for side in ("l", "r")}
+        self._camera_stamp_ns: int | None = None  # the newest frame's sim time, as the clock tells it
         if config.render:
             from workers.sim.camera import CameraConfig, KinectCamera
 
@@ -346,7 +348,11 @@ class Simulator:
 
     def _publish(self) -> None:
         bus, world, robot, tick = self._bus, self.world, self.world.robot, self.tick
-        bus.publish(CLOCK, Clock(header=Header(stamp_ns=world.time_ns), tick=tick, lockstep=self.config.lockstep))
+        frame = self.camera is not None and tick % self.config.camera_every_ticks == 0
+        if frame:
+            self._camera_stamp_ns = world.time_ns
+        bus.publish(CLOCK, Clock(header=Header(stamp_ns=world.time_ns), tick=tick, lockstep=self.config.lockstep,
+                                 camera_stamp_ns=self._camera_stamp_ns))
         qpos, qvel = robot.articulation.get_qpos(), robot.articulation.get_qvel()
         for side in ("l", "r"):
             indices = robot.arm_joint_indices(side)
@@ -357,7 +363,7 @@ class Simulator:
                 hand=_pose(robot.link_pose(robot.hand_link(side))), gripper_width_m=robot.gripper_width(side),
                 motion=self.motion[side], arrived=self.arrived[side], status=status, reason=reason))
         bus.publish(TRUTH_OBJECTS, ObjectPoses(header=Header(frame_id=ROOT_FRAME), tick=tick, objects=self._placed()))
-        if self.camera is not None and tick % self.config.camera_every_ticks == 0:
+        if frame:
             self._publish_camera()
 
     def _publish_camera(self) -> None:

@@ -10,6 +10,9 @@ Orientation: a proxy's theta comes with its period (pi for an axis). Each new th
 theta + k period nearest the previous one, so theta is unwrapped over time and an axis never flips by 180 degrees.
 Velocities are differences over sim time between detections. The occluded fraction is the share of the first
 detection's footprint area missing now.
+
+Each frame gives a `TrackedObject` without its header (the worker stamps it): the `ObjectState`, and the chosen
+cluster's footprint with its index in the frame's cluster list as ``cluster_id``.
 """
 
 from __future__ import annotations
@@ -18,10 +21,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from schemas.perception import ObjectState, TrackedObject
 from workers.segmenter.footprint import polygon_area
-from workers.segmenter.segmentation import SegmentedCluster
+from workers.segmenter.messages import footprint_message
+from workers.segmenter.cluster import SegmentedCluster
 from workers.tracker.proxies import Proxy, ProxyFailed, ProxyInput
-
 
 
 @dataclass(frozen=True)
@@ -39,24 +43,6 @@ class TrackerConfig:
     robot_adjacent_limit: float = 0.8
 
 
-@dataclass
-class TrackState:
-    """The tracker's output for one frame (see `schemas.perception.TrackedObject`)."""
-
-    detected: bool
-    reason: str = ""
-    x_m: float = 0.0
-    y_m: float = 0.0
-    theta_rad: float | None = None
-    x_dot_mps: float = 0.0
-    y_dot_mps: float = 0.0
-    theta_dot_radps: float | None = None
-    occluded_fraction: float = 0.0
-    fit_quality: float = 0.0
-    point_count: int = 0
-    cluster_index: int = -1
-
-
 class SingleObjectTracker:
     """Tracks one object through ``proxy`` (see the module docstring)."""
 
@@ -67,22 +53,24 @@ class SingleObjectTracker:
     def reset(self) -> None:
         """Forgets the object: the next frame's largest cluster is taken."""
         self.proxy.reset()
-        self.last: TrackState | None = None
+        self.last: ObjectState | None = None
         self._last_centroid: np.ndarray | None = None
         self._last_stamp_ns: int | None = None
         self._initial_area: float | None = None
 
-    def _missing(self, reason: str) -> TrackState:
+    def _missing(self, reason: str) -> TrackedObject:
         last = self.last
         if last is None:
-            return TrackState(False, reason)
-        return TrackState(False, reason, last.x_m, last.y_m, last.theta_rad, 0.0, 0.0,
-                          None if last.theta_rad is None else 0.0, last.occluded_fraction)
+            return TrackedObject(proxy=self.proxy.name, detected=False, reason=reason)
+        held = ObjectState(x_m=last.x_m, y_m=last.y_m, theta_rad=last.theta_rad,
+                           theta_dot_radps=None if last.theta_rad is None else 0.0,
+                           occluded_fraction=last.occluded_fraction)
+        return TrackedObject(proxy=self.proxy.name, detected=False, reason=reason, object=held)
 
     def update(self, stamp_ns: int, clusters: list[SegmentedCluster], color: np.ndarray | None = None,
-               segmentation_reason: str = "") -> TrackState:
-        """The state at sim time ``stamp_ns`` from this frame's clusters (``segmentation_reason``: why the frame
-        has none, when segmentation failed)."""
+               segmentation_reason: str = "") -> TrackedObject:
+        """The track at sim time ``stamp_ns`` from this frame's clusters (``segmentation_reason``: why the frame
+        has none, when segmentation failed); ``cluster_id`` is the chosen cluster's index in ``clusters``."""
         if segmentation_reason:
             return self._missing(f"segmentation failed: {segmentation_reason}")
         candidates = [(i, c) for i, c in enumerate(clusters)
@@ -104,8 +92,8 @@ class SingleObjectTracker:
             estimate = self.proxy.estimate(ProxyInput(cluster, color))
         except ProxyFailed as failure:
             return self._missing(f"proxy failed: {failure}")
-        state = TrackState(True, "", estimate.x_m, estimate.y_m, estimate.theta_rad, fit_quality=estimate.quality,
-                           point_count=cluster.point_count, cluster_index=index)
+        state = ObjectState(x_m=estimate.x_m, y_m=estimate.y_m, theta_rad=estimate.theta_rad,
+                            fit_quality=estimate.quality)
         last = self.last
         if last is not None and estimate.theta_rad is not None and last.theta_rad is not None:
             period = estimate.period_rad
@@ -123,4 +111,6 @@ class SingleObjectTracker:
             self._initial_area = area
         state.occluded_fraction = float(np.clip(1.0 - area / self._initial_area, 0.0, 1.0)) if self._initial_area else 0.0
         self.last, self._last_centroid, self._last_stamp_ns = state, cluster.centroid.copy(), stamp_ns
-        return state
+        return TrackedObject(proxy=self.proxy.name, detected=True, object=state, point_count=cluster.point_count,
+                             cluster_id=index, footprint=footprint_message(cluster))
+

@@ -2,9 +2,10 @@
 
 Subscribes: ``perception/clusters`` and, when a proxy needs it, ``sensors/camera/color`` (matched to the clusters
 by header stamp). Publishes ``perception/track`` once per frame and proxy (the ``proxy`` field tells them apart),
-stamped with the frame's time. Serves ``perception/track/reset``: forget the object and take the next frame's
-largest cluster (the executor calls it at the start of each episode). A frame the segmenter could not segment, or
-one whose clusters are malformed, gives a not-detected state with the reason; the worker goes on.
+stamped with the frame's time, with the tracked cluster's footprint. Serves ``perception/track/reset``: forget the
+object and take the next frame's largest cluster (the executor calls it at the start of each episode). A frame the
+segmenter could not segment, or one whose clusters are malformed, gives a not-detected state with the reason; the
+worker goes on.
 """
 
 from __future__ import annotations
@@ -16,11 +17,11 @@ import msgspec
 
 from bus.base import Bus
 from schemas.base import Header
-from schemas.perception import TrackedObject, TrackerResetReply
+from schemas.perception import TrackerResetReply
 from schemas.topics import CAMERA_COLOR, PERCEPTION_CLUSTERS, PERCEPTION_TRACK, PERCEPTION_TRACK_RESET
 from workers.segmenter.messages import cluster_from_message
 from workers.tracker.proxies import make_proxy, proxy_names
-from workers.tracker.tracker import SingleObjectTracker, TrackerConfig, TrackState
+from workers.tracker.tracker import SingleObjectTracker, TrackerConfig
 
 log = logging.getLogger("pushlab.tracker")
 
@@ -39,15 +40,6 @@ class TrackerWorkerConfig(msgspec.Struct, kw_only=True):
     max_jump_m: float = 0.05
     max_speed_mps: float = 0.5
     color_frames_kept: int = 8
-
-
-def track_message(proxy: str, state: TrackState, cluster_id: int, header: Header) -> TrackedObject:
-    """The `TrackedObject` of a tracker state."""
-    return TrackedObject(header=header, proxy=proxy, detected=state.detected, reason=state.reason, x_m=state.x_m,
-                         y_m=state.y_m, theta_rad=state.theta_rad, x_dot_mps=state.x_dot_mps,
-                         y_dot_mps=state.y_dot_mps, theta_dot_radps=state.theta_dot_radps,
-                         occluded_fraction=state.occluded_fraction, fit_quality=state.fit_quality,
-                         point_count=state.point_count, cluster_id=cluster_id)
 
 
 class Tracker:
@@ -98,11 +90,12 @@ class Tracker:
                 color = self._colors.pop(stamp).to_array()
             except ValueError as error:
                 log.warning("tracker: colour image at %d ns unreadable: %s", stamp, error)
-        for name, tracker in self.trackers.items():
-            state = tracker.update(stamp, clusters, color if tracker.proxy.needs_color else None, failure)
-            cluster_id = message.clusters[state.cluster_index].cluster_id if state.detected else -1
-            self._bus.publish(PERCEPTION_TRACK, track_message(name, state, cluster_id,
-                                                              Header(stamp_ns=stamp, frame_id=message.header.frame_id)))
+        for tracker in self.trackers.values():
+            track = tracker.update(stamp, clusters, color if tracker.proxy.needs_color else None, failure)
+            track.header = Header(stamp_ns=stamp, frame_id=message.header.frame_id)
+            if track.detected:  # the frame's own id of the chosen cluster
+                track.cluster_id = message.clusters[track.cluster_id].cluster_id
+            self._bus.publish(PERCEPTION_TRACK, track)
 
     def close(self) -> None:
         """Nothing to release: the bus owns the subscriptions."""

@@ -12,6 +12,7 @@ import pytest
 from bus import codec
 from schemas import SCHEMAS, json_schema
 from schemas.geometry import Pose
+from schemas.perception import ObjectState
 from schemas.base import STAMP_AT_PUBLISH, Message, Time, mcap_schema_name
 from schemas.sensors import CameraCalibration, DepthImage, NumericType, PointCloud, RawImage
 
@@ -39,7 +40,8 @@ def _example(cls):
                 "BehaviourRequest": dict(goal_x_m=0.8, goal_y_m=0.0),
                 "BehaviourResult": dict(success=True, outcome="success"),
                 "ControlRecord": dict(behaviour_id=1, tick=1, proxy="centroid", controller="mpc",
-                                      primitive="overhead_push", arm="r", x_m=0.7, y_m=0.0)}
+                                      primitive="overhead_push", arm="r",
+                                          object=ObjectState(x_m=0.7, y_m=0.0))}
     return cls(**required.get(cls.__name__, {}))
 
 

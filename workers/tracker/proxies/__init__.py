@@ -17,7 +17,7 @@ from typing import Any, ClassVar, Protocol
 import numpy as np
 
 from workers.registry import Registry
-from workers.segmenter.segmentation import SegmentedCluster
+from workers.segmenter.cluster import SegmentedCluster
 
 
 class ProxyFailed(Exception):

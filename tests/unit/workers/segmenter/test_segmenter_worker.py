@@ -42,5 +42,5 @@ def test_bad_frames_get_a_status_and_good_frames_after_them_are_segmented():
     track = {t.header.stamp_ns: t for t in tracks}
     assert track[1_000].detected and not track[2_000].detected and "no_depth" in track[2_000].reason
     assert track[3_000].detected and not track[4_000].detected and track[5_000].detected
-    assert abs(track[5_000].x_m - track[1_000].x_m) < 1e-6  # the same object, no jump
+    assert abs(track[5_000].object.x_m - track[1_000].object.x_m) < 1e-6  # the same object, no jump
 

@@ -10,7 +10,7 @@ from bus import InMemoryBus, InMemoryNetwork
 from schemas.sim import SpawnRequest
 from schemas.topics import PERCEPTION_CLUSTERS, PERCEPTION_TRACK, SIM_SPAWN, TRUTH_OBJECTS
 from workers.segmenter.worker import Segmenter
-from workers.sim.driver import ArmDriver, hand_position, pose_command
+from workers.arm.driver import ArmDriver, hand_position, pose_command
 from workers.sim.worker import Simulator, SimulatorConfig
 from workers.tracker.worker import Tracker
 
@@ -77,15 +77,15 @@ def test_every_box_proxy_keeps_the_pushed_box_without_jumping(pushed, proxy, bou
     assert tracks and tracks[0].detected
     detected = [t for t in tracks if t.detected]
     assert len(detected) >= 0.9 * len(tracks), [t.reason for t in tracks if not t.detected][:5]
-    steps = np.hypot(np.diff([t.x_m for t in detected]), np.diff([t.y_m for t in detected]))
+    steps = np.hypot(np.diff([t.object.x_m for t in detected]), np.diff([t.object.y_m for t in detected]))
     assert steps.max() < 0.02, steps.max()  # it holds or follows, never jumps
     errors = []
     for t in detected:
         truth = pushed["truth"].get(t.header.stamp_ns)
         if truth is not None:
-            errors.append(np.hypot(t.x_m - truth.x, t.y_m - truth.y))
+            errors.append(np.hypot(t.object.x_m - truth.x, t.object.y_m - truth.y))
     assert np.mean(errors) < bound_m, (proxy, np.mean(errors))
-    moved = tracks[-1].x_m - tracks[0].x_m
+    moved = tracks[-1].object.x_m - tracks[0].object.x_m
     truth_moved = pushed["truth"][tracks[-1].header.stamp_ns].x - pushed["truth"][tracks[0].header.stamp_ns].x
     assert truth_moved > 0.07 and abs(moved - truth_moved) < 0.015, (moved, truth_moved)
 
@@ -95,7 +95,9 @@ def test_the_tracker_keeps_its_object_while_the_arm_occludes_part_of_it(pushed, 
     during = [t for t in _tracks(pushed, proxy) if pushed["over_start_ns"] <= t.header.stamp_ns <= pushed["over_end_ns"]]
     assert len(during) >= 5
     assert all(t.detected for t in during), [t.reason for t in during]
-    assert min(t.occluded_fraction for t in during) > 0.1, [round(t.occluded_fraction, 3) for t in during]
-    errors = [np.hypot(t.x_m - pushed["truth"][t.header.stamp_ns].x, t.y_m - pushed["truth"][t.header.stamp_ns].y)
+    occluded = [round(t.object.occluded_fraction, 3) for t in during]
+    assert min(t.object.occluded_fraction for t in during) > 0.1, occluded
+    truth = pushed["truth"]
+    errors = [np.hypot(t.object.x_m - truth[t.header.stamp_ns].x, t.object.y_m - truth[t.header.stamp_ns].y)
               for t in during]
-    assert max(errors) < 0.03, (proxy, np.round(errors, 3), [round(t.occluded_fraction, 3) for t in during])
+    assert max(errors) < 0.03, (proxy, np.round(errors, 3), occluded)

@@ -70,28 +70,30 @@ def test_theta_is_unwrapped_through_a_half_turn_and_never_flips():
     for k, yaw in enumerate(np.linspace(0.0, 3.6, 37)):  # past pi: an axis would flip without unwrapping
         state = tracker.update(k * FRAME_NS, _clusters(Box(0.78, 0.0, (0.2, 0.08, 0.05), yaw=yaw)))
         assert state.detected
-        thetas.append(state.theta_rad)
+        thetas.append(state.object.theta_rad)
     assert np.allclose(thetas, np.linspace(0.0, 3.6, 37), atol=0.03)
-    assert state.theta_dot_radps == pytest.approx(0.1 / (FRAME_NS * 1e-9), rel=0.3)
+    assert state.object.theta_dot_radps == pytest.approx(0.1 / (FRAME_NS * 1e-9), rel=0.3)
 
 
 def test_the_tracker_takes_the_largest_cluster_then_the_nearest_and_reports_no_detection_rather_than_jumping():
     big, small = Box(0.75, -0.2, (0.2, 0.12, 0.06)), Box(0.75, 0.25, (0.06, 0.06, 0.06))
     tracker = SingleObjectTracker(make_proxy("bounding_box"))
     first = tracker.update(0, _clusters(big, small))
-    assert first.detected and abs(first.y_m + 0.2) < 0.01  # the largest
+    assert first.detected and abs(first.object.y_m + 0.2) < 0.01  # the largest
     moved = Box(0.77, -0.2, big.size)
     second = tracker.update(FRAME_NS, _clusters(moved, small))
-    assert second.detected and abs(second.x_m - 0.77) < 0.005 and second.x_dot_mps == pytest.approx(0.6, rel=0.15)
+    assert second.detected and abs(second.object.x_m - 0.77) < 0.005
+    assert second.object.x_dot_mps == pytest.approx(0.6, rel=0.15)
     gone = tracker.update(2 * FRAME_NS, _clusters(small))  # the object vanished (fell, or fully occluded)
     assert not gone.detected and "no cluster near" in gone.reason
-    assert (gone.x_m, gone.y_m) == (second.x_m, second.y_m) and gone.x_dot_mps == 0.0
+    assert (gone.object.x_m, gone.object.y_m) == (second.object.x_m, second.object.y_m)
+    assert gone.object.x_dot_mps == 0.0
     back = tracker.update(3 * FRAME_NS, _clusters(moved, small))
-    assert back.detected and abs(back.y_m + 0.2) < 0.01
+    assert back.detected and abs(back.object.y_m + 0.2) < 0.01
     failed = tracker.update(4 * FRAME_NS, [], segmentation_reason="no_table: nothing horizontal")
     assert not failed.detected and "segmentation failed" in failed.reason
     tracker.reset()
-    assert abs(tracker.update(5 * FRAME_NS, _clusters(small)).y_m - 0.25) < 0.01  # after a reset: the largest
+    assert abs(tracker.update(5 * FRAME_NS, _clusters(small)).object.y_m - 0.25) < 0.01  # after a reset: the largest
 
 
 def test_the_occluded_fraction_grows_when_part_of_the_object_is_hidden():
@@ -102,4 +104,4 @@ def test_the_occluded_fraction_grows_when_part_of_the_object_is_hidden():
     mask = np.isfinite(SyntheticCamera(rects=[], boxes=[occluder]).depth())
     clusters = segment(camera.depth(), camera.intrinsics, camera.pose, mask).clusters
     state = tracker.update(FRAME_NS, clusters)
-    assert state.detected and 0.05 < state.occluded_fraction < 0.9
+    assert state.detected and 0.05 < state.object.occluded_fraction < 0.9
