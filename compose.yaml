@@ -141,7 +141,6 @@ services:
     environment:
       PUSHLAB_CONNECT: ${PUSHLAB_CONNECT:-tcp/router:7447}
       PUSHLAB_CELL: ${PUSHLAB_CELL:-cell0}
-      PUSHLAB_EXECUTOR_CAMERA_PERIOD_S: ${PUSHLAB_EXECUTOR_CAMERA_PERIOD_S:-0.0333333}
     depends_on:
       router:
         condition: service_healthy

@@ -24,7 +24,8 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize
 
-from bus.bench import stats_ms
+from bus.measurement import stats_ms
+from schemas.perception import ObjectState
 from workers.executor.controllers import ControlState, Goal, make_controller
 from workers.executor.dynamics import CONTROL_DIM, STATE_DIM, NaiveModel
 from workers.executor.mpc import ModelPredictiveController, MpcConfig, reference_along
@@ -118,7 +119,7 @@ def run(quick: bool = False) -> list[dict]:
         differences.append(float(np.max(np.abs(firsts["converged"] - solution.controls[0]))))
         x = model.predict(x, solution.controls[0], config.dt_s)
     law = make_controller("mpc")
-    state = ControlState(x_m=0.7, y_m=-0.2, hand_x_m=0.6, hand_y_m=-0.2)
+    state = ControlState(object=ObjectState(x_m=0.7, y_m=-0.2), hand_x_m=0.6, hand_y_m=-0.2)
     goal = Goal(0.9, 0.0)
     law.reset(state, goal)
     latency_s = []
@@ -126,8 +127,9 @@ def run(quick: bool = False) -> list[dict]:
         started = time.perf_counter()
         twist = law.command(state, goal)
         latency_s.append(time.perf_counter() - started)
-        state = ControlState(x_m=state.x_m + twist.v_x_mps * config.dt_s, y_m=state.y_m + twist.v_y_mps * config.dt_s,
-                             hand_x_m=state.hand_x_m + twist.v_x_mps * config.dt_s,
+        moved = ObjectState(x_m=state.object.x_m + twist.v_x_mps * config.dt_s,
+                            y_m=state.object.y_m + twist.v_y_mps * config.dt_s)
+        state = ControlState(object=moved, hand_x_m=state.hand_x_m + twist.v_x_mps * config.dt_s,
                              hand_y_m=state.hand_y_m + twist.v_y_mps * config.dt_s)
     osqp_median = float(np.median(osqp_wall_s))
     return [

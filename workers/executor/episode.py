@@ -95,7 +95,8 @@ def run_episode(bus: Bus, config: EpisodeConfig) -> BehaviourResult:
     tracked, truth, hand = [], [], []
     bus.subscribe(TRUTH_OBJECTS, lambda t: truth.append((t.objects[0].pose.position.x, t.objects[0].pose.position.y))
                   if t.objects else None)
-    bus.subscribe(CONTROL_STEP, lambda r: (tracked.append((r.x_m, r.y_m)), hand.append((r.hand_x_m, r.hand_y_m))))
+    bus.subscribe(CONTROL_STEP, lambda r: (tracked.append((r.object.x_m, r.object.y_m)),
+                                           hand.append((r.hand_x_m, r.hand_y_m))))
     _wait_for(bus, "the simulator", lambda: bus.query(SIM_LIST, ListObjectsRequest(), timeout_s=5), config.wait_s)
     bus.query(SIM_RESET, ResetRequest(), timeout_s=60)
     bus.query(SIM_SPAWN, SpawnRequest(name=config.object, x_m=config.x_m, y_m=config.y_m, yaw_rad=config.yaw_rad),

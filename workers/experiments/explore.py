@@ -117,8 +117,7 @@ def combinations(proxies=PROXIES, controllers=CONTROLLERS, primitives=PRIMITIVES
     for controller in controllers:
         law = controller_class(controller)
         for primitive in primitives:
-            make_primitive(primitive)  # validates the name
-            if primitive not in law.primitives:
+            if make_primitive(primitive).kind not in law.primitive_kinds:  # (an unknown name fails here)
                 continue
             for proxy in proxies:
                 if law.needs_theta and not proxy_class(proxy).provides_theta:

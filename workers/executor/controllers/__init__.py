@@ -2,7 +2,9 @@
 
 A law is a class with a ``name``, registered with `register_controller`; every module of this package is imported
 when the registry is first used, so adding a law is adding one file here. Each law declares what it needs
-(``needs_theta``: an orientation from the proxy) and which behaviour primitives it drives (``primitives``).
+(``needs_theta``: an orientation from the proxy) and which kinds of behaviour primitive it drives
+(``primitive_kinds``: ``push``, ``pull``; each primitive says its kind), so adding a primitive of a known kind
+touches no law.
 
 Contract (`Controller`): ``reset(state, goal)`` at the start of a behaviour (laws that remember the initial
 orientation or plan once do it here); ``command(state, goal)`` each tick returns a `HandTwist` in the robot frame,
@@ -16,10 +18,8 @@ from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
+from schemas.perception import ObjectState
 from workers.registry import Registry
-
-PUSH_PRIMITIVES = ("overhead_push", "fingertip_push", "gripper_sweep")
-PULL_PRIMITIVES = ("gripper_pull",)
 
 
 @dataclass
@@ -27,28 +27,22 @@ class ControlState:
     """What a law sees each tick, robot frame (metres, radians, per second).
 
     Attributes:
-        x_m, y_m: The object's position (the proxy's).
-        theta_rad: Its orientation, unwrapped (None for position-only proxies).
-        x_dot_mps, y_dot_mps, theta_dot_radps: Its velocities (theta_dot None without orientation).
+        object: The object's state from the proxy (`schemas.perception.ObjectState`, as the tracker publishes it:
+            theta unwrapped, None with theta_dot for position-only proxies).
         hand_x_m, hand_y_m: The hand (gripper tool frame) position.
         hand_phi_rad: The hand's heading about the vertical.
         time_s: Sim time.
     """
 
-    x_m: float
-    y_m: float
+    object: ObjectState
     hand_x_m: float
     hand_y_m: float
     hand_phi_rad: float = 0.0
-    theta_rad: float | None = None
-    x_dot_mps: float = 0.0
-    y_dot_mps: float = 0.0
-    theta_dot_radps: float | None = None
     time_s: float = 0.0
 
     @property
     def object_xy(self) -> np.ndarray:
-        return np.array([self.x_m, self.y_m])
+        return self.object.xy
 
     @property
     def hand_xy(self) -> np.ndarray:
@@ -95,7 +89,7 @@ class Limits:
 class Controller(Protocol):
     name: ClassVar[str]
     needs_theta: ClassVar[bool]
-    primitives: ClassVar[tuple[str, ...]]
+    primitive_kinds: ClassVar[tuple[str, ...]]
 
     def reset(self, state: ControlState, goal: Goal) -> None: ...
 
@@ -114,7 +108,7 @@ def clip(v_xy: np.ndarray, w_phi: float, limits: Limits) -> HandTwist:
 CONTROLLERS = Registry("controller", __name__)
 register_controller = CONTROLLERS.register
 controller_names = CONTROLLERS.names
-controller_class = CONTROLLERS.get  # the class: ``needs_theta``, ``primitives``
+controller_class = CONTROLLERS.get  # the class: ``needs_theta``, ``primitive_kinds``
 
 
 def make_controller(name: str, **options: Any) -> Controller:

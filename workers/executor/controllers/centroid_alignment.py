@@ -24,7 +24,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from workers.executor.controllers import (PUSH_PRIMITIVES, ControlState, Goal, HandTwist, Limits, clip,
+from workers.executor.controllers import (ControlState, Goal, HandTwist, Limits, clip,
                                           register_controller)
 
 
@@ -43,7 +43,7 @@ def goal_line_point(centroid: np.ndarray, goal: np.ndarray, hand: np.ndarray) ->
 class CentroidAlignment:
     name: ClassVar[str] = "centroid_alignment"
     needs_theta: ClassVar[bool] = False
-    primitives: ClassVar[tuple[str, ...]] = PUSH_PRIMITIVES
+    primitive_kinds: ClassVar[tuple[str, ...]] = ("push",)
 
     def __init__(self, k_gc: float = 0.3, k_c: float = 0.3, limits: Limits = Limits()) -> None:
         self.k_gc, self.k_c, self.limits = k_gc, k_c, limits
@@ -70,6 +70,6 @@ class CentroidAlignmentWrist(CentroidAlignment):
         self.k_s = k_s
 
     def command(self, state: ControlState, goal: Goal) -> HandTwist:
-        if state.theta_dot_radps is None:
+        if state.object.theta_dot_radps is None:
             raise ValueError("the wrist variant needs the object's rotation rate (an orienting proxy)")
-        return clip(self._linear(state, goal), -self.k_s * state.theta_dot_radps, self.limits)  # eq. (24)
+        return clip(self._linear(state, goal), -self.k_s * state.object.theta_dot_radps, self.limits)  # eq. (24)

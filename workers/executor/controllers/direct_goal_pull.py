@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from typing import ClassVar
 
-from workers.executor.controllers import (PULL_PRIMITIVES, ControlState, Goal, HandTwist, Limits, clip,
+from workers.executor.controllers import (ControlState, Goal, HandTwist, Limits, clip,
                                           register_controller)
 
 
@@ -15,7 +15,7 @@ from workers.executor.controllers import (PULL_PRIMITIVES, ControlState, Goal, H
 class DirectGoalPull:
     name: ClassVar[str] = "direct_goal_pull"
     needs_theta: ClassVar[bool] = False
-    primitives: ClassVar[tuple[str, ...]] = PULL_PRIMITIVES
+    primitive_kinds: ClassVar[tuple[str, ...]] = ("pull",)
 
     def __init__(self, k: float = 0.15, limits: Limits = Limits()) -> None:
         self.k, self.limits = k, limits

@@ -14,13 +14,13 @@ from typing import ClassVar
 
 import numpy as np
 
-from workers.executor.controllers import PUSH_PRIMITIVES, ControlState, Goal, HandTwist, Limits, register_controller
+from workers.executor.controllers import ControlState, Goal, HandTwist, Limits, register_controller
 from workers.executor.dynamics import make_model
 from workers.executor.mpc import ModelPredictiveController, MpcConfig, reference_along
 
 
 def _state_vector(state: ControlState) -> np.ndarray:
-    return np.array([state.x_m, state.y_m, state.theta_rad or 0.0, state.hand_x_m, state.hand_y_m,
+    return np.array([state.object.x_m, state.object.y_m, state.object.theta_rad or 0.0, state.hand_x_m, state.hand_y_m,
                      state.hand_phi_rad])
 
 
@@ -32,7 +32,7 @@ def _path(state: ControlState, goal: Goal) -> np.ndarray:
 class ModelPredictive:
     name: ClassVar[str] = "mpc"
     needs_theta: ClassVar[bool] = False
-    primitives: ClassVar[tuple[str, ...]] = PUSH_PRIMITIVES
+    primitive_kinds: ClassVar[tuple[str, ...]] = ("push",)
 
     def __init__(self, model: str = "naive", config: MpcConfig | None = None, limits: Limits = Limits(),
                  reference_speed_fraction: float = 0.9) -> None:

@@ -14,7 +14,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from workers.executor.controllers import (PUSH_PRIMITIVES, ControlState, Goal, HandTwist, Limits, clip,
+from workers.executor.controllers import (ControlState, Goal, HandTwist, Limits, clip,
                                           register_controller)
 
 
@@ -22,7 +22,7 @@ from workers.executor.controllers import (PUSH_PRIMITIVES, ControlState, Goal, H
 class RotateToHeading:
     name: ClassVar[str] = "rotate_to_heading"
     needs_theta: ClassVar[bool] = True
-    primitives: ClassVar[tuple[str, ...]] = PUSH_PRIMITIVES
+    primitive_kinds: ClassVar[tuple[str, ...]] = ("push",)
 
     def __init__(self, sigma_g: float = 0.1, sigma_s: float = 0.9, max_forward_mps: float = 0.03,
                  limits: Limits = Limits()) -> None:
@@ -33,9 +33,9 @@ class RotateToHeading:
             raise ValueError("rotate to heading needs a goal heading (Goal.theta_rad)")
 
     def command(self, state: ControlState, goal: Goal) -> HandTwist:
-        if state.theta_rad is None or state.theta_dot_radps is None or goal.theta_rad is None:
+        if state.object.theta_rad is None or state.object.theta_dot_radps is None or goal.theta_rad is None:
             raise ValueError("rotate to heading needs the object's orientation, its rate and a goal heading")
-        forward = min(self.sigma_g * abs(goal.theta_rad - state.theta_rad), self.max_forward_mps)  # eq. (19)
+        forward = min(self.sigma_g * abs(goal.theta_rad - state.object.theta_rad), self.max_forward_mps)  # eq. (19)
         heading = state.hand_phi_rad
         v = forward * np.array([math.cos(heading), math.sin(heading)])
-        return clip(v, -self.sigma_s * state.theta_dot_radps, self.limits)  # eq. (20)
+        return clip(v, -self.sigma_s * state.object.theta_dot_radps, self.limits)  # eq. (20)

@@ -17,7 +17,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from workers.executor.controllers import (PUSH_PRIMITIVES, ControlState, Goal, HandTwist, Limits, clip,
+from workers.executor.controllers import (ControlState, Goal, HandTwist, Limits, clip,
                                           register_controller)
 
 
@@ -25,22 +25,23 @@ from workers.executor.controllers import (PUSH_PRIMITIVES, ControlState, Goal, H
 class SpinCorrection:
     name: ClassVar[str] = "spin_correction"
     needs_theta: ClassVar[bool] = True
-    primitives: ClassVar[tuple[str, ...]] = PUSH_PRIMITIVES
+    primitive_kinds: ClassVar[tuple[str, ...]] = ("push",)
 
     def __init__(self, k_g: float = 0.1, k_sd: float = 0.1, k_sp: float = 0.15, limits: Limits = Limits()) -> None:
         self.k_g, self.k_sd, self.k_sp, self.limits = k_g, k_sd, k_sp, limits
         self.theta_0: float | None = None
 
     def reset(self, state: ControlState, goal: Goal) -> None:
-        self.theta_0 = state.theta_rad
+        self.theta_0 = state.object.theta_rad
 
     def command(self, state: ControlState, goal: Goal) -> HandTwist:
-        if state.theta_rad is None or state.theta_dot_radps is None:
+        if state.object.theta_rad is None or state.object.theta_dot_radps is None:
             raise ValueError("spin correction needs the object's orientation and its rate (an orienting proxy)")
         if self.theta_0 is None:
-            self.theta_0 = state.theta_rad
+            self.theta_0 = state.object.theta_rad
         e_goal = goal.xy - state.object_xy  # eqs. (3), (4)
-        e_rot = self.k_sd * state.theta_dot_radps - self.k_sp * (self.theta_0 - state.theta_rad)  # eq. (5)
+        theta, theta_dot = state.object.theta_rad, state.object.theta_dot_radps
+        e_rot = self.k_sd * theta_dot - self.k_sp * (self.theta_0 - theta)  # eq. (5)
         phi_g = math.atan2(e_goal[1], e_goal[0])  # eq. (6)
         u = np.array([self.k_g * e_goal[0] - math.sin(phi_g) * e_rot,  # eq. (1)
                       self.k_g * e_goal[1] + math.cos(phi_g) * e_rot])  # eq. (2)

@@ -8,7 +8,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from workers.executor.controllers import (PUSH_PRIMITIVES, ControlState, Goal, HandTwist, Limits, clip,
+from workers.executor.controllers import (ControlState, Goal, HandTwist, Limits, clip,
                                           register_controller)
 
 
@@ -16,7 +16,7 @@ from workers.executor.controllers import (PUSH_PRIMITIVES, ControlState, Goal, H
 class StraightLine:
     name: ClassVar[str] = "straight_line"
     needs_theta: ClassVar[bool] = False
-    primitives: ClassVar[tuple[str, ...]] = PUSH_PRIMITIVES
+    primitive_kinds: ClassVar[tuple[str, ...]] = ("push",)
 
     def __init__(self, speed_mps: float = 0.03, limits: Limits = Limits()) -> None:
         self.speed_mps, self.limits = speed_mps, limits

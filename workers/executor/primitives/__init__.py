@@ -1,25 +1,45 @@
-"""Behaviour primitives (ch. 3.4, 2.2.4): how the hand is placed against the object and taken away again.
+"""Behaviour primitives (ch. 3.4, 2.2.4): where the hand goes against the object and how it is taken away again.
 
 A primitive is a class with a ``name``, registered with `register_primitive`; every module of this package is
-imported when the registry is first used, so adding one is adding a file. Its ``kind`` says where the hand goes:
-``push`` primitives start on the ray from the goal through the object's centroid, beyond the far side of its
-footprint (`push_start`); ``pull`` primitives grasp across the footprint's rectangle at its centre. Each gives
-the hand's orientation for a push heading (``hand_rpy``), the hand-frame axis that faces the push
-(``push_axis``: the hand's heading phi is this axis's heading), its height over the table for an object's height
-(``hand_height_m``), how far from the contact the hand starts (``standoff_m``), how far its pushing face reaches
-either side of the push line (``half_width_m``) and its gripper width (``gripper_width_m``); a primitive whose hand
-depends on how wide the object is across the push (`width_across`) overrides ``hand_for``. It may add steps
-before and after the control phase (``before_control``, ``after_control``: the pull's grasp and release).
+imported when the registry is first used, so adding one is adding a file. Its ``kind`` (``push`` or ``pull``) says
+which control laws can drive it (each law lists the kinds it drives). A primitive owns its placement: ``place(
+footprint, centroid, goal)`` gives the hand's start on the table, the heading it faces and its gripper width. The
+default, for pushes, starts on the ray from the goal through the object's centroid, beyond the far side of its
+footprint (`push_start`); the pull grasps across the footprint's rectangle at its centre. Each primitive also gives
+the hand's orientation for a heading (``hand_rpy``), the hand-frame axis that faces the push (``push_axis``: the
+hand's heading phi is this axis's heading), its height over the table for an object's height (``hand_height_m``),
+how far from the contact the hand starts (``standoff_m``), how far its pushing face reaches either side of the push
+line (``half_width_m``) and its gripper width (``gripper_width_m``); a primitive whose hand depends on how wide the
+object is across the push (`width_across`) overrides ``hand_for``. It may add steps before and after the control
+phase (``before_control``, ``after_control``: the pull's grasp and release) on the arm port
+(`workers.executor.behaviour.ArmPort`).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
+from schemas.perception import Footprint
 from workers.registry import Registry
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where a primitive puts the hand before the control phase.
+
+    Attributes:
+        start_xy: The hand's start on the table, (x, y) metres, robot frame.
+        heading_rad: The heading the primitive's hand faces (`Primitive.hand_rpy`'s argument).
+        gripper_width_m: The finger gap to open to.
+    """
+
+    start_xy: np.ndarray
+    heading_rad: float
+    gripper_width_m: float
 
 
 class Primitive(Protocol):
@@ -36,17 +56,34 @@ class Primitive(Protocol):
 
     def hand_for(self, across_m: float) -> tuple[float, float]: ...
 
+    def place(self, footprint: Footprint, centroid: np.ndarray, goal: np.ndarray) -> Placement: ...
+
     def before_control(self, driver, side: str) -> None: ...
 
     def after_control(self, driver, side: str) -> None: ...
 
 
 class PrimitiveBase:
-    """Defaults: the same hand for every object, no steps around the control phase."""
+    """Defaults: a push placed behind the object on the goal-centroid ray, the same hand for every object, no steps
+    around the control phase."""
 
     def hand_for(self, across_m: float) -> tuple[float, float]:
         """(gripper width, half width of the pushing face) for an object ``across_m`` wide across the push."""
         return self.gripper_width_m, self.half_width_m
+
+    def place(self, footprint: Footprint, centroid: np.ndarray, goal: np.ndarray) -> Placement:
+        """The start behind ``footprint`` on the ray from ``goal`` through ``centroid`` (`push_start`), the hand
+        opened for the object's width across the push.
+
+        Raises:
+            ValueError: no push direction (the goal at the centroid), or a degenerate footprint.
+        """
+        boundary = footprint.boundary_array
+        toward = np.asarray(goal, dtype=float) - np.asarray(centroid, dtype=float)
+        gripper_width, half_width = self.hand_for(
+            width_across(boundary, toward / max(float(np.linalg.norm(toward)), 1e-9)))
+        start, heading = push_start(boundary, centroid, goal, self.standoff_m, half_width)
+        return Placement(start, heading, gripper_width)
 
     def before_control(self, driver, side: str) -> None:
         pass

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from schemas.perception import ObjectState
 from workers.executor.controllers import ControlState, Goal, make_controller
 from workers.executor.dynamics import NaiveModel, make_model
 from workers.executor.mpc import ModelPredictiveController, MpcConfig, reference_along
@@ -84,7 +85,7 @@ def test_bad_states_and_references_are_refused_and_unknown_models_named():
 
 
 def test_the_mpc_and_open_loop_laws_push_toward_the_goal():
-    state = ControlState(x_m=0.7, y_m=-0.2, hand_x_m=0.6, hand_y_m=-0.2)
+    state = ControlState(object=ObjectState(x_m=0.7, y_m=-0.2), hand_x_m=0.6, hand_y_m=-0.2)
     for name in ("mpc", "open_loop_naive"):
         law = make_controller(name)
         law.reset(state, Goal(0.9, 0.0))

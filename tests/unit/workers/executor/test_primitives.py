@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from workers.executor.primitives import make_primitive, primitive_names, push_start, register_primitive, width_across
-from workers.executor.worker import hand_heading
 from schemas.geometry import Quaternion
+from workers.executor.primitives import make_primitive, primitive_names, push_start, register_primitive, width_across
+from workers.geometry import heading_of_axis
 
 SQUARE = np.array([[0.6, -0.1], [0.8, -0.1], [0.8, 0.1], [0.6, 0.1]])  # a 20 cm footprint centred at (0.7, 0)
 
@@ -48,7 +48,7 @@ def test_each_push_primitive_faces_its_push_axis_along_the_heading(name):
     primitive = make_primitive(name)
     for heading in (0.0, 1.0, -2.0):
         x, y, z, w = Rotation.from_euler("xyz", primitive.hand_rpy(heading)).as_quat()
-        assert hand_heading(Quaternion(x, y, z, w), primitive.push_axis) == pytest.approx(heading, abs=1e-9)
+        assert heading_of_axis(Quaternion(x, y, z, w), primitive.push_axis) == pytest.approx(heading, abs=1e-9)
         assert 0.02 <= primitive.hand_height_m(0.06) <= 0.06
 
 

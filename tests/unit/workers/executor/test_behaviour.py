@@ -1,0 +1,193 @@
+"""Behaviours against fake ports: a point hand that follows its commands exactly and a round object it shoves
+aside on contact, seen by a perception stand-in. No bus, no simulator, no renderer: what is tested is the
+behaviour's sequence (reset, detect, place, control, record, retreat) and its outcomes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from schemas.base import Header
+from schemas.control import BehaviourRequest
+from schemas.geometry import Pose, Vector3
+from schemas.perception import Footprint, ObjectState, Point2, Rectangle2, TrackedObject
+from schemas.sim import ArmState
+from workers.arm.driver import MotionFailed
+from workers.executor.behaviour import BehaviourRejected, check_request, run_behaviour
+from workers.geometry import quaternion_message, rotation_of
+
+TICK_NS = 33_333_333
+RADIUS_M = 0.04
+READY = {"l": np.array([0.4, 0.3, 1.0]), "r": np.array([0.4, -0.3, 1.0])}
+
+
+class World:
+    """A round object of ``RADIUS_M`` on the table that a hand point closer than its radius pushes out of the way."""
+
+    def __init__(self, x: float, y: float) -> None:
+        self.xy = np.array([x, y])
+
+    def touch(self, hand: np.ndarray) -> None:
+        if hand[2] > 0.72 + 0.1:  # above the object
+            return
+        offset = self.xy - hand[:2]
+        distance = float(np.linalg.norm(offset))
+        if 1e-9 < distance < RADIUS_M:
+            self.xy = hand[:2] + offset / distance * RADIUS_M
+
+
+class FakeArm:
+    """Both hands as points in lockstep: twists are followed exactly, pose moves arrive in one tick.
+
+    Attributes:
+        moves: ``(side, fields)`` of every pose move.
+        commands: ``(side, fields)`` of every tick's command (None: held).
+        refuse: Pose moves whose target lies within this distance of a point are refused (out of reach).
+    """
+
+    def __init__(self, world: World) -> None:
+        self.world, self.tick = world, 0
+        self.hands = {side: position.copy() for side, position in READY.items()}
+        self.orientations = {side: Rotation.identity() for side in "lr"}
+        self.moves, self.commands = [], []
+        self.refuse: tuple[np.ndarray, float] | None = None
+        self.states = {side: self._state(side) for side in "lr"}
+
+    def _state(self, side: str) -> ArmState:
+        return ArmState(header=Header(stamp_ns=self.tick * TICK_NS), tick=self.tick, joint_names=[],
+                        positions_rad=[], velocities_radps=[],
+                        hand=Pose(position=Vector3(*map(float, self.hands[side])),
+                                  orientation=quaternion_message(self.orientations[side].as_quat())))
+
+    def step(self, right: dict | None = None, left: dict | None = None) -> dict[str, ArmState]:
+        self.tick += 1
+        for side, fields in (("l", left), ("r", right)):
+            self.commands.append((side, fields))
+            if fields and "v_x_mps" in fields:
+                self.hands[side][:2] += np.array([fields["v_x_mps"], fields["v_y_mps"]]) * TICK_NS * 1e-9
+                turn = Rotation.from_euler("z", fields.get("w_z_radps", 0.0) * TICK_NS * 1e-9)
+                self.orientations[side] = turn * self.orientations[side]
+                self.world.touch(self.hands[side])
+        self.states = {side: self._state(side) for side in "lr"}
+        return self.states
+
+    def move(self, side: str, fields: dict) -> ArmState:
+        self.moves.append((side, fields))
+        if fields.get("ready"):
+            target = READY[side]
+        else:
+            position = fields["pose"].position
+            target = np.array([position.x, position.y, position.z])
+            self.orientations[side] = rotation_of(fields["pose"].orientation)
+        if self.refuse is not None and np.linalg.norm(target[:2] - self.refuse[0]) < self.refuse[1]:
+            raise MotionFailed(f"arm {side}: out of reach", "rejected")
+        self.hands[side] = target.astype(float)
+        self.world.touch(self.hands[side])
+        return self.step()[side]
+
+
+class FakePerception:
+    """The object as a proxy sees it: exact, with its footprint, except on the ticks listed in ``hidden`` (where,
+    as the tracker does, the track repeats the last estimate, not detected)."""
+
+    def __init__(self, world: World, hidden: set[int] = frozenset(), present: bool = True) -> None:
+        self.world, self.hidden, self.present = world, hidden, present
+        self.resets = 0
+        self.last = ObjectState()
+
+    def reset(self) -> None:
+        self.resets += 1
+
+    def track(self, proxy: str, stamp_ns: int) -> TrackedObject:
+        tick = round(stamp_ns / TICK_NS)
+        if not self.present or tick in self.hidden:
+            return TrackedObject(header=Header(stamp_ns=stamp_ns), proxy=proxy, detected=False, reason="hidden",
+                                 object=self.last)
+        x, y = self.world.xy
+        angles = np.linspace(0, 2 * math.pi, 16, endpoint=False)
+        boundary = [Point2(float(x + RADIUS_M * math.cos(a)), float(y + RADIUS_M * math.sin(a))) for a in angles]
+        footprint = Footprint(boundary=boundary, rectangle=Rectangle2(centre=Point2(float(x), float(y)),
+                                                                      length_m=0.08, width_m=0.08, angle_rad=0.0),
+                              height_m=0.06)
+        self.last = ObjectState(x_m=float(x), y_m=float(y))
+        return TrackedObject(header=Header(stamp_ns=stamp_ns), proxy=proxy, detected=True, object=self.last,
+                             footprint=footprint)
+
+
+def _run(request: BehaviourRequest, world: World, perception: FakePerception | None = None):
+    arm, records = FakeArm(world), []
+    perception = perception or FakePerception(world)
+    result = run_behaviour(check_request(request), arm, perception, behaviour_id=7, on_tick=records.append)
+    return result, arm, perception, records
+
+
+def test_a_push_reaches_the_goal_from_a_start_behind_the_object_and_records_every_tick():
+    world = World(0.65, 0.1)
+    request = BehaviourRequest(goal_x_m=0.65, goal_y_m=-0.1, proxy="centroid", controller="centroid_alignment",
+                               primitive="overhead_push", arm="auto", epsilon_m=0.01)
+    result, arm, perception, records = _run(request, world)
+    assert result.success and result.outcome == "success" and result.arm == "l", result
+    assert np.linalg.norm(world.xy - (0.65, -0.1)) < 0.011  # the fake object is there in truth too
+    assert perception.resets == 1
+    above, down = arm.moves[0][1], arm.moves[1][1]
+    assert above["joint_space"] and above["pose"].position.z > down["pose"].position.z
+    start = np.array([down["pose"].position.x, down["pose"].position.y])
+    assert start[1] > 0.1 + RADIUS_M and abs(start[0] - 0.65) < 1e-6  # behind the object on the goal's ray
+    assert arm.moves[-1] == ("l", dict(ready=True, joint_space=True)) and result.retreated
+    assert len(records) == result.ticks and all(r.behaviour_id == 7 and r.arm == "l" for r in records)
+    assert records[0].object.y_m == pytest.approx(0.1) and records[-1].object.y_m < records[0].object.y_m
+    assert all(fields is None for side, fields in arm.commands if side == "r")  # the other arm holds still
+
+
+def test_through_a_detection_gap_the_law_goes_on_and_only_detected_ticks_are_recorded():
+    world = World(0.65, 0.1)
+    hidden = set(range(8, 14))  # before contact, while the hand approaches
+    request = BehaviourRequest(goal_x_m=0.65, goal_y_m=-0.1, proxy="centroid", controller="centroid_alignment",
+                               primitive="overhead_push", arm="l", epsilon_m=0.01)
+    result, arm, _, records = _run(request, world, FakePerception(world, hidden))
+    assert result.success, result
+    assert len(records) < result.ticks and not {r.tick for r in records} & {t + 1 for t in hidden}
+
+
+def test_no_object_ends_the_behaviour_before_the_hand_moves():
+    world = World(0.65, 0.1)
+    request = BehaviourRequest(goal_x_m=0.65, goal_y_m=-0.1, controller="centroid_alignment", primitive="overhead_push")
+    result, arm, _, records = _run(request, world, FakePerception(world, present=False))
+    assert result.outcome == "no_object" and not result.success and not arm.moves and not records
+
+
+def test_a_placement_out_of_reach_is_unreachable_and_the_hand_retreats():
+    world = World(0.65, 0.1)
+    arm = FakeArm(world)
+    arm.refuse = (np.array([0.65, 0.1]), 0.2)
+    request = BehaviourRequest(goal_x_m=0.65, goal_y_m=-0.1, controller="centroid_alignment", primitive="overhead_push")
+    result = run_behaviour(check_request(request), arm, FakePerception(world))
+    assert result.outcome == "unreachable" and "out of reach" in result.reason
+    assert result.retreated and arm.moves[-1][1] == dict(ready=True, joint_space=True)
+
+
+def test_a_pull_grasps_at_the_rectangle_centre_and_closes_the_fingers_before_the_control_phase():
+    world = World(0.65, -0.1)
+    request = BehaviourRequest(goal_x_m=0.5, goal_y_m=-0.1, controller="direct_goal_pull", primitive="gripper_pull",
+                               arm="r", timeout_s=0.5)
+    result, arm, _, _ = _run(request, world)
+    down = arm.moves[1][1]["pose"].position
+    assert (down.x, down.y) == pytest.approx((0.65, -0.1))
+    closing = [fields for side, fields in arm.commands if side == "r" and fields == dict(gripper_width_m=0.0)]
+    assert len(closing) == 20 and result.arm == "r"
+
+
+@pytest.mark.parametrize("fields, message", [
+    (dict(controller="pid"), "unknown controller"),
+    (dict(proxy="hull"), "unknown proxy"),
+    (dict(controller="direct_goal_pull", primitive="overhead_push"), "drives gripper_pull, not overhead_push"),
+    (dict(controller="mpc", primitive="gripper_pull"), "not gripper_pull"),
+    (dict(controller="rotate_to_heading", proxy="centroid"), "needs an orientation"),
+    (dict(goal_x_m=math.nan), "finite"),
+])
+def test_requests_are_checked_before_anything_moves(fields, message):
+    with pytest.raises(BehaviourRejected, match=message):
+        check_request(BehaviourRequest(**{"goal_x_m": 0.7, "goal_y_m": 0.0, **fields}))

@@ -1,0 +1,277 @@
+"""One behaviour, start to end (ch. 3): proxy x control law x primitive, over two small ports.
+
+`run_behaviour` needs no bus and no simulator. It talks to the arm through an `ArmPort` (lockstep ticks, pose
+moves, the latest states; `workers.arm.driver.ArmDriver` is the one over the bus) and to perception through a
+`PerceptionPort` (forget the object, the track of a proxy for the current frame; the executor worker's is over the
+bus). Tests run behaviours against fakes of both.
+
+A behaviour:
+
+1. resets perception and waits for the object (a detected track of the requested proxy), at most
+   ``detect_ticks`` ticks;
+2. places the hand with the primitive (`Primitive.place` on the track's footprint: for pushes, the ray from the
+   goal through the centroid to the far side of the footprint), a joint-space move above that point (the
+   primitive's orientation may be a large turn from the ready pose), then a straight line down to the primitive's
+   height;
+3. runs the law each tick: tracked state + hand state in, hand twist out, the monitor's stop rules (ch. 3.2.4), and
+   a `ControlRecord` per tick with a detection (what the learners of ch. 4 and 5 train on). The hand's heading phi
+   is the heading of the primitive's push axis. When a push law leaves the wrist alone (w_phi = 0), the behaviour
+   keeps that axis facing the goal from the object, w_phi = ``face_gain`` times the heading error: the thesis
+   oriented the hand once, at placement; in the simulator a hand that keeps its first heading while the
+   goal-centroid line turns lets a box slide along the fingers (measured with the true state: the food box stalled
+   2.1 cm from the goal with a 6.6 cm sideways drift; facing the goal, 2.0 cm and 0.9 cm);
+4. raises the hand straight up, returns it to its ready pose in joint space, and gives the `BehaviourResult`.
+
+The other arm holds still throughout. A placement out of reach ends the behaviour with outcome ``unreachable``, a
+hand stopped on its way down more than ``contact_tolerance_m`` short of its start (on the object) with ``blocked``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import msgspec
+import numpy as np
+
+from schemas.base import Header
+from schemas.control import BehaviourRequest, BehaviourResult, ControlRecord
+from schemas.geometry import Pose, Vector3
+from schemas.perception import TrackedObject
+from schemas.sim import ArmState
+from workers.arm.driver import MotionFailed, pose_command
+from workers.executor.controllers import (ControlState, Controller, Goal, HandTwist, Limits, controller_class,
+                                          make_controller)
+from workers.executor.monitoring import SUCCESS, Monitor, MonitorConfig
+from workers.executor.primitives import PRIMITIVES, Primitive, make_primitive
+from workers.geometry import heading_of_axis, wrap_angle
+from workers.tracker.proxies import proxy_class
+
+log = logging.getLogger("pushlab.executor")
+
+ARMS = ("l", "r", "auto")
+
+
+class ArmPort(Protocol):
+    """The arms in lockstep, as a behaviour drives them.
+
+    Attributes:
+        states: The latest `ArmState` of each arm (``l``, ``r``).
+    """
+
+    states: dict[str, ArmState]
+
+    def step(self, right: dict | None = None, left: dict | None = None) -> dict[str, ArmState]:
+        """One tick with these `schemas.sim.ArmCommand` fields per arm (None: hold still); both arms' states."""
+
+    def move(self, side: str, fields: dict) -> ArmState:
+        """Repeats a pose move until the arm arrives.
+
+        Raises:
+            workers.arm.driver.MotionFailed: ``rejected``, ``blocked`` (with its distance) or ``timeout``.
+        """
+
+
+class PerceptionPort(Protocol):
+    """The tracker, as a behaviour reads it."""
+
+    def reset(self) -> None:
+        """Forgets the tracked object (the next frame's largest cluster is taken) and every track from before."""
+
+    def track(self, proxy: str, stamp_ns: int) -> TrackedObject | None:
+        """The track of ``proxy`` for the newest camera frame at sim time ``stamp_ns`` (waiting for it); the newest
+        track after a timeout, None when there is none since the reset."""
+
+
+class BehaviourConfig(msgspec.Struct, kw_only=True, frozen=True):
+    """How a behaviour places and retreats the hand (the executor worker's config carries these).
+
+    Attributes:
+        table_height_m: The table top (the segmenter's table model agrees within millimetres).
+        approach_clearance_m: How far above its start the hand comes first.
+        contact_tolerance_m: A hand stopped this close to its start on the way down (on an edge of the object the
+            camera did not see) starts the control phase from there.
+        move_speed_mps: Pose moves of the retreat.
+        face_gain: 1/s, how fast a push primitive's hand turns to face the goal (see the module docstring).
+        detect_ticks: Ticks to wait for the object at the start.
+    """
+
+    table_height_m: float = 0.72
+    approach_clearance_m: float = 0.1
+    contact_tolerance_m: float = 0.015
+    move_speed_mps: float = 0.15
+    face_gain: float = 1.0
+    detect_ticks: int = 30
+
+
+class BehaviourRejected(Exception):
+    """A request no behaviour can run; the message says why."""
+
+
+@dataclass
+class Behaviour:
+    """A checked request with its law and primitive, ready for `run_behaviour`."""
+
+    request: BehaviourRequest
+    law: Controller
+    primitive: Primitive
+
+
+def check_request(request: BehaviourRequest) -> Behaviour:
+    """The behaviour of ``request``: its names resolved and its combination and values checked.
+
+    Raises:
+        BehaviourRejected: an unknown proxy, law, primitive or arm; a law that does not drive that kind of primitive,
+            or needs an orientation the proxy does not give; a goal, epsilon, timeout or speed not finite, or an
+            epsilon or speed not positive.
+    """
+    try:
+        proxy = proxy_class(request.proxy)
+        law_class = controller_class(request.controller)
+        primitive = make_primitive(request.primitive)
+    except ValueError as error:
+        raise BehaviourRejected(str(error)) from None
+    if primitive.kind not in law_class.primitive_kinds:
+        driven = [name for name in PRIMITIVES.names() if PRIMITIVES.get(name).kind in law_class.primitive_kinds]
+        raise BehaviourRejected(f"{request.controller} drives {', '.join(driven)}, not {request.primitive}")
+    if law_class.needs_theta and not proxy.provides_theta:
+        raise BehaviourRejected(f"{request.controller} needs an orientation; the {request.proxy} proxy gives none")
+    if request.arm not in ARMS:
+        raise BehaviourRejected(f"unknown arm {request.arm!r}: use l, r or auto")
+    values = [request.goal_x_m, request.goal_y_m, request.epsilon_m, request.timeout_s, request.max_speed_mps]
+    if not all(math.isfinite(v) for v in values) or request.epsilon_m <= 0 or request.max_speed_mps <= 0:
+        raise BehaviourRejected("goal, epsilon, timeout and speed must be finite, epsilon and speed positive")
+    law = make_controller(request.controller, limits=Limits(max_speed_mps=request.max_speed_mps))
+    return Behaviour(request, law, primitive)
+
+
+def control_state(track: TrackedObject, arm_state: ArmState, push_axis) -> ControlState:
+    """What the law sees: the tracked object's state and the hand's pose at the arm state's sim time."""
+    hand = arm_state.hand
+    return ControlState(object=track.object, hand_x_m=hand.position.x, hand_y_m=hand.position.y,
+                        hand_phi_rad=heading_of_axis(hand.orientation, push_axis),
+                        time_s=arm_state.header.stamp_ns * 1e-9)
+
+
+def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort,
+                  config: BehaviourConfig = BehaviourConfig(), behaviour_id: int = 0,
+                  on_tick: Callable[[ControlRecord], None] | None = None) -> BehaviourResult:
+    """Runs ``behaviour`` (see the module docstring); ``on_tick`` gets each tick's `ControlRecord`."""
+    request, law, primitive = behaviour.request, behaviour.law, behaviour.primitive
+    side = request.arm
+    goal = Goal(request.goal_x_m, request.goal_y_m, request.goal_theta_rad,
+                np.array([(p.x, p.y) for p in request.path]) if request.path else None)
+    perception.reset()
+    track = None
+    for _ in range(config.detect_ticks):
+        states = arm.step()
+        track = perception.track(request.proxy, states["r"].header.stamp_ns)
+        if track is not None and track.detected:
+            break
+    if track is None or not track.detected:
+        return BehaviourResult(success=False, outcome="no_object", reason="the tracker found no object")
+    if side == "auto":
+        side = "l" if track.object.y_m > 0 else "r"
+    if track.footprint is None:
+        return BehaviourResult(success=False, outcome="no_placement", arm=side,
+                               reason="no footprint for the tracked cluster")
+    try:
+        placement = primitive.place(track.footprint, track.object.xy, goal.xy)
+    except ValueError as error:
+        return BehaviourResult(success=False, outcome="no_placement", arm=side, reason=str(error))
+    height = config.table_height_m + primitive.hand_height_m(track.footprint.height_m)
+    rpy = primitive.hand_rpy(placement.heading_rad)
+    start = placement.start_xy
+    try:
+        arm.move(side, pose_command((*start, height + config.approach_clearance_m), rpy, joint_space=True,
+                                    gripper_width_m=placement.gripper_width_m))
+        try:
+            arm.move(side, pose_command((*start, height), rpy, speed_mps=0.05))
+        except MotionFailed as failure:  # come down on an edge the camera did not see: close enough to push
+            if failure.kind != "blocked" or failure.distance_m > config.contact_tolerance_m:
+                raise
+        primitive.before_control(arm, side)
+    except MotionFailed as failure:
+        return BehaviourResult(success=False, outcome="unreachable" if failure.kind == "rejected" else "blocked",
+                               arm=side, reason=str(failure), retreated=retreat(arm, side, config))
+
+    which = "right" if side == "r" else "left"
+    monitor = Monitor(MonitorConfig(epsilon_m=request.epsilon_m, timeout_s=request.timeout_s,
+                                    check_between=primitive.kind == "push"))
+    arm_state = arm.states[side]
+    held = track  # the last track: while the object is hidden it repeats the last estimate
+    track = perception.track(request.proxy, arm_state.header.stamp_ns) or held
+    start_time = arm_state.header.stamp_ns * 1e-9
+    monitor.reset(start_time)
+    state = control_state(track, arm_state, primitive.push_axis)
+    law.reset(state, goal)
+    start_xy, ticks, outcome, reason = state.object_xy, 0, None, ""
+    while True:
+        # A hand that covers the object hides it; holding still would keep it hidden until the monitor gives up
+        # (lost_s), so through a gap the law goes on from the last estimate and the hand's current pose. Only
+        # ticks with a detection are recorded: a held state is not something a learner should fit.
+        detected = track.detected
+        outcome = monitor.update(state.object_xy if detected else None, state.hand_xy, goal.xy, state.time_s)
+        if outcome:
+            break
+        try:
+            twist = law.command(state, goal)
+        except (ValueError, RuntimeError) as error:
+            outcome, reason = "controller_failed", str(error)
+            break
+        if primitive.kind == "push" and twist.w_phi_radps == 0.0:
+            facing = math.atan2(goal.y_m - state.object.y_m, goal.x_m - state.object.x_m)
+            twist.w_phi_radps = config.face_gain * wrap_angle(facing - state.hand_phi_rad)
+        states = arm.step(**{which: dict(v_x_mps=twist.v_x_mps, v_y_mps=twist.v_y_mps, w_z_radps=twist.w_phi_radps)})
+        ticks += 1
+        if detected and on_tick is not None:
+            on_tick(control_record(request, behaviour_id, side, states[side].tick, state, goal, twist,
+                                   getattr(law, "last_prediction", None)))
+        arm_state = states[side]
+        if arm_state.status == "rejected":
+            outcome, reason = "arm_rejected", arm_state.reason
+            break
+        track = perception.track(request.proxy, arm_state.header.stamp_ns) or track
+        state = control_state(track, arm_state, primitive.push_axis)
+    final = state.object
+    duration = state.time_s - start_time
+    primitive.after_control(arm, side)
+    retreated = retreat(arm, side, config)
+    error = math.hypot(final.x_m - goal.x_m, final.y_m - goal.y_m)
+    heading_error = None
+    if goal.theta_rad is not None and final.theta_rad is not None:
+        heading_error = abs(goal.theta_rad - final.theta_rad)
+    return BehaviourResult(success=outcome == SUCCESS, outcome=outcome, arm=side, position_error_m=error,
+                           heading_error_rad=heading_error, start_x_m=float(start_xy[0]), start_y_m=float(start_xy[1]),
+                           final_x_m=final.x_m, final_y_m=final.y_m, duration_s=duration, ticks=ticks, reason=reason,
+                           retreated=retreated)
+
+
+def retreat(arm: ArmPort, side: str, config: BehaviourConfig) -> bool:
+    """Raises the hand of ``side`` straight up and takes it to the ready pose; whether it got there."""
+    try:
+        hand = arm.states[side].hand  # straight up, the hand's orientation kept
+        above = Pose(position=Vector3(hand.position.x, hand.position.y, hand.position.z + config.approach_clearance_m),
+                     orientation=hand.orientation)
+        arm.move(side, dict(pose=above, speed_mps=config.move_speed_mps))
+    except MotionFailed as failure:
+        log.warning("executor: raising the hand failed: %s", failure)
+    try:
+        arm.move(side, dict(ready=True, joint_space=True))
+    except MotionFailed as failure:
+        log.warning("executor: the retreat to the ready pose failed: %s", failure)
+        return False
+    return True
+
+
+def control_record(request: BehaviourRequest, behaviour_id: int, side: str, tick: int, state: ControlState, goal: Goal,
+                   twist: HandTwist, prediction) -> ControlRecord:
+    """The `ControlRecord` of one tick: the state the law saw, the command, the model's prediction (or None)."""
+    return ControlRecord(header=Header(frame_id="base_footprint"), behaviour_id=behaviour_id, tick=tick,
+                         proxy=request.proxy, controller=request.controller, primitive=request.primitive, arm=side,
+                         object=state.object, hand_x_m=state.hand_x_m, hand_y_m=state.hand_y_m,
+                         hand_phi_rad=state.hand_phi_rad, goal_x_m=goal.x_m, goal_y_m=goal.y_m,
+                         u_x_mps=twist.v_x_mps, u_y_mps=twist.v_y_mps, u_phi_radps=twist.w_phi_radps,
+                         predicted=None if prediction is None else [float(v) for v in prediction])
