@@ -16,7 +16,7 @@ from pathlib import Path
 
 from bus import codec
 from bus.base import RawSample
-from bus.bench import FRAME_BYTES, free_port, frame_message
+from bus.measurement import FRAME_BYTES, free_port, frame_message
 from bus.memory import InMemoryBus
 from replay.player import replay
 from replay.reader import LogReader

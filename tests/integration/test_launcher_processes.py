@@ -7,7 +7,7 @@ import threading
 
 import pytest
 
-from bus.launcher import Launcher, load_compose
+from workers.launcher import Launcher, load_compose
 from tests.support.processes import wait_until
 
 pytestmark = pytest.mark.integration
@@ -24,9 +24,11 @@ def test_on_failure_restarts_up_to_its_limit_and_exit_code_from(tmp_path):
     code, log, launcher = _launch(tmp_path, """
 services:
   flaky:
+    image: local  # Compose wants one; local running ignores it
     command: ["sh", "-c", "echo try >> tries.txt; exit 3"]
     restart: on-failure:2
   main:
+    image: local  # Compose wants one; local running ignores it
     command: ["sh", "-c", "while [ $(wc -l < tries.txt 2>/dev/null || echo 0) -lt 3 ]; do sleep 0.05; done; exit 7"]
 """, exit_code_from="main")
     assert code == 7
@@ -39,10 +41,12 @@ def test_health_gated_start_and_reverse_shutdown(tmp_path):
     (tmp_path / "compose.yaml").write_text("""
 services:
   base:
+    image: local  # Compose wants one; local running ignores it
     command: ["sh", "-c", "sleep 0.3; touch ready; exec sleep 60"]
     healthcheck: {test: ["CMD-SHELL", "test -f ready"], interval: 100ms, retries: 50}
     stop_grace_period: 2s
   app:
+    image: local  # Compose wants one; local running ignores it
     command: ["sh", "-c", "test -f ready && exec sleep 60"]
     depends_on: {base: {condition: service_healthy}}
 """)
@@ -66,10 +70,12 @@ def test_a_service_that_never_gets_healthy_fails_the_start(tmp_path):
     code, log, _ = _launch(tmp_path, """
 services:
   base:
+    image: local  # Compose wants one; local running ignores it
     command: ["sleep", "60"]
     healthcheck: {test: ["CMD", "false"], interval: 50ms, retries: 3}
     stop_grace_period: 1s
   app:
+    image: local  # Compose wants one; local running ignores it
     command: ["sleep", "60"]
     depends_on: {base: {condition: service_healthy}}
 """)

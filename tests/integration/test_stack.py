@@ -146,7 +146,9 @@ def test_up_with_the_sim_profile_runs_simulator_and_perception_and_records_them(
         return keys[topic.key("uptest")].count if topic.key("uptest") in keys else 0
 
     try:
-        wait_until(lambda: count(PERCEPTION_TRACK) >= 10, 180, what="tracks of the mug in the log")
+        # every stream, not only the tracks: the synthetic publisher's frames are tracked too, and it may start first
+        wait_until(lambda: all(count(t) >= 10 for t in (CLOCK, TRUTH_OBJECTS, PERCEPTION_CLUSTERS, PERCEPTION_TRACK)),
+                   180, what="the simulator's clock, truth, clusters and tracks in the log")
     finally:
         code, _ = stop(up, timeout_s=60)
     output = log.read_text()

@@ -87,7 +87,7 @@ def bench_lockstep(ticks: int, render: bool, width: int = 320, height: int = 240
     import sys
     import threading
 
-    from bus.bench import BenchStack
+    from workers.bench.bus import BenchStack
     from schemas.sim import ArmCommand
     from schemas.topics import ARM_COMMAND, ARM_STATE
 

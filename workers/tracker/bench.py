@@ -1,8 +1,8 @@
 """`pushlab bench perception`: ms per 640 x 480 frame for segmentation and for each proxy, on one core.
 
 Frames: the simulator renders a table with five library objects (Kinect depth noise on), which are nudged between
-frames so no two frames are alike. The process is pinned to one CPU core for the measurement (the issue's
-budget: segmentation plus one proxy within 15 ms median, to keep up with a 30 Hz camera).
+frames so no two frames are alike. The process is pinned to one CPU core for the measurement (the budget:
+segmentation plus one proxy within 15 ms median, to keep up with a 30 Hz camera).
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from bus.bench import stats_ms
+from bus.measurement import stats_ms
 from workers.segmenter.cloud import Intrinsics
 from workers.segmenter.segmentation import segment
 from workers.tracker.proxies import ProxyInput, make_proxy, proxy_names

@@ -6,8 +6,8 @@ import signal
 
 import pytest
 
-from bus.launcher import LauncherError, interpolate, load_compose, local_argv, parse_duration, start_order
 from tests.support.processes import REPO
+from workers.launcher import LauncherError, load_compose, local_argv, parse_duration, start_order
 
 
 @pytest.mark.parametrize("text, env, expected", [
@@ -20,8 +20,11 @@ from tests.support.processes import REPO
     ("$$A", {"A": "y"}, "$A"),
     ("tcp/${HOST:-router}:7447", {}, "tcp/router:7447"),
 ])
-def test_interpolation(text, env, expected):
-    assert interpolate(text, env) == expected
+def test_interpolation_is_docker_composes_from_the_given_environment(tmp_path, text, env, expected):
+    compose = tmp_path / "compose.yaml"
+    compose.write_text(f"services:\n  a:\n    image: x\n    command: ['{text}']\n    environment: {{E: '{text}'}}\n")
+    spec = load_compose(compose, env)["a"]
+    assert spec.command == [expected] and spec.environment["E"] == expected
 
 
 def test_durations():
@@ -53,17 +56,34 @@ def test_the_repository_compose_file_runs_locally():
 
 def test_inconsistent_files_are_refused(tmp_path):
     compose = tmp_path / "compose.yaml"
-    compose.write_text("services:\n  a:\n    command: [x]\n    depends_on: [b]\n")
-    with pytest.raises(LauncherError, match="unknown service b"):
+    compose.write_text("services:\n  a:\n    image: x\n    command: [x]\n    depends_on: [b]\n")
+    with pytest.raises(LauncherError, match="undefined service \"b\""):
         load_compose(compose, {})
-    compose.write_text("services:\n  a:\n    command: [x]\n    depends_on: {b: {condition: service_healthy}}\n"
-                       "  b:\n    command: [y]\n")
+    compose.write_text("services:\n  a:\n    image: x\n    command: [x]\n"
+                       "    depends_on: {b: {condition: service_healthy}}\n  b:\n    image: x\n    command: [y]\n")
     with pytest.raises(LauncherError, match="no healthcheck"):
         load_compose(compose, {})
-    compose.write_text("services:\n  a:\n    command: [x]\n    depends_on: [b]\n  b:\n    command: [y]\n"
-                       "    depends_on: [a]\n")
+    compose.write_text("services:\n  a:\n    image: x\n    command: [x]\n    depends_on: [b]\n  b:\n    image: x\n"
+                       "    command: [y]\n    depends_on: [a]\n")
     with pytest.raises(LauncherError, match="cycle"):
-        start_order(load_compose(compose, {}))
+        load_compose(compose, {})
+    compose.write_text("services:\n  a:\n    image: x\n")
+    with pytest.raises(LauncherError, match="needs a command"):
+        load_compose(compose, {})
     compose.write_text("services: {}\n")
     with pytest.raises(LauncherError, match="no services"):
         load_compose(compose, {})
+    with pytest.raises(LauncherError, match="no such file"):
+        load_compose(tmp_path / "missing.yaml", {})
+
+
+def test_start_order_is_dependencies_first_and_refuses_cycles():
+    from workers.launcher import ServiceSpec
+
+    specs = {name: ServiceSpec(name, ["x"], depends_on={d: "service_started" for d in deps})
+             for name, deps in {"a": ["b", "c"], "b": ["c"], "c": [], "d": []}.items()}
+    assert start_order(specs, ["a"]) == ["c", "b", "a"]
+    assert set(start_order(specs)) == {"a", "b", "c", "d"}
+    specs["c"].depends_on = {"a": "service_started"}
+    with pytest.raises(LauncherError, match="cycle"):
+        start_order(specs, ["a"])

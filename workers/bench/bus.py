@@ -1,8 +1,8 @@
 """Bus benchmarks (``pushlab bench bus``): latency and throughput between real processes over the router.
 
 Every figure crosses process boundaries on loopback, as workers do: this process publishes, helper processes
-(started with ``python -m bus.bench <role>``) subscribe, and a `pushlab router` relays. Payloads are typed messages
-through the real codec (`RawImage` of 64 B and of 1.5 MiB), so encode and decode costs are included.
+(started with ``python -m workers.bench.bus <role>``) subscribe, and a `pushlab router` relays. Payloads are typed
+messages through the real codec (`RawImage` of 64 B and of 1.5 MiB), so encode and decode costs are included.
 
 * latency: ping-pong through an echo process; one-way latency is half the round trip (both ends on one clock).
 * throughput: publish N messages as fast as RELIABLE/BLOCK allows to a counting subscriber, with the recorder
@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import socket
 import subprocess
 import sys
 import tempfile
@@ -21,10 +20,10 @@ import threading
 import time
 from pathlib import Path
 
-import numpy as np
-
 from bus import codec
+from bus.measurement import FRAME_BYTES, frame_message, free_port, stats_ms
 from bus.zenoh_bus import ZenohBus, probe_router
+from replay.reader import LogReader
 from schemas.sensors import RawImage
 from schemas.topics import RECORDER_STATUS
 
@@ -33,30 +32,6 @@ PING = f"pushlab/{CELL}/bench/ping"
 PONG = f"pushlab/{CELL}/bench/pong"
 FLOOD = f"pushlab/{CELL}/bench/flood"
 DONE = f"pushlab/{CELL}/bench/done"
-FRAME_BYTES = 1536 * 1024  # 1.5 MiB, a 640x480 rgb8 frame plus a 16-bit depth frame
-
-
-def free_port() -> int:
-    """An unused TCP port on loopback."""
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def frame_message(size: int, seq: int = 0) -> bytes:
-    """The JSON payload of a `RawImage` holding ``size`` bytes of sensor-like (noisy, incompressible) pixels."""
-    width = max(1, size // 3 // 512) if size >= 1536 else max(1, size // 3)
-    height = max(1, size // (3 * width))
-    pixels = np.random.default_rng(seq).integers(0, 256, (height, width, 3), dtype=np.uint8)
-    image = RawImage.from_array(pixels, "rgb8")
-    image.header.seq, image.header.source = seq, "bench"
-    return codec.encode(image)
-
-
-def stats_ms(samples_s: list[float], digits: int = 4) -> dict[str, float]:
-    """Median and 99th percentile of durations in seconds, as milliseconds (every benchmark reports these)."""
-    values = np.asarray(samples_s) * 1e3
-    return {"median": round(float(np.median(values)), digits), "p99": round(float(np.percentile(values, 99)), digits)}
 
 
 class BenchStack:
@@ -75,7 +50,7 @@ class BenchStack:
         return process
 
     def helper(self, role: str, *extra: str) -> subprocess.Popen:
-        return self.start([sys.executable, "-m", "bus.bench", role, "--connect", self.endpoint, *extra])
+        return self.start([sys.executable, "-m", "workers.bench.bus", role, "--connect", self.endpoint, *extra])
 
     def bus(self, source: str) -> ZenohBus:
         return ZenohBus(CELL, source, connect=[self.endpoint])
@@ -176,7 +151,6 @@ def bench_throughput(stack: BenchStack, size: int, count: int, with_recorder: bo
         watch.close()
         recorder.terminate()
         recorder.wait(60)
-        from replay.reader import LogReader
 
         recorded = sum(1 for m in LogReader(out_dir / "log.mcap", keys=[FLOOD]).iter_raw())
         result["recorded"] = recorded
@@ -231,8 +205,8 @@ def _count(connect: list[str], expect: int, result: Path) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the helper processes (``python -m bus.bench echo|count``)."""
-    parser = argparse.ArgumentParser(prog="python -m bus.bench")
+    """Entry point of the helper processes (``python -m workers.bench.bus echo|count``)."""
+    parser = argparse.ArgumentParser(prog="python -m workers.bench.bus")
     parser.add_argument("role", choices=["echo", "count"])
     parser.add_argument("--connect", action="append", required=True)
     parser.add_argument("--expect", type=int, default=0)

@@ -28,11 +28,12 @@ from pathlib import Path
 
 import numpy as np
 
+from schemas.perception import TrackerResetRequest
 from schemas.sim import ResetRequest, SpawnRequest
 from schemas.topics import PERCEPTION_TRACK, PERCEPTION_TRACK_RESET, SIM_RESET, SIM_SPAWN, TRUTH_OBJECTS
-from schemas.perception import TrackerResetRequest
-from workers.experiments.cell import Cell, yaw_of
-from workers.sim.driver import ArmDriver, MotionFailed, hand_position, pose_command
+from workers.arm.driver import ArmDriver, MotionFailed, hand_position, pose_command
+from workers.experiments.cell import Cell
+from workers.geometry import yaw_of
 from workers.sim.objects import load_library
 from workers.tracker.proxies import proxy_names
 
@@ -80,21 +81,21 @@ def _phase_rows(name: str, phase: str, tracks: list, truth: dict, proxies: list[
     for proxy in proxies:
         mine = [t for t in tracks if t.proxy == proxy and t.header.stamp_ns in truth]
         detected = [t for t in mine if t.detected]
-        errors = np.array([math.hypot(t.x_m - truth[t.header.stamp_ns][0], t.y_m - truth[t.header.stamp_ns][1])
-                           for t in detected])
-        with_theta = [t for t in detected if t.theta_rad is not None]
+        errors = np.array([math.hypot(t.object.x_m - truth[t.header.stamp_ns][0],
+                                      t.object.y_m - truth[t.header.stamp_ns][1]) for t in detected])
+        with_theta = [t for t in detected if t.object.theta_rad is not None]
         theta_errors = np.array([])
         jitter_theta = math.nan
         if with_theta:
-            first, yaw0 = with_theta[0].theta_rad, truth[with_theta[0].header.stamp_ns][2]
+            first, yaw0 = with_theta[0].object.theta_rad, truth[with_theta[0].header.stamp_ns][2]
             true_change = np.unwrap([truth[t.header.stamp_ns][2] for t in with_theta]) - yaw0
-            theta_errors = np.abs(np.array([t.theta_rad - first for t in with_theta]) - true_change)
+            theta_errors = np.abs(np.array([t.object.theta_rad - first for t in with_theta]) - true_change)
             if phase == "static" and len(with_theta) > 1:
-                signed = np.array([t.theta_rad - first for t in with_theta]) - true_change
+                signed = np.array([t.object.theta_rad - first for t in with_theta]) - true_change
                 jitter_theta = float(np.sqrt(np.mean(np.diff(signed) ** 2)))
         jitter_xy = math.nan
         if phase == "static" and len(detected) > 1:
-            offsets = np.array([(t.x_m - truth[t.header.stamp_ns][0], t.y_m - truth[t.header.stamp_ns][1])
+            offsets = np.array([(t.object.x_m - truth[t.header.stamp_ns][0], t.object.y_m - truth[t.header.stamp_ns][1])
                                 for t in detected])
             jitter_xy = float(np.sqrt(np.mean(np.sum(np.diff(offsets, axis=0) ** 2, axis=1))))
         nan = math.nan

@@ -1,13 +1,16 @@
 """`pushlab up`: runs the services of ``compose.yaml`` as local processes, the embedded default for users without
 Docker. One file describes the system for both ways of running it.
 
-What is honoured, as Docker Compose defines it:
+The file is read by Docker Compose itself (``docker-compose config --format json``, the binary of the
+``compose-go`` package, which needs no Docker engine): interpolation (``${VAR:-default}`` ... from the given
+environment over the local defaults `LOCAL_DEFAULTS`: loopback endpoints), YAML anchors and merge keys, short and
+long syntaxes, profiles and the validation of the file (unknown services, dependency cycles) are Compose's own.
+What this module adds is running the normalised services locally:
 
-* variable interpolation (``${VAR}``, ``${VAR:-default}``, ``${VAR-default}``, ``$$``) from the environment, after
-  the local defaults (`LOCAL_DEFAULTS`: loopback endpoints, datasets under the compose file's folder);
 * ``command`` (a ``pushlab`` command runs with this interpreter), ``environment``, ``working_dir`` (relative to the
   compose file's folder locally; absolute container paths are ignored);
-* ``depends_on`` with ``service_started``, ``service_healthy`` and ``service_completed_successfully``;
+* ``depends_on`` with ``service_started``, ``service_healthy`` and ``service_completed_successfully``, started in
+  dependency order (`graphlib`);
 * ``healthcheck`` (``CMD`` / ``CMD-SHELL``, ``interval``, ``timeout``, ``retries``, ``start_period``);
 * ``restart`` (``no``, ``always``, ``unless-stopped``, ``on-failure[:N]``);
 * ``stop_signal`` and ``stop_grace_period``: shutdown runs in reverse dependency order, each service gets its stop
@@ -18,9 +21,10 @@ Container-only keys (``image``, ``build``, ``ports``, ``volumes``, ``networks``)
 
 from __future__ import annotations
 
+import graphlib
+import json
 import os
 import re
-import shlex
 import signal
 import subprocess
 import sys
@@ -28,38 +32,23 @@ import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TextIO
+from typing import Mapping, TextIO
 
-import yaml
+import compose
 
 LOCAL_DEFAULTS = {
     "PUSHLAB_ROUTER_LISTEN": "tcp/127.0.0.1:7447",
     "PUSHLAB_CONNECT": "tcp/127.0.0.1:7447",
 }
 
-_VARIABLE = re.compile(r"\$(?:(\$)|\{([A-Za-z_][A-Za-z0-9_]*)(?:(:?-)([^}]*))?\}|([A-Za-z_][A-Za-z0-9_]*))")
+COMPOSE_BINARY = Path(compose.__file__).parent / "docker-compose"
+
 _DURATION = re.compile(r"(\d+(?:\.\d+)?)(us|ms|s|m|h)")
+_CONDITIONS = ("service_started", "service_healthy", "service_completed_successfully")
 
 
 class LauncherError(Exception):
     """The compose file is invalid for local running, or a service could not be started."""
-
-
-def interpolate(text: str, environ: dict[str, str]) -> str:
-    """Compose-style variable interpolation of ``text``."""
-    def substitute(match: re.Match) -> str:
-        if match.group(1):
-            return "$"
-        name = match.group(2) or match.group(5)
-        operator, default = match.group(3), match.group(4) or ""
-        value = environ.get(name)
-        if operator == ":-" and not value:
-            return default
-        if operator == "-" and value is None:
-            return default
-        return value or ""
-
-    return _VARIABLE.sub(substitute, text)
 
 
 def parse_duration(text: str | int | float | None, default_s: float) -> float:
@@ -102,84 +91,67 @@ class ServiceSpec:
     profiles: tuple[str, ...] = ()
 
 
-def _walk(value, environ):
-    if isinstance(value, str):
-        return interpolate(value, environ)
-    if isinstance(value, list):
-        return [_walk(v, environ) for v in value]
-    if isinstance(value, dict):
-        return {k: _walk(v, environ) for k, v in value.items()}
-    return value
+def _unescape(text: str) -> str:
+    """A normalised string as a process sees it: Compose's output keeps ``$$`` (a literal ``$``) escaped."""
+    return text.replace("$$", "$")
 
 
-def _command(value, name: str) -> list[str]:
-    if isinstance(value, str):
-        return shlex.split(value)
-    if isinstance(value, list) and all(isinstance(v, (str, int, float)) for v in value):
-        return [str(v) for v in value]
-    raise LauncherError(f"service {name}: command must be a string or a list of strings")
-
-
-def _environment(value, name: str) -> dict[str, str]:
-    if value is None:
-        return {}
-    if isinstance(value, dict):
-        return {str(k): "" if v is None else str(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return dict(item.split("=", 1) if "=" in item else (item, os.environ.get(item, "")) for item in value)
-    raise LauncherError(f"service {name}: environment must be a mapping or a list")
-
-
-def _healthcheck(value, name: str) -> HealthCheck | None:
-    if not value or value.get("disable"):
+def _healthcheck(value: dict | None) -> HealthCheck | None:
+    if not value or value.get("disable") or value.get("test", ["NONE"])[0] == "NONE":
         return None
-    test = value.get("test")
-    if isinstance(test, str):
-        test = ["CMD-SHELL", test]
-    if not isinstance(test, list) or not test or test[0] not in ("CMD", "CMD-SHELL", "NONE"):
-        raise LauncherError(f"service {name}: healthcheck.test must start with CMD or CMD-SHELL")
-    if test[0] == "NONE":
-        return None
-    return HealthCheck(test=[str(t) for t in test], interval_s=parse_duration(value.get("interval"), 30.0),
+    return HealthCheck(test=[_unescape(str(t)) for t in value["test"]],
+                       interval_s=parse_duration(value.get("interval"), 30.0),
                        timeout_s=parse_duration(value.get("timeout"), 30.0), retries=int(value.get("retries", 3)),
                        start_period_s=parse_duration(value.get("start_period"), 0.0))
 
 
-def load_compose(path: str | Path, environ: dict[str, str] | None = None) -> dict[str, ServiceSpec]:
-    """The services of a compose file, interpolated with ``environ`` over `LOCAL_DEFAULTS`."""
+def normalized_compose(path: str | Path, environ: Mapping[str, str]) -> dict:
+    """The compose file as Docker Compose normalises it (every profile's services included), interpolated from
+    ``environ`` alone.
+
+    Raises:
+        LauncherError: Compose refused the file (its message says why), or could not be run.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise LauncherError(f"cannot read {path}: no such file")
+    argv = [str(COMPOSE_BINARY), "--file", str(path), "--project-directory", str(path.parent), "--profile", "*",
+            "config", "--format", "json"]
+    try:
+        result = subprocess.run(argv, env=dict(environ), capture_output=True, text=True, timeout=60,
+                                stdin=subprocess.DEVNULL)
+    except (OSError, subprocess.TimeoutExpired) as error:
+        raise LauncherError(f"docker-compose could not read {path}: {error}") from None
+    if result.returncode != 0:
+        raise LauncherError(f"{path}: {result.stderr.strip() or f'docker-compose config exited {result.returncode}'}")
+    return json.loads(result.stdout)
+
+
+def load_compose(path: str | Path, environ: Mapping[str, str] | None = None) -> dict[str, ServiceSpec]:
+    """The services of a compose file, interpolated with ``environ`` (default: this process's) over
+    `LOCAL_DEFAULTS`."""
     path = Path(path)
     env = {**LOCAL_DEFAULTS, **(os.environ if environ is None else environ)}
-    try:
-        document = yaml.safe_load(path.read_text())
-    except (OSError, yaml.YAMLError) as error:
-        raise LauncherError(f"cannot read {path}: {error}") from None
-    services = (document or {}).get("services")
-    if not isinstance(services, dict) or not services:
+    services = normalized_compose(path, env).get("services") or {}
+    if not services:
         raise LauncherError(f"{path} declares no services")
     specs: dict[str, ServiceSpec] = {}
     for name, raw in services.items():
-        raw = _walk(raw or {}, env)
-        if "command" not in raw:
+        if not raw.get("command"):
             raise LauncherError(f"service {name}: local running needs a command")
-        depends = raw.get("depends_on") or {}
-        if isinstance(depends, list):
-            depends = {d: "service_started" for d in depends}
-        else:
-            depends = {d: (c or {}).get("condition", "service_started") for d, c in depends.items()}
         working_dir = raw.get("working_dir")
-        stop_signal = raw.get("stop_signal", "SIGTERM")
         specs[name] = ServiceSpec(
-            name=name, command=_command(raw["command"], name), environment=_environment(raw.get("environment"), name),
+            name=name, command=[_unescape(str(part)) for part in raw["command"]],
+            environment={k: _unescape(v) for k, v in (raw.get("environment") or {}).items() if v is not None},
             working_dir=(path.parent / working_dir) if working_dir and not os.path.isabs(working_dir) else None,
-            depends_on=depends, healthcheck=_healthcheck(raw.get("healthcheck"), name),
-            restart=str(raw.get("restart", "no")), stop_signal=int(getattr(signal, stop_signal)),
+            depends_on={d: c.get("condition", "service_started") for d, c in (raw.get("depends_on") or {}).items()},
+            healthcheck=_healthcheck(raw.get("healthcheck")), restart=str(raw.get("restart", "no")),
+            stop_signal=int(getattr(signal, raw.get("stop_signal", "SIGTERM"))),
             stop_grace_period_s=parse_duration(raw.get("stop_grace_period"), 10.0),
             profiles=tuple(str(profile) for profile in raw.get("profiles") or ()))
     for spec in specs.values():
         for dependency, condition in spec.depends_on.items():
-            if dependency not in specs:
-                raise LauncherError(f"service {spec.name} depends on unknown service {dependency}")
-            if condition not in ("service_started", "service_healthy", "service_completed_successfully"):
+            if condition not in _CONDITIONS:
                 raise LauncherError(f"service {spec.name}: unknown depends_on condition {condition}")
             if condition == "service_healthy" and specs[dependency].healthcheck is None:
                 raise LauncherError(f"service {spec.name} waits for {dependency} to be healthy, "
@@ -193,27 +165,25 @@ def start_order(specs: dict[str, ServiceSpec], wanted: list[str] | None = None,
 
     Without ``wanted``, as compose does: the services without profiles and those of an active profile. A service
     named in ``wanted`` starts whatever its profiles.
-    """
-    order: list[str] = []
-    visiting: set[str] = set()
 
-    def visit(name: str) -> None:
-        if name in order:
-            return
+    Raises:
+        LauncherError: an unknown service, or a dependency cycle.
+    """
+    default = [name for name, spec in specs.items() if not spec.profiles or set(spec.profiles) & set(profiles)]
+    graph: dict[str, list[str]] = {}
+    pending = list(wanted or default)
+    while pending:
+        name = pending.pop(0)
+        if name in graph:
+            continue
         if name not in specs:
             raise LauncherError(f"no service named {name}; services: {', '.join(specs)}")
-        if name in visiting:
-            raise LauncherError(f"dependency cycle through {name}")
-        visiting.add(name)
-        for dependency in specs[name].depends_on:
-            visit(dependency)
-        visiting.discard(name)
-        order.append(name)
-
-    default = [name for name, spec in specs.items() if not spec.profiles or set(spec.profiles) & set(profiles)]
-    for name in wanted or default:
-        visit(name)
-    return order
+        graph[name] = list(specs[name].depends_on)
+        pending.extend(graph[name])
+    try:
+        return list(graphlib.TopologicalSorter(graph).static_order())
+    except graphlib.CycleError as error:
+        raise LauncherError(f"dependency cycle through {' -> '.join(error.args[1])}") from None
 
 
 def local_argv(command: list[str]) -> list[str]:
@@ -224,17 +194,19 @@ def local_argv(command: list[str]) -> list[str]:
 
 
 class _Process:
-    def __init__(self, spec: ServiceSpec, base_dir: Path, width: int, out: TextIO, out_lock: threading.Lock) -> None:
+    def __init__(self, spec: ServiceSpec, base_dir: Path, environ: Mapping[str, str], width: int, out: TextIO,
+                 out_lock: threading.Lock) -> None:
         self.spec, self.base_dir, self.width, self.out, self.out_lock = spec, base_dir, width, out, out_lock
+        self.environ = {**environ, **spec.environment}
         self.popen: subprocess.Popen | None = None
         self.restarts = 0
         self.healthy = False
         self.stopping = False
 
     def start(self) -> None:
-        env = {**os.environ, **self.spec.environment, "PYTHONUNBUFFERED": "1"}
         cwd = self.spec.working_dir or self.base_dir
-        self.popen = subprocess.Popen(local_argv(self.spec.command), cwd=cwd, env=env, stdout=subprocess.PIPE,
+        self.popen = subprocess.Popen(local_argv(self.spec.command), cwd=cwd,
+                                      env={**self.environ, "PYTHONUNBUFFERED": "1"}, stdout=subprocess.PIPE,
                                       stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, text=True, bufsize=1,
                                       start_new_session=True)
         self.healthy = self.spec.healthcheck is None
@@ -254,7 +226,7 @@ class _Process:
         argv = local_argv(check.test[1:]) if check.test[0] == "CMD" else ["sh", "-c", " ".join(check.test[1:])]
         try:
             result = subprocess.run(argv, cwd=self.spec.working_dir or self.base_dir,
-                                    env={**os.environ, **self.spec.environment}, stdout=subprocess.DEVNULL,
+                                    env=self.environ, stdout=subprocess.DEVNULL,
                                     stderr=subprocess.DEVNULL, timeout=check.timeout_s)
         except subprocess.TimeoutExpired:
             return False
@@ -289,10 +261,14 @@ class Launcher:
         specs: The services (from `load_compose`).
         base_dir: The compose file's folder (default working directory of the services).
         out: Where prefixed logs go.
+        environ: The environment the services start from (each adds its own ``environment``); default this
+            process's. Pass the one the file was loaded with, so children see what was interpolated.
     """
 
-    def __init__(self, specs: dict[str, ServiceSpec], base_dir: str | Path, out: TextIO | None = None) -> None:
+    def __init__(self, specs: dict[str, ServiceSpec], base_dir: str | Path, out: TextIO | None = None,
+                 environ: Mapping[str, str] | None = None) -> None:
         self.specs = specs
+        self.environ = dict(os.environ if environ is None else environ)
         self.base_dir = Path(base_dir)
         self.out = out or sys.stdout
         self._lock = threading.Lock()
@@ -344,7 +320,8 @@ class Launcher:
                 spec = self.specs[name]
                 for dependency, condition in spec.depends_on.items():
                     self._wait_condition(dependency, condition, stop)
-                process = self.processes[name] = _Process(spec, self.base_dir, width, self.out, self._lock)
+                process = _Process(spec, self.base_dir, self.environ, width, self.out, self._lock)
+                self.processes[name] = process
                 process.start()
                 process.log(f"started: {' '.join(spec.command)} (pid {process.popen.pid})")
             result = self._supervise(stop, exit_code_from)

@@ -9,7 +9,7 @@ from typing import Callable
 
 
 def _bus(quick: bool) -> list[dict]:
-    from bus.bench import run
+    from workers.bench.bus import run
 
     return run(quick)
 
