@@ -93,7 +93,7 @@ def load_config(config_type: type[C], worker: str, *, file: str | Path | None = 
 
 def publish_worker_config(bus: Bus, worker: Worker, bus_config: BusConfig | None = None) -> WorkerConfig:
     """Publishes ``worker``'s resolved config (and bus config) once, as the recorder's manifest expects."""
-    config = msgspec.structs.asdict(worker.config)
+    config = msgspec.to_builtins(worker.config)  # nested structs (the executor's behaviour settings) as mappings
     if bus_config is not None:
         config["bus"] = bus_config.to_dict()
     message = WorkerConfig(worker=worker.name, config_json=json.dumps(config, sort_keys=True, default=str),
@@ -128,7 +128,7 @@ def run_worker(worker: Worker, bus_config: BusConfig, *, status_interval_s: floa
             previous[signum] = signal.signal(signum, lambda *_: stop.set())
     bus = open_bus(bus_config, worker.name)
     try:
-        log.info("%s: config %s", worker.name, json.dumps(msgspec.structs.asdict(worker.config), default=str))
+        log.info("%s: config %s", worker.name, json.dumps(msgspec.to_builtins(worker.config), default=str))
         worker.attach(bus)  # first, so the recorder records its own config too
         publish_worker_config(bus, worker, bus_config)
         bus.declare_alive(worker.name)

@@ -14,11 +14,14 @@
     pushlab executor             the behaviour executor worker
     pushlab episode              one push-to-goal episode (the main job's client)
     pushlab health [NAME]        exit 0 when worker NAME (or, with --router, the router) is up
-    pushlab bench AREA           benchmarks, JSON lines (bus, recorder, replay, sim, perception)
+    pushlab demo-publisher       the synthetic RGB-D publisher worker
+    pushlab bench AREA           benchmarks, JSON lines (bus, recorder, replay, sim, perception, mpc)
     pushlab eval perception      every proxy on every object against the ground truth: table, CSV, PNG
     pushlab run EXPERIMENT       explore (ch. 3.6) or compare-controllers (ch. 5.2), resumable, --cells N
 
-Every sub-command that touches the bus takes ``--connect --listen --mode --cell``. Usage errors exit 2.
+The worker commands (record, demo-publisher, sim, segmenter, tracker, executor, episode) are built from the worker
+registry (`workers.worker_registry`). Every sub-command that touches the bus takes ``--connect --listen --mode
+--cell``. Usage errors exit 2.
 """
 
 from __future__ import annotations
@@ -94,7 +97,7 @@ def _up_arguments(parser):
 
 
 def _up(args) -> int:
-    from bus.launcher import Launcher, LauncherError, load_compose
+    from workers.launcher import Launcher, LauncherError, load_compose
 
     path = _compose_path(args)
     try:
@@ -120,29 +123,29 @@ def _demo_arguments(parser):
     parser.add_argument("--duration", type=float, help="--synthetic: sim seconds it publishes (default 5)")
 
 
-# The main job's simulator runs in lockstep, rendering every other tick (15 Hz), which the executor knows.
+# The main job's simulator runs in lockstep, rendering every other tick (15 Hz); the executor reads the frame timing
+# from the sim clock. These are defaults: the caller's environment wins.
 MAIN_JOB_ENV = {"PUSHLAB_SIM_LOCKSTEP": "true", "PUSHLAB_SIM_RENDER": "true", "PUSHLAB_SIM_OBJECTS": "[]",
-                "PUSHLAB_SIM_CAMERA_EVERY_TICKS": "2", "PUSHLAB_EXECUTOR_CAMERA_PERIOD_S": str(2 / 30)}
+                "PUSHLAB_SIM_CAMERA_EVERY_TICKS": "2"}
 
 
 def _demo(args) -> int:
-    from bus.launcher import Launcher, LauncherError, load_compose
+    from workers.launcher import Launcher, LauncherError, load_compose
     from workers.recorder.worker import run_name
 
     path = _compose_path(args)
     kind = "demo" if args.synthetic else "push"
-    out = Path(args.out or (path.parent / "datasets" / "runs" / f"{kind}-{run_name()}"))
-    os.environ["PUSHLAB_RECORD_OUT"] = str(out.resolve())
+    out = Path(args.out or (path.parent / "datasets" / "runs" / f"{kind}-{run_name()}")).resolve()
+    environ = dict(os.environ)  # the services' environment; this process's stays as it is
+    environ["PUSHLAB_RECORD_OUT"] = str(out)
     if args.duration is not None:
-        os.environ["PUSHLAB_DEMO_DURATION_S"] = str(args.duration)
+        environ["PUSHLAB_DEMO_DURATION_S"] = str(args.duration)
     if not args.synthetic:
-        for name, value in MAIN_JOB_ENV.items():
-            os.environ.setdefault(name, value)
-        os.environ["PUSHLAB_EPISODE_OUT"] = str(out.resolve())
+        environ = {**MAIN_JOB_ENV, **environ, "PUSHLAB_EPISODE_OUT": str(out)}
     services = (["router", "recorder", "demo"] if args.synthetic else
                 ["router", "recorder", "sim", "segmenter", "tracker", "executor", "episode"])
     try:
-        launcher = Launcher(load_compose(path), path.parent.resolve())
+        launcher = Launcher(load_compose(path, environ), path.parent.resolve(), environ=environ)
         with _Stop() as stop:
             code = launcher.run(services, exit_code_from=services[-1], stop=stop)
     except LauncherError as error:
@@ -185,30 +188,6 @@ def _router(args) -> int:
 
 
 register_command("router", "the embedded Zenoh router", _router_arguments, _router)
-
-
-def _record_arguments(parser):
-    parser.add_argument("--out", help="MCAP file or directory ({run}: a UTC run name); default datasets/runs/{run}")
-    parser.add_argument("--config", help="recorder config file (YAML or JSON)")
-    parser.add_argument("--name", help="worker name, for several recorders on one network (default recorder)")
-    parser.add_argument("--key-expr", help="what to record (default pushlab/**)")
-    parser.add_argument("--rotate-mb", type=float, help="start a new file after this many MiB")
-    parser.add_argument("--rotate-s", type=float, help="start a new file after this many seconds")
-    parser.add_argument("--compression", choices=["none", "lz4", "zstd"], help="chunk compression (default none)")
-    add_bus_arguments(parser)
-
-
-def _record(args) -> int:
-    from workers.base import load_config, run_worker
-    from workers.recorder.worker import Recorder, RecorderConfig
-
-    config = load_config(RecorderConfig, "record", file=args.config, overrides={
-        "name": args.name, "out": args.out, "key_expr": args.key_expr, "rotate_mb": args.rotate_mb, "rotate_s": args.rotate_s,
-        "compression": args.compression})
-    return run_worker(Recorder(config), bus_config_from_args(args))
-
-
-register_command("record", "record every message under pushlab/** to MCAP", _record_arguments, _record)
 
 
 def _replay_arguments(parser):
@@ -425,89 +404,24 @@ register_command("health", "exit 0 when a worker (or the router) is up", _health
 
 
 # --- workers and bench --------------------------------------------------------------------------------------------------
-def _demo_worker_arguments(parser):
-    parser.add_argument("--config", help="demo config file (YAML or JSON)")
-    parser.add_argument("--duration-s", type=float)
-    parser.add_argument("--rate-hz", type=float)
-    parser.add_argument("--seed", type=int)
-    add_bus_arguments(parser)
+def _register_workers() -> None:
+    """One command per registered worker (`workers.worker_registry`): ``--config``, its flags, the bus flags."""
+    from workers.base import run_worker
+    from workers.worker_registry import worker_entries
+
+    for entry in worker_entries():
+        def add_arguments(parser, entry=entry) -> None:
+            entry.add_arguments(parser)
+            add_bus_arguments(parser)
+
+        def run(args, entry=entry) -> int:
+            config = entry.load_config(file=args.config, overrides=entry.overrides(args))
+            return run_worker(entry.make(config), bus_config_from_args(args))
+
+        register_command(entry.command, entry.help, add_arguments, run)
 
 
-def _demo_worker(args) -> int:
-    from workers.base import load_config, run_worker
-    from workers.demo.worker import Demo, DemoConfig
-
-    config = load_config(DemoConfig, "demo", file=args.config,
-                         overrides={"duration_s": args.duration_s, "rate_hz": args.rate_hz, "seed": args.seed})
-    return run_worker(Demo(config), bus_config_from_args(args))
-
-
-register_command("demo-publisher", "the demo publisher worker alone (what `pushlab demo` starts)", _demo_worker_arguments, _demo_worker)
-
-
-def _sim_arguments(parser):
-    parser.add_argument("--config", help="simulator config file (YAML or JSON)")
-    parser.add_argument("--render", action="store_true", default=None, help="render the Kinect (needs Vulkan)")
-    parser.add_argument("--free-running", action="store_true", help="pace by the wall clock instead of lockstep")
-    parser.add_argument("--seed", type=int)
-    parser.add_argument("--objects", nargs="*", help="library objects of the starting scene")
-    parser.add_argument("--max-ticks", type=int, help="stop after this many control ticks")
-    add_bus_arguments(parser)
-
-
-def _sim(args) -> int:
-    from workers.base import load_config, run_worker
-    from workers.sim.worker import Simulator, SimulatorConfig
-
-    config = load_config(SimulatorConfig, "sim", file=args.config, overrides={
-        "render": args.render, "lockstep": False if args.free_running else None, "seed": args.seed,
-        "objects": args.objects, "max_ticks": args.max_ticks})
-    return run_worker(Simulator(config), bus_config_from_args(args))
-
-
-register_command("sim", "the PR2 simulator worker", _sim_arguments, _sim)
-
-
-def _config_arguments(parser):
-    parser.add_argument("--config", help="worker config file (YAML or JSON)")
-    add_bus_arguments(parser)
-
-
-def _segmenter(args) -> int:
-    from workers.base import load_config, run_worker
-    from workers.segmenter.worker import Segmenter, SegmenterWorkerConfig
-
-    return run_worker(Segmenter(load_config(SegmenterWorkerConfig, "segmenter", file=args.config)),
-                      bus_config_from_args(args))
-
-
-def _tracker(args) -> int:
-    from workers.base import load_config, run_worker
-    from workers.tracker.worker import Tracker, TrackerWorkerConfig
-
-    return run_worker(Tracker(load_config(TrackerWorkerConfig, "tracker", file=args.config)),
-                      bus_config_from_args(args))
-
-
-def _executor(args) -> int:
-    from workers.base import load_config, run_worker
-    from workers.executor.worker import Executor, ExecutorConfig
-
-    return run_worker(Executor(load_config(ExecutorConfig, "executor", file=args.config)), bus_config_from_args(args))
-
-
-def _episode(args) -> int:
-    from workers.base import load_config, run_worker
-    from workers.executor.episode import Episode, EpisodeConfig
-
-    return run_worker(Episode(load_config(EpisodeConfig, "episode", file=args.config)), bus_config_from_args(args))
-
-
-register_command("segmenter", "the table-top segmenter worker (table, clusters)", _config_arguments, _segmenter)
-register_command("executor", "the behaviour executor worker (control/behaviour)", _config_arguments, _executor)
-register_command("episode", "one push-to-goal episode against running workers (the main job's client)",
-                 _config_arguments, _episode)
-register_command("tracker", "the object tracker worker (perceptual proxies)", _config_arguments, _tracker)
+_register_workers()
 
 
 def _bench_arguments(parser):
@@ -539,7 +453,7 @@ def _eval_arguments(parser):
 
 
 def _eval(args) -> int:
-    from workers.tracker.evaluation import evaluate, format_table
+    from workers.experiments.perception_evaluation import evaluate, format_table
 
     try:
         rows = evaluate(args.objects, Path(args.out), seed=args.seed, depth_noise=not args.no_noise,

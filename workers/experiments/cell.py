@@ -1,5 +1,6 @@
-"""A robot cell for experiments: simulator (rendering), segmenter, tracker and executor on one in-memory bus, and
-the experimenter's hands (place, replace, reset) through the simulator's services.
+"""A robot cell for experiments: simulator (rendering), segmenter, tracker and executor on one in-memory bus, made
+from the worker registry as `pushlab up` would start them, and the experimenter's hands (place, replace, reset)
+through the simulator's services.
 
 The experimenter may read ``truth/`` (the thesis's human operator saw where the object was); the robot's workers
 never do. Trials record both the final error as the robot tracked it (what the thesis measured) and in truth.
@@ -7,7 +8,6 @@ never do. Trials record both the final error as the robot tracked it (what the t
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -16,11 +16,9 @@ from bus import InMemoryBus, InMemoryNetwork
 from schemas.control import BehaviourRequest
 from schemas.sim import ObjectRequest, ResetRequest, SpawnRequest
 from schemas.topics import CONTROL_BEHAVIOUR, SIM_RESET, SIM_SET_POSE, SIM_SPAWN, TRUTH_OBJECTS
-from workers.executor.worker import Executor, ExecutorConfig
-from workers.segmenter.worker import Segmenter, SegmenterWorkerConfig
+from workers.geometry import tilt_of, yaw_of
 from workers.sim.scenarios import Workspace
-from workers.sim.worker import Simulator, SimulatorConfig
-from workers.tracker.worker import Tracker, TrackerWorkerConfig
+from workers.worker_registry import make_worker
 
 CAMERA_EVERY_TICKS = 2  # 15 Hz tracking, as the original system's rate was near 10 Hz
 
@@ -110,15 +108,14 @@ class Cell:
     def __init__(self, proxies: list[str], seed: int = 0, camera_every_ticks: int = CAMERA_EVERY_TICKS,
                  depth_noise: bool = False, camera: CameraSetup = FULL_RESOLUTION) -> None:
         network = InMemoryNetwork()
-        self.sim = Simulator(SimulatorConfig(render=True, camera_every_ticks=camera_every_ticks, seed=seed,
-                                             depth_noise=depth_noise, lockstep_timeout_s=120.0,
-                                             camera_width=camera.width, camera_height=camera.height))
-        Segmenter(SegmenterWorkerConfig(stride=camera.stride, mask_dilation_px=camera.mask_dilation_px,
-                                        robot_ring_px=camera.robot_ring_px)).attach(
-            InMemoryBus("cell", "segmenter", network))
-        Tracker(TrackerWorkerConfig(proxies=proxies)).attach(InMemoryBus("cell", "tracker", network))
-        Executor(ExecutorConfig(camera_period_s=camera_every_ticks / 30)).attach(InMemoryBus("cell", "executor",
-                                                                                             network))
+        self.sim = make_worker("sim", render=True, camera_every_ticks=camera_every_ticks, seed=seed,
+                               depth_noise=depth_noise, lockstep_timeout_s=120.0, camera_width=camera.width,
+                               camera_height=camera.height)
+        perception = {"segmenter": dict(stride=camera.stride, mask_dilation_px=camera.mask_dilation_px,
+                                        robot_ring_px=camera.robot_ring_px),
+                      "tracker": dict(proxies=proxies), "executor": {}}
+        for name, fields in perception.items():
+            make_worker(name, **fields).attach(InMemoryBus("cell", name, network))
         self.bus = InMemoryBus("cell", "experimenter", network)
         self.truth: dict = {}
         self.bus.subscribe(TRUTH_OBJECTS, self._on_truth)
@@ -153,8 +150,7 @@ class Cell:
 
     def upright(self) -> bool:
         """Whether the object stands as placed (not tipped over)."""
-        q = self.truth["pose"].orientation
-        return math.acos(max(-1.0, min(1.0, 1 - 2 * (q.x * q.x + q.y * q.y)))) < 0.3
+        return tilt_of(self.truth["pose"].orientation) < 0.3
 
     def inside(self, workspace: Workspace) -> bool:
         """Whether the object's centre lies inside ``workspace``."""
@@ -182,12 +178,6 @@ class Cell:
 
     def close(self) -> None:
         self.sim.close()
-
-
-def yaw_of(quaternion) -> float:
-    """The heading about z of a (x, y, z, w) quaternion message."""
-    x, y, z, w = quaternion.x, quaternion.y, quaternion.z, quaternion.w
-    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
 def random_goal(rng: np.random.Generator, start: np.ndarray, workspace: Workspace, min_distance_m: float = 0.2

@@ -1,22 +1,23 @@
-"""Every worker honours the contract: constructs, attaches to a bus, handles a sample of its input, publishes only
-declared types under its own name, and closes twice."""
+"""Every registered worker honours the contract: constructs, attaches to a bus, handles a sample of its input (or
+runs to its end), publishes only declared types under its own name, and closes twice."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from bus import InMemoryBus, InMemoryNetwork, codec
+from bus import InMemoryBus, InMemoryNetwork, QueryFailed, codec
 from schemas.base import Header
-from schemas.geometry import FrameTransform, FrameTransforms, Quaternion, Vector3
+from schemas.control import BehaviourRequest, BehaviourResult
+from schemas.geometry import FrameTransform, FrameTransforms, Pose, Quaternion, Vector3
 from schemas.sensors import CameraCalibration, DepthImage, RawImage
-from schemas.topics import (CAMERA_DEPTH, CAMERA_INFO, CAMERA_SELF_MASK, PERCEPTION_CLUSTERS, TF, TOPICS, Topic)
+from schemas.sim import ObjectPose, SimReply
+from schemas.topics import (CAMERA_DEPTH, CAMERA_INFO, CAMERA_SELF_MASK, CLOCK, CONTROL_BEHAVIOUR, PERCEPTION_CLUSTERS,
+                            PERCEPTION_TRACK, SIM_LIST, SIM_RESET, SIM_SPAWN, TF, TOPICS, Topic)
 from tests.support.processes import wait_until
 from tests.support.synthetic_depth import Box, SyntheticCamera
-from workers.demo.worker import Demo, DemoConfig
-from workers.recorder.worker import Recorder, RecorderConfig
 from workers.segmenter.worker import Segmenter
-from workers.tracker.worker import Tracker, TrackerWorkerConfig
+from workers.worker_registry import make_worker, worker_names
 
 
 def _camera_frame(feeder: InMemoryBus, stamp_ns: int = 1_000_000, depth: bool = True,
@@ -47,13 +48,40 @@ def _clusters_of_a_frame(feeder: InMemoryBus) -> None:
     _camera_frame(feeder)
 
 
-# name -> (the worker, a function that feeds it one sample of its input, or None for self-driven workers)
+def _behaviour_request(feeder: InMemoryBus) -> None:
+    """A request the executor must refuse (it answers on the bus, so it publishes the reply's mirror)."""
+    with pytest.raises(QueryFailed, match="unknown controller"):
+        feeder.query(CONTROL_BEHAVIOUR, BehaviourRequest(goal_x_m=0.7, goal_y_m=0.0, controller="pid"), timeout_s=10)
+
+
+def _robot_stack(feeder: InMemoryBus) -> None:
+    """The services the episode client calls, answered by stand-ins, and the executor announced alive."""
+    placed = SimReply(placed=[ObjectPose(object_id="food_box#1", name="food_box", pose=Pose())],
+                      object_ids=["food_box#1"])
+    feeder.serve(SIM_LIST, lambda request: placed)
+    feeder.serve(SIM_RESET, lambda request: SimReply())
+    feeder.serve(SIM_SPAWN, lambda request: placed)
+    feeder.serve(CONTROL_BEHAVIOUR, lambda request: BehaviourResult(success=True, outcome="success", arm="l",
+                                                                    position_error_m=0.01))
+    feeder.declare_alive("executor")
+
+
+# name -> (the worker with a quick config, a function that feeds it one sample of its input or None for self-driven
+# workers). Every registered worker must be here: a new worker without a sample fails the suite.
 WORKERS = {
-    "recorder": (lambda tmp: Recorder(RecorderConfig(out=str(tmp / "run"), status_interval_s=0.05)), None),
-    "demo": (lambda tmp: Demo(DemoConfig(duration_s=0.2, rate_hz=20)), None),
-    "segmenter": (lambda tmp: Segmenter(), _camera_frame),
-    "tracker": (lambda tmp: Tracker(TrackerWorkerConfig(proxies=["centroid", "ellipse"])), _clusters_of_a_frame),
+    "recorder": (lambda tmp: make_worker("recorder", out=str(tmp / "run"), status_interval_s=0.05), None),
+    "demo": (lambda tmp: make_worker("demo", duration_s=0.2, rate_hz=20), None),
+    "segmenter": (lambda tmp: make_worker("segmenter"), _camera_frame),
+    "tracker": (lambda tmp: make_worker("tracker", proxies=["centroid", "ellipse"]), _clusters_of_a_frame),
+    "sim": (lambda tmp: make_worker("sim", lockstep_timeout_s=0.05, max_ticks=3), None),
+    "executor": (lambda tmp: make_worker("executor"), _behaviour_request),
+    "episode": (lambda tmp: make_worker("episode", wait_s=10.0), _robot_stack),
 }
+FINITE = {"demo", "episode", "sim"}  # these finish by themselves (the sim after max_ticks), with exit code 0
+
+
+def test_every_registered_worker_is_checked():
+    assert sorted(WORKERS) == worker_names()
 
 
 @pytest.mark.parametrize("name", sorted(WORKERS))
@@ -65,13 +93,17 @@ def test_worker_contract(name, tmp_path):
     make, feed = WORKERS[name]
     worker = make(tmp_path)
     assert worker.name == name and not worker.done.is_set()
+    if feed is not None and name == "episode":  # a client: what it calls is up before it starts
+        feed(InMemoryBus("c", "feeder", network))
+        feed = None
     worker.attach(bus)
     if feed is not None:
         feed(InMemoryBus("c", "feeder", network))
-    wait_until(lambda: published, 10, what=f"{name} to publish")
-    if name == "demo":
-        wait_until(worker.done.is_set, 10, what="the demo to finish")
+    if name in FINITE:
+        wait_until(worker.done.is_set, 30, what=f"{name} to finish")
         assert worker.exit_code == 0
+    else:
+        wait_until(lambda: published, 30, what=f"{name} to publish")
     worker.close()
     worker.close()
     for sample in published:
@@ -86,3 +118,12 @@ def test_worker_contract(name, tmp_path):
         clusters = [codec.decode(s.payload, PERCEPTION_CLUSTERS.type, s.key) for s in published
                     if s.key == PERCEPTION_CLUSTERS.key("c")]
         assert len(clusters) == 1 and clusters[0].status == "ok" and len(clusters[0].clusters) == 1
+    if name == "tracker":
+        tracks = [codec.decode(s.payload, PERCEPTION_TRACK.type, s.key) for s in published
+                  if s.key == PERCEPTION_TRACK.key("c")]
+        assert {t.proxy for t in tracks} == {"centroid", "ellipse"} and all(t.footprint for t in tracks)
+    if name == "sim":
+        clocks = [codec.decode(s.payload, CLOCK.type, s.key) for s in published if s.key == CLOCK.key("c")]
+        assert [c.tick for c in clocks] == [1, 2, 3]
+    if name == "episode":
+        assert worker.result is not None and worker.result.success
