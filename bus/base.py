@@ -180,7 +180,7 @@ class Bus(Protocol):
 
 
 class BusBase(abc.ABC):
-    """Typed publish/subscribe/serve/query on top of a transport's five raw primitives.
+    """Typed publish/subscribe/serve/query on top of a transport's raw primitives.
 
     Subclasses implement `_put`, `_subscribe_raw`, `_serve_raw`, `_get_raw`, `_has_subscribers`, `_declare_alive`,
     `_alive` and `_close`, and call `_start` once their transport is ready.

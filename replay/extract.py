@@ -1,12 +1,12 @@
 """The extraction API for learners: per-episode typed arrays from chosen topics of a recorded log.
 
 Learners never parse MCAP themselves. They name topics and the numeric fields they need (dotted paths into the
-message: ``x_m``, ``pose.position.x``, ``header.stamp_ns``) and get, for each episode, one numpy array per field,
-aligned by message, plus the publish times:
+message: ``object.x_m``, ``hand.position.x``, ``header.stamp_ns``) and get, for each episode, one numpy array per
+field, aligned by message, plus the publish times:
 
-    episodes = extract_episodes("datasets/runs/explore", {"control/step": ["state.x_m", "u.v_x_mps"]})
+    episodes = extract_episodes("datasets/runs/explore", {"control/step": ["object.x_m", "u_x_mps"]})
     for episode in episodes:
-        xs = episode.arrays["control/step"]["state.x_m"]   # shape (n_ticks,)
+        xs = episode.arrays["control/step"]["object.x_m"]   # shape (n_ticks,)
 
 A field that holds a list of numbers gives a 2-D array (one row per message); a field missing in a message, or not
 numeric, raises `ExtractionError` naming the message, so a learner never trains on silently shifted data.

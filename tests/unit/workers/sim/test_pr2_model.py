@@ -1,4 +1,4 @@
-"""The prepared PR2: what is stripped and added, and its kinematics against the facts (pr2_kinematics.md, 3.4)."""
+"""The prepared PR2: what is stripped and added, and its kinematics against the PR2's published dimensions."""
 
 from __future__ import annotations
 
