@@ -41,7 +41,7 @@ from schemas.control import BehaviourRequest, BehaviourResult, ControlRecord
 from schemas.geometry import Pose, Vector3
 from schemas.perception import TrackedObject
 from schemas.sim import ArmState
-from workers.arm.driver import MotionFailed, pose_command
+from workers.arm.motion import MotionFailed, pose_command
 from workers.executor.controllers import (ControlState, Controller, Goal, HandTwist, Limits, controller_class,
                                           make_controller)
 from workers.executor.monitoring import SUCCESS, Monitor, MonitorConfig
@@ -70,7 +70,7 @@ class ArmPort(Protocol):
         """Repeats a pose move until the arm arrives.
 
         Raises:
-            workers.arm.driver.MotionFailed: ``rejected``, ``blocked`` (with its distance) or ``timeout``.
+            workers.arm.motion.MotionFailed: ``rejected``, ``blocked`` (with its distance) or ``timeout``.
         """
 
 

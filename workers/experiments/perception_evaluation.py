@@ -31,7 +31,8 @@ import numpy as np
 from schemas.perception import TrackerResetRequest
 from schemas.sim import ResetRequest, SpawnRequest
 from schemas.topics import PERCEPTION_TRACK, PERCEPTION_TRACK_RESET, SIM_RESET, SIM_SPAWN, TRUTH_OBJECTS
-from workers.arm.driver import ArmDriver, MotionFailed, hand_position, pose_command
+from workers.arm.driver import ArmDriver
+from workers.arm.motion import MotionFailed, hand_position, pose_command
 from workers.experiments.cell import Cell
 from workers.geometry import yaw_of
 from workers.sim.objects import load_library

@@ -15,7 +15,7 @@ from schemas.control import BehaviourRequest
 from schemas.geometry import Pose, Vector3
 from schemas.perception import Footprint, ObjectState, Point2, Rectangle2, TrackedObject
 from schemas.sim import ArmState
-from workers.arm.driver import MotionFailed
+from workers.arm.motion import MotionFailed
 from workers.executor.behaviour import BehaviourRejected, check_request, run_behaviour
 from workers.geometry import quaternion_message, rotation_of
 

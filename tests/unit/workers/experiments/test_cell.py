@@ -9,7 +9,8 @@ import pytest
 from schemas.control import BehaviourRequest, BehaviourResult
 from schemas.topics import CONTROL_BEHAVIOUR
 from workers.experiments.cell import HALF_RESOLUTION, Cell
-from workers.arm.driver import ArmDriver, pose_command
+from workers.arm.driver import ArmDriver
+from workers.arm.motion import pose_command
 
 
 def _hand(driver: ArmDriver, side: str) -> np.ndarray:

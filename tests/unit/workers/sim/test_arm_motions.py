@@ -8,7 +8,8 @@ import pytest
 from schemas.sim import SpawnRequest
 from schemas.topics import SIM_SPAWN
 from tests.unit.workers.sim.test_worker import client  # noqa: F401  (the fixture)
-from workers.arm.driver import ArmDriver, MotionFailed, hand_position, pose_command
+from workers.arm.driver import ArmDriver
+from workers.arm.motion import MotionFailed, hand_position, pose_command
 from workers.geometry import pose_from_rpy
 
 

@@ -10,7 +10,8 @@ from bus import InMemoryBus, InMemoryNetwork
 from schemas.sim import SpawnRequest
 from schemas.topics import PERCEPTION_CLUSTERS, PERCEPTION_TRACK, SIM_SPAWN, TRUTH_OBJECTS
 from workers.segmenter.worker import Segmenter
-from workers.arm.driver import ArmDriver, hand_position, pose_command
+from workers.arm.driver import ArmDriver
+from workers.arm.motion import hand_position, pose_command
 from workers.sim.worker import Simulator, SimulatorConfig
 from workers.tracker.worker import Tracker
 
