@@ -8,6 +8,7 @@
 * `camera`: the head-mounted Kinect (registered colour and depth, range limits, axial noise, self-mask);
 * `reachability`: where each arm reaches over the table (limit-respecting IK), as a grid and a PNG;
 * `scenarios`: scenes from a seed (objects pushed together until touching, ch. 2.3.2; one object placed, ch. 3.6);
+* `arm_commands`: each tick's arm command checked (finite, one kind of motion, in reach) into the arm's motion;
 * `worker`: the simulator on the bus (`pushlab sim`): sim clock, lockstep or free-running ticks, arm commands and
   states, ground truth, camera topics, services;
 * `bench`: `pushlab bench sim`.

@@ -11,8 +11,8 @@ Each control tick (``control_rate_hz``, 30 Hz by default) it:
    mode, colour, depth, calibration, self-mask and the camera pose.
 
 An arm without a valid command for a tick holds still, and its state says why (``rejected``, with the reason): no
-command in time, a twist or pose that is not finite, a pose out of the arm's reach (checked by inverse kinematics
-within the joint limits, once per new target), a gripper width out of range. Arms start in their ready pose.
+command in time, or a command `arm_commands` refuses (a twist or pose that is not finite, a pose out of the arm's
+reach by inverse kinematics within the joint limits, a gripper width out of range). Arms start in their ready pose.
 Services (reset, spawn, remove, set pose, list) answer on the bus; a bad request (unknown object, a place off the
 table) gets an error reply naming the problem, and the simulator keeps running. One lock serialises ticks and
 service calls, so every service acts between two ticks.
@@ -25,11 +25,9 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from dataclasses import dataclass
 
 import msgspec
 import numpy as np
-import sapien
 
 from bus.base import Bus
 from bus.errors import ServiceError
@@ -40,12 +38,11 @@ from schemas.sensors import CameraCalibration, DepthImage, RawImage
 from schemas.sim import ArmCommand, ArmState, ObjectPose, ObjectPoses, SimReply
 from schemas.topics import (ARM_COMMAND, ARM_STATE, CAMERA_COLOR, CAMERA_DEPTH, CAMERA_INFO, CAMERA_SELF_MASK, CLOCK,
                             SIM_LIST, SIM_REMOVE, SIM_RESET, SIM_SET_POSE, SIM_SPAWN, TF, TRUTH_OBJECTS)
-from workers.arm.gripper import GRIPPER_MAX_WIDTH_M
 from workers.geometry import from_wxyz, pose_message
+from workers.sim.arm_commands import ArmMotion, CommandChecker, CommandRejected
 from workers.sim.cartesian_control import REJECTED, TRACKING, ControlStep
 from workers.sim.objects import ObjectError
 from workers.sim.pr2_model import arm_joint_names
-from workers.sim.robot import ik_seeds, table_clearance
 from workers.sim.scenarios import place_single, place_touching
 from workers.sim.scene import SceneConfig, SimScene
 
@@ -91,33 +88,6 @@ class SimulatorConfig(msgspec.Struct, kw_only=True):
     max_ticks: int | None = None
 
 
-@dataclass
-class ArmMotion:
-    """A validated command: what the arm's controller does this tick.
-
-    Attributes:
-        kind: ``twist``, ``pose``, ``ready`` or ``joint`` (a pose move in joint space).
-        twist: (v_x, v_y, v_z, w_z) of a twist.
-        target: The pose move's target as a 4 x 4 transform in the robot frame.
-        joints: A joint-space move's target joint positions.
-        speed_mps: Pose moves: along the line.
-        angular_speed_radps: Pose moves: turning.
-        gripper_width_m: The finger gap to drive to, or None.
-    """
-
-    kind: str
-    twist: np.ndarray | None = None
-    target: np.ndarray | None = None
-    joints: np.ndarray | None = None
-    speed_mps: float = 0.0
-    angular_speed_radps: float = 0.0
-    gripper_width_m: float | None = None
-
-
-class CommandRejected(Exception):
-    """A command the arm cannot carry out; the message says why."""
-
-
 def _pose(sapien_pose) -> Pose:
     """The `Pose` message of a SAPIEN pose (whose quaternion is (w, x, y, z))."""
     return pose_message(sapien_pose.p, from_wxyz(sapien_pose.q))
@@ -147,7 +117,7 @@ class Simulator:
         self._bus: Bus | None = None
         self.world: SimScene | None = None
         self.camera = None
-        self._reach_checked: dict[str, tuple[tuple[float, ...], bool]] = {}
+        self._commands_checker = CommandChecker()
 
     # --- set-up ---------------------------------------------------------------------------------------------------
     def attach(self, bus: Bus) -> None:
@@ -220,67 +190,11 @@ class Simulator:
                                          else f"last command older than {config.command_timeout_s:g} s")
                     continue
                 try:
-                    motions[side] = self._motion(side, command)
+                    motions[side] = self._commands_checker.motion(self.world, side, command)
                 except CommandRejected as rejection:
                     motions[side] = None
                     self.status[side] = (REJECTED, str(rejection))
         return motions
-
-    def _motion(self, side: str, command: ArmCommand) -> ArmMotion:
-        """Validates ``command`` for ``side``.
-
-        Raises:
-            CommandRejected: it is not finite, mixes motions, has a gripper width out of range, or names a pose out
-                of the arm's reach.
-        """
-        width = command.gripper_width_m
-        if width is not None and not (np.isfinite(width) and 0.0 <= width <= GRIPPER_MAX_WIDTH_M):
-            raise CommandRejected(f"gripper width {width!r} m is not within [0, {GRIPPER_MAX_WIDTH_M:g}]")
-        twist = np.array([command.v_x_mps, command.v_y_mps, command.v_z_mps, command.w_z_radps])
-        if command.pose is None and not command.ready:
-            if not np.all(np.isfinite(twist)):
-                raise CommandRejected(f"a hand twist is 4 finite numbers (v_x, v_y, v_z, w_z), got {twist.tolist()}")
-            return ArmMotion("twist", twist=twist, gripper_width_m=width)
-        if command.pose is not None and command.ready:
-            raise CommandRejected("a command moves to a pose or to the ready pose, not both")
-        if np.any(twist != 0.0):
-            raise CommandRejected("a pose move carries no twist: send one or the other")
-        if not (command.speed_mps > 0 and command.angular_speed_radps > 0):
-            raise CommandRejected(f"a pose move needs positive speeds, got {command.speed_mps!r} m/s and "
-                                  f"{command.angular_speed_radps!r} rad/s")
-        joints = None
-        if command.ready:
-            target = self.world.ready_hand_pose(side)
-            if command.joint_space:
-                joints = self._reach(side, target, np.array([*target.p, *target.q]))
-        else:
-            p, o = command.pose.position, command.pose.orientation
-            values = np.array([p.x, p.y, p.z, o.w, o.x, o.y, o.z])
-            if not np.all(np.isfinite(values)) or np.linalg.norm(values[3:]) < 1e-6:
-                raise CommandRejected(f"a pose is a finite position and a non-zero quaternion, got {values.tolist()}")
-            target = sapien.Pose(values[:3], values[3:] / np.linalg.norm(values[3:]))
-            joints = self._reach(side, target, values)
-        kind = "joint" if command.joint_space else ("ready" if command.ready else "pose")
-        return ArmMotion(kind, target=target.to_transformation_matrix(), joints=joints, speed_mps=command.speed_mps,
-                         angular_speed_radps=command.angular_speed_radps, gripper_width_m=width)
-
-    def _reach(self, side: str, target, key: np.ndarray) -> np.ndarray:
-        """Joint positions that put the hand of ``side`` at ``target`` (solved once per new target).
-
-        Raises:
-            CommandRejected: no solution within the joint limits.
-        """
-        key = tuple(np.round(key, 6))
-        checked = self._reach_checked.get(side)
-        if checked is None or checked[0] != key:
-            robot = self.world.robot
-            current = robot.articulation.get_qpos()[robot.arm_joint_indices(side)].astype(float)
-            solution = robot.arm_ik(side, target, [current, *ik_seeds(side)], margin_rad=0.0,
-                                    **table_clearance(self.world.config.table_height_m))
-            self._reach_checked[side] = checked = (key, solution)
-        if checked[1] is None:
-            raise CommandRejected(f"pose ({key[0]:.3f}, {key[1]:.3f}, {key[2]:.3f}) is out of reach of arm {side}")
-        return checked[1]
 
     # --- the tick -------------------------------------------------------------------------------------------------------
     def step_tick(self) -> None:
