@@ -21,10 +21,17 @@ surface (z up):
 
 `load_library()` validates every file (unknown keys, wrong types, non-positive sizes or mass all fail with the file
 and field named) and returns the specs by name; `ObjectSpec.extent_m` is the axis-aligned bounding box.
+
+Users' own objects: ``PUSHLAB_OBJECT_PATH`` names directories of object files (separated like ``PATH``), searched
+before the library, so every command that takes an object name (``pushlab sim --objects``, ``pushlab run ...
+--objects``, ``pushlab eval perception --objects``, the main job's ``PUSHLAB_EPISODE_OBJECT``) finds them. A name
+found in two places is taken from the first; a warning names the file used and the one it shadows.
 """
 
 from __future__ import annotations
 
+import logging
+import os
 from pathlib import Path
 
 import msgspec
@@ -34,6 +41,10 @@ import yaml
 from workers.geometry import matrix_from_rpy
 
 LIBRARY_DIR = Path(__file__).with_name("objects")
+OBJECT_PATH_VARIABLE = "PUSHLAB_OBJECT_PATH"
+
+log = logging.getLogger("pushlab.sim.objects")
+_shadowed_warned: set[tuple[Path, Path]] = set()
 
 # The objects of each chapter's experiments, as the thesis lists them (ch. 5's "bear" and "phone" are the teddy bear
 # and the telephone of ch. 3; ch. 2 pushes wooden blocks, one with a line across it, in low and high texture).
@@ -150,11 +161,48 @@ def load_object(path: Path) -> ObjectSpec:
     return _validate(spec, str(path))
 
 
-def load_library(directory: Path = LIBRARY_DIR) -> dict[str, ObjectSpec]:
-    """Every ``*.yaml`` object in ``directory``, by name."""
-    specs = {path.stem: load_object(path) for path in sorted(directory.glob("*.yaml"))}
+def object_directories(environ: dict[str, str] | None = None) -> list[Path]:
+    """Where object files are looked for, first match first: the directories of ``PUSHLAB_OBJECT_PATH``, then the
+    library.
+
+    Raises:
+        ObjectError: a directory of the path does not exist.
+    """
+    text = (os.environ if environ is None else environ).get(OBJECT_PATH_VARIABLE, "")
+    directories = [Path(part).expanduser() for part in text.split(os.pathsep) if part.strip()]
+    for directory in directories:
+        if not directory.is_dir():
+            raise ObjectError(f"{OBJECT_PATH_VARIABLE}: {directory} is not a directory")
+    return [*directories, LIBRARY_DIR]
+
+
+def load_library(directory: Path | None = None, environ: dict[str, str] | None = None) -> dict[str, ObjectSpec]:
+    """Every ``*.yaml`` object, by name: of ``directory`` alone, or by default of every directory of
+    `object_directories` (a name in two of them is taken from the first, with a warning naming both files).
+
+    Raises:
+        ObjectError: a file is invalid (the message names it and the field), a directory of the path is missing, or
+            ``directory`` holds no object file.
+    """
+    if directory is not None:
+        specs = {path.stem: load_object(path) for path in sorted(Path(directory).glob("*.yaml"))}
+        if not specs:
+            raise ObjectError(f"no object files in {directory}")
+        return specs
+    specs: dict[str, ObjectSpec] = {}
+    sources: dict[str, Path] = {}
+    for folder in object_directories(environ):
+        for path in sorted(folder.glob("*.yaml")):
+            used = sources.get(path.stem)
+            if used is not None:
+                if (used, path) not in _shadowed_warned:
+                    _shadowed_warned.add((used, path))
+                    log.warning("object %s: %s is used, %s is shadowed (%s comes first)", path.stem, used, path,
+                                OBJECT_PATH_VARIABLE if used.parent != LIBRARY_DIR else "the library")
+                continue
+            specs[path.stem], sources[path.stem] = load_object(path), path
     if not specs:
-        raise ObjectError(f"no object files in {directory}")
+        raise ObjectError(f"no object files in {', '.join(map(str, object_directories(environ)))}")
     return specs
 
 
