@@ -6,7 +6,7 @@ from __future__ import annotations
 import msgspec
 
 from schemas.base import Message
-from schemas.perception import ObjectState, Point2
+from schemas.perception import Footprint, ObjectState, Point2
 
 
 class BehaviourRequest(Message, kw_only=True):
@@ -24,6 +24,9 @@ class BehaviourRequest(Message, kw_only=True):
         epsilon_m: Success when the object is this close to the goal.
         timeout_s: Sim time the control phase may take.
         max_speed_mps: Hand speed limit of the control law.
+        episode_id: The episode this behaviour is (empty: the executor numbers it ``behaviour/<n>``).
+        labels: The requester's description of it (``object``, ``trial``, ``attempt``, ``seed`` ...), copied into the
+            episode markers so that learners can filter the log.
     """
 
     schema_name = "pushlab.control.BehaviourRequest"
@@ -39,6 +42,8 @@ class BehaviourRequest(Message, kw_only=True):
     epsilon_m: float = 0.02
     timeout_s: float = 60.0
     max_speed_mps: float = 0.05
+    episode_id: str = ""
+    labels: dict[str, str] = {}
 
 
 class BehaviourResult(Message, kw_only=True):
@@ -77,6 +82,47 @@ class BehaviourResult(Message, kw_only=True):
     retreated: bool = True
 
 
+class BehaviourPlan(Message, kw_only=True):
+    """What a behaviour planned from, and what it planned (topic ``control/plan``, once per behaviour that placed
+    its hand): the track and footprint it placed from, the contact, the hand's start and heading, the goal.
+
+    Attributes:
+        behaviour_id: Which behaviour (as in its control records).
+        episode_id: Its episode.
+        proxy, controller, primitive, arm: The behaviour (the arm resolved).
+        track_stamp_ns: Sim time of the camera frame the plan was made from.
+        cluster_id: The tracked cluster in that frame's `schemas.perception.Clusters`.
+        object: The object's state then.
+        footprint: The tracked cluster's outline then.
+        contact: Where the hand meets the object: the footprint point the push starts from (pushes), the grasp
+            centre (pulls).
+        hand_start: The hand's start on the table.
+        heading_rad: The heading the primitive's hand faces (the push direction, for pushes).
+        gripper_width_m: The finger gap the hand opened to.
+        goal_x_m, goal_y_m, goal_theta_rad: The goal.
+    """
+
+    schema_name = "pushlab.control.BehaviourPlan"
+
+    behaviour_id: int
+    episode_id: str
+    proxy: str
+    controller: str
+    primitive: str
+    arm: str
+    track_stamp_ns: int
+    cluster_id: int
+    object: ObjectState
+    footprint: Footprint
+    contact: Point2
+    hand_start: Point2
+    heading_rad: float
+    gripper_width_m: float
+    goal_x_m: float
+    goal_y_m: float
+    goal_theta_rad: float | None = None
+
+
 class ControlRecord(Message, kw_only=True):
     """One control tick (topic ``control/step``): what the law saw, what it commanded, what the model predicted.
 
@@ -87,6 +133,9 @@ class ControlRecord(Message, kw_only=True):
         tick: The simulator tick commanded.
         proxy, controller, primitive, arm: The behaviour.
         object: The object's state from the proxy.
+        track_stamp_ns: Sim time of the camera frame that state is from.
+        age_s: How old that state is at this tick (sim seconds; a 15 Hz camera under 30 Hz control repeats a state
+            once, 1/30 s older).
         hand_x_m, hand_y_m, hand_phi_rad: The hand.
         goal_x_m, goal_y_m: The goal.
         u_x_mps, u_y_mps, u_phi_radps: The command.
@@ -104,6 +153,8 @@ class ControlRecord(Message, kw_only=True):
     primitive: str
     arm: str
     object: ObjectState = msgspec.field(default_factory=ObjectState)
+    track_stamp_ns: int = 0
+    age_s: float = 0.0
     hand_x_m: float = 0.0
     hand_y_m: float = 0.0
     hand_phi_rad: float = 0.0
@@ -115,4 +166,4 @@ class ControlRecord(Message, kw_only=True):
     predicted: list[float] | None = None
 
 
-__all__ = ["BehaviourRequest", "BehaviourResult", "ControlRecord"]
+__all__ = ["BehaviourPlan", "BehaviourRequest", "BehaviourResult", "ControlRecord"]

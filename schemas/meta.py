@@ -35,6 +35,9 @@ class EpisodeEvent(Message, kw_only=True):
         event: ``start`` or ``end``.
         seed: The seed the episode was generated from.
         description: Free text (object, behaviour, goal).
+        labels: What a learner filters on, as strings: a behaviour's ``object``, ``arm``, ``proxy``, ``controller``,
+            ``primitive``, ``trial``, ``attempt``, ``seed`` (what the requester knew), ``behaviour_id``; on the end
+            marker also ``outcome`` and ``success``.
     """
 
     schema_name = "pushlab.meta.EpisodeEvent"
@@ -43,6 +46,7 @@ class EpisodeEvent(Message, kw_only=True):
     event: str
     seed: int = 0
     description: str = ""
+    labels: dict[str, str] = {}
 
 
 class WorkerConfig(Message, kw_only=True):

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from typing import Generic, TypeVar
 
 from schemas.base import Message
-from schemas.control import BehaviourRequest, BehaviourResult, ControlRecord
+from schemas.control import BehaviourPlan, BehaviourRequest, BehaviourResult, ControlRecord
 from schemas.demo import EchoReply, EchoRequest
 from schemas.geometry import FrameTransforms
 from schemas.meta import Clock, EpisodeEvent, RecorderStatus, WorkerConfig, WorkerStatus
@@ -218,12 +218,14 @@ PERCEPTION_TRACK_RESET = service("perception", "track/reset", TrackerResetReques
 CONTROL_BEHAVIOUR = service("control", "behaviour", BehaviourRequest, BehaviourResult,
                             doc="run one behaviour (proxy x controller x primitive) to a goal; replies with its result")
 CONTROL_STEP = topic("control", "step", ControlRecord, doc="every control tick: state, goal, command, prediction")
+CONTROL_PLAN = topic("control", "plan", BehaviourPlan,
+                     doc="each behaviour's plan: the track and footprint, contact point, hand start, heading, goal")
 
 DEMO_ECHO = service("demo", "echo", EchoRequest, EchoReply, doc="sends the request's text back")
 
 __all__ = [
     "ARM_COMMAND", "ARM_STATE", "CAMERA_COLOR", "CAMERA_DEPTH", "CAMERA_INFO", "CAMERA_POINTS", "CAMERA_PREVIEW",
-    "CAMERA_SELF_MASK", "CLOCK", "CONTROL_BEHAVIOUR", "CONTROL_STEP", "DEMO_ECHO", "Delivery", "EPISODE", "KEY_PREFIX", "PERCEPTION_CLUSTERS",
+    "CAMERA_SELF_MASK", "CLOCK", "CONTROL_BEHAVIOUR", "CONTROL_PLAN", "CONTROL_STEP", "DEMO_ECHO", "Delivery", "EPISODE", "KEY_PREFIX", "PERCEPTION_CLUSTERS",
     "PERCEPTION_CLUSTER_POINTS", "PERCEPTION_TABLE", "PERCEPTION_TRACK", "PERCEPTION_TRACK_RESET", "RECORDER_STATUS",
     "REPLY_MIRROR", "REQUEST_MIRROR", "SCENE_MARKERS", "SIM_LIST", "SIM_REMOVE", "SIM_RESET", "SIM_SET_POSE",
     "SIM_SPAWN", "Service", "TF", "TOPICS", "TRUTH_OBJECTS", "Topic", "TopicRegistry", "WORKER_CONFIG",

@@ -10,11 +10,12 @@ A behaviour:
 1. resets perception and waits for the object (a detected track of the requested proxy), at most
    ``detect_ticks`` ticks;
 2. places the hand with the primitive (`Primitive.place` on the track's footprint: for pushes, the ray from the
-   goal through the centroid to the far side of the footprint), a joint-space move above that point (the
-   primitive's orientation may be a large turn from the ready pose), then a straight line down to the primitive's
-   height;
+   goal through the centroid to the far side of the footprint), gives the `BehaviourPlan` (the track, footprint,
+   contact point, hand start, heading and goal), then moves in joint space above that point (the primitive's
+   orientation may be a large turn from the ready pose), then in a straight line down to the primitive's height;
 3. runs the law each tick: tracked state + hand state in, hand twist out, the monitor's stop rules (ch. 3.2.4), and
-   a `ControlRecord` per tick with a detection (what the learners of ch. 4 and 5 train on). The hand's heading phi
+   a `ControlRecord` per tick with a detection (what the learners of ch. 4 and 5 train on: the state with its
+   frame's stamp and age, the command, the model's prediction). The hand's heading phi
    is the heading of the primitive's push axis. When a push law leaves the wrist alone (w_phi = 0), the behaviour
    keeps that axis facing the goal from the object, w_phi = ``face_gain`` times the heading error: the thesis
    oriented the hand once, at placement; in the simulator a hand that keeps its first heading while the
@@ -37,15 +38,16 @@ import msgspec
 import numpy as np
 
 from schemas.base import Header
-from schemas.control import BehaviourRequest, BehaviourResult, ControlRecord
+from schemas.control import BehaviourPlan, BehaviourRequest, BehaviourResult, ControlRecord
 from schemas.geometry import Pose, Vector3
-from schemas.perception import TrackedObject
+from schemas.meta import EpisodeEvent
+from schemas.perception import Point2, TrackedObject
 from schemas.sim import ArmState
 from workers.arm.motion import MotionFailed, pose_command
 from workers.executor.controllers import (ControlState, Controller, Goal, HandTwist, Limits, controller_class,
                                           make_controller)
 from workers.executor.monitoring import SUCCESS, Monitor, MonitorConfig
-from workers.executor.primitives import PRIMITIVES, Primitive, make_primitive
+from workers.executor.primitives import PRIMITIVES, Placement, Primitive, make_primitive
 from workers.geometry import heading_of_axis, wrap_angle
 from workers.tracker.proxies import proxy_class
 
@@ -156,9 +158,11 @@ def control_state(track: TrackedObject, arm_state: ArmState, push_axis) -> Contr
 
 
 def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort,
-                  config: BehaviourConfig = BehaviourConfig(), behaviour_id: int = 0,
+                  config: BehaviourConfig = BehaviourConfig(), behaviour_id: int = 0, episode_id: str = "",
+                  on_plan: Callable[[BehaviourPlan], None] | None = None,
                   on_tick: Callable[[ControlRecord], None] | None = None) -> BehaviourResult:
-    """Runs ``behaviour`` (see the module docstring); ``on_tick`` gets each tick's `ControlRecord`."""
+    """Runs ``behaviour`` (see the module docstring); ``on_plan`` gets its `BehaviourPlan` (when it got as far as a
+    placement) and ``on_tick`` each tick's `ControlRecord`."""
     request, law, primitive = behaviour.request, behaviour.law, behaviour.primitive
     side = request.arm
     goal = Goal(request.goal_x_m, request.goal_y_m, request.goal_theta_rad,
@@ -181,6 +185,8 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
         placement = primitive.place(track.footprint, track.object.xy, goal.xy)
     except ValueError as error:
         return BehaviourResult(success=False, outcome="no_placement", arm=side, reason=str(error))
+    if on_plan is not None:
+        on_plan(behaviour_plan(behaviour, behaviour_id, episode_id, side, track, placement))
     height = config.table_height_m + primitive.hand_height_m(track.footprint.height_m)
     rpy = primitive.hand_rpy(placement.heading_rad)
     start = placement.start_xy
@@ -227,7 +233,7 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
         states = arm.step(**{which: dict(v_x_mps=twist.v_x_mps, v_y_mps=twist.v_y_mps, w_z_radps=twist.w_phi_radps)})
         ticks += 1
         if detected and on_tick is not None:
-            on_tick(control_record(request, behaviour_id, side, states[side].tick, state, goal, twist,
+            on_tick(control_record(request, behaviour_id, side, states[side].tick, track, state, goal, twist,
                                    getattr(law, "last_prediction", None)))
         arm_state = states[side]
         if arm_state.status == "rejected":
@@ -249,6 +255,30 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
                            retreated=retreated)
 
 
+def episode_start(request: BehaviourRequest, behaviour_id: int) -> EpisodeEvent:
+    """The start marker of a behaviour's episode: the request's episode id (``behaviour/<n>`` without one) and
+    labels, with the behaviour's own; the seed from the labels (0 without one)."""
+    labels = {**request.labels, "proxy": request.proxy, "controller": request.controller,
+              "primitive": request.primitive, "arm": request.arm, "behaviour_id": str(behaviour_id)}
+    seed = labels.get("seed", "")
+    thing = labels.get("object", "the object")
+    return EpisodeEvent(episode_id=request.episode_id or f"behaviour/{behaviour_id}", event="start",
+                        seed=int(seed) if seed.lstrip("-").isdigit() else 0, labels=labels,
+                        description=f"{thing}: {request.proxy} x {request.controller} x {request.primitive}, arm "
+                                    f"{request.arm}, to ({request.goal_x_m:.3f}, {request.goal_y_m:.3f})")
+
+
+def episode_end(start: EpisodeEvent, result: BehaviourResult | None) -> EpisodeEvent:
+    """The end marker of the episode ``start`` began: its labels with the outcome (``failed`` without a result:
+    the behaviour raised) and the arm used."""
+    labels = {**start.labels, "outcome": result.outcome if result else "failed",
+              "success": "true" if result is not None and result.success else "false"}
+    if result is not None and result.arm:
+        labels["arm"] = result.arm
+    return EpisodeEvent(episode_id=start.episode_id, event="end", seed=start.seed, labels=labels,
+                        description=start.description)
+
+
 def retreat(arm: ArmPort, side: str, config: BehaviourConfig) -> bool:
     """Raises the hand of ``side`` straight up and takes it to the ready pose; whether it got there."""
     try:
@@ -266,12 +296,28 @@ def retreat(arm: ArmPort, side: str, config: BehaviourConfig) -> bool:
     return True
 
 
-def control_record(request: BehaviourRequest, behaviour_id: int, side: str, tick: int, state: ControlState, goal: Goal,
-                   twist: HandTwist, prediction) -> ControlRecord:
-    """The `ControlRecord` of one tick: the state the law saw, the command, the model's prediction (or None)."""
+def behaviour_plan(behaviour: Behaviour, behaviour_id: int, episode_id: str, side: str, track: TrackedObject,
+                   placement: Placement) -> BehaviourPlan:
+    """The `BehaviourPlan` of a placement made from ``track``."""
+    request = behaviour.request
+    return BehaviourPlan(header=Header(frame_id="base_footprint"), behaviour_id=behaviour_id, episode_id=episode_id,
+                         proxy=request.proxy, controller=request.controller, primitive=request.primitive, arm=side,
+                         track_stamp_ns=track.header.stamp_ns, cluster_id=track.cluster_id, object=track.object,
+                         footprint=track.footprint, contact=Point2(*map(float, placement.contact_xy)),
+                         hand_start=Point2(*map(float, placement.start_xy)), heading_rad=float(placement.heading_rad),
+                         gripper_width_m=float(placement.gripper_width_m), goal_x_m=request.goal_x_m,
+                         goal_y_m=request.goal_y_m, goal_theta_rad=request.goal_theta_rad)
+
+
+def control_record(request: BehaviourRequest, behaviour_id: int, side: str, tick: int, track: TrackedObject,
+                   state: ControlState, goal: Goal, twist: HandTwist, prediction) -> ControlRecord:
+    """The `ControlRecord` of one tick: the state the law saw (from ``track``'s frame), the command, the model's
+    prediction (or None)."""
+    stamp_ns = track.header.stamp_ns
     return ControlRecord(header=Header(frame_id="base_footprint"), behaviour_id=behaviour_id, tick=tick,
                          proxy=request.proxy, controller=request.controller, primitive=request.primitive, arm=side,
-                         object=state.object, hand_x_m=state.hand_x_m, hand_y_m=state.hand_y_m,
+                         object=state.object, track_stamp_ns=stamp_ns, age_s=state.time_s - stamp_ns * 1e-9,
+                         hand_x_m=state.hand_x_m, hand_y_m=state.hand_y_m,
                          hand_phi_rad=state.hand_phi_rad, goal_x_m=goal.x_m, goal_y_m=goal.y_m,
                          u_x_mps=twist.v_x_mps, u_y_mps=twist.v_y_mps, u_phi_radps=twist.w_phi_radps,
                          predicted=None if prediction is None else [float(v) for v in prediction])

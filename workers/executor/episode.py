@@ -102,7 +102,8 @@ def run_episode(bus: Bus, config: EpisodeConfig) -> BehaviourResult:
     bus.query(SIM_SPAWN, SpawnRequest(name=config.object, x_m=config.x_m, y_m=config.y_m, yaw_rad=config.yaw_rad),
               timeout_s=60)
     request = BehaviourRequest(goal_x_m=config.goal_x_m, goal_y_m=config.goal_y_m, proxy=config.proxy,
-                               controller=config.controller, primitive=config.primitive, arm=config.arm)
+                               controller=config.controller, primitive=config.primitive, arm=config.arm,
+                               episode_id=f"episode/{config.object}", labels=dict(object=config.object))
     print(f"episode: {config.object} from ({config.x_m:.2f}, {config.y_m:.2f}) to ({config.goal_x_m:.2f}, "
           f"{config.goal_y_m:.2f}) with {config.proxy} x {config.controller} x {config.primitive}", flush=True)
     deadline = time.monotonic() + config.wait_s

@@ -2,9 +2,12 @@
 
 It provides the behaviour's two ports over the bus: the arm (`workers.arm.driver.ArmDriver`: lockstep commands on
 ``sim/arm/<side>/cmd``, states from ``sim/arm/<side>/state``) and perception (`BusPerception`: the tracker's reset
-service and ``perception/track``, the frame timing from ``sim/clock``). Each tick's `ControlRecord` goes out on
-``control/step``. A bad request (unknown names, an invalid combination, an arm that is neither) gets a
-``bad_request`` error reply, a request while a behaviour runs ``busy``.
+service and ``perception/track``, the frame timing from ``sim/clock``). Every behaviour is an episode: its
+``meta/episode`` start and end markers carry the request's labels (object, trial, attempt, seed, as the requester
+gave them) with the behaviour's own (proxy, controller, primitive, arm, and at the end the outcome); its
+`BehaviourPlan` goes out on ``control/plan`` and each tick's `ControlRecord` on ``control/step``. A bad request
+(unknown names, an invalid combination, an arm that is neither) gets a ``bad_request`` error reply, a request while
+a behaviour runs ``busy``.
 
 It imports no simulator: beside a real robot's driver that speaks the arm topics it runs unchanged.
 """
@@ -19,9 +22,11 @@ from bus.base import Bus
 from bus.errors import ServiceError
 from schemas.control import BehaviourRequest, BehaviourResult
 from schemas.perception import TrackedObject, TrackerResetRequest
-from schemas.topics import CLOCK, CONTROL_BEHAVIOUR, CONTROL_STEP, PERCEPTION_TRACK, PERCEPTION_TRACK_RESET
+from schemas.topics import (CLOCK, CONTROL_BEHAVIOUR, CONTROL_PLAN, CONTROL_STEP, EPISODE, PERCEPTION_TRACK,
+                            PERCEPTION_TRACK_RESET)
 from workers.arm.driver import ArmDriver
-from workers.executor.behaviour import BehaviourConfig, BehaviourRejected, check_request, run_behaviour
+from workers.executor.behaviour import (Behaviour, BehaviourConfig, BehaviourRejected, check_request, episode_end,
+                                       episode_start, run_behaviour)
 
 
 class ExecutorConfig(msgspec.Struct, kw_only=True):
@@ -118,11 +123,22 @@ class Executor:
             raise ServiceError("busy", "a behaviour is already running")
         try:
             self._behaviours += 1
-            return run_behaviour(behaviour, self._arm, self._perception, self.config.behaviour,
-                                 behaviour_id=self._behaviours,
-                                 on_tick=lambda record: self._bus.publish(CONTROL_STEP, record))
+            return self._run(behaviour, self._behaviours)
         finally:
             self._busy.release()
 
+    def _run(self, behaviour: Behaviour, number: int) -> BehaviourResult:
+        bus, start = self._bus, episode_start(behaviour.request, number)
+        bus.publish(EPISODE, start)
+        result = None
+        try:
+            result = run_behaviour(behaviour, self._arm, self._perception, self.config.behaviour, behaviour_id=number,
+                                   episode_id=start.episode_id, on_plan=lambda plan: bus.publish(CONTROL_PLAN, plan),
+                                   on_tick=lambda record: bus.publish(CONTROL_STEP, record))
+            return result
+        finally:  # the end marker also when the behaviour failed: the episode is over either way
+            bus.publish(EPISODE, episode_end(start, result))
+
     def close(self) -> None:
         """Nothing to release: the bus owns the subscriptions and the service."""
+

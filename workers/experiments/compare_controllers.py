@@ -60,8 +60,12 @@ def _compare_object(name: str, out: Path, seed: int, trials: int, proxy: str) ->
                     if (controller, trial) in done:
                         continue
                     cell.place(name, *start)
-                    request = BehaviourRequest(goal_x_m=float(goal[0]), goal_y_m=float(goal[1]), proxy=proxy,
-                                               controller=controller, primitive=PRIMITIVE, arm=arm)
+                    request = BehaviourRequest(
+                        goal_x_m=float(goal[0]), goal_y_m=float(goal[1]), proxy=proxy, controller=controller,
+                        primitive=PRIMITIVE, arm=arm,
+                        episode_id=f"compare_controllers/{name}/{controller}/{trial}/{draw}",
+                        labels=dict(experiment="compare_controllers", object=name, trial=str(trial), attempt=str(draw),
+                                    seed=str(seed)))
                     result, true_error, final = cell.attempt(request)
                     log.write(Attempt.of("compare_controllers", name, trial, draw, start, request, result,
                                          true_error, final, seed).to_json())

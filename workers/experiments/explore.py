@@ -154,8 +154,12 @@ def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], comb
                 if not cell.inside(EXPERIMENT_WORKSPACE):  # knocked over, it stays so until the trial ends
                     cell.replace(*workspace.draw(rng))
                 start = cell.object_xy()
-                request = BehaviourRequest(goal_x_m=float(goal[0]), goal_y_m=float(goal[1]), proxy=proxy,
-                                           controller=controller, primitive=primitive, arm=arm, epsilon_m=EPSILON_M)
+                request = BehaviourRequest(
+                    goal_x_m=float(goal[0]), goal_y_m=float(goal[1]), proxy=proxy, controller=controller,
+                    primitive=primitive, arm=arm, epsilon_m=EPSILON_M,
+                    episode_id=f"explore/{name}/{arm}/{proxy}/{controller}/{primitive}/{trial}/{attempt}",
+                    labels=dict(experiment="explore", object=name, trial=str(trial), attempt=str(attempt),
+                                seed=str(seed)))
                 result, true_error, final = cell.attempt(request)
                 log.write(Attempt.of("explore", name, trial, attempt, start, request, result, true_error, final,
                                      seed).to_json())

@@ -12,7 +12,7 @@ import pytest
 from bus import codec
 from schemas import SCHEMAS, json_schema
 from schemas.geometry import Pose
-from schemas.perception import ObjectState
+from schemas.perception import Footprint, ObjectState, Point2, Rectangle2
 from schemas.base import STAMP_AT_PUBLISH, Message, Time, mcap_schema_name
 from schemas.sensors import CameraCalibration, DepthImage, NumericType, PointCloud, RawImage
 
@@ -40,8 +40,15 @@ def _example(cls):
                 "BehaviourRequest": dict(goal_x_m=0.8, goal_y_m=0.0),
                 "BehaviourResult": dict(success=True, outcome="success"),
                 "ControlRecord": dict(behaviour_id=1, tick=1, proxy="centroid", controller="mpc",
-                                      primitive="overhead_push", arm="r",
-                                          object=ObjectState(x_m=0.7, y_m=0.0))}
+                                      primitive="overhead_push", arm="r", object=ObjectState(x_m=0.7, y_m=0.0)),
+                "BehaviourPlan": dict(behaviour_id=1, episode_id="e", proxy="centroid", controller="mpc",
+                                      primitive="overhead_push", arm="l", track_stamp_ns=1, cluster_id=0,
+                                      object=ObjectState(x_m=0.7), footprint=Footprint(
+                                          boundary=[Point2(0.6, 0.0), Point2(0.8, 0.0), Point2(0.7, 0.1)],
+                                          rectangle=Rectangle2(centre=Point2(0.7, 0.05), length_m=0.2, width_m=0.1,
+                                                               angle_rad=0.0), height_m=0.1),
+                                      contact=Point2(0.7, 0.0), hand_start=Point2(0.7, -0.03), heading_rad=1.57,
+                                      gripper_width_m=0.09, goal_x_m=0.7, goal_y_m=0.2)}
     return cls(**required.get(cls.__name__, {}))
 
 

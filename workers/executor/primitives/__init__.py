@@ -35,11 +35,13 @@ class Placement:
         start_xy: The hand's start on the table, (x, y) metres, robot frame.
         heading_rad: The heading the primitive's hand faces (`Primitive.hand_rpy`'s argument).
         gripper_width_m: The finger gap to open to.
+        contact_xy: Where the hand meets the object: the footprint point a push starts from, a grasp's centre.
     """
 
     start_xy: np.ndarray
     heading_rad: float
     gripper_width_m: float
+    contact_xy: np.ndarray
 
 
 class Primitive(Protocol):
@@ -83,7 +85,8 @@ class PrimitiveBase:
         gripper_width, half_width = self.hand_for(
             width_across(boundary, toward / max(float(np.linalg.norm(toward)), 1e-9)))
         start, heading = push_start(boundary, centroid, goal, self.standoff_m, half_width)
-        return Placement(start, heading, gripper_width)
+        contact = start + self.standoff_m * np.array([math.cos(heading), math.sin(heading)])
+        return Placement(start, heading, gripper_width, contact)
 
     def before_control(self, driver, side: str) -> None:
         pass

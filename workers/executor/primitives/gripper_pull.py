@@ -31,9 +31,8 @@ class GripperPull(PrimitiveBase):
 
     def place(self, footprint: Footprint, centroid: np.ndarray, goal: np.ndarray) -> Placement:
         """The rectangle's centre, the fingers closing across its narrow side."""
-        rectangle = footprint.rectangle
-        return Placement(np.array([rectangle.centre.x, rectangle.centre.y]), rectangle.angle_rad + math.pi / 2,
-                         self.gripper_width_m)
+        centre = np.array([footprint.rectangle.centre.x, footprint.rectangle.centre.y])
+        return Placement(centre, footprint.rectangle.angle_rad + math.pi / 2, self.gripper_width_m, centre)
 
     def hand_rpy(self, across_rad: float) -> tuple[float, float, float]:
         # Fingers down; the opening axis (the gripper's y) across the object.

@@ -11,12 +11,12 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from schemas.base import Header
-from schemas.control import BehaviourRequest
+from schemas.control import BehaviourRequest, BehaviourResult
 from schemas.geometry import Pose, Vector3
 from schemas.perception import Footprint, ObjectState, Point2, Rectangle2, TrackedObject
 from schemas.sim import ArmState
 from workers.arm.motion import MotionFailed
-from workers.executor.behaviour import BehaviourRejected, check_request, run_behaviour
+from workers.executor.behaviour import BehaviourRejected, check_request, episode_end, episode_start, run_behaviour
 from workers.geometry import quaternion_message, rotation_of
 
 TICK_NS = 33_333_333
@@ -93,8 +93,9 @@ class FakePerception:
     """The object as a proxy sees it: exact, with its footprint, except on the ticks listed in ``hidden`` (where,
     as the tracker does, the track repeats the last estimate, not detected)."""
 
-    def __init__(self, world: World, hidden: set[int] = frozenset(), present: bool = True) -> None:
-        self.world, self.hidden, self.present = world, hidden, present
+    def __init__(self, world: World, hidden: set[int] = frozenset(), present: bool = True,
+                 every_ticks: int = 1) -> None:
+        self.world, self.hidden, self.present, self.every_ticks = world, hidden, present, every_ticks
         self.resets = 0
         self.last = ObjectState()
 
@@ -102,7 +103,8 @@ class FakePerception:
         self.resets += 1
 
     def track(self, proxy: str, stamp_ns: int) -> TrackedObject:
-        tick = round(stamp_ns / TICK_NS)
+        tick = round(stamp_ns / TICK_NS) // self.every_ticks * self.every_ticks  # the newest camera frame's
+        stamp_ns = tick * TICK_NS
         if not self.present or tick in self.hidden:
             return TrackedObject(header=Header(stamp_ns=stamp_ns), proxy=proxy, detected=False, reason="hidden",
                                  object=self.last)
@@ -117,10 +119,11 @@ class FakePerception:
                              footprint=footprint)
 
 
-def _run(request: BehaviourRequest, world: World, perception: FakePerception | None = None):
+def _run(request: BehaviourRequest, world: World, perception: FakePerception | None = None, plans: list | None = None):
     arm, records = FakeArm(world), []
     perception = perception or FakePerception(world)
-    result = run_behaviour(check_request(request), arm, perception, behaviour_id=7, on_tick=records.append)
+    result = run_behaviour(check_request(request), arm, perception, behaviour_id=7, episode_id="e/1",
+                           on_plan=None if plans is None else plans.append, on_tick=records.append)
     return result, arm, perception, records
 
 
@@ -150,6 +153,39 @@ def test_through_a_detection_gap_the_law_goes_on_and_only_detected_ticks_are_rec
     result, arm, _, records = _run(request, world, FakePerception(world, hidden))
     assert result.success, result
     assert len(records) < result.ticks and not {r.tick for r in records} & {t + 1 for t in hidden}
+
+
+def test_the_plan_names_the_track_the_contact_and_the_start_and_each_record_its_frame_and_age():
+    world, plans = World(0.65, 0.1), []
+    request = BehaviourRequest(goal_x_m=0.65, goal_y_m=-0.1, proxy="centroid", controller="centroid_alignment",
+                               primitive="overhead_push", arm="l", epsilon_m=0.01)
+    result, arm, _, records = _run(request, world, FakePerception(world, every_ticks=2), plans)  # a 15 Hz camera
+    assert result.success and len(plans) == 1
+    plan = plans[0]
+    assert (plan.behaviour_id, plan.episode_id, plan.arm, plan.primitive) == (7, "e/1", "l", "overhead_push")
+    assert (plan.object.x_m, plan.object.y_m) == pytest.approx((0.65, 0.1)) and plan.footprint.boundary
+    assert plan.heading_rad == pytest.approx(-math.pi / 2)  # toward the goal
+    assert (plan.contact.x, plan.contact.y) == pytest.approx((0.65, 0.1 + RADIUS_M), abs=1e-3)  # the far side
+    down = arm.moves[1][1]["pose"].position
+    assert (plan.hand_start.x, plan.hand_start.y) == pytest.approx((down.x, down.y))
+    assert plan.track_stamp_ns % (2 * TICK_NS) == 0
+    ages = {round(r.age_s * 30) for r in records}
+    assert ages == {0, 1}  # a state is fresh on a frame's tick and one tick old on the next
+    assert all(r.track_stamp_ns % (2 * TICK_NS) == 0 for r in records)
+
+
+def test_episode_markers_carry_the_requesters_labels_and_the_outcome():
+    request = BehaviourRequest(goal_x_m=0.7, goal_y_m=0.0, proxy="centroid", controller="mpc",
+                               primitive="overhead_push", episode_id="explore/mug/3",
+                               labels=dict(object="mug", trial="2", attempt="1", seed="11"))
+    start = episode_start(request, 5)
+    assert (start.episode_id, start.event, start.seed) == ("explore/mug/3", "start", 11)
+    assert start.labels == dict(object="mug", trial="2", attempt="1", seed="11", proxy="centroid", controller="mpc",
+                                primitive="overhead_push", arm="auto", behaviour_id="5")
+    end = episode_end(start, BehaviourResult(success=False, outcome="timeout", arm="r"))
+    assert end.event == "end" and end.labels["outcome"] == "timeout" and end.labels["arm"] == "r"
+    assert end.labels["success"] == "false" and episode_end(start, None).labels["outcome"] == "failed"
+    assert episode_start(BehaviourRequest(goal_x_m=0.7, goal_y_m=0.0), 9).episode_id == "behaviour/9"
 
 
 def test_no_object_ends_the_behaviour_before_the_hand_moves():

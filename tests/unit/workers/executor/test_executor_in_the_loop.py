@@ -17,7 +17,7 @@ import pytest
 
 from bus import InMemoryBus, InMemoryNetwork, QueryFailed
 from schemas.control import BehaviourRequest
-from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_STEP
+from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_PLAN, CONTROL_STEP, EPISODE
 from workers.executor.worker import Executor
 from workers.experiments.cell import HALF_RESOLUTION, Cell
 
@@ -29,12 +29,16 @@ class Rig(Cell):
 
     def __init__(self) -> None:
         super().__init__(["centroid", "bounding_box"])
-        self.records = []
+        self.records, self.plans, self.episodes = [], [], []
         self.bus.subscribe(CONTROL_STEP, self.records.append)
+        self.bus.subscribe(CONTROL_PLAN, self.plans.append)
+        self.bus.subscribe(EPISODE, self.episodes.append)
 
     def run(self, name: str, x: float, y: float, **request):
         self.place(name, x, y, 0.1)
         self.records.clear()
+        self.plans.clear()
+        self.episodes.clear()
         result = self.bus.query(CONTROL_BEHAVIOUR, BehaviourRequest(**request), timeout_s=900)
         return result, self.truth["pose"].position
 
@@ -54,6 +58,12 @@ def test_the_food_box_pushed_0_2_m_ends_within_epsilon_of_the_goal(rig, controll
     assert result.arm == "l" and result.position_error_m < 0.02 and result.retreated
     assert math.hypot(truth.x - 0.7, truth.y + 0.1) < 0.02 + CENTROID_BIAS_M, truth
     assert rig.records and rig.records[0].controller == controller and rig.records[-1].behaviour_id >= 1
+    # the behaviour is an episode in the log, with its plan, and every tick says how old its state is
+    assert [e.event for e in rig.episodes] == ["start", "end"] and rig.episodes[1].labels["outcome"] == "success"
+    assert rig.episodes[1].labels["arm"] == "l" and rig.episodes[0].labels["controller"] == controller
+    assert len(rig.plans) == 1 and rig.plans[0].behaviour_id == rig.records[0].behaviour_id
+    assert rig.plans[0].contact.y > rig.plans[0].object.y_m  # the far side from the goal, which lies toward -y
+    assert all(0.0 <= r.age_s <= 1 / 15 + 1e-6 for r in rig.records) and len({r.age_s > 0 for r in rig.records}) == 2
     if controller == "mpc":
         assert all(r.predicted is not None and len(r.predicted) == 6 for r in rig.records)
 
