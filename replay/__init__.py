@@ -1,9 +1,10 @@
 """MCAP recording, reading (with recovery), replay into a bus, and dataset extraction for learners."""
 
-from replay.extract import EpisodeArrays, ExtractionError, extract_episodes
+from replay.extract import EpisodeArrays, ExtractionError, extract_episodes, list_episodes
 from replay.player import ReplayResult, replay
 from replay.reader import LogError, LoggedMessage, LogReader, LogSummary, summarize
 from replay.writer import McapLogWriter, RotationPolicy
 
 __all__ = ["EpisodeArrays", "ExtractionError", "LogError", "LogReader", "LogSummary", "LoggedMessage",
-           "McapLogWriter", "ReplayResult", "RotationPolicy", "extract_episodes", "replay", "summarize"]
+           "McapLogWriter", "ReplayResult", "RotationPolicy", "extract_episodes", "list_episodes", "replay",
+           "summarize"]

@@ -40,6 +40,8 @@ class EpisodeArrays:
         description: Its description.
         start_ns: Sim time of its start marker.
         end_ns: Sim time of its end marker (None when the log ends first).
+        labels: Its markers' labels (`schemas.meta.EpisodeEvent.labels`): the start's, updated by the end's
+            (a behaviour's ``outcome`` and ``success``).
         arrays: ``{topic path: {field path: array}}``; every topic also has ``publish_time_ns``.
     """
 
@@ -49,7 +51,13 @@ class EpisodeArrays:
     description: str
     start_ns: int
     end_ns: int | None
+    labels: dict[str, str] = field(default_factory=dict)
     arrays: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+
+    @property
+    def complete(self) -> bool:
+        """Whether its end marker is in the log (a log cut off mid-episode has none)."""
+        return self.end_ns is not None
 
 
 def _field(message, dotted: str):
@@ -62,8 +70,8 @@ def _field(message, dotted: str):
     return value
 
 
-def _episodes(path: str | Path) -> list[EpisodeArrays]:
-    """The episodes of a log, from their start and end markers, in start order."""
+def list_episodes(path: str | Path) -> list[EpisodeArrays]:
+    """The episodes of a log, from their start and end markers, in start order (no arrays)."""
     episodes: list[EpisodeArrays] = []
     open_episode: dict[str, EpisodeArrays] = {}
     for logged, event in LogReader(path, keys=[f"pushlab/*/{EPISODE.path}"]).iter_messages():
@@ -72,10 +80,12 @@ def _episodes(path: str | Path) -> list[EpisodeArrays]:
         cell = split_key(logged.key)[0]
         if event.event == "start":
             open_episode[cell] = EpisodeArrays(event.episode_id, cell, event.seed, event.description,
-                                               event.header.stamp_ns, None)
+                                               event.header.stamp_ns, None, dict(event.labels))
             episodes.append(open_episode[cell])
         elif event.event == "end" and cell in open_episode:
-            open_episode.pop(cell).end_ns = event.header.stamp_ns
+            ended = open_episode.pop(cell)
+            ended.end_ns = event.header.stamp_ns
+            ended.labels.update(event.labels)
     return episodes
 
 
@@ -87,13 +97,15 @@ def _episode_at(episodes: list[EpisodeArrays], stamp_ns: int) -> EpisodeArrays |
     return None
 
 
-def extract_episodes(path: str | Path, fields: dict[str, list[str]]) -> list[EpisodeArrays]:
-    """Per-episode arrays of ``fields`` (``{"<domain>/<name>": [dotted field, ...]}``) from the log at ``path``.
+def extract_episodes(path: str | Path, fields: dict[str, list[str]],
+                     where: dict[str, str] | None = None) -> list[EpisodeArrays]:
+    """Per-episode arrays of ``fields`` (``{"<domain>/<name>": [dotted field, ...]}``) from the log at ``path``;
+    with ``where``, only the episodes whose labels have those values (``{"object": "mug", "primitive": ...}``).
 
     Messages are assigned to the episode open in their cell at their publish time; messages outside every episode
     are left out. Episodes are returned in the order they started.
     """
-    episodes = _episodes(path)
+    episodes = [e for e in list_episodes(path) if all(e.labels.get(k) == v for k, v in (where or {}).items())]
     by_cell: dict[str, list[EpisodeArrays]] = defaultdict(list)
     for episode in episodes:
         by_cell[episode.cell].append(episode)

@@ -233,16 +233,21 @@ def _info_arguments(parser):
     parser.add_argument("--json", action="store_true", help="print the summary as JSON")
 
 
-def _print_summary(path, as_json: bool = False) -> None:
+def _print_summary(path, as_json: bool = False, episodes_shown: int = 20) -> None:
+    from replay.extract import list_episodes
     from replay.reader import summarize
 
     summary = summarize(path)
+    episodes = list_episodes(path)
     if as_json:
         print(json.dumps({
             "messages": summary.messages, "recovered": summary.recovered,
             "files": [{"path": str(f.path), "messages": f.messages, "complete": f.complete, "damage": f.damage,
                        "skipped_chunks": f.skipped_chunks} for f in summary.files],
-            "keys": {k: v.__dict__ for k, v in summary.keys.items()}, "metadata": summary.metadata}, indent=1))
+            "keys": {k: v.__dict__ for k, v in summary.keys.items()}, "metadata": summary.metadata,
+            "episodes": [{"episode_id": e.episode_id, "cell": e.cell, "seed": e.seed, "start_ns": e.start_ns,
+                          "end_ns": e.end_ns, "labels": e.labels, "description": e.description} for e in episodes]},
+                         indent=1))
         return
     span_s = (summary.last_log_ns - summary.first_log_ns) / 1e9
     print(f"{summary.messages} messages on {len(summary.keys)} keys in {len(summary.files)} file(s), "
@@ -261,6 +266,15 @@ def _print_summary(path, as_json: bool = False) -> None:
         span = f"{entry.first_publish_ns / 1e9:.2f}-{entry.last_publish_ns / 1e9:.2f}"
         bad = f"  ({entry.undecodable} undecodable)" if entry.undecodable else ""
         print(f"{key:<{width}}  {entry.count:>7}  {entry.bytes / 2**20:>8.2f}  {span:>13}  {entry.schema}{bad}")
+    if episodes:
+        print(f"\n{len(episodes)} episode(s), {sum(not e.complete for e in episodes)} cut off before their end:")
+        for episode in episodes[:episodes_shown]:
+            end = "cut off" if episode.end_ns is None else f"{episode.end_ns / 1e9:.2f}"
+            outcome = episode.labels.get("outcome", "")
+            print(f"  {episode.cell}/{episode.episode_id}  {episode.start_ns / 1e9:.2f}-{end} s  {outcome}  "
+                  f"{episode.description}")
+        if len(episodes) > episodes_shown:
+            print(f"  ... and {len(episodes) - episodes_shown} more (pushlab info --json lists them all)")
     manifest = summary.metadata.get("pushlab.manifest")
     if manifest:
         print("\nmanifest:")

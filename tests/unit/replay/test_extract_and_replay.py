@@ -8,11 +8,13 @@ import numpy as np
 import pytest
 
 from bus import InMemoryBus
-from replay.extract import ExtractionError, extract_episodes
+from replay.extract import ExtractionError, extract_episodes, list_episodes
 from replay.player import replay
 from replay.reader import LogReader
 from replay.writer import McapLogWriter
-from schemas.topics import CAMERA_COLOR, CLOCK
+from schemas.base import Header
+from schemas.meta import Clock, EpisodeEvent
+from schemas.topics import CAMERA_COLOR, CLOCK, EPISODE
 from tests.unit.replay.helpers import record_session
 
 
@@ -36,6 +38,28 @@ def test_per_episode_arrays(log):
     assert second.end_ns == 19 * 33_000_000
     with pytest.raises(ExtractionError, match="no field 'speed'"):
         extract_episodes(path, {"sim/clock": ["speed"]})
+
+
+def test_episode_labels_from_both_markers_filter_what_is_extracted(tmp_path):
+    writer = McapLogWriter(tmp_path / "log.mcap")
+    bus = InMemoryBus("c", "executor")
+    bus.subscribe_raw("pushlab/**", writer.write)
+    for number, (thing, outcome) in enumerate([("mug", "success"), ("bowl", "timeout"), ("mug", "not_moving")]):
+        start = number * 1_000_000_000
+        labels = {"object": thing, "trial": str(number)}
+        bus.publish(EPISODE, EpisodeEvent(header=Header(stamp_ns=start), episode_id=f"b{number}", event="start",
+                                          labels=labels))
+        bus.publish(CLOCK, Clock(header=Header(stamp_ns=start + 1), tick=number))
+        bus.publish(EPISODE, EpisodeEvent(header=Header(stamp_ns=start + 2), episode_id=f"b{number}", event="end",
+                                          labels={**labels, "outcome": outcome}))
+    bus.publish(EPISODE, EpisodeEvent(header=Header(stamp_ns=9_000_000_000), episode_id="cut", event="start"))
+    writer.close()
+    listed = list_episodes(tmp_path / "log.mcap")
+    assert [e.episode_id for e in listed] == ["b0", "b1", "b2", "cut"]
+    assert listed[1].labels == {"object": "bowl", "trial": "1", "outcome": "timeout"}
+    assert [e.complete for e in listed] == [True, True, True, False]
+    mugs = extract_episodes(tmp_path / "log.mcap", {"sim/clock": ["tick"]}, where={"object": "mug"})
+    assert [e.episode_id for e in mugs] == ["b0", "b2"] and list(mugs[1].arrays["sim/clock"]["tick"]) == [2.0]
 
 
 def test_replay_publishes_the_same_bytes_in_order(log):
