@@ -124,9 +124,12 @@ def _demo_arguments(parser):
 
 
 # The main job's simulator runs in lockstep, rendering every other tick (15 Hz); the executor reads the frame timing
-# from the sim clock. These are defaults: the caller's environment wins.
+# from the sim clock. It waits for the executor's command of every tick (up to 120 s, as the experiments' cells do):
+# with the 1 s default it ticked on its own while the executor reset the tracker and waited for the first frame, so
+# the episode depended on the wall clock (measured: starts 2 ticks apart from run to run, the tracked final error 1.9
+# or 2.0 cm); waiting, two runs give the same control records to the last bit. The caller's environment wins.
 MAIN_JOB_ENV = {"PUSHLAB_SIM_LOCKSTEP": "true", "PUSHLAB_SIM_RENDER": "true", "PUSHLAB_SIM_OBJECTS": "[]",
-                "PUSHLAB_SIM_CAMERA_EVERY_TICKS": "2"}
+                "PUSHLAB_SIM_CAMERA_EVERY_TICKS": "2", "PUSHLAB_SIM_LOCKSTEP_TIMEOUT_S": "120"}
 
 
 def _demo(args) -> int:

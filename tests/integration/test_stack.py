@@ -73,20 +73,34 @@ def test_the_synthetic_demo_records_and_prints_a_summary(tmp_path):
     assert (tmp_path / "demo" / "rec_0000.mcap").exists()
 
 
-def test_the_main_job_runs_a_recorded_push_to_goal_episode_across_processes(tmp_path):
+def test_the_main_job_runs_a_recorded_push_to_goal_episode_across_processes_the_same_every_time(tmp_path):
     """Router, recorder, simulator, segmenter, tracker, executor and the episode client as processes over Zenoh:
-    the executor's closed loop end to end between processes."""
-    from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_STEP, PERCEPTION_TRACK
+    the executor's closed loop end to end between processes, recorded as an episode with its plan; run twice, the
+    lockstep simulator gives the same control records to the last bit, however the processes were scheduled."""
+    from replay.extract import list_episodes
+    from replay.reader import LogReader
+    from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_PLAN, CONTROL_STEP, PERCEPTION_TRACK
 
-    env = _local_env(tmp_path)
-    env.pop("PUSHLAB_RECORD_OUT")
-    result = run_pushlab("demo", "--out", str(tmp_path / "push"), env=env, timeout_s=600)
-    assert result.returncode == 0, result.stdout
-    assert "episode: success with the l arm" in result.stdout, result.stdout
-    assert "in truth" in result.stdout and (tmp_path / "push" / "trajectory.png").stat().st_size > 10_000
-    keys = summarize(tmp_path / "push").keys
-    assert keys[CONTROL_STEP.key("uptest")].count > 50 and keys[PERCEPTION_TRACK.key("uptest")].count > 50
-    assert keys[CONTROL_BEHAVIOUR.key("uptest") + "/_reply"].count == 1
+    def records(path):
+        return [(r.tick, r.object.x_m, r.object.y_m, r.u_x_mps, r.u_y_mps, r.age_s)
+                for _, r in LogReader(path, keys=[CONTROL_STEP.key("uptest")]).iter_messages()]
+
+    runs = []
+    for run in ("push", "again"):
+        env = _local_env(tmp_path)
+        env.pop("PUSHLAB_RECORD_OUT")
+        result = run_pushlab("demo", "--out", str(tmp_path / run), env=env, timeout_s=600)
+        assert result.returncode == 0, result.stdout
+        assert "episode: success with the l arm" in result.stdout, result.stdout
+        assert "in truth" in result.stdout and (tmp_path / run / "trajectory.png").stat().st_size > 10_000
+        keys = summarize(tmp_path / run).keys
+        assert keys[CONTROL_STEP.key("uptest")].count > 50 and keys[PERCEPTION_TRACK.key("uptest")].count > 50
+        assert keys[CONTROL_BEHAVIOUR.key("uptest") + "/_reply"].count == 1
+        assert keys[CONTROL_PLAN.key("uptest")].count == 1
+        (episode,) = list_episodes(tmp_path / run)
+        assert episode.complete and episode.labels["object"] == "food_box" and episode.labels["outcome"] == "success"
+        runs.append(records(tmp_path / run))
+    assert runs[0] == runs[1]
 
 
 @pytest.mark.parametrize("argv, message", [
