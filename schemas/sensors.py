@@ -73,16 +73,52 @@ class RawImage(FoxgloveStamped, kw_only=True):
         return pixels[..., 0] if channels == 1 else pixels
 
 
-class DepthImage(RawImage, kw_only=True):
-    """A depth image registered to the colour camera: ``32FC1`` metres along the optical axis.
+DEPTH_ENCODINGS = ("16UC1", "32FC1")
+MM_PER_M = 1000.0
 
-    Shaped as Foxglove's ``RawImage`` so Foxglove's image panel shows it. Pixels without a return are NaN.
+
+class DepthImage(RawImage, kw_only=True):
+    """A depth image registered to the colour camera, along the optical axis: ``16UC1`` millimetres (0: no return;
+    what the simulator publishes, half the bytes, lossless to 0.5 mm) or ``32FC1`` metres (NaN: no return).
+
+    Shaped as Foxglove's ``RawImage`` so Foxglove's image panel shows it (both encodings are among its raw ones).
+    Build one with `from_metres` and read it with `metres`, whatever the encoding.
     """
 
     schema_name = "pushlab.sensors.DepthImage"
     foxglove_name = "foxglove.RawImage"
 
     encoding: str = "32FC1"
+
+    @classmethod
+    def from_metres(cls, depth_m: np.ndarray, encoding: str = "16UC1", **fields) -> "DepthImage":
+        """A depth image of ``depth_m`` ((H, W) metres, NaN or non-positive where there is no return).
+
+        ``16UC1`` rounds to the nearest millimetre; depths beyond 65.535 m, and no return, become 0.
+        """
+        depth = np.asarray(depth_m, dtype=np.float32)
+        if encoding == "32FC1":
+            return cls.from_array(depth, encoding, **fields)
+        if encoding != "16UC1":
+            raise ValueError(f"a depth image is one of {', '.join(DEPTH_ENCODINGS)}, not {encoding!r}")
+        millimetres = np.rint(np.where(np.isfinite(depth) & (depth > 0), depth, 0.0) * MM_PER_M)
+        millimetres[millimetres > np.iinfo(np.uint16).max] = 0
+        return cls.from_array(millimetres.astype(np.uint16), encoding, **fields)
+
+    def metres(self) -> np.ndarray:
+        """The depth as (H, W) float32 metres, NaN where there is no return.
+
+        Raises:
+            ValueError: an encoding other than `DEPTH_ENCODINGS`, or data that does not fit the size.
+        """
+        if self.encoding not in DEPTH_ENCODINGS:
+            raise ValueError(f"a depth image is one of {', '.join(DEPTH_ENCODINGS)}, not {self.encoding!r}")
+        pixels = self.to_array()
+        if self.encoding == "32FC1":
+            return pixels
+        depth = pixels.astype(np.float32) / np.float32(MM_PER_M)
+        depth[pixels == 0] = np.nan
+        return depth
 
 
 def _image_layout(encoding: str) -> tuple[str, int]:

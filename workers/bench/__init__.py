@@ -16,8 +16,9 @@ def _bus(quick: bool) -> list[dict]:
 
 def _recorder(quick: bool) -> list[dict]:
     from replay.bench import bench_recorder
+    from workers.bench.recorder_frames import bench_rendered_frames
 
-    return bench_recorder(quick)
+    return bench_recorder(quick) + bench_rendered_frames(quick)
 
 
 def _replay(quick: bool) -> list[dict]:

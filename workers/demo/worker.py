@@ -97,7 +97,7 @@ class Demo:
                                               description="a box circling on a table"))
         rgb, depth = render(camera, t_s, rng, noise_m=config.depth_noise_m)
         bus.publish(CAMERA_COLOR, RawImage.from_array(rgb, "rgb8", header=Header(frame_id=CAMERA_FRAME)))
-        bus.publish(CAMERA_DEPTH, DepthImage.from_array(depth, "32FC1", header=Header(frame_id=CAMERA_FRAME)))
+        bus.publish(CAMERA_DEPTH, DepthImage.from_metres(depth, header=Header(frame_id=CAMERA_FRAME)))
         bus.publish(CAMERA_INFO, CameraCalibration.pinhole(camera.width, camera.height, camera.fx, camera.fx,
                                                            camera.cx, camera.cy, header=Header(frame_id=CAMERA_FRAME)))
         bus.publish(CAMERA_POINTS, PointCloud.from_arrays(**back_project(camera, depth),

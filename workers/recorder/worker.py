@@ -50,8 +50,9 @@ class RecorderConfig(msgspec.Struct, kw_only=True):
         key_expr: What to record.
         rotate_mb: Start a new file after this many MiB (None: never).
         rotate_s: Start a new file after this many seconds (None: never).
-        compression: ``none`` (default), ``lz4`` or ``zstd``. Camera frames do not compress (lz4 only costs time on
-            them: 718 vs 248 frames/s measured); lz4 or zstd pay off for compressible streams and for archives.
+        compression: ``lz4`` (default), ``zstd`` or ``none``. Rendered camera frames compress 25 to 70 times with
+            lz4 (a 640 x 480 colour frame 1.2 MB to 18 kB, a 16UC1 depth frame 0.8 MB to 47 kB; `pushlab bench
+            recorder` measures it on rendered frames); only noise-like pixels do not.
         chunk_kib: Uncompressed chunk size, KiB.
         validate: Decode each typed payload to count undecodable ones.
         flush_interval_s: Longest time between flushes to disk, seconds.
@@ -64,7 +65,7 @@ class RecorderConfig(msgspec.Struct, kw_only=True):
     key_expr: str = "pushlab/**"
     rotate_mb: float | None = None
     rotate_s: float | None = None
-    compression: str = "none"
+    compression: str = "lz4"
     chunk_kib: int = 1024
     validate: bool = True
     flush_interval_s: float = 1.0

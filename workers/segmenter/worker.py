@@ -140,7 +140,7 @@ class Segmenter:
     def _segment(self, stamp_ns: int, parts: dict) -> None:
         header = lambda: Header(stamp_ns=stamp_ns, frame_id=ROBOT_FRAME)  # noqa: E731
         try:
-            depth = parts["depth"].to_array()
+            depth = parts["depth"].metres()
             mask = parts["mask"].to_array() > 0 if "mask" in parts else None
             if mask is not None and mask.shape != depth.shape:
                 raise ValueError(f"the self-mask is {mask.shape}, the depth {depth.shape}")

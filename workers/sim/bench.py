@@ -28,6 +28,30 @@ def _spawn_five(world: SimScene) -> None:
         world.spawn(name, 0.58 + 0.07 * i, -0.25 + 0.12 * i, 0.4 * i)
 
 
+# The scene of the frame benchmarks (perception, recorder): five objects, nudged between frames so no two are alike.
+FRAME_OBJECTS = (("food_box", 0.72, -0.2), ("mug", 0.65, 0.2), ("soap_box", 0.9, -0.05), ("tv_remote", 0.6, 0.0),
+                 ("teddy_bear", 0.95, 0.25))
+
+
+def rendered_frames(count: int, width: int = 640, height: int = 480, depth_noise: bool = True, seed: int = 1):
+    """``count`` rendered Kinect frames of a table with `FRAME_OBJECTS` moved a little between frames, and the
+    camera's config; the arms are in their ready pose, out of view."""
+    from workers.sim.camera import CameraConfig, KinectCamera
+
+    world = SimScene(SceneConfig(render=True))
+    world.arms_to_ready()
+    ids = [world.spawn(name, x, y, 0.3) for name, x, y in FRAME_OBJECTS]
+    world.step(60)
+    camera = KinectCamera(world, CameraConfig(width=width, height=height, depth_noise=depth_noise, seed=seed))
+    frames = []
+    for k in range(count):
+        for i, (_, x, y) in zip(ids, FRAME_OBJECTS):
+            world.set_pose(i, x + 0.002 * k, y, 0.3 + 0.01 * k)
+        world.step(2)
+        frames.append(camera.capture())
+    return frames, camera.config
+
+
 def bench_physics(seconds: float) -> dict:
     world = SimScene(SceneConfig())
     _spawn_five(world)

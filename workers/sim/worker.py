@@ -34,7 +34,7 @@ from bus.errors import ServiceError
 from schemas.base import Header
 from schemas.geometry import FrameTransform, FrameTransforms, Pose
 from schemas.meta import Clock
-from schemas.sensors import CameraCalibration, DepthImage, RawImage
+from schemas.sensors import DEPTH_ENCODINGS, CameraCalibration, DepthImage, RawImage
 from schemas.sim import ArmCommand, ArmState, ObjectPose, ObjectPoses, SimReply
 from schemas.topics import (ARM_COMMAND, ARM_STATE, CAMERA_COLOR, CAMERA_DEPTH, CAMERA_INFO, CAMERA_SELF_MASK, CLOCK,
                             SIM_LIST, SIM_REMOVE, SIM_RESET, SIM_SET_POSE, SIM_SPAWN, TF, TRUTH_OBJECTS)
@@ -63,6 +63,8 @@ class SimulatorConfig(msgspec.Struct, kw_only=True):
         camera_width: Image columns.
         camera_height: Image rows.
         depth_noise: Kinect axial depth noise.
+        depth_encoding: ``16UC1`` millimetres (half the bytes of ``32FC1`` metres, lossless to 0.5 mm; what
+            Foxglove shows either way) or ``32FC1``.
         lockstep: Wait for each tick's commands (deterministic); free-running otherwise, paced by the wall clock.
         lockstep_arms: The arms whose commands a lockstep tick waits for.
         lockstep_timeout_s: How long a lockstep tick waits, wall seconds.
@@ -79,6 +81,7 @@ class SimulatorConfig(msgspec.Struct, kw_only=True):
     camera_width: int = 640
     camera_height: int = 480
     depth_noise: bool = False
+    depth_encoding: str = "16UC1"
     lockstep: bool = True
     lockstep_arms: list[str] = msgspec.field(default_factory=lambda: ["l", "r"])
     lockstep_timeout_s: float = 1.0
@@ -104,6 +107,9 @@ class Simulator:
             raise ValueError(f"physics needs 240 Hz or more, got {self.config.physics_rate_hz}")
         for side in self.config.lockstep_arms:
             arm_joint_names(side)  # an unknown arm fails here, with its name
+        if self.config.depth_encoding not in DEPTH_ENCODINGS:
+            raise ValueError(f"depth_encoding is one of {', '.join(DEPTH_ENCODINGS)}, "
+                             f"not {self.config.depth_encoding!r}")
         self.substeps = max(1, int(round(self.config.physics_rate_hz / self.config.control_rate_hz)))
         self.done = threading.Event()
         self.exit_code = 0
@@ -284,7 +290,8 @@ class Simulator:
         bus, frame, config = self._bus, self.camera.capture(), self.camera.config
         header = lambda: Header(frame_id=CAMERA_FRAME)  # noqa: E731  (a fresh header per message)
         bus.publish(CAMERA_COLOR, RawImage.from_array(frame.rgb, "rgb8", header=header()))
-        bus.publish(CAMERA_DEPTH, DepthImage.from_array(frame.depth_m, "32FC1", header=header()))
+        bus.publish(CAMERA_DEPTH, DepthImage.from_metres(frame.depth_m, self.config.depth_encoding,
+                                                         header=header()))
         bus.publish(CAMERA_SELF_MASK, RawImage.from_array(frame.self_mask.astype(np.uint8) * 255, "mono8",
                                                           header=header()))
         bus.publish(CAMERA_INFO, CameraCalibration.pinhole(config.width, config.height, config.fx, config.fy,

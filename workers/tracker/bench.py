@@ -17,31 +17,12 @@ from workers.segmenter.cloud import Intrinsics
 from workers.segmenter.segmentation import segment
 from workers.tracker.proxies import ProxyInput, make_proxy, proxy_names
 
-OBJECTS = (("food_box", 0.72, -0.2), ("mug", 0.65, 0.2), ("soap_box", 0.9, -0.05), ("tv_remote", 0.6, 0.0),
-           ("teddy_bear", 0.95, 0.25))
-
-
-def _frames(count: int):
-    from workers.sim.camera import CameraConfig, KinectCamera
-    from workers.sim.scene import SceneConfig, SimScene
-
-    world = SimScene(SceneConfig(render=True))
-    world.arms_to_ready()
-    ids = [world.spawn(name, x, y, 0.3) for name, x, y in OBJECTS]
-    world.step(60)
-    camera = KinectCamera(world, CameraConfig(depth_noise=True, seed=1))
-    frames = []
-    for k in range(count):
-        for i, (_, x, y) in zip(ids, OBJECTS):
-            world.set_pose(i, x + 0.002 * k, y, 0.3 + 0.01 * k)
-        world.step(2)
-        frames.append(camera.capture())
-    config = camera.config
-    return frames, Intrinsics(config.fx, config.fy, config.cx, config.cy)
-
 
 def run(quick: bool = False) -> list[dict]:
-    frames, intrinsics = _frames(10 if quick else 60)
+    from workers.sim.bench import rendered_frames
+
+    frames, config = rendered_frames(10 if quick else 60)
+    intrinsics = Intrinsics(config.fx, config.fy, config.cx, config.cy)
     pinned = None
     if hasattr(os, "sched_setaffinity"):
         previous = os.sched_getaffinity(0)

@@ -122,6 +122,21 @@ def test_images_convert_to_and_from_arrays():
     assert np.array_equal(back, depth, equal_nan=True)
 
 
+def test_depth_in_millimetres_reads_back_in_metres_to_half_a_millimetre():
+    depth = np.array([[0.5, np.nan, 0.0], [1.2504, 2.0, 70.0]], dtype=np.float32)
+    image = codec.decode(codec.encode(DepthImage.from_metres(depth)), DepthImage)
+    assert image.encoding == "16UC1" and image.step == 6  # two bytes a pixel
+    assert image.to_array().tolist() == [[500, 0, 0], [1250, 2000, 0]]  # no return and beyond 65.535 m: 0
+    back = image.metres()
+    assert back.dtype == np.float32 and np.isnan(back[0, 1:]).all() and np.isnan(back[1, 2])
+    assert np.allclose(back[[0, 1, 1], [0, 0, 1]], [0.5, 1.2504, 2.0], atol=0.0005)
+    assert np.array_equal(DepthImage.from_metres(depth, "32FC1").metres(), depth, equal_nan=True)
+    with pytest.raises(ValueError, match="one of 16UC1, 32FC1"):
+        DepthImage.from_metres(depth, "mono8")
+    with pytest.raises(ValueError, match="one of 16UC1, 32FC1"):
+        DepthImage.from_array(np.zeros((2, 2, 3), np.uint8), "rgb8").metres()
+
+
 def test_bad_images_raise_clear_errors():
     with pytest.raises(ValueError, match="unknown image encoding"):
         RawImage.from_array(np.zeros((2, 2, 3), np.uint8), "yuv")
