@@ -8,6 +8,11 @@ search early (no other plane can have more support).
 Its plane is then refitted by least squares to all its inliers in the full cloud, and its outline is the convex
 hull of the largest connected patch of inliers (on a 1 cm raster): a wall or an object behind the table crosses the
 table's plane in a line of inliers, which must not stretch the outline.
+
+RANSAC is `ransac_plane`, vectorised over its hypotheses and drawn from the seeded generator, so the same cloud and
+seed give the same plane every time. Open3D's ``segment_plane`` did not: its parallel search returned 3 different
+planes in 30 fits of one cloud on a busy machine (measured), which made the closed loop, and the main job, differ
+from run to run.
 """
 
 from __future__ import annotations
@@ -16,7 +21,6 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
-import open3d as o3d
 import shapely
 
 OK = "ok"
@@ -105,19 +109,17 @@ def find_table(points: np.ndarray, config: TableConfig = TableConfig(), seed: in
                         f"{len(points)} valid depth points; a table needs at least {config.min_inliers}")
     rng = np.random.default_rng(seed)
     sample = points[rng.choice(len(points), size=min(config.ransac_points, len(points)), replace=False)]
-    o3d.utility.random.seed(seed)
     scale = len(points) / len(sample)
     candidates: list[tuple[int, np.ndarray, float, float]] = []
     planes_seen = 0
     for _ in range(config.max_planes):
         if len(sample) < 3 or len(sample) * scale < config.min_inliers:
             break
-        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(sample.astype(np.float64)))
-        plane, inliers = cloud.segment_plane(config.distance_m, 3, config.iterations)
+        plane, inliers = ransac_plane(sample, config.distance_m, config.iterations, rng)
         if len(inliers) * scale < config.min_inliers:
             break
         planes_seen += 1
-        normal, offset = _upward(np.asarray(plane, dtype=float))
+        normal, offset = _upward(plane)
         tilt = float(np.arccos(np.clip(normal[2], -1.0, 1.0)))
         if tilt <= np.radians(config.max_tilt_deg) and -offset / normal[2] >= config.min_height_m:
             candidates.append((len(inliers), normal, offset, tilt))
@@ -139,6 +141,50 @@ def find_table(points: np.ndarray, config: TableConfig = TableConfig(), seed: in
     hull = _outline(outline_sample[:, :2])
     return TableFit(OK, normal=normal, offset_m=offset, tilt_rad=tilt, polygon=hull, inliers=len(on_plane),
                     planes_seen=planes_seen)
+
+
+def ransac_plane(points: np.ndarray, distance_m: float, iterations: int, rng: np.random.Generator,
+                 probability: float = 0.99999, block: int = 25) -> tuple[np.ndarray, np.ndarray]:
+    """The plane (a, b, c, d) of most support among planes through random triples of ``points`` (n, 3), refined by
+    least squares on its inliers, and the indices of the points within ``distance_m`` of it.
+
+    Hypotheses are drawn and scored ``block`` at a time, at most ``iterations``; the search stops once the best
+    support makes a better plane unlikely to have been missed (``probability``, as Open3D's ``segment_plane``: a
+    table holding most of the points needs one block). Deterministic for a generator state: ties go to the first
+    hypothesis drawn.
+    """
+    points = np.asarray(points, dtype=np.float32)
+    best_support, best_plane, drawn = -1, None, 0
+    while drawn < iterations:
+        count = min(block, iterations - drawn)
+        drawn += count
+        triples = points[rng.integers(0, len(points), size=(count, 3))]
+        normals = np.cross(triples[:, 1] - triples[:, 0], triples[:, 2] - triples[:, 0])
+        lengths = np.linalg.norm(normals, axis=1)
+        usable = lengths > 1e-9  # three points on a line span no plane
+        if np.any(usable):
+            normals = normals[usable] / lengths[usable, None]
+            offsets = -np.einsum("ij,ij->i", normals, triples[usable, 0])
+            support = np.count_nonzero(np.abs(points @ normals.T + offsets) < distance_m, axis=0)
+            index = int(np.argmax(support))
+            if support[index] > best_support:
+                best_support, best_plane = int(support[index]), np.append(normals[index], offsets[index])
+        if best_support > 0:
+            inlier_share = min(best_support / len(points), 1.0 - 1e-12)
+            needed = np.log(1.0 - probability) / np.log(1.0 - inlier_share ** 3)
+            if drawn >= needed:
+                break
+    if best_plane is None:
+        return np.array([0.0, 0.0, 1.0, 0.0]), np.zeros(0, dtype=np.int64)
+    inliers = np.flatnonzero(np.abs(points @ best_plane[:3] + best_plane[3]) < distance_m)
+    if len(inliers) >= 3:
+        on_plane = points[inliers].astype(np.float64)
+        centre = on_plane.mean(axis=0)
+        normal = np.linalg.svd(on_plane - centre, full_matrices=False)[2][-1]
+        best_plane = np.append(normal, -normal @ centre)
+        inliers = np.flatnonzero(np.abs(points @ best_plane[:3].astype(np.float32) + np.float32(best_plane[3]))
+                                 < distance_m)
+    return best_plane.astype(np.float64), inliers
 
 
 def _refit(points: np.ndarray, rng: np.random.Generator, limit: int = 20000) -> tuple[np.ndarray, float]:
