@@ -34,12 +34,14 @@ class ExecutorConfig(msgspec.Struct, kw_only=True):
 
     Attributes:
         behaviour: How behaviours place and retreat the hand (`BehaviourConfig`).
-        track_wait_s: Wall time to wait for a tick's track before using the last one.
+        track_wait_s: Wall time to wait for a tick's track before using the last one. The simulator waits in
+            lockstep meanwhile, so this only bounds a lost tracker: a tracker slow on its first frame (measured over
+            5 s on a busy machine) must not be overtaken, or the episode depends on the machine's load.
         reset_timeout_s: Wall time the tracker's reset may take.
     """
 
     behaviour: BehaviourConfig = msgspec.field(default_factory=BehaviourConfig)
-    track_wait_s: float = 5.0
+    track_wait_s: float = 30.0
     reset_timeout_s: float = 30.0
 
 
@@ -47,7 +49,8 @@ class BusPerception:
     """The perception port over the bus: the tracker's tracks, current to the simulator's newest camera frame.
 
     A track is current for a tick when it is of the newest camera frame at that tick, which the sim clock names
-    (`schemas.meta.Clock.camera_stamp_ns`): no camera rate is configured anywhere but in the simulator.
+    (`schemas.meta.Clock.camera_stamp_ns`): no camera rate is configured anywhere but in the simulator. Before the
+    first frame there is nothing to wait for.
 
     Args:
         bus: The bus the tracker and the simulator are on.
@@ -55,7 +58,7 @@ class BusPerception:
         reset_timeout_s: Wall time the tracker's reset may take.
     """
 
-    def __init__(self, bus: Bus, wait_s: float = 5.0, reset_timeout_s: float = 30.0) -> None:
+    def __init__(self, bus: Bus, wait_s: float = 30.0, reset_timeout_s: float = 30.0) -> None:
         self.bus, self.wait_s, self.reset_timeout_s = bus, wait_s, reset_timeout_s
         self._tracks: dict[str, TrackedObject] = {}
         self._frames: dict[int, int | None] = {}  # tick stamp -> the newest camera frame's stamp then
@@ -82,10 +85,12 @@ class BusPerception:
 
     def track(self, proxy: str, stamp_ns: int) -> TrackedObject | None:
         def current() -> bool:
-            if stamp_ns not in self._frames or proxy not in self._tracks:
+            if stamp_ns not in self._frames:  # this tick's clock is still on its way
                 return False
             frame = self._frames[stamp_ns]
-            return frame is not None and self._tracks[proxy].header.stamp_ns >= frame
+            if frame is None:  # no camera frame yet since the simulator's reset: nothing to wait for
+                return True
+            return proxy in self._tracks and self._tracks[proxy].header.stamp_ns >= frame
 
         with self._changed:
             self._changed.wait_for(current, self.wait_s)
