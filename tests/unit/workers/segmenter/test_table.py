@@ -1,0 +1,36 @@
+"""The table's RANSAC: the dominant plane, the same one every time for a seed, found quickly when it dominates."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from workers.segmenter.table import TableConfig, find_table, ransac_plane
+
+
+def _table_with_a_box(rng: np.random.Generator) -> np.ndarray:
+    table = np.c_[rng.uniform(0.4, 1.2, 20000), rng.uniform(-0.5, 0.5, 20000), 0.72 + rng.normal(0, 0.003, 20000)]
+    box = np.c_[rng.uniform(0.6, 0.7, 3000), rng.uniform(0.0, 0.1, 3000), rng.uniform(0.72, 0.9, 3000)]
+    return np.vstack([table, box]).astype(np.float32)
+
+
+def test_ransac_finds_the_dominant_plane_and_is_deterministic_for_a_seed():
+    points = _table_with_a_box(np.random.default_rng(3))
+    plane, inliers = ransac_plane(points, 0.015, 200, np.random.default_rng(7))
+    again, inliers_again = ransac_plane(points, 0.015, 200, np.random.default_rng(7))
+    assert np.array_equal(plane, again) and np.array_equal(inliers, inliers_again)
+    normal = plane[:3] * np.sign(plane[2])
+    assert np.degrees(np.arccos(normal[2])) < 0.5 and abs(-plane[3] * np.sign(plane[2]) - 0.72) < 0.002
+    assert len(inliers) > 19000 and np.all(points[inliers, 2] < 0.72 + 0.016)
+
+
+def test_find_table_gives_the_same_fit_for_the_same_cloud_and_seed():
+    points = _table_with_a_box(np.random.default_rng(5))
+    fits = [find_table(points, TableConfig(), seed=2) for _ in range(3)]
+    assert all(f.status == "ok" for f in fits)
+    assert len({(tuple(f.normal), f.offset_m, f.inliers) for f in fits}) == 1
+
+
+def test_a_degenerate_sample_gives_no_plane_rather_than_a_wrong_one():
+    line = np.c_[np.linspace(0, 1, 50), np.zeros(50), np.zeros(50)].astype(np.float32)  # collinear: no plane
+    plane, inliers = ransac_plane(line, 0.01, 50, np.random.default_rng(0))
+    assert len(inliers) == 0
