@@ -78,7 +78,8 @@ class McapLogWriter:
 
     Args:
         out: A ``.mcap`` path (rotations become ``<stem>_0001.mcap``, ...) or a directory (files
-            ``rec_0000.mcap``, ``rec_0001.mcap``, ... inside it).
+            ``rec_0000.mcap``, ``rec_0001.mcap``, ... inside it; a directory that already holds some, from a run
+            that is resumed, gets the next numbers: nothing recorded is overwritten).
         rotation: When to rotate; never by default.
         compression: ``none`` (default), ``lz4`` or ``zstd``. Chunk CRCs are always written.
         chunk_size: Target uncompressed chunk size, bytes.
@@ -96,6 +97,9 @@ class McapLogWriter:
         else:
             out.mkdir(parents=True, exist_ok=True)
             self._directory, self._stem, self._first_name = out, "rec", None
+        taken = [int(p.stem.rsplit("_", 1)[1]) for p in self._directory.glob(f"{self._stem}_*.mcap")
+                 if p.stem.rsplit("_", 1)[1].isdigit()]
+        self._first_index = max(taken) + 1 if taken and self._first_name is None else 0
         self.rotation = rotation or RotationPolicy()
         self._compression = {"lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD,
                              "none": CompressionType.NONE}[compression]
@@ -125,7 +129,7 @@ class McapLogWriter:
         return self.bytes_written_closed_files + (self._stream.tell() if self._stream else 0)
 
     def _open_next_file(self) -> None:
-        index = len(self.paths)
+        index = self._first_index + len(self.paths)
         if index == 0 and self._first_name:
             name = self._first_name
         else:

@@ -108,6 +108,19 @@ def test_rotation_by_size_splits_into_files_read_back_in_order(tmp_path):
     assert all(MANIFEST_METADATA in summary.metadata for _ in [0])
 
 
+def test_a_resumed_run_adds_files_after_the_existing_ones_and_overwrites_nothing(tmp_path):
+    first = McapLogWriter(tmp_path / "run", rotation=RotationPolicy(max_bytes=4096), chunk_size=1024)
+    before = record_session(first, ticks=30)
+    first.close()
+    kept = {p.name: p.read_bytes() for p in first.paths}
+    second = McapLogWriter(tmp_path / "run")
+    after = record_session(second, ticks=10, cell="d")
+    second.close()
+    assert second.paths[0].name == f"rec_{len(first.paths):04d}.mcap"
+    assert {p.name: p.read_bytes() for p in first.paths} == kept
+    assert [m.data for m in LogReader(tmp_path / "run").iter_raw()] == [s.payload for s in before + after]
+
+
 def test_rotation_by_duration(tmp_path):
     writer = McapLogWriter(tmp_path / "run", rotation=RotationPolicy(max_duration_s=0.0))
     samples = record_session(writer, ticks=3)
