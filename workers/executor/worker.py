@@ -50,7 +50,7 @@ class BusPerception:
 
     A track is current for a tick when it is of the newest camera frame at that tick, which the sim clock names
     (`schemas.meta.Clock.camera_stamp_ns`): no camera rate is configured anywhere but in the simulator. Before the
-    first frame there is nothing to wait for.
+    first frame, and until the first frame after the tracker's reset, there is nothing to wait for.
 
     Args:
         bus: The bus the tracker and the simulator are on.
@@ -62,6 +62,7 @@ class BusPerception:
         self.bus, self.wait_s, self.reset_timeout_s = bus, wait_s, reset_timeout_s
         self._tracks: dict[str, TrackedObject] = {}
         self._frames: dict[int, int | None] = {}  # tick stamp -> the newest camera frame's stamp then
+        self._stale_until_ns = -1  # frames up to this one came before the tracker's last reset
         self._changed = threading.Condition()
         bus.subscribe(PERCEPTION_TRACK, self._on_track)
         bus.subscribe(CLOCK, self._on_clock)
@@ -73,6 +74,11 @@ class BusPerception:
 
     def _on_clock(self, clock) -> None:
         with self._changed:
+            if self._frames and clock.header.stamp_ns < max(self._frames):
+                # sim time went back: the simulator was reset, and what was seen before belongs to another run
+                self._frames.clear()
+                self._tracks.clear()
+                self._stale_until_ns = -1
             self._frames[clock.header.stamp_ns] = clock.camera_stamp_ns
             while len(self._frames) > 64:
                 del self._frames[min(self._frames)]
@@ -82,13 +88,15 @@ class BusPerception:
         self.bus.query(PERCEPTION_TRACK_RESET, TrackerResetRequest(), timeout_s=self.reset_timeout_s)
         with self._changed:
             self._tracks.clear()  # from before the reset: another object, or this one before it was placed
+            # and frames from before it will get no track now: the first to wait for is the next one
+            self._stale_until_ns = max((f for f in self._frames.values() if f is not None), default=-1)
 
     def track(self, proxy: str, stamp_ns: int) -> TrackedObject | None:
         def current() -> bool:
             if stamp_ns not in self._frames:  # this tick's clock is still on its way
                 return False
             frame = self._frames[stamp_ns]
-            if frame is None:  # no camera frame yet since the simulator's reset: nothing to wait for
+            if frame is None or frame <= self._stale_until_ns:  # no frame since the (tracker's) reset: no wait
                 return True
             return proxy in self._tracks and self._tracks[proxy].header.stamp_ns >= frame
 
