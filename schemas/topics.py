@@ -21,6 +21,7 @@ from typing import Generic, TypeVar
 from schemas.base import Message
 from schemas.control import BehaviourPlan, BehaviourRequest, BehaviourResult, ControlRecord
 from schemas.demo import EchoReply, EchoRequest
+from schemas.experiment import Attempt
 from schemas.geometry import FrameTransforms
 from schemas.meta import Clock, EpisodeEvent, RecorderStatus, WorkerConfig, WorkerStatus
 from schemas.perception import Clusters, TableModel, TrackedObject, TrackerResetReply, TrackerResetRequest
@@ -221,11 +222,14 @@ CONTROL_STEP = topic("control", "step", ControlRecord, doc="every control tick: 
 CONTROL_PLAN = topic("control", "plan", BehaviourPlan,
                      doc="each behaviour's plan: the track and footprint, contact point, hand start, heading, goal")
 
+EXPERIMENT_ATTEMPT = topic("experiment", "attempt", Attempt,
+                           doc="the experimenter's record of each attempt: outcome, tracked and true final error")
+
 DEMO_ECHO = service("demo", "echo", EchoRequest, EchoReply, doc="sends the request's text back")
 
 __all__ = [
     "ARM_COMMAND", "ARM_STATE", "CAMERA_COLOR", "CAMERA_DEPTH", "CAMERA_INFO", "CAMERA_POINTS", "CAMERA_PREVIEW",
-    "CAMERA_SELF_MASK", "CLOCK", "CONTROL_BEHAVIOUR", "CONTROL_PLAN", "CONTROL_STEP", "DEMO_ECHO", "Delivery", "EPISODE", "KEY_PREFIX", "PERCEPTION_CLUSTERS",
+    "CAMERA_SELF_MASK", "CLOCK", "CONTROL_BEHAVIOUR", "CONTROL_PLAN", "CONTROL_STEP", "DEMO_ECHO", "Delivery", "EPISODE", "EXPERIMENT_ATTEMPT", "KEY_PREFIX", "PERCEPTION_CLUSTERS",
     "PERCEPTION_CLUSTER_POINTS", "PERCEPTION_TABLE", "PERCEPTION_TRACK", "PERCEPTION_TRACK_RESET", "RECORDER_STATUS",
     "REPLY_MIRROR", "REQUEST_MIRROR", "SCENE_MARKERS", "SIM_LIST", "SIM_REMOVE", "SIM_RESET", "SIM_SET_POSE",
     "SIM_SPAWN", "Service", "TF", "TOPICS", "TRUTH_OBJECTS", "Topic", "TopicRegistry", "WORKER_CONFIG",

@@ -500,6 +500,8 @@ def _run_arguments(parser):
     parser.add_argument("--trials", type=int, default=10, help="compare-controllers: trials per object")
     parser.add_argument("--report", action="store_true",
                         help="only rebuild the tables and figures from the attempts already in --out")
+    parser.add_argument("--from-logs", action="store_true",
+                        help="with --report: the attempts from the MCAP logs (--out/logs), not the JSON lines")
 
 
 def _run(args) -> int:
@@ -523,12 +525,12 @@ def _run_experiment(args, out: Path) -> None:
 
         explore(args.objects, out, seed=args.seed, cells=args.cells, arms=tuple(args.arms),
                 proxies=tuple(args.proxies or PROXIES), primitives=tuple(args.primitives or PRIMITIVES),
-                attempts=args.attempts, report_only=args.report)
+                attempts=args.attempts, report_only=args.report, from_logs=args.from_logs)
     else:
         from workers.experiments.compare_controllers import compare_controllers
 
         compare_controllers(args.objects, out, seed=args.seed, cells=args.cells, trials=args.trials,
-                            report_only=args.report)
+                            report_only=args.report, from_logs=args.from_logs)
 
 
 register_command("run", "the thesis's experiments in the simulator (explore, compare-controllers)", _run_arguments,

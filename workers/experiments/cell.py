@@ -4,18 +4,25 @@ through the simulator's services.
 
 The experimenter may read ``truth/`` (the thesis's human operator saw where the object was); the robot's workers
 never do. Trials record both the final error as the robot tracked it (what the thesis measured) and in truth.
+
+With ``record``, a recorder on the cell's bus writes every message of the cell to MCAP there (rotated by size;
+files of an earlier run are kept, new ones follow them), the workers' configs and the experimenter's attempt
+records included (`report`): a learner replays the robot's view, the experiment's judgement and the truth.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from bus import InMemoryBus, InMemoryNetwork
 from schemas.control import BehaviourRequest
+from schemas.experiment import Attempt
 from schemas.sim import ObjectRequest, ResetRequest, SpawnRequest
-from schemas.topics import CONTROL_BEHAVIOUR, SIM_RESET, SIM_SET_POSE, SIM_SPAWN, TRUTH_OBJECTS
+from schemas.topics import CONTROL_BEHAVIOUR, EXPERIMENT_ATTEMPT, SIM_RESET, SIM_SET_POSE, SIM_SPAWN, TRUTH_OBJECTS
+from workers.base import publish_worker_config
 from workers.geometry import tilt_of, yaw_of
 from workers.sim.scenarios import Workspace
 from workers.worker_registry import make_worker
@@ -61,65 +68,34 @@ HALF_RESOLUTION = CameraSetup(320, 240, stride=1, mask_dilation_px=2, robot_ring
 NOT_EXECUTED = ("unreachable", "blocked", "no_placement")
 
 
-@dataclass
-class Attempt:
-    """One behaviour attempt, as the experiments record it (one JSON line each)."""
-
-    experiment: str
-    object: str
-    arm: str
-    proxy: str
-    controller: str
-    primitive: str
-    trial: int
-    attempt: int
-    start_x_m: float
-    start_y_m: float
-    goal_x_m: float
-    goal_y_m: float
-    outcome: str
-    tracked_error_m: float | None
-    true_error_m: float
-    true_final_x_m: float
-    true_final_y_m: float
-    duration_s: float
-    seed: int
-    reason: str = ""
-    true_final_yaw_rad: float | None = None  # absent from logs written before it was recorded
-
-    @classmethod
-    def of(cls, experiment: str, name: str, trial: int, attempt: int, start, request: BehaviourRequest, result,
-           true_error_m: float, true_final, seed: int) -> "Attempt":
-        """The record of ``request`` run on ``name`` from ``start`` with its ``result`` (a BehaviourResult);
-        ``true_final`` is the object's true final (x, y) or (x, y, yaw)."""
-        return cls(experiment, name, result.arm or request.arm, request.proxy, request.controller, request.primitive,
-                   trial, attempt, float(start[0]), float(start[1]), request.goal_x_m, request.goal_y_m,
-                   result.outcome, result.position_error_m, float(true_error_m), float(true_final[0]),
-                   float(true_final[1]), result.duration_s, seed, result.reason,
-                   float(true_final[2]) if len(true_final) > 2 else None)
-
-    def to_json(self) -> dict:
-        return asdict(self)
-
-
 class Cell:
     """One cell (see the module docstring)."""
 
     def __init__(self, proxies: list[str], seed: int = 0, camera_every_ticks: int = CAMERA_EVERY_TICKS,
-                 depth_noise: bool = False, camera: CameraSetup = FULL_RESOLUTION) -> None:
+                 depth_noise: bool = False, camera: CameraSetup = FULL_RESOLUTION, record: Path | None = None,
+                 record_rotate_mb: float = 512.0) -> None:
         network = InMemoryNetwork()
+        self.recorder = None
+        if record is not None:  # first, so that it records everything, the workers' configs included
+            self.recorder = make_worker("recorder", out=str(record), rotate_mb=record_rotate_mb, validate=False)
+            self.recorder.attach(InMemoryBus("cell", "recorder", network))
         self.sim = make_worker("sim", render=True, camera_every_ticks=camera_every_ticks, seed=seed,
                                depth_noise=depth_noise, lockstep_timeout_s=120.0, camera_width=camera.width,
                                camera_height=camera.height)
         perception = {"segmenter": dict(stride=camera.stride, mask_dilation_px=camera.mask_dilation_px,
                                         robot_ring_px=camera.robot_ring_px),
                       "tracker": dict(proxies=proxies), "executor": {}}
+        workers = [self.sim]
         for name, fields in perception.items():
-            make_worker(name, **fields).attach(InMemoryBus("cell", name, network))
+            worker = make_worker(name, **fields)
+            worker.attach(InMemoryBus("cell", name, network))
+            workers.append(worker)
         self.bus = InMemoryBus("cell", "experimenter", network)
         self.truth: dict = {}
         self.bus.subscribe(TRUTH_OBJECTS, self._on_truth)
         self.sim.attach(InMemoryBus("cell", "sim", network))
+        for worker in workers:  # the run's manifest: each worker's resolved config and seed
+            publish_worker_config(self.bus, worker)
         self.name: str | None = None
         self.object_id: str | None = None
 
@@ -176,8 +152,15 @@ class Cell:
         pose = self.truth["pose"]
         self.place(self.name, pose.position.x, pose.position.y, yaw_of(pose.orientation))
 
+    def report(self, attempt: Attempt) -> None:
+        """Puts the experimenter's record of an attempt in the cell's log (``experiment/attempt``)."""
+        self.bus.publish(EXPERIMENT_ATTEMPT, attempt)
+
     def close(self) -> None:
+        """Stops the simulator, then finalises the log (what was recorded is on disk when this returns)."""
         self.sim.close()
+        if self.recorder is not None:
+            self.recorder.close()
 
 
 def random_goal(rng: np.random.Generator, start: np.ndarray, workspace: Workspace, min_distance_m: float = 0.2

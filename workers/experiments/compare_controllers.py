@@ -23,9 +23,11 @@ from pathlib import Path
 import numpy as np
 
 from schemas.control import BehaviourRequest
-from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED, Attempt,
+from schemas.experiment import Attempt
+from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED,
                                      Cell, random_goal)
-from workers.experiments.runner import AttemptLog, ObjectsFailed, read_attempts, run_objects
+from workers.experiments.runner import (AttemptLog, ObjectsFailed, logs_dir, read_attempts, read_logged_attempts,
+                                       run_objects)
 from workers.sim.objects import CHAPTER_OBJECTS
 
 CONTROLLERS = ("centroid_alignment_wrist", "open_loop_naive", "mpc")
@@ -42,7 +44,7 @@ MAX_DRAWS = 20  # start and goal pairs drawn for a trial until the hand can be p
 def _compare_object(name: str, out: Path, seed: int, trials: int, proxy: str) -> None:
     log = AttemptLog(out, name)
     done = {(r["controller"], r["trial"]): r["attempt"] for r in log.done if r["outcome"] not in NOT_EXECUTED}
-    cell = Cell([proxy], seed, camera=HALF_RESOLUTION)
+    cell = Cell([proxy], seed, camera=HALF_RESOLUTION, record=logs_dir(out) / name)
     try:
         for trial in range(trials):
             if all((c, trial) in done for c in CONTROLLERS):
@@ -67,8 +69,10 @@ def _compare_object(name: str, out: Path, seed: int, trials: int, proxy: str) ->
                         labels=dict(experiment="compare_controllers", object=name, trial=str(trial), attempt=str(draw),
                                     seed=str(seed)))
                     result, true_error, final = cell.attempt(request)
-                    log.write(Attempt.of("compare_controllers", name, trial, draw, start, request, result,
-                                         true_error, final, seed).to_json())
+                    record = Attempt.of("compare_controllers", name, trial, draw, start, request, result, true_error,
+                                        final, seed)
+                    cell.report(record)
+                    log.write(record.to_json())
                     if result.outcome in NOT_EXECUTED:  # the same placement for every controller: draw again
                         reachable = False
                         break
@@ -79,13 +83,15 @@ def _compare_object(name: str, out: Path, seed: int, trials: int, proxy: str) ->
 
 
 def compare_controllers(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1, trials: int = 10,
-                        proxy: str = PROXY, report_only: bool = False) -> list[dict]:
+                        proxy: str = PROXY, report_only: bool = False, from_logs: bool = False) -> list[dict]:
     """Runs (or resumes; with ``report_only`` only reads) the comparison and writes its medians and box plots;
-    returns every executed attempt."""
+    returns every executed attempt (with ``from_logs``, as the MCAP logs recorded them rather than the JSON
+    lines)."""
     names = objects or list(CHAPTER_OBJECTS[5])
     failures = {} if report_only else run_objects(
         names, functools.partial(_compare_object, out=Path(out), seed=seed, trials=trials, proxy=proxy), cells)
-    rows = final_draws([r for r in read_attempts(Path(out)) if r["object"] in names
+    rows = final_draws([r for r in (read_logged_attempts if from_logs else read_attempts)(Path(out))
+                        if r["object"] in names
                         and r["experiment"] == "compare_controllers" and r["outcome"] not in NOT_EXECUTED])
     medians = write_medians(rows, Path(out) / "medians.csv")
     print(format_medians(medians))

@@ -22,7 +22,9 @@ Where the thesis is silent or its robot differs:
 - The cells render at 320 x 240 (`HALF_RESOLUTION`: the same rays as 640 x 480 at the segmenter's stride 2), which
   halves an attempt's time on a CPU renderer.
 
-Outputs in ``out``: ``attempts/<object>.jsonl`` (every attempt; resumable), ``table6.csv`` and ``table7.csv``,
+Outputs in ``out``: ``logs/<object>/*.mcap`` (every message of the object's cell: its episodes, plans, control
+ticks, camera frames, truth and the attempt records), ``attempts/<object>.jsonl`` (every attempt; resumable),
+``table6.csv`` and ``table7.csv``,
 ``figure28.png``, and both tables printed beside the thesis's. Errors are the final position error as the robot
 tracked it (the thesis's only measure) and, beside it, in ground truth.
 """
@@ -39,11 +41,13 @@ from pathlib import Path
 import numpy as np
 
 from schemas.control import BehaviourRequest
+from schemas.experiment import Attempt
 from workers.executor.controllers import controller_class
 from workers.executor.primitives import make_primitive
-from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED, Attempt,
+from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED,
                                      Cell, random_goal)
-from workers.experiments.runner import AttemptLog, ObjectsFailed, read_attempts, run_objects
+from workers.experiments.runner import (AttemptLog, ObjectsFailed, logs_dir, read_attempts, read_logged_attempts,
+                                       run_objects)
 from workers.sim.objects import CHAPTER_OBJECTS
 from workers.sim.scenarios import Workspace
 from workers.tracker.proxies import proxy_class
@@ -133,7 +137,7 @@ def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], comb
         done[(row["arm"], row["proxy"], row["controller"], row["primitive"])].append(row)
     finished = {key for key, rows in done.items()
                 if any(r["outcome"] in ("success", "unreachable") for r in rows) or len(rows) >= attempts}
-    cell = Cell(sorted({c[0] for c in combos}), seed, camera=HALF_RESOLUTION)
+    cell = Cell(sorted({c[0] for c in combos}), seed, camera=HALF_RESOLUTION, record=logs_dir(out) / name)
     try:
         cell.place(name, *EXPERIMENT_WORKSPACE.draw(np.random.default_rng([seed, zlib.crc32(name.encode())])))
         for trial, (arm, (proxy, controller, primitive)) in enumerate(
@@ -161,8 +165,9 @@ def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], comb
                     labels=dict(experiment="explore", object=name, trial=str(trial), attempt=str(attempt),
                                 seed=str(seed)))
                 result, true_error, final = cell.attempt(request)
-                log.write(Attempt.of("explore", name, trial, attempt, start, request, result, true_error, final,
-                                     seed).to_json())
+                record = Attempt.of("explore", name, trial, attempt, start, request, result, true_error, final, seed)
+                cell.report(record)
+                log.write(record.to_json())
                 if result.success or result.outcome == "unreachable":  # out of reach: nothing moved, no retry
                     break
             if not cell.upright_and_in(workspace):  # the experimenter returns it to a canonical pose
@@ -185,15 +190,15 @@ def _resume(cell: Cell, last: dict, workspace: Workspace, rng: np.random.Generat
 
 def explore(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1, arms: tuple[str, ...] = ("l", "r"),
             proxies=PROXIES, controllers=CONTROLLERS, primitives=PRIMITIVES, attempts: int = ATTEMPTS,
-            report_only: bool = False) -> list[dict]:
+            report_only: bool = False, from_logs: bool = False) -> list[dict]:
     """Runs (or resumes; with ``report_only`` only reads) the exploration and writes its tables and figure;
-    returns every attempt."""
+    returns every attempt (with ``from_logs``, as the MCAP logs recorded them rather than the JSON lines)."""
     names = objects or list(CHAPTER_OBJECTS[3])
     combos = combinations(proxies, controllers, primitives)
     failures = {} if report_only else run_objects(
         names, functools.partial(_explore_object, out=Path(out), seed=seed, arms=tuple(arms), combos=combos,
                                  attempts=attempts), cells)
-    rows = [r for r in read_attempts(Path(out)) if r["object"] in names]
+    rows = [r for r in (read_logged_attempts if from_logs else read_attempts)(Path(out)) if r["object"] in names]
     write_tables(rows, Path(out))
     figure_28(executed(rows), Path(out) / "figure28.png")
     if failures:

@@ -1,9 +1,10 @@
 """Running an experiment's objects on parallel cells, resumably.
 
-Each object runs on one cell in its own process (``cells`` at a time); every attempt is appended, as it finishes,
-to ``<out>/attempts/<object>.jsonl`` and flushed, so a crash or Ctrl-C loses at most the attempt under way. A
-rerun reads what is there and skips the trials already finished. An object whose run fails does not stop the
-others: its error comes back as text (whatever the exception, nothing has to be unpickled) and the experiment ends
+Each object runs on one cell in its own process (``cells`` at a time), which records every message to
+``<out>/logs/<object>/`` (MCAP); every attempt is appended, as it finishes, to ``<out>/attempts/<object>.jsonl``
+and flushed, so a crash or Ctrl-C loses at most the attempt under way (and the log keeps every complete
+chunk). A rerun reads what is there, skips the trials already finished and adds log files. An object whose run fails does
+not stop the others: its error comes back as text (whatever the exception, nothing has to be unpickled) and the experiment ends
 with `ObjectsFailed` once the rest have run and the tables are written.
 """
 
@@ -21,6 +22,11 @@ def attempts_dir(out: Path) -> Path:
     return Path(out) / "attempts"
 
 
+def logs_dir(out: Path) -> Path:
+    """Where an experiment's cells record their MCAP logs, one folder per object."""
+    return Path(out) / "logs"
+
+
 def read_attempts(out: Path) -> list[dict]:
     """Every recorded attempt under ``out`` (a truncated last line, from a crash, is skipped)."""
     rows = []
@@ -31,6 +37,21 @@ def read_attempts(out: Path) -> list[dict]:
             except json.JSONDecodeError:
                 continue
     return rows
+
+
+def read_logged_attempts(out: Path) -> list[dict]:
+    """Every attempt the experimenter recorded in the MCAP logs under ``out`` (``experiment/attempt``), as the JSON
+    lines hold them; cut-off files give what they hold up to the cut.
+
+    Raises:
+        replay.reader.LogError: there are no logs.
+    """
+    from replay.reader import LogReader
+    from schemas.experiment import Attempt
+    from schemas.topics import EXPERIMENT_ATTEMPT
+
+    reader = LogReader(logs_dir(out), keys=[f"pushlab/*/{EXPERIMENT_ATTEMPT.path}"])
+    return [message.to_json() for _, message in reader.iter_messages() if isinstance(message, Attempt)]
 
 
 class AttemptLog:

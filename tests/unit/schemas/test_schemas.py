@@ -48,7 +48,12 @@ def _example(cls):
                                           rectangle=Rectangle2(centre=Point2(0.7, 0.05), length_m=0.2, width_m=0.1,
                                                                angle_rad=0.0), height_m=0.1),
                                       contact=Point2(0.7, 0.0), hand_start=Point2(0.7, -0.03), heading_rad=1.57,
-                                      gripper_width_m=0.09, goal_x_m=0.7, goal_y_m=0.2)}
+                                      gripper_width_m=0.09, goal_x_m=0.7, goal_y_m=0.2),
+                "Attempt": dict(experiment="explore", object="mug", arm="l", proxy="centroid",
+                                controller="centroid_alignment", primitive="overhead_push", trial=1, attempt=1,
+                                start_x_m=0.6, start_y_m=0.1, goal_x_m=0.6, goal_y_m=-0.1, outcome="success",
+                                tracked_error_m=0.009, true_error_m=0.02, true_final_x_m=0.6, true_final_y_m=-0.08,
+                                duration_s=5.0, seed=0)}
     return cls(**required.get(cls.__name__, {}))
 
 

@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from schemas.control import BehaviourRequest, BehaviourResult
-from workers.experiments.cell import Attempt, random_goal
+from schemas.experiment import Attempt
+from workers.experiments.cell import random_goal
 from workers.experiments.compare_controllers import box_plots, final_draws, format_medians, write_medians
 from workers.experiments.explore import (combinations, figure_28, format_outcomes, format_table_6, format_table_7,
                                          table_6, table_7)
