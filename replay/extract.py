@@ -89,7 +89,7 @@ def list_episodes(path: str | Path) -> list[EpisodeArrays]:
     return episodes
 
 
-def _episode_at(episodes: list[EpisodeArrays], stamp_ns: int) -> EpisodeArrays | None:
+def episode_at(episodes: list[EpisodeArrays], stamp_ns: int) -> EpisodeArrays | None:
     """The latest-started episode whose window holds ``stamp_ns`` (windows are inclusive at both ends)."""
     for episode in reversed(episodes):
         if episode.start_ns <= stamp_ns and (episode.end_ns is None or stamp_ns <= episode.end_ns):
@@ -114,7 +114,7 @@ def extract_episodes(path: str | Path, fields: dict[str, list[str]],
         parts = split_key(logged.key)
         if parts is None or message is None:
             continue
-        episode = _episode_at(by_cell.get(parts[0], []), logged.publish_time_ns)
+        episode = episode_at(by_cell.get(parts[0], []), logged.publish_time_ns)
         if episode is None:
             continue
         topic_path = f"{parts[1]}/{parts[2]}"

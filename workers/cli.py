@@ -5,7 +5,8 @@
     pushlab router               the embedded Zenoh router (tcp/127.0.0.1:7447)
     pushlab record --out PATH    record every message to MCAP
     pushlab replay PATH          publish a log into the bus
-    pushlab info PATH            per-key counts, schemas, time span, manifest
+    pushlab info PATH            per-key counts, schemas, time span, manifest, episodes
+    pushlab export PATH          recorded pushes to Parquet (one row per control tick)
     pushlab echo KEY             print decoded messages live
     pushlab topics               list what is flowing (or --declared: the topic registry)
     pushlab sim                  the PR2 simulator worker (lockstep by default)
@@ -301,6 +302,38 @@ def _info(args) -> int:
 
 
 register_command("info", "summarise a recorded log", _info_arguments, _info)
+
+
+def _export_arguments(parser):
+    parser.add_argument("path", help="an .mcap file or a directory of logs (an experiment's logs/, say)")
+    parser.add_argument("--parquet", required=True, metavar="FILE", help="the Parquet file to write")
+    parser.add_argument("--where", action="append", default=[], metavar="LABEL=VALUE",
+                        help="only the episodes with this label (repeatable: object=mug primitive=overhead_push)")
+
+
+def _export(args) -> int:
+    from replay.pushes import iter_pushes, write_parquet
+    from replay.reader import LogError
+
+    where = {}
+    for item in args.where:
+        name, equals, value = item.partition("=")
+        if not equals or not name:
+            print(f"pushlab export: --where takes LABEL=VALUE, not {item!r}", file=sys.stderr)
+            return 2
+        where[name] = value
+    try:
+        pushes = list(iter_pushes(args.path, where))
+        path = write_parquet(pushes, args.parquet)
+    except (LogError, ValueError) as error:
+        print(f"pushlab export: {error}", file=sys.stderr)
+        return 2
+    print(f"{len(pushes)} push(es), {sum(len(p.ticks) for p in pushes)} control ticks -> {path}")
+    return 0
+
+
+register_command("export", "recorded pushes (one row per control tick) to Parquet, for pandas and polars",
+                 _export_arguments, _export)
 
 
 def _echo_arguments(parser):
