@@ -52,7 +52,11 @@ def rotation_of(quaternion: Quaternion) -> Rotation:
     Raises:
         ValueError: the quaternion is not finite or is zero.
     """
-    values = np.array([quaternion.x, quaternion.y, quaternion.z, quaternion.w], dtype=float)
+    return _rotation([quaternion.x, quaternion.y, quaternion.z, quaternion.w])
+
+
+def _rotation(quaternion_xyzw) -> Rotation:
+    values = np.asarray(quaternion_xyzw, dtype=float)
     if not np.all(np.isfinite(values)) or np.linalg.norm(values) < 1e-9:
         raise ValueError("a quaternion must be finite and non-zero")
     return Rotation.from_quat(values)
@@ -80,11 +84,8 @@ def pose_matrix(position, quaternion_xyzw) -> np.ndarray:
     Raises:
         ValueError: the quaternion is not finite or is zero.
     """
-    quaternion = np.asarray(quaternion_xyzw, dtype=float)
-    if not np.all(np.isfinite(quaternion)) or np.linalg.norm(quaternion) < 1e-9:
-        raise ValueError("a pose's quaternion must be finite and non-zero")
     matrix = np.eye(4)
-    matrix[:3, :3] = Rotation.from_quat(quaternion).as_matrix()
+    matrix[:3, :3] = _rotation(quaternion_xyzw).as_matrix()
     matrix[:3, 3] = [float(v) for v in position]
     return matrix
 
