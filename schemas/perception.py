@@ -211,13 +211,20 @@ class TrackedObject(Message, kw_only=True):
 
 
 class TrackerResetRequest(Message, kw_only=True):
-    """Forget the tracked object: the next frame's largest cluster is taken (at the start of each episode)."""
+    """Forget the tracked object: the next frame's largest cluster is taken (at the start of each episode).
+
+    Attributes:
+        proxies: The proxies to track until the next reset, by registered name (a behaviour reads one: the others
+            cost a frame's work for nobody); empty: the tracker's configured ones.
+    """
 
     schema_name = "pushlab.perception.TrackerResetRequest"
 
+    proxies: list[str] = []
+
 
 class TrackerResetReply(Message, kw_only=True):
-    """The tracker's proxies, now reset."""
+    """The proxies the tracker now tracks, reset."""
 
     schema_name = "pushlab.perception.TrackerResetReply"
 

@@ -79,8 +79,9 @@ class ArmPort(Protocol):
 class PerceptionPort(Protocol):
     """The tracker, as a behaviour reads it."""
 
-    def reset(self) -> None:
-        """Forgets the tracked object (the next frame's largest cluster is taken) and every track from before."""
+    def reset(self, proxies: list[str] | None = None) -> None:
+        """Forgets the tracked object (the next frame's largest cluster is taken) and every track from before;
+        tracks ``proxies`` from then on (None: those perception was configured with)."""
 
     def track(self, proxy: str, stamp_ns: int) -> TrackedObject | None:
         """The track of ``proxy`` for the newest camera frame at sim time ``stamp_ns`` (waiting for it); the newest
@@ -98,6 +99,8 @@ class BehaviourConfig(msgspec.Struct, kw_only=True, frozen=True):
         move_speed_mps: Pose moves of the retreat.
         face_gain: 1/s, how fast a push primitive's hand turns to face the goal (see the module docstring).
         detect_ticks: Ticks to wait for the object at the start.
+        track_every_proxy: Have perception track every proxy it was configured with during the behaviour (for a
+            comparison of proxies on the same pushes) rather than only the behaviour's own.
     """
 
     table_height_m: float = 0.72
@@ -106,6 +109,7 @@ class BehaviourConfig(msgspec.Struct, kw_only=True, frozen=True):
     move_speed_mps: float = 0.15
     face_gain: float = 1.0
     detect_ticks: int = 30
+    track_every_proxy: bool = False
 
 
 class BehaviourRejected(Exception):
@@ -167,7 +171,7 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
     side = request.arm
     goal = Goal(request.goal_x_m, request.goal_y_m, request.goal_theta_rad,
                 np.array([(p.x, p.y) for p in request.path]) if request.path else None)
-    perception.reset()
+    perception.reset(None if config.track_every_proxy else [request.proxy])
     track = None
     for _ in range(config.detect_ticks):
         states = arm.step()

@@ -84,8 +84,9 @@ class BusPerception:
                 del self._frames[min(self._frames)]
             self._changed.notify_all()
 
-    def reset(self) -> None:
-        self.bus.query(PERCEPTION_TRACK_RESET, TrackerResetRequest(), timeout_s=self.reset_timeout_s)
+    def reset(self, proxies: list[str] | None = None) -> None:
+        self.bus.query(PERCEPTION_TRACK_RESET, TrackerResetRequest(proxies=proxies or []),
+                       timeout_s=self.reset_timeout_s)
         with self._changed:
             self._tracks.clear()  # from before the reset: another object, or this one before it was placed
             # and frames from before it will get no track now: the first to wait for is the next one

@@ -3,7 +3,9 @@
 Subscribes: ``perception/clusters`` and, when a proxy needs it, ``sensors/camera/color`` (matched to the clusters
 by header stamp). Publishes ``perception/track`` once per frame and proxy (the ``proxy`` field tells them apart),
 stamped with the frame's time, with the tracked cluster's footprint. Serves ``perception/track/reset``: forget the
-object and take the next frame's largest cluster (the executor calls it at the start of each episode). A frame the
+object and take the next frame's largest cluster (the executor calls it at the start of each episode), tracking from
+then on the proxies the request names (the behaviour's own: the others would cost every frame's work for nobody),
+or the configured ones when it names none; an unknown name is refused (``bad_request``) and changes nothing. A frame the
 segmenter could not segment, or one whose clusters are malformed, gives a not-detected state with the reason; the
 worker goes on.
 """
@@ -16,6 +18,7 @@ import threading
 import msgspec
 
 from bus.base import Bus
+from bus.errors import ServiceError
 from schemas.base import Header
 from schemas.perception import TrackerResetReply
 from schemas.topics import CAMERA_COLOR, PERCEPTION_CLUSTERS, PERCEPTION_TRACK, PERCEPTION_TRACK_RESET
@@ -30,7 +33,7 @@ class TrackerWorkerConfig(msgspec.Struct, kw_only=True):
     """The tracker worker.
 
     Attributes:
-        proxies: Proxies to run, by registered name (all of them by default).
+        proxies: Proxies to run when a reset names none, by registered name (all of them by default).
         max_jump_m: Largest apparent motion between consecutive frames.
         max_speed_mps: Largest motion speed during a gap in detections.
         color_frames_kept: Colour images kept while their clusters are computed.
@@ -49,28 +52,50 @@ class Tracker:
 
     def __init__(self, config: TrackerWorkerConfig | None = None) -> None:
         self.config = config or TrackerWorkerConfig()
-        settings = TrackerConfig(max_jump_m=self.config.max_jump_m, max_speed_mps=self.config.max_speed_mps)
-        self.trackers = {name: SingleObjectTracker(make_proxy(name), settings) for name in self.config.proxies}
-        self._needs_color = any(t.proxy.needs_color for t in self.trackers.values())
-        self._colors: dict[int, object] = {}
         self._bus: Bus | None = None
+        self._color_subscription = None
+        self._settings = TrackerConfig(max_jump_m=self.config.max_jump_m, max_speed_mps=self.config.max_speed_mps)
+        self._track(self.config.proxies)
+        self._colors: dict[int, object] = {}
         self.done = threading.Event()  # never set: the worker serves until stopped
         self.exit_code = 0
 
+    def _track(self, names: list[str]) -> None:
+        """Tracks ``names`` (each from scratch), and only those.
+
+        Raises:
+            ValueError: a name no proxy is registered under.
+        """
+        trackers = {name: SingleObjectTracker(make_proxy(name), self._settings) for name in names}
+        self.trackers = trackers  # one assignment: a frame being tracked meanwhile keeps the dict it started with
+        self._subscribe_color()
+
+    def _subscribe_color(self) -> None:
+        """Subscribes to the colour image once a tracked proxy needs it (and keeps the subscription)."""
+        if self._bus is not None and self._color_subscription is None and self._needs_color():
+            self._color_subscription = self._bus.subscribe(CAMERA_COLOR, self._on_color)
+
     def attach(self, bus: Bus) -> None:
-        """Subscribes to the clusters (and the colour image) and serves the reset."""
+        """Subscribes to the clusters (and the colour image, while a proxy needs it) and serves the reset."""
         self._bus = bus
-        if self._needs_color:
-            bus.subscribe(CAMERA_COLOR, self._on_color)
+        self._subscribe_color()
         bus.subscribe(PERCEPTION_CLUSTERS, self._on_clusters)
         bus.serve(PERCEPTION_TRACK_RESET, self._reset)
 
     def _reset(self, request) -> TrackerResetReply:
-        for tracker in self.trackers.values():
-            tracker.reset()
+        try:
+            self._track(list(request.proxies) or self.config.proxies)
+        except ValueError as error:
+            raise ServiceError("bad_request", str(error)) from None
         return TrackerResetReply(proxies=list(self.trackers))
 
+    def _needs_color(self) -> bool:
+        return any(t.proxy.needs_color for t in self.trackers.values())
+
     def _on_color(self, image) -> None:
+        if not self._needs_color():
+            self._colors.clear()
+            return
         self._colors[image.header.stamp_ns] = image
         while len(self._colors) > self.config.color_frames_kept:
             del self._colors[min(self._colors)]
@@ -84,13 +109,14 @@ class Tracker:
                 clusters = [cluster_from_message(c) for c in message.clusters]
             except ValueError as error:
                 failure = f"malformed clusters: {error}"
+        trackers = self.trackers
         color = None
-        if self._needs_color and stamp in self._colors:
+        if stamp in self._colors and any(t.proxy.needs_color for t in trackers.values()):
             try:
                 color = self._colors.pop(stamp).to_array()
             except ValueError as error:
                 log.warning("tracker: colour image at %d ns unreadable: %s", stamp, error)
-        for tracker in self.trackers.values():
+        for tracker in trackers.values():
             track = tracker.update(stamp, clusters, color if tracker.proxy.needs_color else None, failure)
             track.header = Header(stamp_ns=stamp, frame_id=message.header.frame_id)
             if track.detected:  # the frame's own id of the chosen cluster

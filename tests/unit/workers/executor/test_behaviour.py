@@ -16,7 +16,8 @@ from schemas.geometry import Pose, Vector3
 from schemas.perception import Footprint, ObjectState, Point2, Rectangle2, TrackedObject
 from schemas.sim import ArmState
 from workers.arm.motion import MotionFailed
-from workers.executor.behaviour import BehaviourRejected, check_request, episode_end, episode_start, run_behaviour
+from workers.executor.behaviour import (BehaviourConfig, BehaviourRejected, check_request, episode_end, episode_start,
+                                         run_behaviour)
 from workers.geometry import quaternion_message, rotation_of
 
 TICK_NS = 33_333_333
@@ -96,11 +97,11 @@ class FakePerception:
     def __init__(self, world: World, hidden: set[int] = frozenset(), present: bool = True,
                  every_ticks: int = 1) -> None:
         self.world, self.hidden, self.present, self.every_ticks = world, hidden, present, every_ticks
-        self.resets = 0
+        self.resets: list[list[str] | None] = []
         self.last = ObjectState()
 
-    def reset(self) -> None:
-        self.resets += 1
+    def reset(self, proxies: list[str] | None = None) -> None:
+        self.resets.append(proxies)
 
     def track(self, proxy: str, stamp_ns: int) -> TrackedObject:
         tick = round(stamp_ns / TICK_NS) // self.every_ticks * self.every_ticks  # the newest camera frame's
@@ -134,7 +135,7 @@ def test_a_push_reaches_the_goal_from_a_start_behind_the_object_and_records_ever
     result, arm, perception, records = _run(request, world)
     assert result.success and result.outcome == "success" and result.arm == "l", result
     assert np.linalg.norm(world.xy - (0.65, -0.1)) < 0.011  # the fake object is there in truth too
-    assert perception.resets == 1
+    assert perception.resets == [["centroid"]]  # perception tracks the behaviour's proxy only
     above, down = arm.moves[0][1], arm.moves[1][1]
     assert above["joint_space"] and above["pose"].position.z > down["pose"].position.z
     start = np.array([down["pose"].position.x, down["pose"].position.y])
@@ -227,3 +228,12 @@ def test_a_pull_grasps_at_the_rectangle_centre_and_closes_the_fingers_before_the
 def test_requests_are_checked_before_anything_moves(fields, message):
     with pytest.raises(BehaviourRejected, match=message):
         check_request(BehaviourRequest(**{"goal_x_m": 0.7, "goal_y_m": 0.0, **fields}))
+
+
+def test_a_behaviour_for_a_comparison_of_proxies_has_perception_track_every_configured_proxy():
+    world = World(0.65, 0.1)
+    request = BehaviourRequest(goal_x_m=0.65, goal_y_m=-0.1, proxy="centroid", controller="centroid_alignment",
+                               primitive="overhead_push", arm="l", epsilon_m=0.01)
+    perception = FakePerception(world)
+    run_behaviour(check_request(request), FakeArm(world), perception, BehaviourConfig(track_every_proxy=True))
+    assert perception.resets == [None]

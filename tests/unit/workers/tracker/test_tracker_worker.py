@@ -1,0 +1,54 @@
+"""The tracker worker's reset: it tracks the proxies the request names (a behaviour's own), only those, until the
+next reset; an unknown name is refused and changes nothing."""
+
+from __future__ import annotations
+
+import pytest
+
+from bus import InMemoryBus, InMemoryNetwork, QueryFailed
+from schemas.perception import TrackerResetRequest
+from schemas.topics import PERCEPTION_TRACK, PERCEPTION_TRACK_RESET
+from tests.unit.workers.test_conformance import _camera_frame
+from workers.segmenter.worker import Segmenter
+from workers.tracker.worker import Tracker, TrackerWorkerConfig
+
+
+@pytest.fixture
+def rig():
+    network = InMemoryNetwork()
+    Segmenter().attach(InMemoryBus("c", "segmenter", network))
+    tracker = Tracker(TrackerWorkerConfig(proxies=["centroid", "ellipse", "bounding_box"]))
+    tracker.attach(InMemoryBus("c", "tracker", network))
+    feeder = InMemoryBus("c", "feeder", network)
+    tracks = []
+    feeder.subscribe(PERCEPTION_TRACK, tracks.append)
+
+    def proxies_of_a_frame(stamp_ns: int) -> list[str]:
+        del tracks[:]
+        _camera_frame(feeder, stamp_ns=stamp_ns)
+        return sorted(track.proxy for track in tracks)
+
+    return feeder, proxies_of_a_frame
+
+
+def test_a_reset_naming_a_proxy_tracks_only_that_one_until_the_next_reset(rig):
+    feeder, proxies_of_a_frame = rig
+    assert proxies_of_a_frame(1_000) == ["bounding_box", "centroid", "ellipse"]
+    reply = feeder.query(PERCEPTION_TRACK_RESET, TrackerResetRequest(proxies=["ellipse"]), timeout_s=10)
+    assert reply.proxies == ["ellipse"]
+    assert proxies_of_a_frame(2_000) == ["ellipse"]
+    assert proxies_of_a_frame(3_000) == ["ellipse"]
+    # a proxy the worker was not configured with is made on demand
+    feeder.query(PERCEPTION_TRACK_RESET, TrackerResetRequest(proxies=["sphere"]), timeout_s=10)
+    assert proxies_of_a_frame(4_000) == ["sphere"]
+    feeder.query(PERCEPTION_TRACK_RESET, TrackerResetRequest(), timeout_s=10)  # none named: the configured ones
+    assert proxies_of_a_frame(5_000) == ["bounding_box", "centroid", "ellipse"]
+
+
+def test_a_reset_naming_an_unknown_proxy_is_refused_and_changes_nothing(rig):
+    feeder, proxies_of_a_frame = rig
+    feeder.query(PERCEPTION_TRACK_RESET, TrackerResetRequest(proxies=["centroid"]), timeout_s=10)
+    with pytest.raises(QueryFailed, match="wobble") as refused:
+        feeder.query(PERCEPTION_TRACK_RESET, TrackerResetRequest(proxies=["centroid", "wobble"]), timeout_s=10)
+    assert refused.value.code == "bad_request"
+    assert proxies_of_a_frame(1_000) == ["centroid"]
