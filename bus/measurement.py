@@ -31,6 +31,19 @@ def frame_message(size: int, seq: int = 0) -> bytes:
     return codec.encode(image)
 
 
+def peak_rss_mb(pid: int | str = "self") -> float | None:
+    """The peak resident memory of a process so far (Linux's VmHWM), MB; None where the kernel does not say (the
+    process is gone, or no /proc)."""
+    try:
+        with open(f"/proc/{pid}/status") as status:
+            for line in status:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        return None
+    return None
+
+
 def stats_ms(samples_s: list[float], digits: int = 4) -> dict[str, float]:
     """Median and 99th percentile of durations in seconds, as milliseconds (every benchmark reports these)."""
     values = np.asarray(samples_s) * 1e3

@@ -50,6 +50,7 @@ class TableModel(Message, kw_only=True):
         polygon: Convex outline of the table's inlier points, counter-clockwise.
         inliers: Points on the plane.
         planes_seen: Planes RANSAC found before choosing (several when, say, the floor is in view too).
+        kept: The table of an earlier frame, kept because it still holds (nothing was searched for in this one).
     """
 
     schema_name = "pushlab.perception.TableModel"
@@ -63,6 +64,7 @@ class TableModel(Message, kw_only=True):
     polygon: list[Point2] = []
     inliers: int = 0
     planes_seen: int = 0
+    kept: bool = False
 
 
 class Cluster(msgspec.Struct, kw_only=True):

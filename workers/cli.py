@@ -16,7 +16,7 @@
     pushlab episode              one push-to-goal episode (the main job's client)
     pushlab health [NAME]        exit 0 when worker NAME (or, with --router, the router) is up
     pushlab demo-publisher       the synthetic RGB-D publisher worker
-    pushlab bench AREA           benchmarks, JSON lines (bus, recorder, replay, sim, perception, mpc)
+    pushlab bench AREA           benchmarks, JSON lines (bus, experiment, recorder, replay, sim, perception, mpc)
     pushlab eval perception      every proxy on every object against the ground truth: table, CSV, PNG
     pushlab run EXPERIMENT       explore (ch. 3.6) or compare-controllers (ch. 5.2), resumable, --cells N
 

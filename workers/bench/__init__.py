@@ -21,6 +21,12 @@ def _recorder(quick: bool) -> list[dict]:
     return bench_recorder(quick) + bench_rendered_frames(quick)
 
 
+def _experiment(quick: bool) -> list[dict]:
+    from workers.experiments.bench import run
+
+    return run(quick)
+
+
 def _replay(quick: bool) -> list[dict]:
     from replay.bench import bench_replay
 
@@ -47,6 +53,7 @@ def _mpc(quick: bool) -> list[dict]:
 
 BENCHMARKS: dict[str, Callable[..., list[dict]]] = {
     "bus": _bus,
+    "experiment": _experiment,
     "mpc": _mpc,
     "perception": _perception,
     "recorder": _recorder,

@@ -73,7 +73,9 @@ class Cell:
 
     def __init__(self, proxies: list[str], seed: int = 0, camera_every_ticks: int = CAMERA_EVERY_TICKS,
                  depth_noise: bool = False, camera: CameraSetup = FULL_RESOLUTION, record: Path | None = None,
-                 record_rotate_mb: float = 512.0) -> None:
+                 record_rotate_mb: float = 512.0, options: dict[str, dict] | None = None) -> None:
+        """``options``: more config fields per worker name (``sim``, ``segmenter``, ``tracker``, ``executor``)."""
+        options = options or {}
         network = InMemoryNetwork()
         self.recorder = None
         if record is not None:  # first, so that it records everything, the workers' configs included
@@ -81,13 +83,13 @@ class Cell:
             self.recorder.attach(InMemoryBus("cell", "recorder", network))
         self.sim = make_worker("sim", render=True, camera_every_ticks=camera_every_ticks, seed=seed,
                                depth_noise=depth_noise, lockstep_timeout_s=120.0, camera_width=camera.width,
-                               camera_height=camera.height)
+                               camera_height=camera.height, **options.get("sim", {}))
         perception = {"segmenter": dict(stride=camera.stride, mask_dilation_px=camera.mask_dilation_px,
                                         robot_ring_px=camera.robot_ring_px),
                       "tracker": dict(proxies=proxies), "executor": {}}
         workers = [self.sim]
         for name, fields in perception.items():
-            worker = make_worker(name, **fields)
+            worker = make_worker(name, **fields, **options.get(name, {}))
             worker.attach(InMemoryBus("cell", name, network))
             workers.append(worker)
         self.bus = InMemoryBus("cell", "experimenter", network)

@@ -18,7 +18,7 @@ def table_message(table: TableFit, **fields) -> TableModel:
     return TableModel(status=table.status, reason=table.reason, normal=Vector3(*map(float, n)),
                       offset_m=float(table.offset_m), height_m=float(-table.offset_m / n[2]) if n[2] else 0.0,
                       tilt_rad=float(table.tilt_rad), polygon=[Point2(float(x), float(y)) for x, y in table.polygon],
-                      inliers=int(table.inliers), planes_seen=int(table.planes_seen), **fields)
+                      inliers=int(table.inliers), planes_seen=int(table.planes_seen), kept=table.kept, **fields)
 
 
 def footprint_message(cluster: SegmentedCluster) -> Footprint:

@@ -97,7 +97,8 @@ def euclidean_clusters(points: np.ndarray, tolerance_m: float) -> np.ndarray:
 
 
 def segment(depth_m: np.ndarray, intrinsics: Intrinsics, camera_to_robot: np.ndarray,
-            self_mask: np.ndarray | None = None, config: SegmenterConfig = SegmenterConfig()) -> Segmentation:
+            self_mask: np.ndarray | None = None, config: SegmenterConfig = SegmenterConfig(),
+            known_table: TableFit | None = None) -> Segmentation:
     """Segments one frame (see the module docstring).
 
     Args:
@@ -106,6 +107,7 @@ def segment(depth_m: np.ndarray, intrinsics: Intrinsics, camera_to_robot: np.nda
         camera_to_robot: 4 x 4 pose of the optical frame in the robot frame.
         self_mask: (H, W) bool, True on robot pixels; None when no robot is in view.
         config: Parameters.
+        known_table: A table found before, kept while it still holds (`table.find_table`).
     """
     depth_m = np.asarray(depth_m, dtype=np.float32)
     points_cam, pixels = backproject(depth_m, intrinsics, config.stride)
@@ -120,7 +122,7 @@ def segment(depth_m: np.ndarray, intrinsics: Intrinsics, camera_to_robot: np.nda
         ring = cv2.dilate(mask, np.ones((2 * config.robot_ring_px + 1,) * 2, np.uint8)).astype(bool)
         keep = ~grown[pixels[:, 1], pixels[:, 0]]
         points, pixels, points_cam = points[keep], pixels[keep], points_cam[keep]
-    table = find_table(points, config.table, config.seed)
+    table = find_table(points, config.table, config.seed, known_table)
     if not table.ok:
         return Segmentation(table.status, table.reason, table, [])
     heights = table.heights(points)

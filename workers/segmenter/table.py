@@ -9,6 +9,12 @@ Its plane is then refitted by least squares to all its inliers in the full cloud
 hull of the largest connected patch of inliers (on a 1 cm raster): a wall or an object behind the table crosses the
 table's plane in a line of inliers, which must not stretch the outline.
 
+A table already known (the last frame's fit, say: the table does not move, and in the robot frame it stays put
+while the base does) is kept when it still holds: when at least ``keep_fraction`` of its fitted support still lies
+on its plane, it is returned as it was (the plane and the outline, with this cloud's support) and nothing is
+searched or refitted; otherwise the search runs as above. The search, refit and outline are most of a frame's table
+work (about a sixth of an experiment's CPU time at 320 x 240, measured by sampling an attempt).
+
 RANSAC is `ransac_plane`, vectorised over its hypotheses and drawn from the seeded generator, so the same cloud and
 seed give the same plane every time. Open3D's ``segment_plane`` did not: its parallel search returned 3 different
 planes in 30 fits of one cloud on a busy machine (measured), which made the closed loop, and the main job, differ
@@ -17,6 +23,7 @@ from run to run.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import cv2
@@ -40,6 +47,7 @@ class TableConfig:
         max_planes: Planes looked for before choosing.
         min_inliers: Support a plane needs (points of the full cloud).
         min_height_m: Lowest table top (planes below are floors).
+        keep_fraction: Share of a known table's fitted support that must still lie on its plane for it to be kept.
     """
 
     distance_m: float = 0.015
@@ -49,6 +57,7 @@ class TableConfig:
     max_planes: int = 3
     min_inliers: int = 500
     min_height_m: float = 0.2
+    keep_fraction: float = 0.5
 
 
 @dataclass
@@ -64,6 +73,9 @@ class TableFit:
         polygon: (m, 2) convex outline of the inliers, counter-clockwise.
         inliers: Inlier count in the full cloud.
         planes_seen: Planes RANSAC found.
+        kept: A known table kept (nothing searched); ``inliers`` is this cloud's support of it, ``fitted_inliers``
+            the support it was fitted with.
+        fitted_inliers: The support of the fit (``inliers`` for a table found in this cloud).
     """
 
     status: str
@@ -74,6 +86,8 @@ class TableFit:
     polygon: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
     inliers: int = 0
     planes_seen: int = 0
+    kept: bool = False
+    fitted_inliers: int = 0
 
     @property
     def ok(self) -> bool:
@@ -102,11 +116,17 @@ def _upward(plane: np.ndarray) -> tuple[np.ndarray, float]:
     return normal, offset
 
 
-def find_table(points: np.ndarray, config: TableConfig = TableConfig(), seed: int = 0) -> TableFit:
-    """The table in ``points`` (n, 3), robot frame with z up (see the module docstring)."""
+def find_table(points: np.ndarray, config: TableConfig = TableConfig(), seed: int = 0,
+               known: TableFit | None = None) -> TableFit:
+    """The table in ``points`` (n, 3), robot frame with z up; ``known`` (a table found before) is kept while it still
+    holds (see the module docstring)."""
     if len(points) < config.min_inliers:
         return TableFit(NO_DEPTH if len(points) == 0 else NO_TABLE,
                         f"{len(points)} valid depth points; a table needs at least {config.min_inliers}")
+    if known is not None and known.ok:
+        support = int(np.count_nonzero(np.abs(known.heights(points)) < config.distance_m))
+        if support >= config.min_inliers and support >= config.keep_fraction * known.fitted_inliers:
+            return dataclasses.replace(known, inliers=support, planes_seen=0, kept=True)
     rng = np.random.default_rng(seed)
     sample = points[rng.choice(len(points), size=min(config.ransac_points, len(points)), replace=False)]
     scale = len(points) / len(sample)
@@ -140,7 +160,7 @@ def find_table(points: np.ndarray, config: TableConfig = TableConfig(), seed: in
     outline_sample = on_plane if len(on_plane) <= 10000 else on_plane[rng.choice(len(on_plane), 10000, replace=False)]
     hull = _outline(outline_sample[:, :2])
     return TableFit(OK, normal=normal, offset_m=offset, tilt_rad=tilt, polygon=hull, inliers=len(on_plane),
-                    planes_seen=planes_seen)
+                    planes_seen=planes_seen, fitted_inliers=len(on_plane))
 
 
 def ransac_plane(points: np.ndarray, distance_m: float, iterations: int, rng: np.random.Generator,

@@ -29,7 +29,7 @@ from workers.geometry import pose_matrix
 from workers.segmenter.cloud import Intrinsics
 from workers.segmenter.messages import cluster_message, table_message
 from workers.segmenter.segmentation import SegmenterConfig, segment
-from workers.segmenter.table import TableConfig
+from workers.segmenter.table import TableConfig, TableFit
 
 log = logging.getLogger("pushlab.segmenter")
 
@@ -56,6 +56,8 @@ class SegmenterWorkerConfig(msgspec.Struct, kw_only=True):
         robot_ring_px: Width of the ring around the self-mask in which a cluster counts as an arm remnant.
         seed: RANSAC seed.
         max_pending_frames: Incomplete frames kept while their parts arrive.
+        table_kept_frames: Frames after one whose table was searched for that keep that table while it still holds
+            (`workers.segmenter.table.find_table`); then it is searched for again. 0: searched in every frame.
     """
 
     camera_frame: str = "head_mount_kinect_rgb_optical_frame"
@@ -72,6 +74,7 @@ class SegmenterWorkerConfig(msgspec.Struct, kw_only=True):
     robot_ring_px: int = 6
     seed: int = 0
     max_pending_frames: int = 4
+    table_kept_frames: int = 30
 
     def pipeline(self) -> SegmenterConfig:
         """The pure pipeline's config."""
@@ -101,6 +104,24 @@ class Segmenter:
         self.frames_segmented = 0
         self.frames_incomplete = 0
         self.frames_failed = 0
+        self._table: TableFit | None = None  # the last table searched for, kept while it holds
+        self._table_frames = 0  # frames since it was searched for
+        self._last_stamp_ns = -1
+
+    def _known_table(self, stamp_ns: int) -> TableFit | None:
+        """The table to keep for the frame at ``stamp_ns``, if any (none after a jump back in sim time: a reset)."""
+        if stamp_ns < self._last_stamp_ns or self._table_frames >= self.config.table_kept_frames:
+            self._table = None
+        self._last_stamp_ns = stamp_ns
+        return self._table
+
+    def _remember_table(self, table: TableFit) -> None:
+        if table.ok and not table.kept:
+            self._table, self._table_frames = table, 0
+        elif table.ok:
+            self._table_frames += 1
+        else:
+            self._table = None
 
     def attach(self, bus: Bus) -> None:
         """Subscribes to the camera topics and the frame tree."""
@@ -147,13 +168,14 @@ class Segmenter:
             t = parts["pose"]
             pose = pose_matrix((t.translation.x, t.translation.y, t.translation.z),
                                (t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w))
-            result = segment(depth, self._intrinsics, pose, mask, self._pipeline)
+            result = segment(depth, self._intrinsics, pose, mask, self._pipeline, self._known_table(stamp_ns))
         except ValueError as error:
             self.frames_failed += 1
             log.warning("segmenter: frame at %d ns not segmented: %s", stamp_ns, error)
             self._bus.publish(PERCEPTION_CLUSTERS, Clusters(header=header(), status="bad_input", reason=str(error)))
             return
         self.frames_segmented += 1
+        self._remember_table(result.table)
         table = table_message(result.table, header=header())
         self._bus.publish(PERCEPTION_TABLE, table)
         clusters = [cluster_message(i, c) for i, c in enumerate(result.clusters)]

@@ -175,7 +175,7 @@ class CartesianVelocityController:
         if lag_m > config.max_tracking_error_m:
             self.desired_position = hand_position + lag * (config.max_tracking_error_m / lag_m)
         self.desired_rotation = _rotation(twist[3:] * dt) @ self.desired_rotation
-        rotation_error = 0.5 * sum(np.cross(hand_rotation[:, i], self.desired_rotation[:, i]) for i in range(3))
+        rotation_error = 0.5 * np.cross(hand_rotation.T, self.desired_rotation.T).sum(axis=0)  # sum_i a_i x b_i
         task = np.concatenate([twist[:3] + config.position_gain * (self.desired_position - hand_position),
                                twist[3:] + config.orientation_gain * rotation_error])
         damped = jacobian @ jacobian.T + config.damping ** 2 * np.eye(6)

@@ -44,3 +44,18 @@ def test_bad_frames_get_a_status_and_good_frames_after_them_are_segmented():
     assert track[3_000].detected and not track[4_000].detected and track[5_000].detected
     assert abs(track[5_000].object.x_m - track[1_000].object.x_m) < 1e-6  # the same object, no jump
 
+
+
+def test_the_worker_keeps_a_found_table_for_its_kept_frames_then_searches_again_and_after_a_reset():
+    from schemas.topics import PERCEPTION_TABLE
+    from workers.segmenter.worker import SegmenterWorkerConfig
+
+    network = InMemoryNetwork()
+    Segmenter(SegmenterWorkerConfig(table_kept_frames=3)).attach(InMemoryBus("c", "segmenter", network))
+    tables = []
+    InMemoryBus("c", "observer", network).subscribe(PERCEPTION_TABLE, tables.append)
+    feeder = InMemoryBus("c", "feeder", network)
+    for stamp_ns in (1_000, 2_000, 3_000, 4_000, 5_000, 6_000, 500):  # the last: sim time went back (a reset)
+        _camera_frame(feeder, stamp_ns=stamp_ns)
+    assert [t.kept for t in tables] == [False, True, True, True, False, True, False]
+    assert all(t.status == "ok" and abs(t.height_m - tables[0].height_m) < 1e-9 for t in tables)

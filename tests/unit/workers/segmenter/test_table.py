@@ -34,3 +34,19 @@ def test_a_degenerate_sample_gives_no_plane_rather_than_a_wrong_one():
     line = np.c_[np.linspace(0, 1, 50), np.zeros(50), np.zeros(50)].astype(np.float32)  # collinear: no plane
     plane, inliers = ransac_plane(line, 0.01, 50, np.random.default_rng(0))
     assert len(inliers) == 0
+
+
+def test_a_known_table_is_kept_while_it_holds_and_searched_for_again_once_it_does_not():
+    rng = np.random.default_rng(8)
+    found = find_table(_table_with_a_box(rng), TableConfig(), seed=2)
+    assert found.ok and not found.kept and found.fitted_inliers == found.inliers
+    # the next frame: the same table, a third of it hidden by the arm
+    occluded = _table_with_a_box(rng)
+    occluded = occluded[(occluded[:, 1] > -0.2) | (occluded[:, 2] > 0.75)]
+    kept = find_table(occluded, TableConfig(), seed=2, known=found)
+    assert kept.kept and kept.planes_seen == 0 and 0.5 * found.inliers < kept.inliers < found.inliers
+    assert np.array_equal(kept.normal, found.normal) and np.array_equal(kept.polygon, found.polygon)
+    # the table 5 cm higher (another scene): the known one no longer holds, the new one is found
+    raised = _table_with_a_box(rng) + np.float32([0.0, 0.0, 0.05])
+    moved = find_table(raised, TableConfig(), seed=2, known=found)
+    assert moved.ok and not moved.kept and abs(-moved.offset_m / moved.normal[2] - 0.77) < 0.002

@@ -1,0 +1,108 @@
+"""`pushlab bench experiment`: what an experiment attempt costs, with the cell as it was and as it is.
+
+The same attempts (one object placed at the same poses, the same behaviours and goals, the same seed) run in a
+cell of each setup below, each setup in a fresh process so that its peak memory is its own:
+
+- ``before``: the cell before the experiment work of issue 13, as far as its switches still exist: the Kinect at
+  640 x 480 (segmented at stride 2), every proxy tracked in every frame, the table searched for in every frame, no
+  recording. (The JSON codec and base64 images of that time are gone, so this baseline is faster than it was: the
+  issue measured about 30 s of wall time per attempt then.)
+- ``after``: today's experiment cell (`workers.experiments.cell`: 320 x 240, only the behaviour's proxy tracked, the
+  table kept while it holds), not recorded;
+- ``after_recorded``: the same, recording every message to MCAP as every experiment does.
+
+Per setup: wall and CPU seconds per attempt (CPU time of every thread of the process: a core-hour is 3600 CPU
+seconds), attempts per core-hour, and the process's peak resident memory (a cell is one process in experiments).
+Then the ratios: attempts per core-hour after/before (target >= 3), and the recording's share of an attempt's wall
+time (target <= 10 %). The attempts' outcomes and true errors are printed with each setup: the setups must do the
+same work.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+from bus.measurement import peak_rss_mb
+
+# (proxy, controller, primitive, start (x, y, yaw), goal (x, y)): one of each push primitive, both laws.
+ATTEMPTS = (
+    ("bounding_box", "centroid_alignment", "overhead_push", (0.60, 0.05, 0.3), (0.60, -0.13)),
+    ("centroid", "centroid_alignment", "gripper_sweep", (0.58, 0.02, 0.0), (0.60, 0.20)),
+    ("ellipse", "spin_correction", "fingertip_push", (0.60, 0.05, 1.2), (0.62, -0.14)),
+)
+OBJECT = "food_box"
+SEED = 0
+
+SETUPS = {
+    "before": dict(resolution="full", options={"segmenter": {"table_kept_frames": 0},
+                                               "executor": {"track_every_proxy": True}}, record=False),
+    "after": dict(resolution="half", options={}, record=False),
+    "after_recorded": dict(resolution="half", options={}, record=True),
+}
+
+
+def _run_setup(name: str, attempts: int) -> dict:
+    """One setup's attempts in this (fresh) process; its row."""
+    import numpy as np
+
+    from schemas.control import BehaviourRequest
+    from workers.executor.behaviour import BehaviourConfig
+    from workers.experiments.cell import FULL_RESOLUTION, HALF_RESOLUTION, Cell
+
+    setup = SETUPS[name]
+    options = {worker: dict(fields) for worker, fields in setup["options"].items()}
+    if "track_every_proxy" in options.get("executor", {}):
+        options["executor"] = {"behaviour": BehaviourConfig(track_every_proxy=options["executor"]["track_every_proxy"])}
+    camera = FULL_RESOLUTION if setup["resolution"] == "full" else HALF_RESOLUTION
+    folder = Path(tempfile.mkdtemp(prefix="pushlab-bench-experiment-"))
+    cell = Cell(["bounding_box", "centroid", "ellipse", "sphere"], SEED, camera=camera,
+                record=folder / "logs" if setup["record"] else None, options=options)
+    outcomes, wall_s, cpu_s = [], [], []
+    try:
+        cell.place(OBJECT, *ATTEMPTS[0][3])
+        for index in range(attempts):
+            proxy, controller, primitive, start, goal = ATTEMPTS[index % len(ATTEMPTS)]
+            cell.replace(*start)
+            request = BehaviourRequest(goal_x_m=goal[0], goal_y_m=goal[1], proxy=proxy, controller=controller,
+                                       primitive=primitive, arm="l", epsilon_m=0.01,
+                                       episode_id=f"bench/{name}/{index}")
+            wall, cpu = time.perf_counter(), time.process_time()
+            result, true_error, _ = cell.attempt(request)
+            wall_s.append(time.perf_counter() - wall)
+            cpu_s.append(time.process_time() - cpu)
+            outcomes.append(f"{primitive}: {result.outcome}, tracked "
+                            f"{result.position_error_m * 100:.1f} cm, true {true_error * 100:.1f} cm")
+    finally:
+        cell.close()
+        log_mb = sum(f.stat().st_size for f in folder.rglob("*.mcap")) / 1e6
+        shutil.rmtree(folder, ignore_errors=True)
+    return {"bench": "experiment.attempt", "setup": name, "camera": f"{camera.width}x{camera.height}",
+            "attempts": attempts, "wall_s_per_attempt": round(float(np.mean(wall_s)), 2),
+            "cpu_s_per_attempt": round(float(np.mean(cpu_s)), 2),
+            "attempts_per_core_hour": round(3600.0 * attempts / float(np.sum(cpu_s)), 1),
+            "attempts_per_hour_one_cell": round(3600.0 * attempts / float(np.sum(wall_s)), 1),
+            "peak_memory_mb": round(peak_rss_mb(), 1), "log_mb": round(log_mb, 1), "outcomes": outcomes}
+
+
+def run(quick: bool = False) -> list[dict]:
+    """Every setup's row, then the ratios (see the module docstring)."""
+    attempts = 1 if quick else len(ATTEMPTS)
+    context = multiprocessing.get_context("spawn")
+    rows = {}
+    for name in SETUPS:
+        with context.Pool(1) as pool:  # a fresh process per setup: its own peak memory and renderer
+            rows[name] = pool.apply(_run_setup, (name, attempts))
+    before, after, recorded = rows["before"], rows["after"], rows["after_recorded"]
+    speedup = after["attempts_per_core_hour"] / before["attempts_per_core_hour"]
+    recording = recorded["wall_s_per_attempt"] / after["wall_s_per_attempt"] - 1.0
+    summary = {"bench": "experiment.summary", "core_hour_ratio_after_over_before": round(speedup, 2),
+               "target_core_hour_ratio": 3.0, "meets_core_hour_target": speedup >= 3.0,
+               "recording_share_of_wall_time": round(recording, 3), "target_recording_share": 0.10,
+               "meets_recording_target": recording <= 0.10,
+               "cell_peak_memory_mb": max(r["peak_memory_mb"] for r in (after, recorded)),
+               "target_cell_memory_mb": 1500}
+    return [before, after, recorded, summary]
