@@ -26,6 +26,7 @@ from schemas.control import BehaviourRequest
 from schemas.experiment import Attempt
 from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED,
                                      Cell, random_goal)
+from workers.experiments.progress import ExperimentProgress
 from workers.experiments.runner import (AttemptLog, ObjectsFailed, logs_dir, read_attempts, read_logged_attempts,
                                        run_objects)
 from workers.sim.objects import CHAPTER_OBJECTS
@@ -38,6 +39,7 @@ THESIS_FINDINGS = ("MPC has the lowest median final error for every object excep
                    "the bowl; feedback (MPC) clearly beats the open-loop plan; MPC's errors are the most tightly "
                    "distributed.")
 THESIS_MPC_NOT_BEST = {"camcorder", "salt", "bowl"}
+EPSILON_M = BehaviourRequest(goal_x_m=0.0, goal_y_m=0.0).epsilon_m  # the requests' success tolerance (the default)
 MAX_DRAWS = 20  # start and goal pairs drawn for a trial until the hand can be placed
 
 
@@ -88,8 +90,12 @@ def compare_controllers(objects: list[str] | None, out: Path, seed: int = 0, cel
     returns every executed attempt (with ``from_logs``, as the MCAP logs recorded them rather than the JSON
     lines)."""
     names = objects or list(CHAPTER_OBJECTS[5])
+    progress = ExperimentProgress(
+        Path(out), len(names) * len(CONTROLLERS) * trials, trial_of=lambda r: (r["object"], r["controller"], r["trial"]),
+        trial_finished=lambda rows: rows[-1]["outcome"] not in NOT_EXECUTED, epsilon_m=EPSILON_M)
     failures = {} if report_only else run_objects(
-        names, functools.partial(_compare_object, out=Path(out), seed=seed, trials=trials, proxy=proxy), cells)
+        names, functools.partial(_compare_object, out=Path(out), seed=seed, trials=trials, proxy=proxy), cells,
+        progress)
     rows = final_draws([r for r in (read_logged_attempts if from_logs else read_attempts)(Path(out))
                         if r["object"] in names
                         and r["experiment"] == "compare_controllers" and r["outcome"] not in NOT_EXECUTED])

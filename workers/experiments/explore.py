@@ -46,6 +46,7 @@ from workers.executor.controllers import controller_class
 from workers.executor.primitives import make_primitive
 from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED,
                                      Cell, random_goal)
+from workers.experiments.progress import ExperimentProgress
 from workers.experiments.runner import (AttemptLog, ObjectsFailed, logs_dir, read_attempts, read_logged_attempts,
                                        run_objects)
 from workers.sim.objects import CHAPTER_OBJECTS
@@ -130,13 +131,17 @@ def combinations(proxies=PROXIES, controllers=CONTROLLERS, primitives=PRIMITIVES
     return valid
 
 
+def _trial_finished(rows: list[dict], attempts: int) -> bool:
+    """Whether a combination's trial is over: a success, a placement out of reach, or its attempts all used."""
+    return any(r["outcome"] in ("success", "unreachable") for r in rows) or len(rows) >= attempts
+
+
 def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], combos: list, attempts: int) -> None:
     log = AttemptLog(out, name)
     done = defaultdict(list)
     for row in log.done:
         done[(row["arm"], row["proxy"], row["controller"], row["primitive"])].append(row)
-    finished = {key for key, rows in done.items()
-                if any(r["outcome"] in ("success", "unreachable") for r in rows) or len(rows) >= attempts}
+    finished = {key for key, rows in done.items() if _trial_finished(rows, attempts)}
     cell = Cell(sorted({c[0] for c in combos}), seed, camera=HALF_RESOLUTION, record=logs_dir(out) / name)
     try:
         cell.place(name, *EXPERIMENT_WORKSPACE.draw(np.random.default_rng([seed, zlib.crc32(name.encode())])))
@@ -195,9 +200,13 @@ def explore(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1,
     returns every attempt (with ``from_logs``, as the MCAP logs recorded them rather than the JSON lines)."""
     names = objects or list(CHAPTER_OBJECTS[3])
     combos = combinations(proxies, controllers, primitives)
+    progress = ExperimentProgress(
+        Path(out), len(names) * len(arms) * len(combos),
+        trial_of=lambda r: (r["object"], r["arm"], r["proxy"], r["controller"], r["primitive"]),
+        trial_finished=lambda rows: _trial_finished(rows, attempts), epsilon_m=EPSILON_M)
     failures = {} if report_only else run_objects(
         names, functools.partial(_explore_object, out=Path(out), seed=seed, arms=tuple(arms), combos=combos,
-                                 attempts=attempts), cells)
+                                 attempts=attempts), cells, progress)
     rows = [r for r in (read_logged_attempts if from_logs else read_attempts)(Path(out)) if r["object"] in names]
     write_tables(rows, Path(out))
     figure_28(executed(rows), Path(out) / "figure28.png")

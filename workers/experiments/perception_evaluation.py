@@ -34,6 +34,7 @@ from schemas.topics import PERCEPTION_TRACK, PERCEPTION_TRACK_RESET, SIM_RESET, 
 from workers.arm.driver import ArmDriver
 from workers.arm.motion import MotionFailed, hand_position, pose_command
 from workers.experiments.cell import Cell
+from workers.experiments.progress import iterate
 from workers.geometry import yaw_of
 from workers.sim.objects import load_library
 from workers.tracker.proxies import proxy_names
@@ -142,7 +143,7 @@ def evaluate(objects: list[str] | None = None, out: Path = Path("datasets/eval/p
     rng = np.random.default_rng(seed)
     rows: list[ProxyResult] = []
     try:
-        for name in names:
+        for name in iterate(names, unit="object"):
             yaw = float(rng.uniform(-0.6, 0.6))
             rig.bus.query(SIM_RESET, ResetRequest(seed=seed), timeout_s=60)
             rig.bus.query(SIM_SPAWN, SpawnRequest(name=name, x_m=PLACE[0], y_m=PLACE[1], yaw_rad=yaw), timeout_s=60)

@@ -10,6 +10,7 @@ with `ObjectsFailed` once the rest have run and the tables are written.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import json
 import multiprocessing
@@ -93,14 +94,17 @@ def _guarded(run_one: Callable[[str], None], name: str) -> tuple[str, str | None
     return name, None
 
 
-def run_objects(objects: list[str], run_one: Callable[[str], None], cells: int) -> dict[str, str]:
-    """``run_one(object)`` for every object, ``cells`` processes at a time (in this process for one cell); returns
-    the failures (object -> traceback text), having run every object."""
+def run_objects(objects: list[str], run_one: Callable[[str], None], cells: int,
+                progress: contextlib.AbstractContextManager | None = None) -> dict[str, str]:
+    """``run_one(object)`` for every object, ``cells`` processes at a time (in this process for one cell), within
+    ``progress`` (`workers.experiments.progress.ExperimentProgress`, which reads what they write); returns the
+    failures (object -> traceback text), having run every object."""
     guarded = functools.partial(_guarded, run_one)
-    if cells <= 1:
-        outcomes = [guarded(name) for name in objects]
-    else:
-        context = multiprocessing.get_context("spawn")  # a fresh process: its own renderer and physics
-        with context.Pool(cells) as pool:
-            outcomes = list(pool.imap_unordered(guarded, objects))
+    with progress or contextlib.nullcontext():
+        if cells <= 1:
+            outcomes = [guarded(name) for name in objects]
+        else:
+            context = multiprocessing.get_context("spawn")  # a fresh process: its own renderer and physics
+            with context.Pool(cells) as pool:
+                outcomes = list(pool.imap_unordered(guarded, objects))
     return {name: text for name, text in outcomes if text is not None}
