@@ -535,35 +535,40 @@ def _run_arguments(parser):
                         help="only rebuild the tables and figures from the attempts already in --out")
     parser.add_argument("--from-logs", action="store_true",
                         help="with --report: the attempts from the MCAP logs (--out/logs), not the JSON lines")
+    parser.add_argument("--results", help="where the tables and figures to keep go, with the command, commit and "
+                                          "seed (default datasets/results/<experiment>, kept in git)")
 
 
 def _run(args) -> int:
     from workers.experiments.runner import ObjectsFailed
 
+    from workers.experiments.results import results_dir
+
     out = Path(args.out or Path("datasets") / "experiments" / args.experiment)
+    results = Path(args.results) if args.results else results_dir(args.experiment)
     try:
-        _run_experiment(args, out)
+        _run_experiment(args, out, results)
     except ObjectsFailed as error:
         for name, text in sorted(error.failures.items()):
             print(f"--- {name} failed:\n{text}", file=sys.stderr)
         print(f"pushlab run: {error}", file=sys.stderr)
         return 1
-    print(f"results in {out}")
+    print(f"results in {out}; the tables and figures to keep in {results}")
     return 0
 
 
-def _run_experiment(args, out: Path) -> None:
+def _run_experiment(args, out: Path, results: Path) -> None:
     if args.experiment == "explore":
         from workers.experiments.explore import PRIMITIVES, PROXIES, explore
 
         explore(args.objects, out, seed=args.seed, cells=args.cells, arms=tuple(args.arms),
                 proxies=tuple(args.proxies or PROXIES), primitives=tuple(args.primitives or PRIMITIVES),
-                attempts=args.attempts, report_only=args.report, from_logs=args.from_logs)
+                attempts=args.attempts, report_only=args.report, from_logs=args.from_logs, results=results)
     else:
         from workers.experiments.compare_controllers import compare_controllers
 
         compare_controllers(args.objects, out, seed=args.seed, cells=args.cells, trials=args.trials,
-                            report_only=args.report, from_logs=args.from_logs)
+                            report_only=args.report, from_logs=args.from_logs, results=results)
 
 
 register_command("run", "the thesis's experiments in the simulator (explore, compare-controllers)", _run_arguments,

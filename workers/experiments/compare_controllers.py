@@ -27,6 +27,7 @@ from schemas.experiment import Attempt
 from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED,
                                      Cell, random_goal)
 from workers.experiments.progress import ExperimentProgress
+from workers.experiments.results import Table, write_results
 from workers.experiments.runner import (AttemptLog, ObjectsFailed, logs_dir, read_attempts, read_logged_attempts,
                                        run_objects)
 from workers.sim.objects import CHAPTER_OBJECTS
@@ -85,7 +86,8 @@ def _compare_object(name: str, out: Path, seed: int, trials: int, proxy: str) ->
 
 
 def compare_controllers(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1, trials: int = 10,
-                        proxy: str = PROXY, report_only: bool = False, from_logs: bool = False) -> list[dict]:
+                        proxy: str = PROXY, report_only: bool = False, from_logs: bool = False,
+                        results: Path | None = None) -> list[dict]:
     """Runs (or resumes; with ``report_only`` only reads) the comparison and writes its medians and box plots;
     returns every executed attempt (with ``from_logs``, as the MCAP logs recorded them rather than the JSON
     lines)."""
@@ -102,6 +104,17 @@ def compare_controllers(objects: list[str] | None, out: Path, seed: int = 0, cel
     medians = write_medians(rows, Path(out) / "medians.csv")
     print(format_medians(medians))
     box_plots(rows, Path(out) / "figure42.png")
+    if results is not None:
+        notes = [f"Thesis (ch. 5.2, no numbers given): {THESIS_FINDINGS}",
+                 "`median_m` as tracked, `true_median_m` in truth; `true_within_0.02`: trials ending within 2 cm "
+                 "in truth."]
+        table = [{**row, "true_within_0.02": sum(r["true_error_m"] <= 0.02 for r in rows
+                                                 if r["object"] == row["object"]
+                                                 and r["controller"] == row["controller"]),
+                  "thesis_mpc_lowest": row["object"] not in THESIS_MPC_NOT_BEST} for row in medians]
+        write_results(results, "compare-controllers",
+                      [Table("medians", "Figure 42: median final error per object and controller", table, notes)],
+                      [Path(out) / "figure42.png"], rows)
     if failures:
         raise ObjectsFailed(failures)
     return rows

@@ -47,6 +47,7 @@ from workers.executor.primitives import make_primitive
 from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED,
                                      Cell, random_goal)
 from workers.experiments.progress import ExperimentProgress
+from workers.experiments.results import Table, write_results
 from workers.experiments.runner import (AttemptLog, ObjectsFailed, logs_dir, read_attempts, read_logged_attempts,
                                        run_objects)
 from workers.sim.objects import CHAPTER_OBJECTS
@@ -195,9 +196,10 @@ def _resume(cell: Cell, last: dict, workspace: Workspace, rng: np.random.Generat
 
 def explore(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1, arms: tuple[str, ...] = ("l", "r"),
             proxies=PROXIES, controllers=CONTROLLERS, primitives=PRIMITIVES, attempts: int = ATTEMPTS,
-            report_only: bool = False, from_logs: bool = False) -> list[dict]:
-    """Runs (or resumes; with ``report_only`` only reads) the exploration and writes its tables and figure;
-    returns every attempt (with ``from_logs``, as the MCAP logs recorded them rather than the JSON lines)."""
+            report_only: bool = False, from_logs: bool = False, results: Path | None = None) -> list[dict]:
+    """Runs (or resumes; with ``report_only`` only reads) the exploration and writes its tables and figure (with
+    ``results``, also there to keep: `workers.experiments.results`); returns every attempt (with ``from_logs``, as
+    the MCAP logs recorded them rather than the JSON lines)."""
     names = objects or list(CHAPTER_OBJECTS[3])
     combos = combinations(proxies, controllers, primitives)
     progress = ExperimentProgress(
@@ -210,6 +212,16 @@ def explore(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1,
     rows = [r for r in (read_logged_attempts if from_logs else read_attempts)(Path(out)) if r["object"] in names]
     write_tables(rows, Path(out))
     figure_28(executed(rows), Path(out) / "figure28.png")
+    if results is not None:
+        trials = defaultdict(list)
+        for row in rows:
+            trials[(row["object"], row["arm"], row["proxy"], row["controller"], row["primitive"])].append(row)
+        finished = sum(_trial_finished(members, attempts) for members in trials.values())
+        total = len(names) * len(arms) * len(combos)
+        summary = (f"{finished} of the {total} trials (object x arm x combination, up to {attempts} attempts each) "
+                   "are finished" + ("." if finished == total else ": the run is not complete (the same command "
+                                                                    "resumes it)."))
+        write_results(results, "explore", result_tables(rows), [Path(out) / "figure28.png"], rows, summary)
     if failures:
         raise ObjectsFailed(failures)
     return rows
@@ -272,6 +284,53 @@ def write_tables(rows: list[dict], out: Path) -> None:
     print(format_table_7(seven))
     print()
     print(format_outcomes(rows))
+
+
+def within_table(rows: list[dict]) -> list[dict]:
+    """Per controller and primitive: executed attempts ending within 1 and 2 cm, as tracked and in truth."""
+    groups = defaultdict(list)
+    for row in executed(rows):
+        groups[(row["controller"], row["primitive"])].append(row)
+    table = []
+    for (controller, primitive), members in sorted(groups.items()):
+        entry = {"controller": controller, "primitive": primitive, "attempts": len(members)}
+        for limit in (0.01, 0.02):
+            entry[f"tracked_within_{limit:g}"] = sum(_error(r) <= limit for r in members)
+            entry[f"true_within_{limit:g}"] = sum(r["true_error_m"] <= limit for r in members)
+        table.append(entry)
+    return table
+
+
+def result_tables(rows: list[dict]) -> list[Table]:
+    """Tables 6 and 7 with the thesis's values beside ours, the attempts within 1 and 2 cm as tracked and in
+    truth, and the outcomes (`workers.experiments.results`)."""
+    six = []
+    for entry in table_6(rows):
+        thesis = THESIS_TABLE_6.get(entry["object"], (None,) * 5)
+        six.append({**entry, "thesis_primitive": thesis[0], "thesis_proxy": thesis[1],
+                    "thesis_controller": thesis[2], "thesis_mean_m": thesis[3], "thesis_variance": thesis[4]})
+    seven = []
+    for entry in table_7(rows):
+        key = (entry["primitive"], entry["proxy"], entry["controller"])
+        thesis = next((t for t in THESIS_TABLE_7.get(entry["object"], []) if t[:3] == key), (None,) * 6)
+        seven.append({**entry, "thesis_within_0.02": thesis[3], "thesis_within_0.04": thesis[4],
+                      "thesis_attempts": thesis[5]})
+    counts = defaultdict(lambda: defaultdict(int))
+    for row in rows:
+        counts[(row["primitive"], row["arm"])][row["outcome"]] += 1
+    outcomes = sorted({row["outcome"] for row in rows})
+    by_outcome = [{"primitive": primitive, "arm": arm, **{o: counted[o] for o in outcomes}}
+                  for (primitive, arm), counted in sorted(counts.items())]
+    return [
+        Table("table6", "Table 6: lowest mean final error behaviour per object", six,
+              ["`mean_m` is as tracked (the thesis's only measure), `true_mean_m` in truth; executed attempts, "
+               "arms pooled."]),
+        Table("table7", "Table 7: behaviours with attempts within 0.02 / 0.04 m", seven,
+              ["`within_*` as tracked, `true_within_0.02` in truth; a dash: the thesis lists no such row."]),
+        Table("within", "Executed attempts within 1 and 2 cm, as tracked and in truth", within_table(rows)),
+        Table("outcomes", "Attempts by primitive and arm, per outcome", by_outcome,
+              [f"Not executed (left out of the tables): {', '.join(NOT_EXECUTED)}."]),
+    ]
 
 
 def format_outcomes(rows: list[dict]) -> str:

@@ -115,9 +115,12 @@ def test_a_report_only_run_rebuilds_the_tables_and_figures_from_the_logs(tmp_pat
     rows = explore(["mug"], tmp_path / "explore", report_only=True)
     assert len(rows) == 2 and (tmp_path / "explore" / "table6.csv").exists()
     assert (tmp_path / "explore" / "figure28.png").stat().st_size > 10_000
-    executed = compare_controllers(["mug"], tmp_path / "compare", report_only=True)
+    executed = compare_controllers(["mug"], tmp_path / "compare", report_only=True, results=tmp_path / "kept")
     assert {r["controller"] for r in executed} == {"mpc"}  # the blocked placement is not an execution
     assert (tmp_path / "compare" / "figure42.png").exists() and "0.020" in capsys.readouterr().out
+    kept = (tmp_path / "kept" / "README.md").read_text()
+    assert "Figure 42" in kept and "MPC has the lowest median" in kept and "![figure42](figure42.png)" in kept
+    assert (tmp_path / "kept" / "medians.csv").read_text().splitlines()[0].endswith("true_within_0.02,thesis_mpc_lowest")
 
 
 def test_a_trial_drawn_again_counts_only_its_last_draw():

@@ -88,3 +88,23 @@ def test_a_log_cut_off_mid_attempt_gives_the_complete_attempts_and_reports_the_c
     assert not recovered[-1].complete
     assert len(read_logged_attempts(tmp_path / "cut")) == len(recovered) - 1
     shutil.rmtree(tmp_path / "cut")
+
+
+def test_the_report_writes_results_to_keep_with_the_thesis_beside_and_what_made_them(experiment, tmp_path):
+    import csv
+    import json
+
+    out, rows = experiment
+    results = tmp_path / "results" / "explore"
+    explore(["food_box"], out, arms=("l",), proxies=("bounding_box",), controllers=("centroid_alignment",),
+            primitives=("overhead_push",), attempts=ATTEMPTS, report_only=True, from_logs=True, results=results)
+    provenance = json.loads((results / "provenance.json").read_text())
+    assert provenance["seeds"] == [4] and provenance["attempts"] == len(rows) and provenance["objects"] == ["food_box"]
+    assert len(provenance["commit"].split("-")[0]) == 40  # the code's commit (this test runs in a checkout)
+    with open(results / "table6.csv") as handle:
+        (six,) = list(csv.DictReader(handle))
+    assert six["object"] == "food_box" and six["thesis_primitive"] == "gripper_sweep"
+    assert float(six["mean_m"]) > 0 and float(six["true_mean_m"]) > 0
+    readme = (results / "README.md").read_text()
+    assert "1 of the 1 trials" in readme and "## Table 6" in readme and "| object | primitive |" in readme and "![figure28](figure28.png)" in readme
+    assert (results / "figure28.png").stat().st_size > 10_000 and (results / "within.csv").exists()

@@ -1,0 +1,103 @@
+"""Results that last: an experiment's tables (Markdown and CSV) and figures (PNG) in a folder kept in git
+(`datasets/results/<experiment>/` by default), with what produced them, so a reader compares with the thesis
+without running for hours.
+
+The folder holds ``README.md`` (how the results were made, then every table in Markdown with the thesis's values
+beside ours, then the figures), one CSV per table, the figures, and ``provenance.json``: the command line, the
+git commit (``-dirty`` when the tree had changes), the seed, the objects, the number of attempts and their outcomes,
+and when. The logs the tables come from stay in the experiment's folder, out of git.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime
+import json
+import shutil
+import subprocess
+import sys
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+RESULTS_ROOT = Path("datasets") / "results"
+
+
+def results_dir(experiment: str) -> Path:
+    """Where ``experiment``'s lasting results go by default."""
+    return RESULTS_ROOT / experiment
+
+
+@dataclass
+class Table:
+    """One table: its title, its rows (dicts with the same keys) and the notes printed under it."""
+
+    name: str
+    title: str
+    rows: list[dict]
+    notes: list[str] = field(default_factory=list)
+
+
+def git_commit(directory: Path | None = None) -> str:
+    """The commit of the code that runs (``-dirty`` with uncommitted changes), or ``unknown`` outside a checkout."""
+    where = Path(directory or Path(__file__).resolve().parent)
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True,
+                                check=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=where,
+                               capture_output=True, text=True, check=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return commit + ("-dirty" if dirty else "")
+
+
+def _cell(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.3f}" if abs(value) >= 1e-3 or value == 0 else f"{value:.2e}"
+    return "-" if value is None else str(value)
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """``rows`` as a GitHub Markdown table (columns: the first row's keys)."""
+    if not rows:
+        return "(no rows)"
+    columns = list(rows[0])
+    lines = ["| " + " | ".join(columns) + " |", "|" + "|".join("---" for _ in columns) + "|"]
+    lines += ["| " + " | ".join(_cell(row.get(c)) for c in columns) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def write_results(folder: Path, experiment: str, tables: list[Table], figures: list[Path], attempts: list[dict],
+                  summary: str = "") -> Path:
+    """Writes the results folder (see the module docstring) and returns it. ``figures`` are copied in; the seeds
+    are the attempts' own (a report rebuilt later may be run with any)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    provenance = {
+        "experiment": experiment, "command": " ".join(["pushlab", *sys.argv[1:]]) if sys.argv[1:] else "(python API)",
+        "commit": git_commit(), "seeds": sorted({r["seed"] for r in attempts}), "objects": sorted({r["object"] for r in attempts}),
+        "attempts": len(attempts), "outcomes": dict(sorted(Counter(r["outcome"] for r in attempts).items())),
+        "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+    (folder / "provenance.json").write_text(json.dumps(provenance, indent=2) + "\n")
+    lines = [f"# {experiment}: results", "",
+             f"Made by `{provenance['command']}` at commit `{provenance['commit']}`, seed "
+             f"{', '.join(map(str, provenance['seeds'])) or '-'}, "
+             f"{len(attempts)} attempts on {len(provenance['objects'])} objects ({provenance['written']}). "
+             "Errors are in metres, as the robot tracked them and, beside them, in truth.", ""]
+    if summary:
+        lines += [summary, ""]
+    for table in tables:
+        with open(folder / f"{table.name}.csv", "w", newline="") as handle:
+            if table.rows:
+                writer = csv.DictWriter(handle, fieldnames=list(table.rows[0]))
+                writer.writeheader()
+                writer.writerows(table.rows)
+        lines += [f"## {table.title}", "", markdown_table(table.rows), ""]
+        lines += [f"{note}" for note in table.notes] + ([""] if table.notes else [])
+    for figure in figures:
+        if Path(figure).exists():
+            if Path(figure).resolve() != (folder / Path(figure).name).resolve():
+                shutil.copyfile(figure, folder / Path(figure).name)
+            lines += [f"![{Path(figure).stem}]({Path(figure).name})", ""]
+    (folder / "README.md").write_text("\n".join(lines))
+    return folder
