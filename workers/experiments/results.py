@@ -14,11 +14,12 @@ import csv
 import datetime
 import json
 import shutil
-import subprocess
 import sys
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from workers.recorder.worker import git_commit
 
 RESULTS_ROOT = Path("datasets") / "results"
 
@@ -36,19 +37,6 @@ class Table:
     title: str
     rows: list[dict]
     notes: list[str] = field(default_factory=list)
-
-
-def git_commit(directory: Path | None = None) -> str:
-    """The commit of the code that runs (``-dirty`` with uncommitted changes), or ``unknown`` outside a checkout."""
-    where = Path(directory or Path(__file__).resolve().parent)
-    try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=where, capture_output=True, text=True,
-                                check=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=where,
-                               capture_output=True, text=True, check=True, timeout=10).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return commit + ("-dirty" if dirty else "")
 
 
 def _cell(value) -> str:
@@ -75,7 +63,7 @@ def write_results(folder: Path, experiment: str, tables: list[Table], figures: l
     folder.mkdir(parents=True, exist_ok=True)
     provenance = {
         "experiment": experiment, "command": " ".join(["pushlab", *sys.argv[1:]]) if sys.argv[1:] else "(python API)",
-        "commit": git_commit(), "seeds": sorted({r["seed"] for r in attempts}), "objects": sorted({r["object"] for r in attempts}),
+        "commit": git_commit(Path(__file__).resolve().parent), "seeds": sorted({r["seed"] for r in attempts}), "objects": sorted({r["object"] for r in attempts}),
         "attempts": len(attempts), "outcomes": dict(sorted(Counter(r["outcome"] for r in attempts).items())),
         "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
     (folder / "provenance.json").write_text(json.dumps(provenance, indent=2) + "\n")
