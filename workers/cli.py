@@ -482,9 +482,9 @@ def _bench_arguments(parser):
 
 
 def _bench(args) -> int:
-    from workers.bench import BENCHMARKS
+    from workers.bench import benchmark
 
-    for result in BENCHMARKS[args.area](quick=args.quick):
+    for result in benchmark(args.area)(quick=args.quick):
         print(json.dumps(result), flush=True)
     return 0
 

@@ -1,62 +1,35 @@
-"""The benchmark registry behind ``pushlab bench AREA``: each area is a function returning JSON-able dicts.
+"""The benchmark registry behind ``pushlab bench AREA``: each area names the functions (``module:function``, each
+taking ``quick`` and returning JSON-able dicts) whose rows it prints, in order.
 
-A package adds its area here (one line); the function lives beside the code it measures.
+A package adds its area here (one line); the functions live beside the code they measure and are imported only
+when their area runs (a benchmark may start a renderer or a router).
 """
 
 from __future__ import annotations
 
+import importlib
 from typing import Callable
 
-
-def _bus(quick: bool) -> list[dict]:
-    from workers.bench.bus import run
-
-    return run(quick)
-
-
-def _recorder(quick: bool) -> list[dict]:
-    from replay.bench import bench_recorder
-    from workers.bench.recorder_frames import bench_rendered_frames
-
-    return bench_recorder(quick) + bench_rendered_frames(quick)
-
-
-def _experiment(quick: bool) -> list[dict]:
-    from workers.experiments.bench import run
-
-    return run(quick)
-
-
-def _replay(quick: bool) -> list[dict]:
-    from replay.bench import bench_replay
-
-    return bench_replay(quick)
-
-
-def _sim(quick: bool) -> list[dict]:
-    from workers.sim.bench import run
-
-    return run(quick)
-
-
-def _perception(quick: bool) -> list[dict]:
-    from workers.tracker.bench import run
-
-    return run(quick)
-
-
-def _mpc(quick: bool) -> list[dict]:
-    from workers.executor.bench import run
-
-    return run(quick)
-
-
-BENCHMARKS: dict[str, Callable[..., list[dict]]] = {
-    "bus": _bus,
-    "experiment": _experiment,
-    "mpc": _mpc,
-    "perception": _perception,
-    "recorder": _recorder,
-    "replay": _replay,
-    "sim": _sim,
+BENCHMARKS: dict[str, tuple[str, ...]] = {
+    "bus": ("workers.bench.bus:run",),
+    "experiment": ("workers.experiments.bench:run",),
+    "mpc": ("workers.executor.bench:run",),
+    "perception": ("workers.tracker.bench:run",),
+    "recorder": ("replay.bench:bench_recorder", "workers.bench.recorder_frames:bench_rendered_frames"),
+    "replay": ("replay.bench:bench_replay",),
+    "sim": ("workers.sim.bench:run",),
 }
+
+
+def benchmark(area: str) -> Callable[[bool], list[dict]]:
+    """The area's benchmark: runs its functions in order and returns their rows (KeyError for an unknown area)."""
+    targets = BENCHMARKS[area]
+
+    def run(quick: bool = False) -> list[dict]:
+        rows = []
+        for target in targets:
+            module, function = target.split(":")
+            rows += getattr(importlib.import_module(module), function)(quick)
+        return rows
+
+    return run
