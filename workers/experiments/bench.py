@@ -4,11 +4,11 @@ The same attempts (one object placed at the same poses, the same behaviours and 
 cell of each setup below, each setup in a fresh process so that its peak memory is its own:
 
 - ``before``: the cell before the experiment work of issue 13, as far as its switches still exist: the Kinect at
-  640 x 480 (segmented at stride 2), every proxy tracked in every frame, the table searched for in every frame, no
-  recording. (The JSON codec and base64 images of that time are gone, so this baseline is faster than it was: the
+  640 x 480 (segmented at stride 2), every proxy tracked in every frame, the table searched for in every frame,
+  frames rendered while the hand approaches and retreats, no recording. (The JSON codec and base64 images of that time are gone, so this baseline is faster than it was: the
   issue measured about 30 s of wall time per attempt then.)
 - ``after``: today's experiment cell (`workers.experiments.cell`: 320 x 240, only the behaviour's proxy tracked, the
-  table kept while it holds), not recorded;
+  table kept while it holds, no frames during the hand's pose moves), not recorded;
 - ``after_recorded``: the same, recording every message to MCAP as every experiment does.
 
 Per setup: wall and CPU seconds per attempt (CPU time of every thread of the process: a core-hour is 3600 CPU
@@ -39,7 +39,8 @@ SEED = 0
 
 SETUPS = {
     "before": dict(resolution="full", options={"segmenter": {"table_kept_frames": 0},
-                                               "executor": {"track_every_proxy": True}}, record=False),
+                                               "executor": {"track_every_proxy": True},
+                                               "sim": {"camera_during_moves": True}}, record=False),
     "after": dict(resolution="half", options={}, record=False),
     "after_recorded": dict(resolution="half", options={}, record=True),
 }

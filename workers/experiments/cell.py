@@ -81,9 +81,11 @@ class Cell:
         if record is not None:  # first, so that it records everything, the workers' configs included
             self.recorder = make_worker("recorder", out=str(record), rotate_mb=record_rotate_mb, validate=False)
             self.recorder.attach(InMemoryBus("cell", "recorder", network))
-        self.sim = make_worker("sim", render=True, camera_every_ticks=camera_every_ticks, seed=seed,
-                               depth_noise=depth_noise, lockstep_timeout_s=120.0, camera_width=camera.width,
-                               camera_height=camera.height, **options.get("sim", {}))
+        # no frames while the hand approaches or retreats: no behaviour reads them
+        self.sim = make_worker("sim", **{**dict(render=True, camera_every_ticks=camera_every_ticks, seed=seed,
+                                                depth_noise=depth_noise, lockstep_timeout_s=120.0,
+                                                camera_width=camera.width, camera_height=camera.height,
+                                                camera_during_moves=False), **options.get("sim", {})})
         perception = {"segmenter": dict(stride=camera.stride, mask_dilation_px=camera.mask_dilation_px,
                                         robot_ring_px=camera.robot_ring_px),
                       "tracker": dict(proxies=proxies), "executor": {}}

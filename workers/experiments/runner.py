@@ -14,6 +14,7 @@ import contextlib
 import functools
 import json
 import multiprocessing
+import os
 import traceback
 from pathlib import Path
 from typing import Callable
@@ -94,6 +95,13 @@ def _guarded(run_one: Callable[[str], None], name: str) -> tuple[str, str | None
     return name, None
 
 
+def _one_render_thread() -> None:
+    """A parallel cell renders on one thread (unless ``LP_NUM_THREADS`` says otherwise): with a cell per core,
+    lavapipe's extra threads only add work (an attempt measured 22.8 CPU seconds on one thread, 26.7 on the
+    default's, for 9 % more wall time)."""
+    os.environ.setdefault("LP_NUM_THREADS", "1")
+
+
 def run_objects(objects: list[str], run_one: Callable[[str], None], cells: int,
                 progress: contextlib.AbstractContextManager | None = None) -> dict[str, str]:
     """``run_one(object)`` for every object, ``cells`` processes at a time (in this process for one cell), within
@@ -105,6 +113,6 @@ def run_objects(objects: list[str], run_one: Callable[[str], None], cells: int,
             outcomes = [guarded(name) for name in objects]
         else:
             context = multiprocessing.get_context("spawn")  # a fresh process: its own renderer and physics
-            with context.Pool(cells) as pool:
+            with context.Pool(cells, initializer=_one_render_thread) as pool:
                 outcomes = list(pool.imap_unordered(guarded, objects))
     return {name: text for name, text in outcomes if text is not None}

@@ -52,6 +52,8 @@ ROOT_FRAME = "base_footprint"
 CAMERA_FRAME = "head_mount_kinect_rgb_optical_frame"
 
 
+POSE_MOVES = ("pose", "ready", "joint")  # `workers.sim.arm_commands.ArmMotion.kind` of a move to a pose
+
 class SimulatorConfig(msgspec.Struct, kw_only=True):
     """The simulator worker.
 
@@ -60,6 +62,10 @@ class SimulatorConfig(msgspec.Struct, kw_only=True):
         control_rate_hz: Control ticks per second of sim time.
         physics_rate_hz: Physics steps per second of sim time (240 or more).
         camera_every_ticks: Publish camera frames every this many ticks (30 Hz at 30 Hz control).
+        camera_during_moves: Render while an arm makes a pose move (``pose``, ``ready`` or ``joint``: the approach
+            and the retreat of a behaviour, which read no frame). Off (experiments), the camera skips those ticks
+            and renders on the first tick after them, whatever its phase, so the next behaviour sees the scene as
+            it is now; every other tick is as with it on.
         camera_width: Image columns.
         camera_height: Image rows.
         depth_noise: Kinect axial depth noise.
@@ -78,6 +84,7 @@ class SimulatorConfig(msgspec.Struct, kw_only=True):
     control_rate_hz: float = 30.0
     physics_rate_hz: float = 240.0
     camera_every_ticks: int = 1
+    camera_during_moves: bool = True
     camera_width: int = 640
     camera_height: int = 480
     depth_noise: bool = False
@@ -147,6 +154,7 @@ class Simulator:
         self.controllers = {side: self.world.robot.arm_controller(side) for side in ("l", "r")}
         self.status = {side: ("idle", "") for side in ("l", "r")}
         self.motion = {side: "hold" for side in ("l", "r")}
+        self._camera_paused = False  # frames skipped during a pose move (camera_during_moves off)
         self.arrived = {side: False for side in ("l", "r")}
         self._camera_stamp_ns: int | None = None  # the newest frame's sim time, as the clock tells it
         if config.render:
@@ -269,6 +277,10 @@ class Simulator:
     def _publish(self) -> None:
         bus, world, robot, tick = self._bus, self.world, self.world.robot, self.tick
         frame = self.camera is not None and tick % self.config.camera_every_ticks == 0
+        if self.camera is not None and not self.config.camera_during_moves:
+            moving = any(kind in POSE_MOVES for kind in self.motion.values())
+            frame = not moving and (frame or self._camera_paused)
+            self._camera_paused = moving
         if frame:
             self._camera_stamp_ns = world.time_ns
         bus.publish(CLOCK, Clock(header=Header(stamp_ns=world.time_ns), tick=tick, lockstep=self.config.lockstep,

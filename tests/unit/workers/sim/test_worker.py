@@ -141,3 +141,20 @@ def test_bad_configurations_fail_at_construction():
 
     with pytest.raises(ModelError, match="unknown arm"):
         Simulator(SimulatorConfig(lockstep_arms=["x"]))
+
+
+def test_without_frames_during_moves_the_camera_skips_pose_moves_and_renders_right_after_them(client):
+    from schemas.topics import CAMERA_DEPTH
+
+    c = client(seed=1, objects=["food_box"], lockstep_timeout_s=5.0, render=True, camera_every_ticks=2,
+               camera_during_moves=False, camera_width=160, camera_height=120)
+    frames = []
+    c.bus.subscribe(CAMERA_DEPTH, lambda image: frames.append(image.header.stamp_ns))
+    ticks = {}
+    for tick in range(1, 13):
+        moving = tick in (5, 6, 7, 8)  # the right arm on its way to its ready pose, then still again
+        state = c.send(tick, right=dict(ready=True) if moving else {})
+        ticks[state.header.stamp_ns] = tick
+    wait_until(lambda: len(frames) >= 5, 10)
+    # every other tick, none during the move, the first tick after it (an odd one) at once, then every other again
+    assert [ticks[stamp] for stamp in frames] == [2, 4, 9, 10, 12]
