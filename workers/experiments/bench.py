@@ -5,10 +5,12 @@ cell of each setup below, each setup in a fresh process so that its peak memory 
 
 - ``before``: the cell before the experiment work of issue 13, as far as its switches still exist: the Kinect at
   640 x 480 (segmented at stride 2), every proxy tracked in every frame, the table searched for in every frame,
-  frames rendered while the hand approaches and retreats, no recording. (The JSON codec and base64 images of that time are gone, so this baseline is faster than it was: the
-  issue measured about 30 s of wall time per attempt then.)
+  frames rendered while the hand approaches and retreats, lavapipe's default render threads, no recording. (The
+  session's other speed-ups are not switches, so this baseline is faster than the cell was: the issue measured
+  about 30 s of wall time per attempt then.)
 - ``after``: today's experiment cell (`workers.experiments.cell`: 320 x 240, only the behaviour's proxy tracked, the
-  table kept while it holds, no frames during the hand's pose moves), not recorded;
+  table kept while it holds, no frames during the hand's pose moves, one render thread as experiment cells), not
+  recorded;
 - ``after_recorded``: the same, recording every message to MCAP as every experiment does.
 
 Per setup: wall and CPU seconds per attempt (CPU time of every thread of the process: a core-hour is 3600 CPU
@@ -27,12 +29,14 @@ import time
 from pathlib import Path
 
 from bus.measurement import peak_rss_mb
+from workers.experiments.runner import one_render_thread
 
-# (proxy, controller, primitive, start (x, y, yaw), goal (x, y)): one of each push primitive, both laws.
+# (proxy, controller, primitive, arm, start (x, y, yaw), goal (x, y)): attempts whose control phase runs (a
+# placement out of reach would cost nothing), with both laws and both arms.
 ATTEMPTS = (
-    ("bounding_box", "centroid_alignment", "overhead_push", (0.60, 0.05, 0.3), (0.60, -0.13)),
-    ("centroid", "centroid_alignment", "gripper_sweep", (0.58, 0.02, 0.0), (0.60, 0.20)),
-    ("ellipse", "spin_correction", "fingertip_push", (0.60, 0.05, 1.2), (0.62, -0.14)),
+    ("bounding_box", "centroid_alignment", "overhead_push", "l", (0.60, 0.05, 0.3), (0.60, -0.13)),
+    ("ellipse", "spin_correction", "overhead_push", "r", (0.60, -0.05, 1.2), (0.60, 0.14)),
+    ("bounding_box", "centroid_alignment", "fingertip_push", "l", (0.60, 0.05, 0.3), (0.62, -0.13)),
 )
 OBJECT = "food_box"
 SEED = 0
@@ -64,19 +68,19 @@ def _run_setup(name: str, attempts: int) -> dict:
                 record=folder / "logs" if setup["record"] else None, options=options)
     outcomes, wall_s, cpu_s = [], [], []
     try:
-        cell.place(OBJECT, *ATTEMPTS[0][3])
+        cell.place(OBJECT, *ATTEMPTS[0][4])
         for index in range(attempts):
-            proxy, controller, primitive, start, goal = ATTEMPTS[index % len(ATTEMPTS)]
+            proxy, controller, primitive, arm, start, goal = ATTEMPTS[index % len(ATTEMPTS)]
             cell.replace(*start)
             request = BehaviourRequest(goal_x_m=goal[0], goal_y_m=goal[1], proxy=proxy, controller=controller,
-                                       primitive=primitive, arm="l", epsilon_m=0.01,
+                                       primitive=primitive, arm=arm, epsilon_m=0.01,
                                        episode_id=f"bench/{name}/{index}")
             wall, cpu = time.perf_counter(), time.process_time()
             result, true_error, _ = cell.attempt(request)
             wall_s.append(time.perf_counter() - wall)
             cpu_s.append(time.process_time() - cpu)
-            outcomes.append(f"{primitive}: {result.outcome}, tracked "
-                            f"{result.position_error_m * 100:.1f} cm, true {true_error * 100:.1f} cm")
+            tracked = "-" if result.position_error_m is None else f"{result.position_error_m * 100:.1f} cm"
+            outcomes.append(f"{primitive}: {result.outcome}, tracked {tracked}, true {true_error * 100:.1f} cm")
     finally:
         cell.close()
         log_mb = sum(f.stat().st_size for f in folder.rglob("*.mcap")) / 1e6
@@ -95,7 +99,10 @@ def run(quick: bool = False) -> list[dict]:
     context = multiprocessing.get_context("spawn")
     rows = {}
     for name in SETUPS:
-        with context.Pool(1) as pool:  # a fresh process per setup: its own peak memory and renderer
+        # a fresh process per setup: its own peak memory and renderer, on one render thread as experiment cells
+        # are now (`runner`), on lavapipe's default before
+        initializer = None if name == "before" else one_render_thread
+        with context.Pool(1, initializer=initializer) as pool:
             rows[name] = pool.apply(_run_setup, (name, attempts))
     before, after, recorded = rows["before"], rows["after"], rows["after_recorded"]
     speedup = after["attempts_per_core_hour"] / before["attempts_per_core_hour"]

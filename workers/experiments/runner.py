@@ -95,10 +95,11 @@ def _guarded(run_one: Callable[[str], None], name: str) -> tuple[str, str | None
     return name, None
 
 
-def _one_render_thread() -> None:
-    """A parallel cell renders on one thread (unless ``LP_NUM_THREADS`` says otherwise): with a cell per core,
-    lavapipe's extra threads only add work (an attempt measured 22.8 CPU seconds on one thread, 26.7 on the
-    default's, for 9 % more wall time)."""
+def one_render_thread() -> None:
+    """A cell renders on one thread (unless ``LP_NUM_THREADS`` says otherwise; run more cells for more speed).
+    Lavapipe's extra threads compete with the cell's own: on this project's 2-core machine an attempt took 15.3 CPU
+    seconds and 15.2 s of wall time on one render thread, 20.2 and 18.0 on lavapipe's default (`pushlab bench
+    experiment`). Takes effect in a process whose renderer has not started yet."""
     os.environ.setdefault("LP_NUM_THREADS", "1")
 
 
@@ -110,9 +111,10 @@ def run_objects(objects: list[str], run_one: Callable[[str], None], cells: int,
     guarded = functools.partial(_guarded, run_one)
     with progress or contextlib.nullcontext():
         if cells <= 1:
+            one_render_thread()
             outcomes = [guarded(name) for name in objects]
         else:
             context = multiprocessing.get_context("spawn")  # a fresh process: its own renderer and physics
-            with context.Pool(cells, initializer=_one_render_thread) as pool:
+            with context.Pool(cells, initializer=one_render_thread) as pool:
                 outcomes = list(pool.imap_unordered(guarded, objects))
     return {name: text for name, text in outcomes if text is not None}
