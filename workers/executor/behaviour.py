@@ -13,7 +13,8 @@ A behaviour:
    goal through the centroid to the far side of the footprint), gives the `BehaviourPlan` (the track, footprint,
    contact point, hand start, heading and goal), then moves in joint space above that point (the primitive's
    orientation may be a large turn from the ready pose), then in a straight line down to the primitive's height;
-3. runs the law each tick: tracked state + hand state in, hand twist out, the monitor's stop rules (ch. 3.2.4), and
+3. starts from a frame taken after the placement (a camera that rests while the hand moves, as in experiments,
+   takes one when the hand holds still a tick), then runs the law each tick: tracked state + hand state in, hand twist out, the monitor's stop rules (ch. 3.2.4), and
    a `ControlRecord` per tick with a detection (what the learners of ch. 4 and 5 train on: the state with its
    frame's stamp and age, the command, the model's prediction). The hand's heading phi
    is the heading of the primitive's push axis. When a push law leaves the wrist alone (w_phi = 0), the behaviour
@@ -210,9 +211,13 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
     which = "right" if side == "r" else "left"
     monitor = Monitor(MonitorConfig(epsilon_m=request.epsilon_m, timeout_s=request.timeout_s,
                                     check_between=primitive.kind == "push"))
+    planned_from_ns = track.header.stamp_ns
     arm_state = arm.states[side]
     held = track  # the last track: while the object is hidden it repeats the last estimate
     track = perception.track(request.proxy, arm_state.header.stamp_ns) or held
+    if track.header.stamp_ns <= planned_from_ns:  # no frame since the plan (a camera resting while the hand moved):
+        arm_state = arm.step()[side]  # hold a tick and look, rather than push on where the object was
+        track = perception.track(request.proxy, arm_state.header.stamp_ns) or track
     start_time = arm_state.header.stamp_ns * 1e-9
     monitor.reset(start_time)
     state = control_state(track, arm_state, primitive.push_axis)

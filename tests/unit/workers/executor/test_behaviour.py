@@ -237,3 +237,50 @@ def test_a_behaviour_for_a_comparison_of_proxies_has_perception_track_every_conf
     perception = FakePerception(world)
     run_behaviour(check_request(request), FakeArm(world), perception, BehaviourConfig(track_every_proxy=True))
     assert perception.resets == [None]
+
+
+class RestingCameraArm(FakeArm):
+    """Knows whether the hand has moved since the last tick it held or pushed (a resting camera's view)."""
+
+    def __init__(self, world: World) -> None:
+        super().__init__(world)
+        self.in_move, self.moved = 0, False
+
+    def move(self, side: str, fields: dict) -> ArmState:
+        self.in_move += 1
+        try:
+            return super().move(side, fields)
+        finally:
+            self.in_move -= 1
+            self.moved = True
+
+    def step(self, right: dict | None = None, left: dict | None = None) -> dict[str, ArmState]:
+        if not self.in_move:
+            self.moved = False
+        return super().step(right, left)
+
+
+class RestingCameraPerception(FakePerception):
+    """A camera that takes no frame while the hand moves (as in experiment cells): until a tick without a move,
+    the newest track is the one from before the moves."""
+
+    def __init__(self, world: World, arm: RestingCameraArm) -> None:
+        super().__init__(world)
+        self.arm, self.newest = arm, None
+
+    def track(self, proxy: str, stamp_ns: int) -> TrackedObject:
+        if self.newest is None or not self.arm.moved:
+            self.newest = super().track(proxy, stamp_ns)
+        return self.newest
+
+
+def test_a_control_phase_starts_from_a_frame_taken_after_the_placement():
+    world = World(0.65, 0.1)
+    request = BehaviourRequest(goal_x_m=0.65, goal_y_m=-0.1, proxy="centroid", controller="centroid_alignment",
+                               primitive="overhead_push", arm="l", epsilon_m=0.01)
+    arm, records, plans = RestingCameraArm(world), [], []
+    perception = RestingCameraPerception(world, arm)
+    result = run_behaviour(check_request(request), arm, perception, on_plan=plans.append, on_tick=records.append)
+    assert result.success and arm.moves
+    assert records[0].track_stamp_ns > plans[0].track_stamp_ns  # not the frame planned from, before the moves
+    assert records[0].age_s < 0.05, records[0]  # but one of its own tick
