@@ -9,7 +9,11 @@ x, y and the rotation about the vertical, refitted without scale (Kabsch) on the
 
 When a frame's features do not match (the hand covers the object, it turned too far, a plain surface), the proxy
 falls back on the ellipse for that frame, with theta the ellipse axis nearest its last heading, and starts a new
-model there; the quality says so (``fallback_quality``). Tracking goes on instead of stopping the behaviour. The object's pose is the model pose moved by that transform; theta is a full
+model there, unless the robot may hide part of the object in that frame (the cluster touches the ring around the
+self-mask: ``robot_adjacent_fraction`` above ``occluded_fraction``): a model made from what the hand leaves visible,
+posed at that part's ellipse, would put every later frame off by the hidden part (measured: 3.7 cm and 21 degrees
+off after the hand left), so the model from before stays and is matched again once the hand goes. The quality
+says so (``fallback_quality``). Tracking goes on instead of stopping the behaviour. The object's pose is the model pose moved by that transform; theta is a full
 heading (no 180-degree ambiguity). Quality: the share of matches that are inliers.
 
 Defaults are the original implementation's (ratio 0.85, 100 RANSAC iterations), except the inlier distance:
@@ -46,10 +50,11 @@ class FeaturePointsProxy:
     needs_color: ClassVar[bool] = True
 
     def __init__(self, max_features: int = 120, ratio: float = 0.85, ransac_iterations: int = 100,
-                 inlier_m: float = 0.005, min_inliers: int = 5, seed: int = 0, fallback_quality: float = 0.1) -> None:
+                 inlier_m: float = 0.005, min_inliers: int = 5, seed: int = 0, fallback_quality: float = 0.1,
+                 occluded_fraction: float = 0.0) -> None:
         self.max_features, self.ratio = max_features, ratio
         self.ransac_iterations, self.inlier_m, self.min_inliers, self.seed = ransac_iterations, inlier_m, min_inliers, seed
-        self.fallback_quality = fallback_quality
+        self.fallback_quality, self.occluded_fraction = fallback_quality, occluded_fraction
         self._orb = cv2.ORB_create()
         self._matcher = cv2.BFMatcher(cv2.NORM_HAMMING)
         self.reset()
@@ -100,13 +105,15 @@ class FeaturePointsProxy:
         return ProxyEstimate(x, y, theta, quality=quality)
 
     def _fallback(self, observation: ProxyInput, features, quality: float | None = None) -> ProxyEstimate:
-        """The ellipse's pose, theta its axis nearest the last heading; a new model there when features exist."""
+        """The ellipse's pose, theta its axis nearest the last heading; a new model there when features exist and
+        the robot hides none of the object (or there is no model yet)."""
         start = EllipseProxy().estimate(observation)
         theta = start.theta_rad
         if self._last_theta is not None:
             theta += np.pi * round((self._last_theta - theta) / np.pi)
         self._last_theta = theta
-        if features is not None:
+        occluded = observation.cluster.robot_adjacent_fraction > self.occluded_fraction
+        if features is not None and (self._model is None or not occluded):
             self._model, self._model_pose = features, (start.x_m, start.y_m, theta)
         return ProxyEstimate(start.x_m, start.y_m, theta,
                              quality=self.fallback_quality if quality is None else quality)
