@@ -4,6 +4,13 @@ Open3D has no sphere model, so the fit is here: each hypothesis is the sphere th
 system of x^2 + y^2 + z^2 + D x + E y + F z + G = 0), scored by the points within ``inlier_m`` of its surface;
 the best is refined by linear least squares on its inliers. A partly occluded round object keeps a stable
 centre, where the centroid of its visible points would drift. Quality: the inlier share.
+
+The estimate is bounded by the cluster's own extent: the sphere's centre, clamped to the x-y box of the cluster's
+points. A ball seen from above has its centre's x, y under its visible cap, so a round object loses nothing; on an
+object that is not a ball the best sphere through the points can be far larger than the object and centred beside
+it (in the tests, a patch of a large curved surface gives a centre 20 cm off), and the robot would push toward a
+point beside the object. Inside the object's extent a sphere on a box stays what the thesis's proxy is there:
+noise (measured on main before this bound: up to 7.5 cm off a box).
 """
 
 from __future__ import annotations
@@ -79,5 +86,7 @@ class SphereProxy:
         pass
 
     def estimate(self, observation: ProxyInput) -> ProxyEstimate:
-        centre, _, share = fit_sphere(observation.cluster.points, self.inlier_m, self.iterations, seed=self.seed)
-        return ProxyEstimate(float(centre[0]), float(centre[1]), quality=share)
+        points = np.asarray(observation.cluster.points, dtype=float)
+        centre, _, share = fit_sphere(points, self.inlier_m, self.iterations, seed=self.seed)
+        x, y = np.clip(centre[:2], points[:, :2].min(axis=0), points[:, :2].max(axis=0))
+        return ProxyEstimate(float(x), float(y), quality=share)

@@ -105,3 +105,26 @@ def test_the_occluded_fraction_grows_when_part_of_the_object_is_hidden():
     clusters = segment(camera.depth(), camera.intrinsics, camera.pose, mask).clusters
     state = tracker.update(FRAME_NS, clusters)
     assert state.detected and 0.05 < state.object.occluded_fraction < 0.9
+
+
+def test_the_sphere_proxy_stays_within_the_clusters_own_extent():
+    from workers.segmenter.cluster import SegmentedCluster
+    from workers.segmenter.footprint import Rectangle
+
+    # A 4 cm patch of a 0.25 m sphere whose centre lies 0.2 m to the side: the best sphere through the points is
+    # far larger than the object, and centred off it.
+    rng = np.random.default_rng(2)
+    centre = np.array([0.9, 0.0, 0.59])
+    towards = np.array([0.7, 0.0, 0.74]) - centre
+    directions = towards / np.linalg.norm(towards) + rng.normal(0, 0.08, (600, 3))
+    points = (centre + 0.25 * directions / np.linalg.norm(directions, axis=1, keepdims=True)).astype(np.float32)
+    assert np.ptp(points[:, :2], axis=0).max() < 0.13
+    unbounded, radius, _ = fit_sphere(points)
+    assert radius > 0.2 and unbounded[0] > 0.85  # (what the fit alone gives: 20 cm beside the object)
+    cluster = SegmentedCluster(points=points, pixels=np.zeros((len(points), 2), np.uint16), point_count=len(points),
+                               centroid=points.mean(axis=0), boundary=np.zeros((0, 2)),
+                               rectangle=Rectangle((0.7, 0.0), 0.05, 0.05, 0.0), height_m=0.03,
+                               robot_adjacent_fraction=0.0)
+    estimate = make_proxy("sphere").estimate(ProxyInput(cluster))
+    low, high = points.min(axis=0), points.max(axis=0)
+    assert low[0] <= estimate.x_m <= high[0] and low[1] <= estimate.y_m <= high[1]
