@@ -228,7 +228,8 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
         # (lost_s), so through a gap the law goes on from the last estimate and the hand's current pose. Only
         # ticks with a detection are recorded: a held state is not something a learner should fit.
         detected = track.detected
-        outcome = monitor.update(state.object_xy if detected else None, state.hand_xy, goal.xy, state.time_s)
+        outcome = monitor.update(state.object_xy if detected else None, state.hand_xy, goal.xy, state.time_s,
+                                 track.header.stamp_ns)
         if outcome:
             break
         try:

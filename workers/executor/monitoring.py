@@ -1,8 +1,10 @@
 """Controller monitoring (ch. 3.2.4): when a behaviour stops, and why.
 
-Each tick `Monitor.update` takes the tracked object (or None when it was not detected), the hand position, the goal
-and the sim time, and returns None (go on) or the outcome: ``success`` when the object is within ``epsilon_m`` of
-the goal, or an abort reason:
+Each tick `Monitor.update` takes the tracked object (or None when it was not detected), the hand position, the goal,
+the sim time and the stamp of the camera frame the object's state comes from, and returns None (go on) or the
+outcome: ``success`` when the object is within ``epsilon_m`` of the goal in ``success_frames`` camera frames in a
+row (at 15 Hz tracking, two frames are 67 ms: one noisy frame is not a success, as it was when one frame sufficed;
+a tick that repeats a frame counts once), or an abort reason:
 
 * ``no_object``: the object not detected for ``lost_s`` of sim time;
 * ``not_moving``: neither the hand nor the object faster than ``still_mps`` for ``still_s`` (stuck);
@@ -45,6 +47,7 @@ class MonitorConfig:
     between_s: float = 0.5
     timeout_s: float = 60.0
     check_between: bool = True
+    success_frames: int = 2
 
 
 def object_between(hand: np.ndarray, obj: np.ndarray, goal: np.ndarray, epsilon_m: float) -> bool:
@@ -73,10 +76,13 @@ class Monitor:
         self._last_hand: np.ndarray | None = None
         self._last_object: np.ndarray | None = None
         self._last_time_s = start_time_s
+        self._frames_within = 0  # camera frames in a row with the object within epsilon of the goal
+        self._last_frame_ns: int | None = None
 
     def update(self, object_xy: np.ndarray | None, hand_xy: np.ndarray, goal_xy: np.ndarray,
-               time_s: float) -> str | None:
-        """None to go on, else ``success`` or the abort reason."""
+               time_s: float, frame_ns: int | None = None) -> str | None:
+        """None to go on, else ``success`` or the abort reason. ``frame_ns``: the stamp of the frame the object's
+        state comes from (None: every call is a new frame)."""
         config = self.config
         hand_xy, goal_xy = np.asarray(hand_xy, dtype=float), np.asarray(goal_xy, dtype=float)
         if time_s - self.start_time_s > config.timeout_s:
@@ -86,7 +92,11 @@ class Monitor:
         if object_xy is None:
             return None
         object_xy = np.asarray(object_xy, dtype=float)
-        if np.linalg.norm(object_xy - goal_xy) < config.epsilon_m:
+        if frame_ns is None or frame_ns != self._last_frame_ns:
+            within = np.linalg.norm(object_xy - goal_xy) < config.epsilon_m
+            self._frames_within = self._frames_within + 1 if within else 0
+            self._last_frame_ns = frame_ns
+        if self._frames_within >= config.success_frames:
             return SUCCESS
         if self._last_hand is not None and time_s > self._last_time_s:
             moved = max(np.linalg.norm(hand_xy - self._last_hand), np.linalg.norm(object_xy - self._last_object))

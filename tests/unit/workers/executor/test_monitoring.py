@@ -1,4 +1,5 @@
-"""Controller monitoring (ch. 3.2.4): every abort reason fires, and success within epsilon."""
+"""Controller monitoring (ch. 3.2.4): every abort reason fires, and success within epsilon in two frames in a row
+(a single outlier frame is not one)."""
 
 from __future__ import annotations
 
@@ -10,9 +11,12 @@ from workers.executor.monitoring import (NO_OBJECT, NOT_BETWEEN, NOT_MOVING, SUC
 GOAL = np.array([0.9, 0.0])
 
 
-def _run(monitor, samples, dt=1 / 30):
+def _run(monitor, samples, dt=1 / 30, frames=None):
+    """Feeds ``samples`` (object, hand) one per tick, with ``frames`` (each tick's frame stamp; None: every tick its
+    own frame); (outcome, tick) or (None, ticks)."""
     for k, (obj, hand) in enumerate(samples):
-        outcome = monitor.update(None if obj is None else np.array(obj), np.array(hand), GOAL, k * dt)
+        frame = None if frames is None else frames[k]
+        outcome = monitor.update(None if obj is None else np.array(obj), np.array(hand), GOAL, k * dt, frame)
         if outcome:
             return outcome, k
     return None, len(samples)
@@ -25,7 +29,21 @@ def _pushing(k):  # object and hand advancing together toward the goal
 def test_a_normal_push_goes_on_and_success_is_within_epsilon():
     assert _run(Monitor(), [_pushing(k) for k in range(100)]) == (None, 100)
     assert _run(Monitor(MonitorConfig(epsilon_m=0.01)), [((0.885, 0.0), (0.8, 0.0))])[0] is None
-    assert _run(Monitor(), [((0.885, 0.0), (0.8, 0.0))]) == (SUCCESS, 0)
+    assert _run(Monitor(), [((0.885, 0.0), (0.8, 0.0))] * 3) == (SUCCESS, 1)  # the second frame within epsilon
+
+
+def test_a_single_outlier_frame_within_epsilon_is_not_a_success():
+    approach = [((0.85 + 0.001 * k, 0.0), (0.75 + 0.001 * k, 0.0)) for k in range(20)]  # 2.9 .. 3.1 cm off: no
+    outlier = list(approach)
+    outlier[8] = ((0.895, 0.0), (0.758, 0.0))  # one noisy frame says 0.5 cm
+    assert _run(Monitor(), outlier) == (None, 20)
+    assert _run(Monitor(MonitorConfig(success_frames=1)), outlier) == (SUCCESS, 8)  # what one frame sufficed for
+    # Ticks repeat the newest camera frame (15 Hz frames, 30 Hz ticks): one frame held two ticks counts once.
+    frames = [k // 2 for k in range(20)]
+    outlier[9] = outlier[8]
+    assert _run(Monitor(), outlier, frames=frames) == (None, 20)
+    arrived = approach[:8] + [((0.895, 0.0), (0.795, 0.0))] * 12  # there, and staying
+    assert _run(Monitor(), arrived, frames=frames) == (SUCCESS, 10)  # frames 4 and 5: ticks 8-9 and 10
 
 
 def test_each_abort_reason_fires_after_its_time():
