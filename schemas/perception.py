@@ -145,8 +145,11 @@ class ObjectState(msgspec.Struct, kw_only=True):
         x_dot_mps: Velocity, from the previous detection over sim time.
         y_dot_mps: Velocity.
         theta_dot_radps: Angular velocity (None without orientation).
-        occluded_fraction: Share of the object's first-seen footprint area missing now, 0..1.
+        occluded_fraction: Share of the object not seen now, 0..1: of its model, for a proxy that registers one
+            (``registered_model``), else of its first-seen footprint area.
         fit_quality: The proxy's own quality, 0 (poor) .. 1 (good).
+        fit_residual_m: RMS distance of the seen points to the proxy's model (None for proxies without one).
+        frames_since_good_fit: Frames since the proxy's fit was last good (0: this frame's is).
     """
 
     x_m: float = 0.0
@@ -157,6 +160,8 @@ class ObjectState(msgspec.Struct, kw_only=True):
     theta_dot_radps: float | None = None
     occluded_fraction: float = 0.0
     fit_quality: float = 0.0
+    fit_residual_m: float | None = None
+    frames_since_good_fit: int = 0
 
     @property
     def xy(self) -> np.ndarray:

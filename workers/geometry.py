@@ -113,6 +113,18 @@ def wrap_angle(angle_rad: float) -> float:
     return (angle_rad + math.pi) % (2 * math.pi) - math.pi
 
 
+def rigid_2d(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares rotation (2 x 2) and translation mapping ``source`` (n, 2) onto ``target`` (Kabsch)."""
+    source_centre, target_centre = source.mean(axis=0), target.mean(axis=0)
+    u, _, vt = np.linalg.svd((source - source_centre).T @ (target - target_centre))
+    rotation = (u @ vt).T
+    if np.linalg.det(rotation) < 0:
+        vt[-1] *= -1
+        rotation = (u @ vt).T
+    return rotation, target_centre - rotation @ source_centre
+
+
 __all__ = ["from_wxyz", "heading_of_axis", "matrix_from_rpy", "pose_from_rpy", "pose_matrix", "pose_message",
-           "quaternion_from_rpy", "quaternion_message", "rotation_of", "tilt_of", "to_wxyz", "wrap_angle",
+           "quaternion_from_rpy", "quaternion_message", "rigid_2d", "rotation_of", "tilt_of", "to_wxyz", "wrap_angle",
            "wxyz_from_rpy", "yaw_of"]
+

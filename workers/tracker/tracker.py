@@ -57,14 +57,17 @@ class SingleObjectTracker:
         self._last_centroid: np.ndarray | None = None
         self._last_stamp_ns: int | None = None
         self._initial_area: float | None = None
+        self._misses = 0  # frames without a detection since the last one
 
     def _missing(self, reason: str) -> TrackedObject:
         last = self.last
         if last is None:
             return TrackedObject(proxy=self.proxy.name, detected=False, reason=reason)
+        self._misses += 1
         held = ObjectState(x_m=last.x_m, y_m=last.y_m, theta_rad=last.theta_rad,
                            theta_dot_radps=None if last.theta_rad is None else 0.0,
-                           occluded_fraction=last.occluded_fraction)
+                           occluded_fraction=last.occluded_fraction, fit_residual_m=last.fit_residual_m,
+                           frames_since_good_fit=last.frames_since_good_fit + self._misses)
         return TrackedObject(proxy=self.proxy.name, detected=False, reason=reason, object=held)
 
     def update(self, stamp_ns: int, clusters: list[SegmentedCluster], color: np.ndarray | None = None,
@@ -93,7 +96,8 @@ class SingleObjectTracker:
         except ProxyFailed as failure:
             return self._missing(f"proxy failed: {failure}")
         state = ObjectState(x_m=estimate.x_m, y_m=estimate.y_m, theta_rad=estimate.theta_rad,
-                            fit_quality=estimate.quality)
+                            fit_quality=estimate.quality, fit_residual_m=estimate.fit_residual_m,
+                            frames_since_good_fit=estimate.frames_since_good_fit)
         last = self.last
         if last is not None and estimate.theta_rad is not None and last.theta_rad is not None:
             period = estimate.period_rad
@@ -109,8 +113,12 @@ class SingleObjectTracker:
         area = polygon_area(cluster.boundary)
         if self._initial_area is None:
             self._initial_area = area
-        state.occluded_fraction = float(np.clip(1.0 - area / self._initial_area, 0.0, 1.0)) if self._initial_area else 0.0
+        if estimate.occluded_fraction is not None:
+            state.occluded_fraction = estimate.occluded_fraction
+        elif self._initial_area:
+            state.occluded_fraction = float(np.clip(1.0 - area / self._initial_area, 0.0, 1.0))
         self.last, self._last_centroid, self._last_stamp_ns = state, cluster.centroid.copy(), stamp_ns
+        self._misses = 0
         return TrackedObject(proxy=self.proxy.name, detected=True, object=state, point_count=cluster.point_count,
                              cluster_id=index, footprint=footprint_message(cluster))
 

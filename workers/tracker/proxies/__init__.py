@@ -42,6 +42,10 @@ class ProxyEstimate:
         theta_rad: Orientation, or None for position-only proxies.
         period_rad: The orientation's ambiguity: pi for an axis (ellipse, rectangle), 2 pi for a full heading.
         quality: 0 (poor) .. 1 (good), the proxy's own measure.
+        fit_residual_m: RMS distance of the points to the proxy's model, for proxies that fit one.
+        occluded_fraction: Share of the object's model not seen now, for proxies that know it (the tracker's own
+            measure, from the footprint's area, otherwise).
+        frames_since_good_fit: Frames since the proxy's fit was last good (0: this one).
     """
 
     x_m: float
@@ -49,6 +53,9 @@ class ProxyEstimate:
     theta_rad: float | None = None
     period_rad: float = 2 * np.pi
     quality: float = 1.0
+    fit_residual_m: float | None = None
+    occluded_fraction: float | None = None
+    frames_since_good_fit: int = 0
 
 
 class Proxy(Protocol):

@@ -28,19 +28,9 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
+from workers.geometry import rigid_2d
 from workers.tracker.proxies import ProxyEstimate, ProxyFailed, ProxyInput, register_proxy
 from workers.tracker.proxies.ellipse import EllipseProxy
-
-
-def rigid_2d(source: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Least-squares rotation (2 x 2) and translation mapping ``source`` (n, 2) onto ``target`` (Kabsch)."""
-    source_centre, target_centre = source.mean(axis=0), target.mean(axis=0)
-    u, _, vt = np.linalg.svd((source - source_centre).T @ (target - target_centre))
-    rotation = (u @ vt).T
-    if np.linalg.det(rotation) < 0:
-        vt[-1] *= -1
-        rotation = (u @ vt).T
-    return rotation, target_centre - rotation @ source_centre
 
 
 @register_proxy

@@ -102,3 +102,28 @@ def test_the_tracker_keeps_its_object_while_the_arm_occludes_part_of_it(pushed, 
     errors = [np.hypot(t.object.x_m - truth[t.header.stamp_ns].x, t.object.y_m - truth[t.header.stamp_ns].y)
               for t in during]
     assert max(errors) < 0.03, (proxy, np.round(errors, 3), occluded)
+
+
+def _errors(record, proxy, start_ns, end_ns):
+    """Position errors (m) against the truth of a proxy's detected tracks between two sim times, and the share of
+    its tracks in that span that were detected."""
+    tracks = [t for t in _tracks(record, proxy) if start_ns <= t.header.stamp_ns <= end_ns]
+    truth = record["truth"]
+    errors = np.array([np.hypot(t.object.x_m - truth[t.header.stamp_ns].x, t.object.y_m - truth[t.header.stamp_ns].y)
+                       for t in tracks if t.detected and t.header.stamp_ns in truth])
+    return errors, sum(t.detected for t in tracks) / max(len(tracks), 1)
+
+
+def test_the_registered_model_stays_on_the_box_under_the_hand_where_the_centroid_drifts(pushed):
+    for start, end in (("push_start_ns", "push_end_ns"), ("over_start_ns", "over_end_ns")):
+        model, detected = _errors(pushed, "registered_model", pushed[start], pushed[end])
+        centroid, _ = _errors(pushed, "centroid", pushed[start], pushed[end])
+        assert detected > 0.98 and len(model) >= 5
+        assert np.median(model) <= 0.005 and model.max() <= 0.015, (start, np.round(model, 4))
+        assert np.median(centroid) > 2 * np.median(model), (start, np.median(centroid), np.median(model))
+    tracks = [t for t in _tracks(pushed, "registered_model") if t.detected]
+    steps = np.hypot(np.diff([t.object.x_m for t in tracks]), np.diff([t.object.y_m for t in tracks]))
+    assert steps.max() < 0.02
+    over = [t for t in tracks if pushed["over_start_ns"] <= t.header.stamp_ns <= pushed["over_end_ns"]]
+    assert min(t.object.occluded_fraction for t in over) > 0.1  # it says how much of the model the hand hides
+    assert all(t.object.fit_residual_m is not None and t.object.fit_residual_m < 0.006 for t in over)

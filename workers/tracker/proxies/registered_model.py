@@ -1,0 +1,129 @@
+"""The registered-model proxy: the robot's own model of the object, captured before contact and registered every
+frame to what the camera still sees, so the estimate stays on the object while the hand covers part of it.
+
+Not one of the thesis's five proxies (they keep their definitions): a proxy for the learners and controllers that
+need the object's pose under the hand. The thesis's proxies summarise the visible points (their centroid, box or
+ellipse), so when the hand hides part of the object the summary moves though the object does not (on main the
+centroid proxy was 2.8 cm median off during a push, from the hidden points alone).
+
+- **Model.** The first frame after `reset` (the executor resets perception before the hand comes): the outline of
+  the cluster on the table (its concave boundary), resampled every ``spacing_m`` with its outward normals, in the
+  frame of its minimum-area rectangle (centre and long axis). Only what the robot saw; never the truth.
+- **Registration.** Each later frame: the visible outline, registered onto the model's by 2-D ICP, point to line
+  (x, y and the rotation about the vertical: objects slide on the table), from the last pose moved on by the last
+  frame's motion. Each visible outline point is paired with the nearest model outline point and its distance
+  measured along that point's normal, so a long side constrains only across itself (point to point, the interior
+  of a filled model pulls toward no motion at all: measured, the estimate stayed put while the box slid 9 cm).
+  Pairs are weighted by Tukey's biweight (``robust_m``): the edge the hand cuts into the visible outline lies
+  inside the model and pulls little; the model's parts that the robot hides are unknown, not absent, and pull
+  nothing (visible points are paired with the model, never the other way round). Gauss-Newton steps until the
+  pose moves less than 0.05 mm.
+- **Estimate.** The model rectangle's centre and long axis, moved by the registration: a full heading, continuous
+  from the first frame (period 2 pi).
+- **Uncertainty**, in the track: ``fit_residual_m``, the weighted RMS distance of the visible outline to the
+  model's; ``occluded_fraction``, the share of the model's outline with no visible outline point within 1 cm
+  (hidden by the hand, or by the object's own turn); ``frames_since_good_fit``, frames since the residual was
+  under ``good_residual_m``; the quality, the share of visible outline points within ``inlier_m`` of the model's.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from workers.geometry import rigid_2d
+from workers.tracker.proxies import ProxyEstimate, ProxyFailed, ProxyInput, register_proxy
+
+
+def outline_samples(boundary: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points every ``spacing_m`` along the closed counter-clockwise polygon ``boundary`` (m, 2), and the outward
+    unit normal at each (from the polygon smoothed over a few centimetres: a boundary on a raster is a staircase)."""
+    closed = np.vstack([boundary, boundary[:1]])
+    lengths = np.linalg.norm(np.diff(closed, axis=0), axis=1)
+    along = np.concatenate([[0.0], np.cumsum(lengths)])
+    at = np.arange(0.0, along[-1], spacing_m)
+    points = np.column_stack([np.interp(at, along, closed[:, 0]), np.interp(at, along, closed[:, 1])])
+    half = max(1, int(round(0.01 / spacing_m)))
+    ahead, behind = np.roll(points, -half, axis=0), np.roll(points, half, axis=0)
+    tangent = ahead - behind
+    normals = np.column_stack([tangent[:, 1], -tangent[:, 0]])  # outward for a counter-clockwise outline
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+    return points, normals
+
+
+def _rotation(theta: float) -> np.ndarray:
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, -s], [s, c]])
+
+
+@register_proxy
+class RegisteredModelProxy:
+    name: ClassVar[str] = "registered_model"
+    provides_theta: ClassVar[bool] = True
+    needs_color: ClassVar[bool] = False
+
+    def __init__(self, spacing_m: float = 0.002, robust_m: float = 0.008, inlier_m: float = 0.004,
+                 good_residual_m: float = 0.004, iterations: int = 30, min_points: int = 10) -> None:
+        self.spacing_m, self.robust_m, self.inlier_m = spacing_m, robust_m, inlier_m
+        self.good_residual_m, self.iterations, self.min_points = good_residual_m, iterations, min_points
+        self.reset()
+
+    def reset(self) -> None:
+        self._model: tuple[np.ndarray, np.ndarray] | None = None  # outline points and normals, rectangle frame
+        self._tree: cKDTree | None = None
+        self._pose: tuple[np.ndarray, float] | None = None  # (translation, rotation) of the model now
+        self._motion: tuple[np.ndarray, float] = (np.zeros(2), 0.0)  # the last frame's change of pose
+        self._frames_since_good = 0
+
+    def estimate(self, observation: ProxyInput) -> ProxyEstimate:
+        cluster = observation.cluster
+        boundary = np.asarray(cluster.boundary, dtype=float)
+        if len(boundary) < 3:
+            raise ProxyFailed(f"an outline of {len(boundary)} points; registration needs a polygon")
+        visible, _ = outline_samples(boundary, self.spacing_m)
+        if len(visible) < self.min_points:
+            raise ProxyFailed(f"{len(visible)} outline points; registration needs {self.min_points}")
+        if self._model is None:  # the first frame: the model is what the robot sees now
+            rectangle = cluster.rectangle
+            centre, angle = np.asarray(rectangle.centre, dtype=float), float(rectangle.angle_rad)
+            points, normals = outline_samples((boundary - centre) @ _rotation(angle), self.spacing_m)
+            self._model, self._tree = (points, normals), cKDTree(points)
+            self._pose = (centre, angle)
+            return ProxyEstimate(float(centre[0]), float(centre[1]), angle, quality=1.0, fit_residual_m=0.0,
+                                 occluded_fraction=0.0)
+        model_points, model_normals = self._model
+        previous_t, previous_theta = self._pose
+        t, theta = previous_t + self._motion[0], previous_theta + self._motion[1]
+        for _ in range(self.iterations):
+            rotation = _rotation(theta)
+            _, nearest = self._tree.query((visible - t) @ rotation)  # R^T (v - t), row-wise
+            world = model_points[nearest] @ rotation.T + t
+            normals = model_normals[nearest] @ rotation.T
+            residuals = np.einsum("ij,ij->i", visible - world, normals)
+            weights = np.clip(1.0 - (residuals / self.robust_m) ** 2, 0.0, None) ** 2  # Tukey's biweight
+            if np.count_nonzero(weights) < self.min_points:
+                raise ProxyFailed(f"{int(np.count_nonzero(weights))} outline points within {self.robust_m:g} m of "
+                                  "the model's")
+            pivot = np.average(world, axis=0, weights=weights)
+            arm = world - pivot
+            jacobian = np.column_stack([normals, normals[:, 1] * arm[:, 0] - normals[:, 0] * arm[:, 1]])
+            weighted = jacobian * weights[:, None]
+            step = np.linalg.solve(weighted.T @ jacobian + 1e-9 * np.eye(3), weighted.T @ residuals)
+            turn = _rotation(step[2])
+            t = turn @ (t - pivot) + pivot + step[:2]
+            theta += float(step[2])
+            if np.linalg.norm(step[:2]) + 0.05 * abs(step[2]) < 5e-5:
+                break
+        distances, _ = self._tree.query((visible - t) @ _rotation(theta))
+        weights = np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
+        residual = float(np.sqrt(np.sum(weights * distances ** 2) / max(np.sum(weights), 1e-12)))
+        quality = float(np.mean(distances < self.inlier_m))
+        seen, _ = cKDTree((visible - t) @ _rotation(theta)).query(model_points, distance_upper_bound=0.01)
+        occluded = float(np.mean(~np.isfinite(seen)))
+        self._frames_since_good = 0 if residual < self.good_residual_m else self._frames_since_good + 1
+        self._motion = (t - previous_t, theta - previous_theta)
+        self._pose = (t, theta)
+        return ProxyEstimate(float(t[0]), float(t[1]), theta, quality=quality, fit_residual_m=residual,
+                             occluded_fraction=occluded, frames_since_good_fit=self._frames_since_good)
