@@ -23,13 +23,16 @@ from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_STEP, SIM_LIST, SIM_RESET,
 
 
 class EpisodeConfig(msgspec.Struct, kw_only=True):
-    """The episode (defaults: the food box pushed 0.2 m across the table by the left arm's overhead push).
+    """The episode (defaults: the food box pushed 0.2 m across the table to within 1 cm by the left arm's overhead
+    push, tracked by the registered model, which stays on the box under the hand: with the centroid proxy the same
+    push stopped 1.0 cm from the goal as tracked and 4.4 cm in truth; with the registered model, 1.0 and 1.0).
 
     Attributes:
         object: Library object.
         x_m, y_m, yaw_rad: Where it is placed.
         goal_x_m, goal_y_m: Where it should go.
         proxy, controller, primitive, arm: The behaviour.
+        epsilon_m: Its goal tolerance (the exploration's, ch. 3.6).
         out: Folder for ``trajectory.png`` (empty: no plot).
         wait_s: How long to wait for the simulator and the executor to come up (wall seconds).
         behaviour_timeout_s: How long the behaviour may take (wall seconds).
@@ -41,10 +44,11 @@ class EpisodeConfig(msgspec.Struct, kw_only=True):
     yaw_rad: float = 0.1
     goal_x_m: float = 0.7
     goal_y_m: float = -0.1
-    proxy: str = "centroid"
+    proxy: str = "registered_model"
     controller: str = "centroid_alignment"
     primitive: str = "overhead_push"
     arm: str = "auto"
+    epsilon_m: float = 0.01
     out: str = ""
     wait_s: float = 120.0
     behaviour_timeout_s: float = 900.0
@@ -103,6 +107,7 @@ def run_episode(bus: Bus, config: EpisodeConfig) -> BehaviourResult:
               timeout_s=60)
     request = BehaviourRequest(goal_x_m=config.goal_x_m, goal_y_m=config.goal_y_m, proxy=config.proxy,
                                controller=config.controller, primitive=config.primitive, arm=config.arm,
+                               epsilon_m=config.epsilon_m,
                                episode_id=f"episode/{config.object}", labels=dict(object=config.object))
     print(f"episode: {config.object} from ({config.x_m:.2f}, {config.y_m:.2f}) to ({config.goal_x_m:.2f}, "
           f"{config.goal_y_m:.2f}) with {config.proxy} x {config.controller} x {config.primitive}", flush=True)
