@@ -1,7 +1,9 @@
 """Recorder and replay benchmarks (``pushlab bench recorder`` / ``pushlab bench replay``), in-process.
 
-* recorder: `McapLogWriter` fed typed samples (validated, uncompressed, flushed every second as the recorder does):
-  MB/s and msg/s for 1.5 MiB frames and for small messages. The end-to-end figure with the recorder attached to a
+* recorder: `McapLogWriter` fed typed samples (validated or not, uncompressed or lz4, flushed every second as the
+  recorder does): MB/s and msg/s for 1.5 MiB frames and for small messages, each beside MCAP's own writer
+  (``mcap.writer.Writer``, one channel, the same chunk size and compression) writing the same payloads in the same
+  run, and the ratio (target: ours >= 0.8 of MCAP's). Both end with the file closed and fsync'd. The end-to-end figure with the recorder attached to a
   live bus is part of ``pushlab bench bus``.
 * replay: a log of small messages read back and published into a bus as fast as possible (reader, attachment
   rebuild and publish included): msg/s into an `InMemoryBus` with no subscriber (the replay path alone), and into
@@ -10,9 +12,12 @@
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from pathlib import Path
+
+import numpy as np
 
 from bus import codec
 from bus.base import RawSample
@@ -43,7 +48,47 @@ def _write(path: Path, samples: list[RawSample], validate: bool = True, compress
             writer.flush()
             last_flush = time.perf_counter()
     writer.close()
+    _fsync(writer.paths[-1])
     return time.perf_counter() - started
+
+
+def _write_with_mcap(path: Path, samples: list[RawSample], compression: str) -> float:
+    """The same payloads through MCAP's own writer: one channel, no schema checks, the recorder's chunk size."""
+    from mcap.writer import CompressionType, Writer
+
+    started = time.perf_counter()
+    with open(path, "wb") as stream:
+        writer = Writer(stream, chunk_size=1024 * 1024,
+                        compression=CompressionType.LZ4 if compression == "lz4" else CompressionType.NONE)
+        writer.start(profile="", library="bench")
+        channel = writer.register_channel(topic=samples[0].key, message_encoding="json", schema_id=0)
+        for sample in samples:
+            writer.add_message(channel, log_time=sample.received_ns, data=sample.payload,
+                               publish_time=sample.received_ns)
+        writer.finish()
+    _fsync(path)
+    return time.perf_counter() - started
+
+
+def _paired(folder: Path, samples: list[RawSample], validate: bool, compression: str,
+            repeats: int) -> tuple[float, float]:
+    """Median seconds of ours and of MCAP's writer on ``samples``, run in turns (the order alternating, each file
+    deleted before the next run, so that neither inherits the other's dirty pages)."""
+    ours, theirs = [], []
+    for k in range(repeats):
+        for who in (("ours", "mcap") if k % 2 else ("mcap", "ours")):
+            path = folder / f"{who}.mcap"
+            if who == "ours":
+                ours.append(_write(path, samples, validate, compression))
+            else:
+                theirs.append(_write_with_mcap(path, samples, compression))
+            path.unlink()
+    return float(np.median(ours)), float(np.median(theirs))
+
+
+def _fsync(path: Path) -> None:
+    with open(path, "rb+") as handle:
+        os.fsync(handle.fileno())
 
 
 def bench_recorder(quick: bool = False) -> list[dict]:
@@ -52,19 +97,23 @@ def bench_recorder(quick: bool = False) -> list[dict]:
     with tempfile.TemporaryDirectory(prefix="pushlab-bench-") as tmp:
         frames = 60 if quick else 600
         frame = frame_message(FRAME_BYTES)
+        samples = _samples(CAMERA_COLOR.key("bench"), frame, RawImage, frames)
         for validate, compression in ((True, "none"), (False, "none"), (True, "lz4")):
-            elapsed = _write(Path(tmp) / f"frames-{validate}-{compression}.mcap",
-                             _samples(CAMERA_COLOR.key("bench"), frame, RawImage, frames), validate, compression)
+            ours, theirs = _paired(Path(tmp), samples, validate, compression, repeats=1 if quick else 3)
             results.append({"bench": "recorder.write", "payload_bytes": len(frame), "messages": frames,
-                            "validate": validate, "compression": compression, "msg_per_s": round(frames / elapsed, 1),
-                            "MB_per_s": round(frames * len(frame) / elapsed / 1e6, 1)})
+                            "validate": validate, "compression": compression, "msg_per_s": round(frames / ours, 1),
+                            "MB_per_s": round(frames * len(frame) / ours / 1e6, 1),
+                            "mcap_writer_msg_per_s": round(frames / theirs, 1),
+                            "ratio_to_mcap_writer": round(theirs / ours, 2), "target_ratio": 0.8})
         small_count = 20_000 if quick else 200_000
         clock = Clock(header=Header(stamp_ns=1, seq=1, source="bench"), tick=1)
-        small = codec.encode(clock)
-        elapsed = _write(Path(tmp) / "small.mcap", _samples(CLOCK.key("bench"), small, Clock, small_count))
-        results.append({"bench": "recorder.write", "payload_bytes": len(small), "messages": small_count,
-                        "validate": True, "compression": "none", "msg_per_s": round(small_count / elapsed, 1),
-                        "MB_per_s": round(small_count * len(small) / elapsed / 1e6, 2)})
+        small = _samples(CLOCK.key("bench"), codec.encode(clock), Clock, small_count)
+        ours, theirs = _paired(Path(tmp), small, True, "none", repeats=1 if quick else 3)
+        results.append({"bench": "recorder.write", "payload_bytes": len(small[0].payload), "messages": small_count,
+                        "validate": True, "compression": "none", "msg_per_s": round(small_count / ours, 1),
+                        "MB_per_s": round(small_count * len(small[0].payload) / ours / 1e6, 2),
+                        "mcap_writer_msg_per_s": round(small_count / theirs, 1),
+                        "ratio_to_mcap_writer": round(theirs / ours, 2)})
     return results
 
 

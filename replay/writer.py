@@ -66,6 +66,8 @@ class _KeyState:
     raw: _Channel | None = None
     undecodable: _Channel | None = None
     last_seq: dict[str, int] = field(default_factory=dict)
+    topic_type: type | None = None  # the key's declared topic type, resolved once (None: from each sample's meta)
+    resolved: bool = False
 
 
 def _mcap_encoding(transport_encoding: str) -> str:
@@ -202,15 +204,15 @@ class McapLogWriter:
         return _Channel(channel_id, None)
 
     @staticmethod
-    def _type_for(sample: RawSample, meta: codec.Attachment | None) -> type[Message] | None:
-        entry = TOPICS.resolve(sample.key)
-        if isinstance(entry, Topic):
-            return entry.type
-        return codec.type_of(meta)
+    def _type_for(state: _KeyState, sample: RawSample, meta: codec.Attachment | None) -> type[Message] | None:
+        if not state.resolved:  # a key's declared topic does not change: the registry is asked once per key
+            entry = TOPICS.resolve(sample.key)
+            state.topic_type, state.resolved = (entry.type if isinstance(entry, Topic) else None), True
+        return state.topic_type if state.topic_type is not None else codec.type_of(meta)
 
     def _channel_for(self, state: _KeyState, sample: RawSample, meta: codec.Attachment | None) -> tuple[_Channel, bool]:
         """The channel this sample goes to, and whether it decoded as its key's type."""
-        message_type = None if sample.key in self.schema_errors else self._type_for(sample, meta)
+        message_type = None if sample.key in self.schema_errors else self._type_for(state, sample, meta)
         if message_type is None:
             if state.raw is None:
                 state.raw = self._raw_channel(sample.key, sample.encoding, undecodable=False)
