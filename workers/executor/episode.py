@@ -124,13 +124,14 @@ def run_episode(bus: Bus, config: EpisodeConfig) -> BehaviourResult:
         path = Path(config.out) / "trajectory.png"
         plot_trajectory(path, tracked, truth, hand, (config.x_m, config.y_m), (config.goal_x_m, config.goal_y_m),
                         f"{config.object}: {config.proxy} x {config.controller} x {config.primitive} -> "
-                        f"{result.outcome}")
+                        f"{result.outcome}", config.epsilon_m)
         print(f"episode: wrote {path}", flush=True)
     return result
 
 
-def plot_trajectory(path: Path, tracked, truth, hand, start, goal, title: str) -> None:
-    """The top view of one episode as a PNG (x forward, y left, as the robot sees the table)."""
+def plot_trajectory(path: Path, tracked, truth, hand, start, goal, title: str, epsilon_m: float = 0.01) -> None:
+    """The top view of one episode as a PNG (x forward, y left, as the robot sees the table), with the goal's
+    tolerance ``epsilon_m``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -145,7 +146,8 @@ def plot_trajectory(path: Path, tracked, truth, hand, start, goal, title: str) -
             ax.plot(ys, xs, style, label=label)
     ax.plot(start[1], start[0], "ko", label="start")
     ax.plot(goal[1], goal[0], "r*", markersize=14, label="goal")
-    ax.add_patch(plt.Circle((goal[1], goal[0]), 0.02, color="r", fill=False, linestyle="--", label="goal +- 2 cm"))
+    ax.add_patch(plt.Circle((goal[1], goal[0]), epsilon_m, color="r", fill=False, linestyle="--",
+                            label=f"goal +- {epsilon_m * 100:g} cm"))
     everything = [start, goal, *truth, *tracked, *hand]
     xs, ys = [p[0] for p in everything], [p[1] for p in everything]
     centre_x, centre_y = (min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2
