@@ -18,6 +18,7 @@
     pushlab demo-publisher       the synthetic RGB-D publisher worker
     pushlab bench AREA           benchmarks, JSON lines (bus, experiment, recorder, replay, sim, perception, mpc)
     pushlab eval perception      every proxy on every object against the ground truth: table, CSV, PNG
+                                 (--contact: while each primitive pushes it, before, in and after contact)
     pushlab run EXPERIMENT       explore (ch. 3.6) or compare-controllers (ch. 5.2), resumable, --cells N
 
 The worker commands (record, demo-publisher, sim, segmenter, tracker, executor, episode) are built from the worker
@@ -495,24 +496,39 @@ register_command("bench", "benchmarks (JSON lines)", _bench_arguments, _bench)
 def _eval_arguments(parser):
     parser.add_argument("area", choices=["perception"], help="what to evaluate against the ground truth")
     parser.add_argument("--objects", nargs="*", help="library objects (all by default)")
-    parser.add_argument("--out", default="datasets/eval/perception", help="folder for the CSV and the PNG")
+    parser.add_argument("--out", help="folder for the CSV and the PNG (default datasets/eval/perception)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-noise", action="store_true", help="turn the Kinect depth noise off")
     parser.add_argument("--static-frames", type=int, default=20)
     parser.add_argument("--push-ticks", type=int, default=60)
+    parser.add_argument("--contact", action="store_true",
+                        help="every proxy while each push primitive pushes each object of ch. 3 and 4, per phase "
+                             "(before contact, in contact, after); --out defaults to datasets/eval/contact")
 
 
 def _eval(args) -> int:
-    from workers.experiments.perception_evaluation import evaluate, format_table
+    if args.contact:
+        from workers.experiments.contact_evaluation import evaluate_contact as evaluate, format_table
 
+        from workers.experiments.results import results_dir
+
+        out = Path(args.out or "datasets/eval/contact")
+        run = lambda: evaluate(args.objects, out, seed=args.seed, results=results_dir("eval-contact"))  # noqa: E731
+        written = [out / "contact_eval.csv", out / "contact_eval.png"]
+    else:
+        from workers.experiments.perception_evaluation import evaluate, format_table
+
+        out = Path(args.out or "datasets/eval/perception")
+        run = lambda: evaluate(args.objects, out, seed=args.seed, depth_noise=not args.no_noise,  # noqa: E731
+                               static_frames=args.static_frames, push_ticks=args.push_ticks)
+        written = [out / "perception_eval.csv", out / "perception_eval.png"]
     try:
-        rows = evaluate(args.objects, Path(args.out), seed=args.seed, depth_noise=not args.no_noise,
-                        static_frames=args.static_frames, push_ticks=args.push_ticks)
+        rows = run()
     except ValueError as error:
         print(f"pushlab eval: {error}", file=sys.stderr)
         return 2
     print(format_table(rows))
-    print(f"written: {Path(args.out) / 'perception_eval.csv'}, {Path(args.out) / 'perception_eval.png'}")
+    print("written: " + ", ".join(map(str, written)))
     return 0
 
 

@@ -1,0 +1,238 @@
+"""`pushlab eval perception --contact`: every proxy on every object while each push primitive pushes it, against the
+ground truth, per phase of the behaviour (before contact, in contact, after).
+
+One experiment cell (`workers.experiments.cell`, 320 x 240, the camera on during the hand's moves so that the
+phases around contact are seen) whose executor has perception track every proxy during each behaviour
+(`BehaviourConfig.track_every_proxy`): the behaviour itself is driven by ``driving_proxy`` (the registered model by
+default), and every proxy is measured on the same frames. For each object and primitive the object is placed at the
+same pose, and the left arm pushes it 0.15 m toward -y with centroid alignment (a 1 cm tolerance).
+
+Phases, from the behaviour's own records: ``before`` (frames from the behaviour's start to its first control
+tick: the object at rest, the hand on its way), ``contact`` (frames of the control phase: the hand at the object and
+pushing), ``after`` (frames from the last control tick to the end: the hand leaving).
+
+Per object, primitive, proxy and phase: frames, the share detected, position error against the true footprint
+centre (median, p95, max), heading error (the proxy's change of theta since the behaviour's first frame against the
+true change of yaw; for proxies with an orientation, on objects whose footprint has one: several parts, or a box
+whose sides differ by 20 % or more), and the largest step between consecutive detections. Written to ``out``:
+``contact_eval.csv`` (one row each), ``contact_eval.png`` (box plots of the position error per proxy and phase)
+and a table printed per proxy and phase over every object and primitive, with the targets of the registered model.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections import defaultdict
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from schemas.control import BehaviourRequest
+from schemas.topics import CONTROL_STEP, PERCEPTION_TRACK, TRUTH_OBJECTS
+from workers.executor.behaviour import BehaviourConfig
+from workers.experiments.cell import HALF_RESOLUTION, Cell
+from workers.experiments.progress import iterate
+from workers.experiments.results import Table, write_results
+from workers.geometry import yaw_of
+from workers.sim.objects import CHAPTER_OBJECTS, load_library
+from workers.tracker.proxies import proxy_class, proxy_names
+
+PRIMITIVES = ("overhead_push", "fingertip_push", "gripper_sweep")
+PHASES = ("before", "contact", "after")
+START = (0.60, 0.08, 0.3)
+PUSH_M = 0.15
+TARGETS = {"median_m": 0.005, "p95_m": 0.015, "heading_median_deg": 3.0, "max_step_m": 0.02,
+           "not_detected_share": 0.02}
+
+
+@dataclass
+class ContactRow:
+    """One object, primitive, proxy and phase."""
+
+    object: str
+    primitive: str
+    proxy: str
+    phase: str
+    frames: int
+    detected_fraction: float
+    median_m: float
+    p95_m: float
+    max_m: float
+    heading_median_deg: float | None
+    max_step_m: float
+
+
+def chapter_objects() -> list[str]:
+    """The objects of chapters 3 and 4, each once."""
+    return list(dict.fromkeys(CHAPTER_OBJECTS[3] + CHAPTER_OBJECTS[4]))
+
+
+def evaluate_contact(objects: list[str] | None, out: Path, seed: int = 0, primitives=PRIMITIVES,
+                     driving_proxy: str = "registered_model", results: Path | None = None) -> list[ContactRow]:
+    """Runs the evaluation (see the module docstring), writes its CSV and PNG to ``out`` (and, with ``results``,
+    the summary, the rows and the figure there to keep: `workers.experiments.results`) and returns its rows."""
+    library = load_library()
+    names = objects or chapter_objects()
+    unknown = [n for n in names if n not in library]
+    if unknown:
+        raise ValueError(f"unknown object(s) {', '.join(unknown)}; known: {', '.join(sorted(library))}")
+    proxies = proxy_names()
+    cell = Cell(proxies, seed, camera=HALF_RESOLUTION,
+                options={"executor": {"behaviour": BehaviourConfig(track_every_proxy=True)},
+                         "sim": {"camera_during_moves": True}})
+    tracks, ticks, truth = [], [], {}
+    cell.bus.subscribe(PERCEPTION_TRACK, tracks.append)
+    cell.bus.subscribe(CONTROL_STEP, lambda record: ticks.append(record.header.stamp_ns))
+    cell.bus.subscribe(TRUTH_OBJECTS, lambda t: truth.__setitem__(
+        t.header.stamp_ns, (t.objects[0].pose.position.x, t.objects[0].pose.position.y,
+                            yaw_of(t.objects[0].pose.orientation))) if t.objects else None)
+    rows: list[ContactRow] = []
+    try:
+        for name, primitive in iterate([(n, p) for n in names for p in primitives], unit="behaviour"):
+            cell.place(name, *START)
+            del tracks[:], ticks[:]
+            request = BehaviourRequest(goal_x_m=START[0], goal_y_m=START[1] - PUSH_M, proxy=driving_proxy,
+                                       controller="centroid_alignment", primitive=primitive, arm="l", epsilon_m=0.01,
+                                       episode_id=f"eval/contact/{name}/{primitive}",
+                                       labels=dict(experiment="eval_contact", object=name, seed=str(seed)))
+            result, _, _ = cell.attempt(request)
+            if not ticks:
+                print(f"{name}, {primitive}: no control phase ({result.outcome}: {result.reason})")
+                continue
+            heading = _defined_heading(library[name])
+            spans = {"before": (-math.inf, ticks[0]), "contact": (ticks[0], ticks[-1]), "after": (ticks[-1], math.inf)}
+            for proxy in proxies:
+                mine = [t for t in tracks if t.proxy == proxy and t.header.stamp_ns in truth]
+                for phase in PHASES:
+                    low, high = spans[phase]
+                    in_phase = [t for t in mine if low <= t.header.stamp_ns < high or (phase == "after"
+                                                                                       and t.header.stamp_ns == high)]
+                    if in_phase:
+                        rows.append(_row(name, primitive, proxy, phase, in_phase, mine, truth,
+                                         heading and proxy_class(proxy).provides_theta))
+    finally:
+        cell.close()
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(rows, out / "contact_eval.csv")
+    plot(rows, out / "contact_eval.png")
+    if results is not None:
+        attempts = [{"object": r.object, "outcome": "measured", "seed": seed} for r in rows if r.phase == "contact"
+                    and r.proxy == driving_proxy]
+        write_results(results, "eval perception --contact", [
+            Table("summary", "Every proxy per phase, over every object and primitive", summary(rows),
+                  ["Targets for registered_model: median <= 0.005 m, p95 <= 0.015 m, heading <= 3 deg, step <= "
+                   "0.02 m, not detected < 2 %. The behaviours were driven by " + driving_proxy + "."]),
+            Table("contact_eval", "Per object, primitive, proxy and phase", [asdict(r) for r in rows])],
+            [out / "contact_eval.png"], attempts)
+    return rows
+
+
+def _defined_heading(spec) -> bool:
+    """Whether an object's footprint has a heading: several parts (a brush: head and handle), or one box whose sides
+    on the table differ by 20 % or more (a round or square object has none a proxy could see)."""
+    if len(spec.parts) > 1:
+        return True
+    part = spec.parts[0]
+    if part.shape != "box":
+        return False
+    a, b = sorted(part.size_m[:2])
+    return b >= 1.2 * a
+
+
+def _row(name, primitive, proxy, phase, tracks, all_tracks, truth, heading: bool) -> ContactRow:
+    detected = [t for t in tracks if t.detected]
+    errors = np.array([math.hypot(t.object.x_m - truth[t.header.stamp_ns][0], t.object.y_m - truth[t.header.stamp_ns][1])
+                       for t in detected])
+    heading_deg = None
+    first = next((t for t in all_tracks if t.detected and t.object.theta_rad is not None), None)
+    if heading and first is not None:
+        changes = []
+        for t in detected:
+            if t.object.theta_rad is None:
+                continue
+            estimated = t.object.theta_rad - first.object.theta_rad
+            true = truth[t.header.stamp_ns][2] - truth[first.header.stamp_ns][2]
+            changes.append(abs(math.degrees(math.remainder(estimated - true, 2 * math.pi))))
+        heading_deg = float(np.median(changes)) if changes else None
+    xy = np.array([(t.object.x_m, t.object.y_m) for t in detected])
+    steps = np.hypot(*np.diff(xy, axis=0).T) if len(xy) > 1 else np.zeros(1)
+    return ContactRow(name, primitive, proxy, phase, len(tracks), len(detected) / len(tracks),
+                      float(np.median(errors)) if len(errors) else math.nan,
+                      float(np.percentile(errors, 95)) if len(errors) else math.nan,
+                      float(errors.max()) if len(errors) else math.nan, heading_deg, float(steps.max()))
+
+
+def write_csv(rows: list[ContactRow], path: Path) -> None:
+    with open(path, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(ContactRow.__dataclass_fields__))
+        writer.writeheader()
+        writer.writerows(asdict(r) for r in rows)
+
+
+def summary(rows: list[ContactRow]) -> list[dict]:
+    """Per proxy and phase over every object and primitive: the median of the rows' medians, the largest p95 and
+    step, the median heading error, the share of frames not detected."""
+    groups = defaultdict(list)
+    for row in rows:
+        groups[(row.proxy, row.phase)].append(row)
+    table = []
+    for (proxy, phase), members in sorted(groups.items(), key=lambda kv: (kv[0][0], PHASES.index(kv[0][1]))):
+        frames = sum(r.frames for r in members)
+        headings = [r.heading_median_deg for r in members if r.heading_median_deg is not None]
+        table.append({"proxy": proxy, "phase": phase, "pushes": len(members),
+                      "median_m": float(np.nanmedian([r.median_m for r in members])),
+                      "p95_m": float(np.nanmax([r.p95_m for r in members])),
+                      "max_step_m": float(max(r.max_step_m for r in members)),
+                      "heading_median_deg": float(np.median(headings)) if headings else None,
+                      "not_detected_share": 1.0 - sum(r.detected_fraction * r.frames for r in members) / frames})
+    return table
+
+
+def format_table(rows: list[ContactRow]) -> str:
+    lines = ["Position error against the truth while each primitive pushes each object (per proxy and phase; "
+             "median of the pushes' medians, worst p95 and step; targets for registered_model: median <= 0.5 cm, "
+             "p95 <= 1.5 cm, heading <= 3 deg, step <= 2 cm, not detected < 2 %)",
+             f"{'proxy':18s} {'phase':8s} {'pushes':>6s} {'median cm':>10s} {'p95 cm':>8s} {'step cm':>8s} "
+             f"{'heading deg':>11s} {'missed':>7s}"]
+    for entry in summary(rows):
+        heading = "-" if entry["heading_median_deg"] is None else f"{entry['heading_median_deg']:.1f}"
+        lines.append(f"{entry['proxy']:18s} {entry['phase']:8s} {entry['pushes']:6d} {entry['median_m'] * 100:10.2f} "
+                     f"{entry['p95_m'] * 100:8.2f} {entry['max_step_m'] * 100:8.2f} {heading:>11s} "
+                     f"{entry['not_detected_share'] * 100:6.1f}%")
+    return "\n".join(lines)
+
+
+def plot(rows: list[ContactRow], path: Path) -> None:
+    """Box plots of the pushes' median position error, per proxy, one box per phase."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    proxies = sorted({r.proxy for r in rows})
+    if not proxies:
+        return
+    figure, ax = plt.subplots(figsize=(max(7, 1.5 * len(proxies)), 4.5))
+    colours = {"before": "tab:gray", "contact": "tab:red", "after": "tab:blue"}
+    width = 0.25
+    for k, phase in enumerate(PHASES):
+        data = [[r.median_m * 100 for r in rows if r.proxy == p and r.phase == phase and not math.isnan(r.median_m)]
+                or [np.nan] for p in proxies]
+        boxes = ax.boxplot(data, positions=np.arange(len(proxies)) + (k - 1) * width, widths=width * 0.9,
+                           patch_artist=True, whis=(0, 100))
+        for box in boxes["boxes"]:
+            box.set_facecolor(colours[phase])
+        ax.plot([], [], "s", color=colours[phase], label=phase)
+    ax.axhline(0.5, color="k", linestyle=":", linewidth=1, label="registered_model target (median)")
+    ax.set_xticks(np.arange(len(proxies)), proxies, rotation=20, ha="right")
+    ax.set_ylabel("position error, median per push [cm]")
+    ax.set_yscale("log")
+    ax.set_title("Every proxy while the primitives push the objects of ch. 3 and 4, per phase")
+    ax.legend(fontsize=8)
+    ax.grid(True, axis="y", alpha=0.3)
+    figure.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=100)
+    plt.close(figure)
