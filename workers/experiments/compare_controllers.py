@@ -167,7 +167,8 @@ def format_medians(table: list[dict]) -> str:
 
 
 def box_plots(rows: list[dict], path: Path) -> None:
-    """Figure 42: per object, box plots of the final error for each controller."""
+    """Figure 42: per object, box plots of the final error for each controller, as tracked (the thesis's figure)
+    and, below, in truth."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -176,22 +177,24 @@ def box_plots(rows: list[dict], path: Path) -> None:
     objects = sorted({r["object"] for r in rows})
     if not objects:
         return
-    figure, ax = plt.subplots(figsize=(max(6, 1.6 * len(objects)), 4.5))
+    figure, axes = plt.subplots(2, 1, figsize=(max(6, 1.6 * len(objects)), 8), sharex=True)
     colours = {"centroid_alignment_wrist": "tab:gray", "open_loop_naive": "tab:orange", "mpc": "tab:blue"}
     width = 0.25
-    for k, controller in enumerate(CONTROLLERS):
-        data = [[_final_error(r) for r in rows if r["object"] == name and r["controller"] == controller] or [np.nan]
-                for name in objects]
-        positions = np.arange(len(objects)) + (k - 1) * width
-        boxes = ax.boxplot(data, positions=positions, widths=width * 0.9, patch_artist=True, whis=(0, 100))
-        for box in boxes["boxes"]:
-            box.set_facecolor(colours[controller])
-        ax.plot([], [], "s", color=colours[controller], label=controller)
-    ax.set_xticks(np.arange(len(objects)), objects, rotation=30, ha="right")
-    ax.set_ylabel("final position error [m] (tracked)")
-    ax.axhline(0.02, color="r", linestyle="--", linewidth=0.8, label="epsilon 0.02 m")
-    ax.legend(fontsize=8)
-    ax.set_title("Figure 42: final error per controller, naive model (min, quartiles, max)", fontsize=9)
+    for ax, (measure, error) in zip(axes, (("as tracked", _final_error), ("in truth", lambda r: r["true_error_m"]))):
+        for k, controller in enumerate(CONTROLLERS):
+            data = [[error(r) for r in rows if r["object"] == name and r["controller"] == controller] or [np.nan]
+                    for name in objects]
+            positions = np.arange(len(objects)) + (k - 1) * width
+            boxes = ax.boxplot(data, positions=positions, widths=width * 0.9, patch_artist=True, whis=(0, 100))
+            for box in boxes["boxes"]:
+                box.set_facecolor(colours[controller])
+            ax.plot([], [], "s", color=colours[controller], label=controller)
+        ax.set_ylabel(f"final position error [m] ({measure})")
+        ax.axhline(0.02, color="r", linestyle="--", linewidth=0.8, label="epsilon 0.02 m")
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[1].set_xticks(np.arange(len(objects)), objects, rotation=30, ha="right")
+    axes[0].legend(fontsize=8)
+    axes[0].set_title("Figure 42: final error per controller, naive model (min, quartiles, max)", fontsize=9)
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
