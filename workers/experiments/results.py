@@ -71,7 +71,8 @@ def write_results(folder: Path, experiment: str, tables: list[Table], figures: l
              f"Made by `{provenance['command']}` at commit `{provenance['commit']}`, seed "
              f"{', '.join(map(str, provenance['seeds'])) or '-'}, "
              f"{len(attempts)} attempts on {len(provenance['objects'])} objects ({provenance['written']}). "
-             "Errors are in metres, as the robot tracked them and, beside them, in truth.", ""]
+             "Errors are in metres; each column's name and the notes say what it measures (as the robot "
+             "tracked it, or in truth).", ""]
     if summary:
         lines += [summary, ""]
     for table in tables:
