@@ -24,6 +24,10 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   model's; ``occluded_fraction``, the share of the model's outline with no visible outline point within 1 cm
   (hidden by the hand, or by the object's own turn); ``frames_since_good_fit``, frames since the residual was
   under ``good_residual_m``; the quality, the share of visible outline points within ``inlier_m`` of the model's.
+
+Limits: the model is the first frame's outline and is not grown, so an object that tips over (a bottle knocked
+down) or turns a new side up is not followed; the heading of a round outline is not observable and drifts
+(`pushlab eval perception --contact` measures both).
 """
 
 from __future__ import annotations
@@ -33,7 +37,6 @@ from typing import ClassVar
 import numpy as np
 from scipy.spatial import cKDTree
 
-from workers.geometry import rigid_2d
 from workers.tracker.proxies import ProxyEstimate, ProxyFailed, ProxyInput, register_proxy
 
 
