@@ -29,6 +29,7 @@ import time
 from pathlib import Path
 
 from bus.measurement import peak_rss_mb
+from workers.executor.behaviour import BehaviourConfig
 from workers.experiments.runner import one_render_thread
 
 # (proxy, controller, primitive, arm, start (x, y, yaw), goal (x, y)): attempts whose control phase runs (a
@@ -43,7 +44,7 @@ SEED = 0
 
 SETUPS = {
     "before": dict(resolution="full", options={"segmenter": {"table_kept_frames": 0},
-                                               "executor": {"track_every_proxy": True},
+                                               "executor": {"behaviour": BehaviourConfig(track_every_proxy=True)},
                                                "sim": {"camera_during_moves": True}}, record=False),
     "after": dict(resolution="half", options={}, record=False),
     "after_recorded": dict(resolution="half", options={}, record=True),
@@ -55,13 +56,10 @@ def _run_setup(name: str, attempts: int) -> dict:
     import numpy as np
 
     from schemas.control import BehaviourRequest
-    from workers.executor.behaviour import BehaviourConfig
     from workers.experiments.cell import FULL_RESOLUTION, HALF_RESOLUTION, Cell
 
     setup = SETUPS[name]
-    options = {worker: dict(fields) for worker, fields in setup["options"].items()}
-    if "track_every_proxy" in options.get("executor", {}):
-        options["executor"] = {"behaviour": BehaviourConfig(track_every_proxy=options["executor"]["track_every_proxy"])}
+    options = setup["options"]
     camera = FULL_RESOLUTION if setup["resolution"] == "full" else HALF_RESOLUTION
     folder = Path(tempfile.mkdtemp(prefix="pushlab-bench-experiment-"))
     cell = Cell(["bounding_box", "centroid", "ellipse", "sphere"], SEED, camera=camera,

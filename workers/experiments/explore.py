@@ -132,6 +132,11 @@ def combinations(proxies=PROXIES, controllers=CONTROLLERS, primitives=PRIMITIVES
     return valid
 
 
+def _trial_key(row: dict) -> tuple:
+    """The trial an attempt belongs to: its object, arm and combination."""
+    return row["object"], row["arm"], row["proxy"], row["controller"], row["primitive"]
+
+
 def _trial_finished(rows: list[dict], attempts: int) -> bool:
     """Whether a combination's trial is over: a success, a placement out of reach, or its attempts all used."""
     return any(r["outcome"] in ("success", "unreachable") for r in rows) or len(rows) >= attempts
@@ -204,7 +209,7 @@ def explore(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1,
     combos = combinations(proxies, controllers, primitives)
     progress = ExperimentProgress(
         Path(out), len(names) * len(arms) * len(combos),
-        trial_of=lambda r: (r["object"], r["arm"], r["proxy"], r["controller"], r["primitive"]),
+        trial_of=_trial_key,
         trial_finished=lambda rows: _trial_finished(rows, attempts), epsilon_m=EPSILON_M)
     failures = {} if report_only else run_objects(
         names, functools.partial(_explore_object, out=Path(out), seed=seed, arms=tuple(arms), combos=combos,
@@ -215,7 +220,7 @@ def explore(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1,
     if results is not None:
         trials = defaultdict(list)
         for row in rows:
-            trials[(row["object"], row["arm"], row["proxy"], row["controller"], row["primitive"])].append(row)
+            trials[_trial_key(row)].append(row)
         finished = sum(_trial_finished(members, attempts) for members in trials.values())
         total = len(names) * len(arms) * len(combos)
         summary = (f"{finished} of the {total} trials (object x arm x combination, up to {attempts} attempts each) "
