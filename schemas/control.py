@@ -27,6 +27,16 @@ class BehaviourRequest(Message, kw_only=True):
         episode_id: The episode this behaviour is (empty: the executor numbers it ``behaviour/<n>``).
         labels: The requester's description of it (``object``, ``trial``, ``attempt``, ``seed`` ...), copied into the
             episode markers so that learners can filter the log.
+        contact: How the contact point is chosen, by registered name (`workers.executor.contacts`): ``goal_ray``
+            (the primitive's own placement: behind the object on the ray from the goal through its centroid),
+            ``random`` (a point drawn uniformly along the tracked footprint's boundary) or ``learned`` (the point
+            the contact learner scores best, ch. 4.4).
+        contact_seed: Seeds the ``random`` contact's draw (the same seed draws the same point on the same outline).
+        goal_past_contact_m: Straight-line pushes of ch. 4.2.1: the goal lies this far past the object's centroid
+            along the vector from the contact to the centroid (``goal_x_m``, ``goal_y_m`` are then ignored).
+        goal_turn_rad: Rotate-to-heading pushes of ch. 4.2.2: the goal heading is the object's tracked heading
+            at the start plus this (``goal_theta_rad`` is then ignored); the hand pushes perpendicular to the side
+            of the footprint's rectangle nearest the contact, inwards (Fig. 35).
     """
 
     schema_name = "pushlab.control.BehaviourRequest"
@@ -44,6 +54,10 @@ class BehaviourRequest(Message, kw_only=True):
     max_speed_mps: float = 0.05
     episode_id: str = ""
     labels: dict[str, str] = {}
+    contact: str = "goal_ray"
+    contact_seed: int = 0
+    goal_past_contact_m: float | None = None
+    goal_turn_rad: float | None = None
 
 
 class BehaviourResult(Message, kw_only=True):
@@ -63,6 +77,10 @@ class BehaviourResult(Message, kw_only=True):
         ticks: Control ticks.
         retreated: The hand got back to its ready pose afterwards (False: the arm is stuck somewhere, and the next
             behaviour starts from there unless somebody puts it back).
+        goal_x_m, goal_y_m, goal_theta_rad: The goal the behaviour pursued (the request's, or the one it derived
+            from the contact: `BehaviourRequest.goal_past_contact_m`, ``goal_turn_rad``); None if it never placed.
+        start_theta_rad, final_theta_rad: The object's tracked heading at the start and end of the control phase
+            (proxies with an orientation).
     """
 
     schema_name = "pushlab.control.BehaviourResult"
@@ -80,6 +98,11 @@ class BehaviourResult(Message, kw_only=True):
     duration_s: float = 0.0
     ticks: int = 0
     retreated: bool = True
+    goal_x_m: float | None = None
+    goal_y_m: float | None = None
+    goal_theta_rad: float | None = None
+    start_theta_rad: float | None = None
+    final_theta_rad: float | None = None
 
 
 class BehaviourPlan(Message, kw_only=True):
@@ -99,7 +122,12 @@ class BehaviourPlan(Message, kw_only=True):
         hand_start: The hand's start on the table.
         heading_rad: The heading the primitive's hand faces (the push direction, for pushes).
         gripper_width_m: The finger gap the hand opened to.
-        goal_x_m, goal_y_m, goal_theta_rad: The goal.
+        goal_x_m, goal_y_m, goal_theta_rad: The goal (derived from the contact where the request asks so).
+        contact_rule: How the contact was chosen (`BehaviourRequest.contact`).
+        contact_rank: Which of the rule's candidates this is (0: its first choice; a later one after the hand could
+            not reach the earlier ones). A behaviour whose hand could not reach its first placement publishes a
+            plan for each it tried: the last is the one it executed.
+        contact_score: The learner's predicted score of the contact (``learned`` only).
     """
 
     schema_name = "pushlab.control.BehaviourPlan"
@@ -121,6 +149,9 @@ class BehaviourPlan(Message, kw_only=True):
     goal_x_m: float
     goal_y_m: float
     goal_theta_rad: float | None = None
+    contact_rule: str = "goal_ray"
+    contact_rank: int = 0
+    contact_score: float | None = None
 
 
 class ControlRecord(Message, kw_only=True):

@@ -23,6 +23,7 @@ from schemas.control import BehaviourPlan, BehaviourRequest, BehaviourResult, Co
 from schemas.demo import EchoReply, EchoRequest
 from schemas.experiment import Attempt
 from schemas.geometry import FrameTransforms
+from schemas.learning import ContactScoreReply, ContactScoreRequest
 from schemas.meta import Clock, EpisodeEvent, RecorderStatus, WorkerConfig, WorkerStatus
 from schemas.perception import Clusters, TableModel, TrackedObject, TrackerResetReply, TrackerResetRequest
 from schemas.sensors import CameraCalibration, DepthImage, PointCloud, RawImage
@@ -225,11 +226,14 @@ CONTROL_PLAN = topic("control", "plan", BehaviourPlan,
 EXPERIMENT_ATTEMPT = topic("experiment", "attempt", Attempt,
                            doc="the experimenter's record of each attempt: outcome, tracked and true final error")
 
+LEARN_CONTACT_SCORE = service("learn", "contact/score", ContactScoreRequest, ContactScoreReply,
+                              doc="the contact learner's predicted score of every boundary point as a push contact")
+
 DEMO_ECHO = service("demo", "echo", EchoRequest, EchoReply, doc="sends the request's text back")
 
 __all__ = [
     "ARM_COMMAND", "ARM_STATE", "CAMERA_COLOR", "CAMERA_DEPTH", "CAMERA_INFO", "CAMERA_POINTS", "CAMERA_PREVIEW",
-    "CAMERA_SELF_MASK", "CLOCK", "CONTROL_BEHAVIOUR", "CONTROL_PLAN", "CONTROL_STEP", "DEMO_ECHO", "Delivery", "EPISODE", "EXPERIMENT_ATTEMPT", "KEY_PREFIX", "PERCEPTION_CLUSTERS",
+    "CAMERA_SELF_MASK", "CLOCK", "CONTROL_BEHAVIOUR", "CONTROL_PLAN", "CONTROL_STEP", "DEMO_ECHO", "Delivery", "EPISODE", "EXPERIMENT_ATTEMPT", "KEY_PREFIX", "LEARN_CONTACT_SCORE", "PERCEPTION_CLUSTERS",
     "PERCEPTION_CLUSTER_POINTS", "PERCEPTION_TABLE", "PERCEPTION_TRACK", "PERCEPTION_TRACK_RESET", "RECORDER_STATUS",
     "REPLY_MIRROR", "REQUEST_MIRROR", "SCENE_MARKERS", "SIM_LIST", "SIM_REMOVE", "SIM_RESET", "SIM_SET_POSE",
     "SIM_SPAWN", "Service", "TF", "TOPICS", "TRUTH_OBJECTS", "Topic", "TopicRegistry", "WORKER_CONFIG",

@@ -536,8 +536,9 @@ register_command("eval", "evaluate against the simulator's ground truth (percept
 
 
 def _run_arguments(parser):
-    parser.add_argument("experiment", choices=["explore", "compare-controllers"],
-                        help="explore: ch. 3.6, Tables 6-7, Figure 28; compare-controllers: ch. 5.2, Figure 42")
+    parser.add_argument("experiment", choices=["explore", "compare-controllers", "collect-contacts"],
+                        help="explore: ch. 3.6, Tables 6-7, Figure 28; compare-controllers: ch. 5.2, Figure 42; "
+                             "collect-contacts: ch. 4.2, the pushes the contact learner trains on")
     parser.add_argument("--objects", nargs="*", help="library objects (default: the chapter's)")
     parser.add_argument("--out", help="results folder (default datasets/experiments/<experiment>); reruns resume")
     parser.add_argument("--seed", type=int, default=0)
@@ -547,6 +548,8 @@ def _run_arguments(parser):
     parser.add_argument("--proxies", nargs="*", help="explore: proxies (default the four of ch. 3)")
     parser.add_argument("--primitives", nargs="*", help="explore: primitives (default all four)")
     parser.add_argument("--trials", type=int, default=10, help="compare-controllers: trials per object")
+    parser.add_argument("--straight", type=int, default=30, help="collect-contacts: straight pushes per object")
+    parser.add_argument("--rotate", type=int, default=57, help="collect-contacts: rotate pushes per object")
     parser.add_argument("--report", action="store_true",
                         help="only rebuild the tables and figures from the attempts already in --out")
     parser.add_argument("--from-logs", action="store_true",
@@ -580,6 +583,11 @@ def _run_experiment(args, out: Path, results: Path) -> None:
         explore(args.objects, out, seed=args.seed, cells=args.cells, arms=tuple(args.arms),
                 proxies=tuple(args.proxies or PROXIES), primitives=tuple(args.primitives or PRIMITIVES),
                 attempts=args.attempts, report_only=args.report, from_logs=args.from_logs, results=results)
+    elif args.experiment == "collect-contacts":
+        from workers.experiments.collect_contacts import collect_contacts
+
+        collect_contacts(args.objects, out, seed=args.seed, cells=args.cells,
+                         counts={"straight": args.straight, "rotate": args.rotate}, report_only=args.report)
     else:
         from workers.experiments.compare_controllers import compare_controllers
 

@@ -128,3 +128,27 @@ __all__ = ["from_wxyz", "heading_of_axis", "matrix_from_rpy", "pose_from_rpy", "
            "quaternion_from_rpy", "quaternion_message", "rigid_2d", "rotation_of", "tilt_of", "to_wxyz", "wrap_angle",
            "wxyz_from_rpy", "yaw_of"]
 
+
+
+def resample_closed_polyline(points: np.ndarray, spacing_m: float) -> np.ndarray:
+    """Points every ``spacing_m`` (at most; the closed outline's length split evenly) along the closed polygon
+    ``points`` ((n, 2), in order), starting at its first vertex: (m, 2). A concave hull's vertices lie unevenly;
+    these sample the outline by length, so a draw among them is uniform along it.
+
+    Raises:
+        ValueError: fewer than 3 points, a non-positive spacing, or an outline of no length.
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(points) < 3 or not spacing_m > 0:
+        raise ValueError("an outline needs at least 3 points and a positive spacing")
+    edges = np.roll(points, -1, axis=0) - points
+    lengths = np.hypot(edges[:, 0], edges[:, 1])
+    total = float(lengths.sum())
+    if not total > 0:
+        raise ValueError("the outline has no length")
+    count = max(3, int(np.ceil(total / spacing_m)))
+    along = np.arange(count) * (total / count)
+    cumulative = np.concatenate([[0.0], np.cumsum(lengths)])
+    edge = np.clip(np.searchsorted(cumulative, along, side="right") - 1, 0, len(points) - 1)
+    fraction = (along - cumulative[edge]) / np.where(lengths[edge] > 0, lengths[edge], 1.0)
+    return points[edge] + fraction[:, None] * edges[edge]

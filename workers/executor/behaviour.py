@@ -9,22 +9,27 @@ A behaviour:
 
 1. resets perception and waits for the object (a detected track of the requested proxy), at most
    ``detect_ticks`` ticks;
-2. places the hand with the primitive (`Primitive.place` on the track's footprint: for pushes, the ray from the
-   goal through the centroid to the far side of the footprint), gives the `BehaviourPlan` (the track, footprint,
-   contact point, hand start, heading and goal), then moves in joint space above that point (the primitive's
-   orientation may be a large turn from the ready pose), then in a straight line down to the primitive's height;
+2. chooses the contact by the request's rule (`workers.executor.contacts`: ``goal_ray``, the primitive's own
+   placement, `Primitive.place` on the track's footprint: for pushes, the ray from the goal through the centroid to
+   the far side of the footprint; ``random`` or ``learned``, a point of the boundary, with the goal the request
+   derives from it, placed by `Primitive.place_at`), gives the `BehaviourPlan` (the track, footprint, contact
+   point, hand start, heading and goal), then moves in joint space above that point (the primitive's orientation
+   may be a large turn from the ready pose), then in a straight line down to the primitive's height; a placement
+   out of reach goes on to the rule's next contact, up to ``contact_tries``;
 3. starts from a frame taken after the placement (a camera that rests while the hand moves, as in experiments,
    takes one when the hand holds still a tick), then runs the law each tick: tracked state + hand state in, hand twist out, the monitor's stop rules (ch. 3.2.4), and
    a `ControlRecord` per tick with a detection (what the learners of ch. 4 and 5 train on: the state with its
    frame's stamp and age, the command, the model's prediction). The hand's heading phi
-   is the heading of the primitive's push axis. When a push law leaves the wrist alone (w_phi = 0), the behaviour
+   is the heading of the primitive's push axis. When a push law leaves the wrist alone (w_phi = 0, and the law does
+   not say it ``steers_wrist``), the behaviour
    keeps that axis facing the goal from the object, w_phi = ``face_gain`` times the heading error: the thesis
    oriented the hand once, at placement; in the simulator a hand that keeps its first heading while the
    goal-centroid line turns lets a box slide along the fingers (measured with the true state: the food box stalled
    2.1 cm from the goal with a 6.6 cm sideways drift; facing the goal, 2.0 cm and 0.9 cm);
 4. raises the hand straight up, returns it to its ready pose in joint space, and gives the `BehaviourResult`.
 
-The other arm holds still throughout. A placement out of reach ends the behaviour with outcome ``unreachable``, a
+The other arm holds still throughout. A placement out of reach (every contact tried) ends the behaviour with outcome
+``unreachable``, no contact to choose (no learner to ask, no boundary) with ``no_placement``, a
 hand stopped on its way down more than ``contact_tolerance_m`` short of its start (on the object) with ``blocked``.
 """
 
@@ -47,6 +52,8 @@ from schemas.sim import ArmState
 from workers.arm.motion import MotionFailed, pose_command
 from workers.executor.controllers import (ControlState, Controller, Goal, HandTwist, Limits, controller_class,
                                           make_controller)
+from workers.executor.contacts import (ROTATE, STRAIGHT, Candidate, ContactRule, ContactScorer, ContactUnavailable,
+                                       PushSpec, make_contact_rule, push_from_contact)
 from workers.executor.monitoring import SUCCESS, Monitor, MonitorConfig
 from workers.executor.primitives import PRIMITIVES, Placement, Primitive, make_primitive
 from workers.geometry import heading_of_axis, wrap_angle
@@ -102,6 +109,8 @@ class BehaviourConfig(msgspec.Struct, kw_only=True, frozen=True):
         detect_ticks: Ticks to wait for the object at the start.
         track_every_proxy: Have perception track every proxy it was configured with during the behaviour (for a
             comparison of proxies on the same pushes) rather than only the behaviour's own.
+        contact_tries: Contacts of the request's rule tried, best first, while the hand cannot reach them (the
+            thesis's robot took the next best ranked location when inverse kinematics failed).
     """
 
     table_height_m: float = 0.72
@@ -111,6 +120,7 @@ class BehaviourConfig(msgspec.Struct, kw_only=True, frozen=True):
     face_gain: float = 1.0
     detect_ticks: int = 30
     track_every_proxy: bool = False
+    contact_tries: int = 5
 
 
 class BehaviourRejected(Exception):
@@ -124,13 +134,15 @@ class Behaviour:
     request: BehaviourRequest
     law: Controller
     primitive: Primitive
+    contact: ContactRule
 
 
 def check_request(request: BehaviourRequest) -> Behaviour:
     """The behaviour of ``request``: its names resolved and its combination and values checked.
 
     Raises:
-        BehaviourRejected: an unknown proxy, law, primitive or arm; a law that does not drive that kind of primitive,
+        BehaviourRejected: an unknown proxy, law, primitive, contact rule or arm; a goal derived from a contact
+            that ``goal_ray`` does not choose; a law that does not drive that kind of primitive,
             or needs an orientation the proxy does not give; a goal, epsilon, timeout or speed not finite, or an
             epsilon or speed not positive.
     """
@@ -138,6 +150,7 @@ def check_request(request: BehaviourRequest) -> Behaviour:
         proxy = proxy_class(request.proxy)
         law_class = controller_class(request.controller)
         primitive = make_primitive(request.primitive)
+        contact = make_contact_rule(request.contact)
     except ValueError as error:
         raise BehaviourRejected(str(error)) from None
     if primitive.kind not in law_class.primitive_kinds:
@@ -147,11 +160,15 @@ def check_request(request: BehaviourRequest) -> Behaviour:
         raise BehaviourRejected(f"{request.controller} needs an orientation; the {request.proxy} proxy gives none")
     if request.arm not in ARMS:
         raise BehaviourRejected(f"unknown arm {request.arm!r}: use l, r or auto")
-    values = [request.goal_x_m, request.goal_y_m, request.epsilon_m, request.timeout_s, request.max_speed_mps]
+    values = [request.goal_x_m, request.goal_y_m, request.epsilon_m, request.timeout_s, request.max_speed_mps,
+              *(v for v in (request.goal_past_contact_m, request.goal_turn_rad) if v is not None)]
     if not all(math.isfinite(v) for v in values) or request.epsilon_m <= 0 or request.max_speed_mps <= 0:
         raise BehaviourRejected("goal, epsilon, timeout and speed must be finite, epsilon and speed positive")
+    if (request.goal_past_contact_m is not None or request.goal_turn_rad is not None) and request.contact == "goal_ray":
+        raise BehaviourRejected("a goal derived from the contact needs a contact rule that chooses one "
+                                "(random or learned), not goal_ray")
     law = make_controller(request.controller, limits=Limits(max_speed_mps=request.max_speed_mps))
-    return Behaviour(request, law, primitive)
+    return Behaviour(request, law, primitive, contact)
 
 
 def control_state(track: TrackedObject, arm_state: ArmState, push_axis) -> ControlState:
@@ -165,9 +182,10 @@ def control_state(track: TrackedObject, arm_state: ArmState, push_axis) -> Contr
 def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort,
                   config: BehaviourConfig = BehaviourConfig(), behaviour_id: int = 0, episode_id: str = "",
                   on_plan: Callable[[BehaviourPlan], None] | None = None,
-                  on_tick: Callable[[ControlRecord], None] | None = None) -> BehaviourResult:
+                  on_tick: Callable[[ControlRecord], None] | None = None,
+                  scorer: ContactScorer | None = None) -> BehaviourResult:
     """Runs ``behaviour`` (see the module docstring); ``on_plan`` gets its `BehaviourPlan` (when it got as far as a
-    placement) and ``on_tick`` each tick's `ControlRecord`."""
+    placement) and ``on_tick`` each tick's `ControlRecord`; ``scorer`` scores contacts for the ``learned`` rule."""
     request, law, primitive = behaviour.request, behaviour.law, behaviour.primitive
     side = request.arm
     goal = Goal(request.goal_x_m, request.goal_y_m, request.goal_theta_rad,
@@ -186,27 +204,46 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
     if track.footprint is None:
         return BehaviourResult(success=False, outcome="no_placement", arm=side,
                                reason="no footprint for the tracked cluster")
+    push = push_spec(request)
     try:
-        placement = primitive.place(track.footprint, track.object.xy, goal.xy)
-    except ValueError as error:
+        candidates = behaviour.contact.candidates(track.footprint, track.object.xy, push, primitive, scorer)
+    except ContactUnavailable as error:
         return BehaviourResult(success=False, outcome="no_placement", arm=side, reason=str(error))
-    if on_plan is not None:
-        on_plan(behaviour_plan(behaviour, behaviour_id, episode_id, side, track, placement))
     height = config.table_height_m + primitive.hand_height_m(track.footprint.height_m)
-    rpy = primitive.hand_rpy(placement.heading_rad)
-    start = placement.start_xy
-    try:
-        arm.move(side, pose_command((*start, height + config.approach_clearance_m), rpy, joint_space=True,
-                                    gripper_width_m=placement.gripper_width_m))
+    failure = None
+    for rank, candidate in enumerate(candidates[:config.contact_tries]):
         try:
-            arm.move(side, pose_command((*start, height), rpy, speed_mps=0.05))
-        except MotionFailed as failure:  # come down on an edge the camera did not see: close enough to push
-            if failure.kind != "blocked" or failure.distance_m > config.contact_tolerance_m:
-                raise
-        primitive.before_control(arm, side)
-    except MotionFailed as failure:
+            placement, goal = place_candidate(candidate, push, primitive, track, goal)
+        except (ContactUnavailable, ValueError) as error:
+            return BehaviourResult(success=False, outcome="no_placement", arm=side, reason=str(error))
+        if on_plan is not None:
+            on_plan(behaviour_plan(behaviour, behaviour_id, episode_id, side, track, placement, goal, rank,
+                                   candidate.score))
+        rpy = primitive.hand_rpy(placement.heading_rad)
+        start = placement.start_xy
+        try:
+            arm.move(side, pose_command((*start, height + config.approach_clearance_m), rpy, joint_space=True,
+                                        gripper_width_m=placement.gripper_width_m))
+        except MotionFailed as unreachable:
+            failure = unreachable
+            if unreachable.kind == "rejected":  # out of reach: nothing moved, the next candidate may be reachable
+                continue
+            break
+        failure = None
+        try:
+            try:
+                arm.move(side, pose_command((*start, height), rpy, speed_mps=0.05))
+            except MotionFailed as stopped:  # come down on an edge the camera did not see: close enough to push
+                if stopped.kind != "blocked" or stopped.distance_m > config.contact_tolerance_m:
+                    raise
+            primitive.before_control(arm, side)
+        except MotionFailed as stopped:
+            failure = stopped
+        break
+    if failure is not None:
         return BehaviourResult(success=False, outcome="unreachable" if failure.kind == "rejected" else "blocked",
-                               arm=side, reason=str(failure), retreated=retreat(arm, side, config))
+                               arm=side, reason=str(failure), retreated=retreat(arm, side, config),
+                               goal_x_m=goal.x_m, goal_y_m=goal.y_m, goal_theta_rad=goal.theta_rad)
 
     which = "right" if side == "r" else "left"
     monitor = Monitor(MonitorConfig(epsilon_m=request.epsilon_m, timeout_s=request.timeout_s,
@@ -222,6 +259,7 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
     monitor.reset(start_time)
     state = control_state(track, arm_state, primitive.push_axis)
     law.reset(state, goal)
+    initial = state.object
     start_xy, ticks, outcome, reason = state.object_xy, 0, None, ""
     while True:
         # A hand that covers the object hides it; holding still would keep it hidden until the monitor gives up
@@ -237,7 +275,7 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
         except (ValueError, RuntimeError) as error:
             outcome, reason = "controller_failed", str(error)
             break
-        if primitive.kind == "push" and twist.w_phi_radps == 0.0:
+        if primitive.kind == "push" and not getattr(law, "steers_wrist", False) and twist.w_phi_radps == 0.0:
             facing = math.atan2(goal.y_m - state.object.y_m, goal.x_m - state.object.x_m)
             twist.w_phi_radps = config.face_gain * wrap_angle(facing - state.hand_phi_rad)
         states = arm.step(**{which: dict(v_x_mps=twist.v_x_mps, v_y_mps=twist.v_y_mps, w_z_radps=twist.w_phi_radps)})
@@ -251,7 +289,7 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
             break
         track = perception.track(request.proxy, arm_state.header.stamp_ns) or track
         state = control_state(track, arm_state, primitive.push_axis)
-    final = state.object
+    final, first = state.object, initial
     duration = state.time_s - start_time
     primitive.after_control(arm, side)
     retreated = retreat(arm, side, config)
@@ -262,7 +300,8 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
     return BehaviourResult(success=outcome == SUCCESS, outcome=outcome, arm=side, position_error_m=error,
                            heading_error_rad=heading_error, start_x_m=float(start_xy[0]), start_y_m=float(start_xy[1]),
                            final_x_m=final.x_m, final_y_m=final.y_m, duration_s=duration, ticks=ticks, reason=reason,
-                           retreated=retreated)
+                           retreated=retreated, goal_x_m=goal.x_m, goal_y_m=goal.y_m, goal_theta_rad=goal.theta_rad,
+                           start_theta_rad=first.theta_rad, final_theta_rad=final.theta_rad)
 
 
 def episode_start(request: BehaviourRequest, behaviour_id: int) -> EpisodeEvent:
@@ -306,17 +345,38 @@ def retreat(arm: ArmPort, side: str, config: BehaviourConfig) -> bool:
     return True
 
 
+def push_spec(request: BehaviourRequest) -> PushSpec:
+    """What ``request`` asks of its push (a rotate push when it asks for a turn or a goal heading)."""
+    kind = ROTATE if request.goal_turn_rad is not None or request.goal_theta_rad is not None else STRAIGHT
+    return PushSpec(kind, np.array([request.goal_x_m, request.goal_y_m]), request.goal_theta_rad,
+                    request.goal_past_contact_m, request.goal_turn_rad, request.contact_seed)
+
+
+def place_candidate(candidate: Candidate, push: PushSpec, primitive: Primitive, track: TrackedObject,
+                    goal: Goal) -> tuple[Placement, Goal]:
+    """The placement for ``candidate`` and the goal it gives (`workers.executor.contacts.push_from_contact`; the
+    request's ``goal`` where the rule placed the hand itself)."""
+    if candidate.placement is not None:
+        return candidate.placement, goal
+    direction, goal_xy, goal_theta = push_from_contact(push, track.footprint, track.object.xy, track.object.theta_rad,
+                                                       candidate.contact_xy)
+    placement = primitive.place_at(track.footprint, candidate.contact_xy, direction)
+    return placement, Goal(float(goal_xy[0]), float(goal_xy[1]), goal_theta, goal.path)
+
+
 def behaviour_plan(behaviour: Behaviour, behaviour_id: int, episode_id: str, side: str, track: TrackedObject,
-                   placement: Placement) -> BehaviourPlan:
-    """The `BehaviourPlan` of a placement made from ``track``."""
+                   placement: Placement, goal: Goal, rank: int = 0, score: float | None = None) -> BehaviourPlan:
+    """The `BehaviourPlan` of a placement made from ``track`` toward ``goal`` (the ``rank``-th candidate of the
+    request's contact rule, with the learner's ``score``)."""
     request = behaviour.request
     return BehaviourPlan(header=Header(frame_id="base_footprint"), behaviour_id=behaviour_id, episode_id=episode_id,
                          proxy=request.proxy, controller=request.controller, primitive=request.primitive, arm=side,
                          track_stamp_ns=track.header.stamp_ns, cluster_id=track.cluster_id, object=track.object,
                          footprint=track.footprint, contact=Point2(*map(float, placement.contact_xy)),
                          hand_start=Point2(*map(float, placement.start_xy)), heading_rad=float(placement.heading_rad),
-                         gripper_width_m=float(placement.gripper_width_m), goal_x_m=request.goal_x_m,
-                         goal_y_m=request.goal_y_m, goal_theta_rad=request.goal_theta_rad)
+                         gripper_width_m=float(placement.gripper_width_m), goal_x_m=goal.x_m, goal_y_m=goal.y_m,
+                         goal_theta_rad=goal.theta_rad, contact_rule=request.contact, contact_rank=rank,
+                         contact_score=score)
 
 
 def control_record(request: BehaviourRequest, behaviour_id: int, side: str, tick: int, track: TrackedObject,

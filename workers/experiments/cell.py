@@ -141,14 +141,17 @@ class Cell:
         return self.upright() and self.inside(workspace)
 
     def attempt(self, request: BehaviourRequest) -> tuple[object, float, np.ndarray]:
-        """Runs one behaviour; (its result, the true final error, the true final (x, y, yaw)). An arm that did not get
+        """Runs one behaviour; (its result, the true final error from the goal it pursued, the true final (x, y,
+        yaw)). An arm that did not get
         back to its ready pose (stuck on the table's edge or against the robot: every later behaviour of the cell
         failed from there) is put back by the experimenter, with the object left where it ended."""
         result = self.bus.query(CONTROL_BEHAVIOUR, request, timeout_s=1800)
         final = self.object_pose()
         if not result.retreated:
             self.reset_arms()
-        return result, float(np.hypot(*(final[:2] - (request.goal_x_m, request.goal_y_m)))), final
+        goal = (result.goal_x_m if result.goal_x_m is not None else request.goal_x_m,
+                result.goal_y_m if result.goal_y_m is not None else request.goal_y_m)
+        return result, float(np.hypot(*(final[:2] - goal))), final
 
     def reset_arms(self) -> None:
         """Both arms back in their ready pose (a reset, which clears the table); the object placed again, upright,

@@ -4,7 +4,8 @@ A law is a class with a ``name``, registered with `register_controller`; every m
 when the registry is first used, so adding a law is adding one file here. Each law declares what it needs
 (``needs_theta``: an orientation from the proxy) and which kinds of behaviour primitive it drives
 (``primitive_kinds``: ``push``, ``pull``; each primitive says its kind), so adding a primitive of a known kind
-touches no law.
+touches no law. A law that turns the wrist itself says so (``steers_wrist``, False when absent); for the others a
+push behaviour keeps the hand facing the goal.
 
 Contract (`Controller`): ``reset(state, goal)`` at the start of a behaviour (laws that remember the initial
 orientation or plan once do it here); ``command(state, goal)`` each tick returns a `HandTwist` in the robot frame,
@@ -90,6 +91,7 @@ class Controller(Protocol):
     name: ClassVar[str]
     needs_theta: ClassVar[bool]
     primitive_kinds: ClassVar[tuple[str, ...]]
+    steers_wrist: ClassVar[bool]
 
     def reset(self, state: ControlState, goal: Goal) -> None: ...
 

@@ -23,6 +23,7 @@ class RotateToHeading:
     name: ClassVar[str] = "rotate_to_heading"
     needs_theta: ClassVar[bool] = True
     primitive_kinds: ClassVar[tuple[str, ...]] = ("push",)
+    steers_wrist: ClassVar[bool] = True  # eq. (20) follows the object's turn: the hand must not turn to a goal
 
     def __init__(self, sigma_g: float = 0.1, sigma_s: float = 0.9, max_forward_mps: float = 0.03,
                  limits: Limits = Limits()) -> None:

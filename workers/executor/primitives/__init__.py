@@ -5,7 +5,9 @@ imported when the registry is first used, so adding one is adding a file. Its ``
 which control laws can drive it (each law lists the kinds it drives). A primitive owns its placement: ``place(
 footprint, centroid, goal)`` gives the hand's start on the table, the heading it faces and its gripper width. The
 default, for pushes, starts on the ray from the goal through the object's centroid, beyond the far side of its
-footprint (`push_start`); the pull grasps across the footprint's rectangle at its centre. Each primitive also gives
+footprint (`push_start`); the pull grasps across the footprint's rectangle at its centre. ``place_at(footprint,
+contact, direction)`` puts the hand at a chosen contact instead (ch. 4: `workers.executor.contacts`), ``standoff_m``
+behind it, facing ``direction``. Each primitive also gives
 the hand's orientation for a heading (``hand_rpy``), the hand-frame axis that faces the push (``push_axis``: the
 hand's heading phi is this axis's heading), its height over the table for an object's height (``hand_height_m``),
 how far from the contact the hand starts (``standoff_m``), how far its pushing face reaches either side of the push
@@ -60,6 +62,8 @@ class Primitive(Protocol):
 
     def place(self, footprint: Footprint, centroid: np.ndarray, goal: np.ndarray) -> Placement: ...
 
+    def place_at(self, footprint: Footprint, contact: np.ndarray, direction: np.ndarray) -> Placement: ...
+
     def before_control(self, driver, side: str) -> None: ...
 
     def after_control(self, driver, side: str) -> None: ...
@@ -87,6 +91,23 @@ class PrimitiveBase:
         start, heading = push_start(boundary, centroid, goal, self.standoff_m, half_width)
         contact = start + self.standoff_m * np.array([math.cos(heading), math.sin(heading)])
         return Placement(start, heading, gripper_width, contact)
+
+    def place_at(self, footprint: Footprint, contact: np.ndarray, direction: np.ndarray) -> Placement:
+        """The hand ``standoff_m`` behind ``contact`` against the unit push ``direction``, facing it, opened for the
+        object's width across it.
+
+        Raises:
+            ValueError: a direction of no length.
+        """
+        direction = np.asarray(direction, dtype=float)
+        norm = float(np.linalg.norm(direction))
+        if not norm > 1e-9:
+            raise ValueError("no push direction at the contact")
+        direction = direction / norm
+        gripper_width, _ = self.hand_for(width_across(footprint.boundary_array, direction))
+        contact = np.asarray(contact, dtype=float)
+        return Placement(contact - self.standoff_m * direction, math.atan2(direction[1], direction[0]), gripper_width,
+                         contact)
 
     def before_control(self, driver, side: str) -> None:
         pass

@@ -67,7 +67,8 @@ def test_the_overhead_fingers_open_to_meet_the_object_with_both_fingers_and_the_
 
 
 def test_the_registry():
-    assert set(primitive_names()) == {"fingertip_push", "overhead_push", "gripper_sweep", "gripper_pull"}
+    assert set(primitive_names()) == {"fingertip_push", "overhead_push", "gripper_sweep", "gripper_pull",
+                                     "fingertips_down_push"}
     assert make_primitive("gripper_pull").kind == "pull" and make_primitive("gripper_pull").gripper_width_m == 0.09
     with pytest.raises(ValueError, match="unknown primitive 'poke'"):
         make_primitive("poke")

@@ -1,0 +1,209 @@
+"""Kernel support vector regression of a push score from contact features (ch. 4.1.3, 4.2.3), and its model file.
+
+The kernel is the exponentiated chi-squared kernel (eq. 18), K = exp(-gamma sum_k (a_k - b_k)^2 / (a_k + b_k)),
+on the local and the global histogram separately, mixed as K = w K_global + (1 - w) K_local (scikit-learn's
+``chi2_kernel`` computes each part). The regression is scikit-learn's epsilon-SVR on the precomputed kernel, fitted
+to the log of the score (`workers.learners.contact.scores.log_target`); a prediction is exp of
+f(z) = sum_i alpha_i K(z, z_i) + b (eq. 15) over the support vectors.
+
+`KernelParams` holds the thesis's values per push kind (`THESIS_PARAMS`). A model file (`ContactModel.save`) is a
+NumPy ``.npz`` read without pickle: the support vectors' features, their coefficients and the offset, and a JSON
+document (format version, push kind, kernel and feature parameters, feature version, the data it was trained on,
+the git commit). `ContactModel.load` refuses a file of another format or feature version, and, given the
+parameters a caller expects, one built with others, naming each difference (`ModelMismatch`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import zipfile
+from pathlib import Path
+
+import msgspec
+import numpy as np
+from sklearn.metrics.pairwise import chi2_kernel
+from sklearn.svm import SVR
+
+from schemas.learning import PUSH_KINDS, ROTATE, STRAIGHT
+from workers.learners.contact.features import FEATURE_VERSION, FeatureParams
+
+MODEL_FORMAT = "pushlab.contact_model"
+MODEL_FORMAT_VERSION = 1
+
+
+class ModelError(ValueError):
+    """A model file that cannot be read (missing, corrupt, another format), or a fit that cannot be made."""
+
+
+class ModelMismatch(ModelError):
+    """A model built with other parameters or another feature version than the caller's; the message names each
+    difference."""
+
+
+class KernelParams(msgspec.Struct, kw_only=True, frozen=True):
+    """The kernel's and the SVR's parameters (ch. 4.2.3).
+
+    Attributes:
+        gamma_local: Width of the local histogram's chi-squared kernel.
+        gamma_global: Width of the global one's.
+        global_weight: w, the global kernel's share (the local one's is 1 - w).
+        epsilon: The SVR's insensitive-loss width (log-score units).
+        C: The SVR's regularisation constant.
+    """
+
+    gamma_local: float
+    gamma_global: float
+    global_weight: float
+    epsilon: float
+    C: float
+
+
+THESIS_PARAMS = {
+    STRAIGHT: KernelParams(gamma_local=2.5, gamma_global=2.0, global_weight=0.7, epsilon=0.3, C=2.0),
+    ROTATE: KernelParams(gamma_local=0.05, gamma_global=2.5, global_weight=0.7, epsilon=0.2, C=1.0),
+}
+
+
+def kernel_matrix(a: np.ndarray, b: np.ndarray, kernel: KernelParams, features: FeatureParams) -> np.ndarray:
+    """(len(a), len(b)) K = w exp(-gamma_g chi2_global) + (1 - w) exp(-gamma_l chi2_local) (eq. 18)."""
+    split = features.local_length
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    local = chi2_kernel(a[:, :split], b[:, :split], gamma=kernel.gamma_local)
+    global_ = chi2_kernel(a[:, split:], b[:, split:], gamma=kernel.gamma_global)
+    return kernel.global_weight * global_ + (1 - kernel.global_weight) * local
+
+
+class ContactModel:
+    """A trained score regressor of one push kind.
+
+    Attributes:
+        kind: ``straight`` or ``rotate``.
+        kernel: Its `KernelParams`.
+        features: The `FeatureParams` its inputs were computed with.
+        support: (n_sv, d) the support vectors' features.
+        coefficients: (n_sv,) their dual coefficients alpha_i.
+        intercept: b.
+        metadata: What it was trained on and how (``examples``, ``objects``, ``sources``, ``commit`` ...).
+    """
+
+    def __init__(self, kind: str, kernel: KernelParams, features: FeatureParams, support: np.ndarray,
+                 coefficients: np.ndarray, intercept: float, metadata: dict | None = None) -> None:
+        if kind not in PUSH_KINDS:
+            raise ModelError(f"unknown push kind {kind!r}; known: {', '.join(PUSH_KINDS)}")
+        self.kind, self.kernel, self.features = kind, kernel, features
+        self.support = np.asarray(support, dtype=float).reshape(-1, features.length)
+        self.coefficients = np.asarray(coefficients, dtype=float).ravel()
+        self.intercept = float(intercept)
+        self.metadata = dict(metadata or {})
+
+    @classmethod
+    def fit(cls, kind: str, features: np.ndarray, targets: np.ndarray, kernel: KernelParams | None = None,
+            feature_params: FeatureParams = FeatureParams(), metadata: dict | None = None) -> "ContactModel":
+        """Fits the SVR to ``targets`` (log scores) of ``features`` ((n, d)) with ``kernel`` (default: the
+        thesis's for ``kind``).
+
+        Raises:
+            ModelError: fewer than 2 examples, or features and targets that do not match or are not finite.
+        """
+        kernel = kernel or THESIS_PARAMS[kind]
+        features, targets = np.asarray(features, dtype=float), np.asarray(targets, dtype=float).ravel()
+        if len(features) < 2 or len(features) != len(targets) or features.shape[1:] != (feature_params.length,):
+            raise ModelError(f"{len(features)} feature rows of {features.shape[1:]} for {len(targets)} targets: "
+                             f"need at least 2 rows of ({feature_params.length},), one per target")
+        if not (np.all(np.isfinite(features)) and np.all(np.isfinite(targets))):
+            raise ModelError("features and targets must be finite")
+        svr = SVR(kernel="precomputed", C=kernel.C, epsilon=kernel.epsilon)
+        svr.fit(kernel_matrix(features, features, kernel, feature_params), targets)
+        return cls(kind, kernel, feature_params, features[svr.support_], svr.dual_coef_[0], svr.intercept_[0],
+                   {"examples": int(len(features)), **(metadata or {})})
+
+    def predict_log(self, features: np.ndarray) -> np.ndarray:
+        """f(z) (eq. 15): the predicted log score of each row of ``features``."""
+        features = np.asarray(features, dtype=float).reshape(-1, self.features.length)
+        return kernel_matrix(features, self.support, self.kernel, self.features) @ self.coefficients + self.intercept
+
+    def predict(self, features: np.ndarray) -> np.ndarray:
+        """The predicted score (exp of the log score) of each row of ``features``."""
+        return np.exp(self.predict_log(features))
+
+    @property
+    def version(self) -> str:
+        """``<kind>-<12 hex digits>``: a digest of the arrays and parameters (the same model, the same version)."""
+        digest = hashlib.sha256()
+        for array in (self.support, self.coefficients, np.array([self.intercept])):
+            digest.update(np.ascontiguousarray(array, dtype=np.float64).tobytes())
+        digest.update(msgspec.json.encode([self.kind, self.kernel, self.features, FEATURE_VERSION]))
+        return f"{self.kind}-{digest.hexdigest()[:12]}"
+
+    def document(self) -> dict:
+        """The model file's JSON document."""
+        return {"format": MODEL_FORMAT, "format_version": MODEL_FORMAT_VERSION, "kind": self.kind,
+                "feature_version": FEATURE_VERSION, "kernel": msgspec.to_builtins(self.kernel),
+                "features": msgspec.to_builtins(self.features), "version": self.version, **self.metadata}
+
+    def save(self, path: str | Path) -> Path:
+        """Writes the model file (``.npz``) and returns its path."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "wb") as handle:
+            np.savez_compressed(handle, support=self.support, coefficients=self.coefficients,
+                                intercept=np.array([self.intercept]),
+                                document=np.array(json.dumps(self.document(), sort_keys=True)))
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path, kernel: KernelParams | None = None,
+             features: FeatureParams | None = None) -> "ContactModel":
+        """Reads a model file; with ``kernel`` or ``features``, refuses one built with other values.
+
+        Raises:
+            ModelError: no such file, not a model file, another format version.
+            ModelMismatch: another feature version, or parameters other than ``kernel`` / ``features``.
+        """
+        try:
+            with np.load(Path(path), allow_pickle=False) as arrays:
+                document = json.loads(str(arrays["document"]))
+                support, coefficients = arrays["support"], arrays["coefficients"]
+                intercept = float(arrays["intercept"][0])
+        except FileNotFoundError:
+            raise ModelError(f"{path}: no such model file") from None
+        except (OSError, KeyError, ValueError, zipfile.BadZipFile, json.JSONDecodeError) as error:
+            raise ModelError(f"{path}: not a contact model file ({error})") from None
+        if document.get("format") != MODEL_FORMAT or document.get("format_version") != MODEL_FORMAT_VERSION:
+            raise ModelError(f"{path}: format {document.get('format')!r} version {document.get('format_version')!r}, "
+                             f"this pushlab reads {MODEL_FORMAT!r} version {MODEL_FORMAT_VERSION}")
+        if document.get("feature_version") != FEATURE_VERSION:
+            raise ModelMismatch(f"{path}: built with feature version {document.get('feature_version')}, this "
+                                f"pushlab computes version {FEATURE_VERSION}: rebuild it (pushlab learn contact)")
+        try:
+            file_kernel = msgspec.convert(document["kernel"], KernelParams)
+            file_features = msgspec.convert(document["features"], FeatureParams)
+        except (KeyError, msgspec.ValidationError) as error:
+            raise ModelError(f"{path}: bad parameters ({error})") from None
+        differences = _differences(file_kernel, kernel) + _differences(file_features, features)
+        if differences:
+            raise ModelMismatch(f"{path} was built with other parameters than this learner's: "
+                                + "; ".join(differences))
+        metadata = {k: v for k, v in document.items()
+                    if k not in ("format", "format_version", "kind", "feature_version", "kernel", "features",
+                                 "version")}
+        model = cls(document["kind"], file_kernel, file_features, support, coefficients, intercept, metadata)
+        if document.get("version") not in (None, model.version):
+            raise ModelError(f"{path}: its arrays do not match its recorded version {document['version']} "
+                             "(a damaged file)")
+        return model
+
+
+def _differences(ours, expected) -> list[str]:
+    """``field: file value, expected value`` for each field where the two structs differ (none for no
+    expectation)."""
+    if expected is None:
+        return []
+    ours_d, expected_d = msgspec.to_builtins(ours), msgspec.to_builtins(expected)
+    return [f"{name} {ours_d[name]!r} in the file, {expected_d[name]!r} here" for name in ours_d
+            if ours_d[name] != expected_d[name]]
+
+
+__all__ = ["ContactModel", "KernelParams", "MODEL_FORMAT", "ModelError", "ModelMismatch", "THESIS_PARAMS",
+           "kernel_matrix"]
