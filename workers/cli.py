@@ -19,7 +19,10 @@
     pushlab bench AREA           benchmarks, JSON lines (bus, experiment, recorder, replay, sim, perception, mpc)
     pushlab eval perception      every proxy on every object against the ground truth: table, CSV, PNG
                                  (--contact: while each primitive pushes it, before, in and after contact)
-    pushlab run EXPERIMENT       explore (ch. 3.6) or compare-controllers (ch. 5.2), resumable, --cells N
+    pushlab run EXPERIMENT       explore (ch. 3.6), compare-controllers (ch. 5.2), collect-contacts (ch. 4.2),
+                                 resumable, --cells N
+    pushlab learn contact LOGS   train the contact learner's models from recorded pushes (ch. 4)
+    pushlab learner contact      the contact learner worker (learn/contact/score; --model M, or --learn)
 
 The worker commands (record, demo-publisher, sim, segmenter, tracker, executor, episode) are built from the worker
 registry (`workers.worker_registry`). Every sub-command that touches the bus takes ``--connect --listen --mode
@@ -452,6 +455,55 @@ def _health(args) -> int:
 
 
 register_command("health", "exit 0 when a worker (or the router) is up", _health_arguments, _health)
+
+
+# --- learn -------------------------------------------------------------------------------------------------------------
+def _learn_arguments(parser):
+    parser.add_argument("learner", choices=["contact"], help="contact: where to push (ch. 4)")
+    parser.add_argument("datasets", nargs="+", help="MCAP logs or folders of them (pushlab run collect-contacts)")
+    parser.add_argument("--out", required=True,
+                        help="the model file (with --kind), or a folder for straight.npz and rotate.npz")
+    parser.add_argument("--kind", choices=["straight", "rotate"], help="one push kind (default both)")
+    parser.add_argument("--score", choices=["tracked", "true"], default="tracked",
+                        help="train on the score from the recorded track (default) or from truth")
+    parser.add_argument("--where", nargs="*", default=None, metavar="LABEL=VALUE",
+                        help="the pushes to learn from, by episode label (default experiment=collect_contacts)")
+    parser.add_argument("--exclude", nargs="*", default=[], metavar="OBJECT", help="leave these objects out")
+    parser.add_argument("--hold-out-each", action="store_true",
+                        help="also one model per object trained without it: <out>/hold_out/<object>/<kind>.npz")
+
+
+def _learn(args) -> int:
+    from workers.learners.contact.dataset import DEFAULT_WHERE, examples_from_logs
+    from workers.learners.contact.learner import train
+    from workers.learners.contact.model import ModelError
+
+    where = DEFAULT_WHERE if args.where is None else dict(item.split("=", 1) for item in args.where)
+    started = time.monotonic()
+    examples = [e for e in examples_from_logs(args.datasets, where) if e.object not in args.exclude]
+    kinds = [args.kind] if args.kind else ["straight", "rotate"]
+    out = Path(args.out)
+    sources = [str(Path(d)) for d in args.datasets]
+    try:
+        for kind in kinds:
+            model = train(examples, kind, score=args.score, sources=sources)
+            path = model.save(out if args.kind else out / f"{kind}.npz")
+            print(f"{kind}: {model.metadata['examples']} pushes of {', '.join(model.metadata['objects'])}, "
+                  f"{len(model.support)} support vectors -> {path} ({model.version})")
+            if args.hold_out_each:
+                for name in model.metadata["objects"]:
+                    held = train([e for e in examples if e.object != name], kind, score=args.score, sources=sources)
+                    held.metadata["held_out"] = name
+                    held.save(out.parent / "hold_out" / name / f"{kind}.npz" if args.kind
+                              else out / "hold_out" / name / f"{kind}.npz")
+    except ModelError as error:
+        print(f"pushlab learn: {error}", file=sys.stderr)
+        return 1
+    print(f"trained in {time.monotonic() - started:.1f} s (reading the logs included)")
+    return 0
+
+
+register_command("learn", "train a learner from recorded logs (contact: ch. 4)", _learn_arguments, _learn)
 
 
 # --- workers and bench --------------------------------------------------------------------------------------------------

@@ -26,7 +26,7 @@ class Flag:
     """A command-line flag of a worker's command that sets one config field.
 
     Attributes:
-        flag: The option (``--seed``).
+        flag: The option (``--seed``), or a positional argument's name (no leading dash).
         field: The config field it sets (also the argparse ``dest``).
         options: argparse's keyword arguments (``type``, ``help``, ``nargs``, ``action``, ``choices``).
         value: Maps the parsed value to the field's (None: as parsed); a None result leaves the field alone.
@@ -86,7 +86,10 @@ class WorkerEntry:
         """``--config``, the entry's flags (the bus flags are the CLI's)."""
         parser.add_argument("--config", help=f"{self.config_name} config file (YAML or JSON)")
         for flag in self.flags:
-            parser.add_argument(flag.flag, dest=flag.field, **dict(flag.options))
+            if flag.flag.startswith("-"):
+                parser.add_argument(flag.flag, dest=flag.field, **dict(flag.options))
+            else:  # a positional argument: named by its field
+                parser.add_argument(flag.field, metavar=flag.flag.upper(), **dict(flag.options))
 
     def overrides(self, args: argparse.Namespace) -> dict[str, Any]:
         """The config fields the parsed flags set."""

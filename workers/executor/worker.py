@@ -2,7 +2,8 @@
 
 It provides the behaviour's two ports over the bus: the arm (`workers.arm.driver.ArmDriver`: lockstep commands on
 ``sim/arm/<side>/cmd``, states from ``sim/arm/<side>/state``) and perception (`BusPerception`: the tracker's reset
-service and ``perception/track``, the frame timing from ``sim/clock``). Every behaviour is an episode: its
+service and ``perception/track``, the frame timing from ``sim/clock``), and the ``learned`` contact rule's scores
+(`BusContactScorer`: the contact learner's ``learn/contact/score``). Every behaviour is an episode: its
 ``meta/episode`` start and end markers carry the request's labels (object, trial, attempt, seed, as the requester
 gave them) with the behaviour's own (proxy, controller, primitive, arm, and at the end the outcome); its
 `BehaviourPlan` goes out on ``control/plan`` and each tick's `ControlRecord` on ``control/step``. A bad request
@@ -18,15 +19,19 @@ import threading
 
 import msgspec
 
+import numpy as np
+
 from bus.base import Bus
-from bus.errors import ServiceError
+from bus.errors import QueryError, ServiceError
 from schemas.control import BehaviourRequest, BehaviourResult
-from schemas.perception import TrackedObject, TrackerResetRequest
-from schemas.topics import (CLOCK, CONTROL_BEHAVIOUR, CONTROL_PLAN, CONTROL_STEP, EPISODE, PERCEPTION_TRACK,
-                            PERCEPTION_TRACK_RESET)
+from schemas.learning import ContactScoreRequest
+from schemas.perception import Point2, TrackedObject, TrackerResetRequest
+from schemas.topics import (CLOCK, CONTROL_BEHAVIOUR, CONTROL_PLAN, CONTROL_STEP, EPISODE, LEARN_CONTACT_SCORE,
+                            PERCEPTION_TRACK, PERCEPTION_TRACK_RESET)
 from workers.arm.driver import ArmDriver
 from workers.executor.behaviour import (Behaviour, BehaviourConfig, BehaviourRejected, check_request, episode_end,
                                        episode_start, run_behaviour)
+from workers.executor.contacts import ContactUnavailable
 
 
 class ExecutorConfig(msgspec.Struct, kw_only=True):
@@ -38,11 +43,34 @@ class ExecutorConfig(msgspec.Struct, kw_only=True):
             lockstep meanwhile, so this only bounds a lost tracker: a tracker slow on its first frame (measured over
             5 s on a busy machine) must not be overtaken, or the episode depends on the machine's load.
         reset_timeout_s: Wall time the tracker's reset may take.
+        learner_timeout_s: Wall time a contact learner's score query may take (``learned`` contacts).
     """
 
     behaviour: BehaviourConfig = msgspec.field(default_factory=BehaviourConfig)
     track_wait_s: float = 30.0
     reset_timeout_s: float = 30.0
+    learner_timeout_s: float = 10.0
+
+
+class BusContactScorer:
+    """The ``learned`` contact rule's scorer over the bus: the contact learner's ``learn/contact/score``.
+
+    Args:
+        bus: The bus the learner serves on.
+        timeout_s: Wall time a query may take.
+    """
+
+    def __init__(self, bus: Bus, timeout_s: float = 10.0) -> None:
+        self.bus, self.timeout_s = bus, timeout_s
+
+    def __call__(self, kind: str, points: np.ndarray, centroid: np.ndarray) -> np.ndarray:
+        request = ContactScoreRequest(kind=kind, boundary=[Point2(float(x), float(y)) for x, y in points],
+                                      centroid=Point2(float(centroid[0]), float(centroid[1])))
+        try:
+            reply = self.bus.query(LEARN_CONTACT_SCORE, request, timeout_s=self.timeout_s)
+        except QueryError as error:
+            raise ContactUnavailable(f"the contact learner gave no scores: {error}") from None
+        return np.asarray(reply.scores, dtype=float)
 
 
 class BusPerception:
@@ -118,6 +146,7 @@ class Executor:
         self._bus: Bus | None = None
         self._arm: ArmDriver | None = None
         self._perception: BusPerception | None = None
+        self._scorer: BusContactScorer | None = None
         self._behaviours = 0
         self._busy = threading.Lock()
 
@@ -126,6 +155,7 @@ class Executor:
         self._bus = bus
         self._arm = ArmDriver(bus)
         self._perception = BusPerception(bus, self.config.track_wait_s, self.config.reset_timeout_s)
+        self._scorer = BusContactScorer(bus, self.config.learner_timeout_s)
         bus.serve(CONTROL_BEHAVIOUR, self._serve)
 
     def _serve(self, request: BehaviourRequest) -> BehaviourResult:
@@ -148,7 +178,7 @@ class Executor:
         try:
             result = run_behaviour(behaviour, self._arm, self._perception, self.config.behaviour, behaviour_id=number,
                                    episode_id=start.episode_id, on_plan=lambda plan: bus.publish(CONTROL_PLAN, plan),
-                                   on_tick=lambda record: bus.publish(CONTROL_STEP, record))
+                                   on_tick=lambda record: bus.publish(CONTROL_STEP, record), scorer=self._scorer)
             return result
         finally:  # the end marker also when the behaviour failed: the episode is over either way
             bus.publish(EPISODE, episode_end(start, result))

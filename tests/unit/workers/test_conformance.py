@@ -66,6 +66,30 @@ def _robot_stack(feeder: InMemoryBus) -> None:
     feeder.declare_alive("executor")
 
 
+def _contact_model(tmp) -> str:
+    """A contact model file fitted to synthetic pushes (`tests.support.contact_pushes`)."""
+    from tests.support.contact_pushes import publish_pushes
+    from workers.learners.contact.learner import train
+
+    network = InMemoryNetwork()
+    learner = make_worker("learner", learn=True)
+    learner.attach(InMemoryBus("c", "learner", network))
+    publish_pushes(InMemoryBus("c", "pushes", network), 4, kinds=("straight",))
+    path = train(list(learner.examples.values()), "straight").save(tmp / "straight.npz")
+    return str(path)
+
+
+def _score_query(feeder: InMemoryBus) -> None:
+    """A score query the learner answers (it publishes the reply's mirror)."""
+    from schemas.learning import ContactScoreRequest
+    from schemas.perception import Point2
+    from schemas.topics import LEARN_CONTACT_SCORE
+
+    square = [Point2(0.55, -0.05), Point2(0.65, -0.05), Point2(0.65, 0.05), Point2(0.55, 0.05)]
+    reply = feeder.query(LEARN_CONTACT_SCORE, ContactScoreRequest(kind="straight", boundary=square), timeout_s=10)
+    assert len(reply.scores) == 4
+
+
 # name -> (the worker with a quick config, a function that feeds it one sample of its input or None for self-driven
 # workers). Every registered worker must be here: a new worker without a sample fails the suite.
 WORKERS = {
@@ -76,6 +100,7 @@ WORKERS = {
     "sim": (lambda tmp: make_worker("sim", lockstep_timeout_s=0.05, max_ticks=3), None),
     "executor": (lambda tmp: make_worker("executor"), _behaviour_request),
     "episode": (lambda tmp: make_worker("episode", wait_s=10.0), _robot_stack),
+    "learner": (lambda tmp: make_worker("learner", models=[_contact_model(tmp)]), _score_query),
 }
 FINITE = {"demo", "episode", "sim"}  # these finish by themselves (the sim after max_ticks), with exit code 0
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+import msgspec
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -284,3 +285,79 @@ def test_a_control_phase_starts_from_a_frame_taken_after_the_placement():
     assert result.success and arm.moves
     assert records[0].track_stamp_ns > plans[0].track_stamp_ns  # not the frame planned from, before the moves
     assert records[0].age_s < 0.05, records[0]  # but one of its own tick
+
+
+def test_a_straight_push_at_a_random_contact_derives_its_goal_from_the_contact():
+    """ch. 4.2.1: the goal 0.3 m past the centroid along the contact-to-centroid vector; the same seed, the same
+    contact."""
+    world, plans = World(0.65, 0.1), []
+    request = BehaviourRequest(goal_x_m=0.0, goal_y_m=0.0, proxy="centroid", controller="centroid_alignment",
+                               primitive="fingertips_down_push", arm="l", contact="random", contact_seed=3,
+                               goal_past_contact_m=0.3, timeout_s=5.0)
+    result, arm, _, _ = _run(request, world, plans=plans)
+    plan = plans[-1]
+    contact, centre = np.array([plan.contact.x, plan.contact.y]), np.array([plan.object.x_m, plan.object.y_m])
+    assert np.linalg.norm(contact - centre) == pytest.approx(RADIUS_M, abs=2e-3)  # on the outline
+    direction = (centre - contact) / np.linalg.norm(centre - contact)
+    assert (plan.goal_x_m, plan.goal_y_m) == pytest.approx(tuple(centre + 0.3 * direction))
+    assert (result.goal_x_m, result.goal_y_m) == (plan.goal_x_m, plan.goal_y_m) and plan.contact_rule == "random"
+    assert plan.heading_rad == pytest.approx(math.atan2(direction[1], direction[0]))
+    again = []
+    _run(request, World(0.65, 0.1), plans=again)
+    assert (again[-1].contact.x, again[-1].contact.y) == (plan.contact.x, plan.contact.y)
+    other = []
+    _run(msgspec.structs.replace(request, contact_seed=4), World(0.65, 0.1), plans=other)
+    assert (other[-1].contact.x, other[-1].contact.y) != (plan.contact.x, plan.contact.y)
+
+
+def test_a_learned_contact_pushes_at_the_best_scored_point_and_goes_on_down_the_ranking_when_out_of_reach():
+    world, plans = World(0.65, 0.1), []
+    asked = []
+
+    def scorer(kind, points, centroid):  # best: the point farthest in +x
+        asked.append(kind)
+        return -points[:, 0]
+
+    request = BehaviourRequest(goal_x_m=0.0, goal_y_m=0.0, proxy="centroid", controller="centroid_alignment",
+                               primitive="fingertips_down_push", arm="l", contact="learned", goal_past_contact_m=0.3,
+                               timeout_s=3.0)
+    arm = FakeArm(world)
+    arm.refuse = (np.array([0.65 + RADIUS_M + 0.03, 0.1]), 0.005)  # the best point's hand start is out of reach
+    run_behaviour(check_request(request), arm, FakePerception(world), on_plan=plans.append, scorer=scorer)
+    assert asked == ["straight"] and len(plans) == 2
+    assert plans[0].contact.x == pytest.approx(0.65 + RADIUS_M, abs=1e-3) and plans[0].contact_rank == 0
+    assert plans[1].contact_rank == 1 and plans[1].contact_score >= plans[0].contact_score
+    no_learner = run_behaviour(check_request(request), FakeArm(World(0.65, 0.1)), FakePerception(World(0.65, 0.1)))
+    assert no_learner.outcome == "no_placement" and "no contact learner" in no_learner.reason
+
+
+def test_a_rotate_push_starts_square_to_the_nearest_rectangle_side_and_turns_the_goal_heading():
+    """ch. 4.2.2 and Fig. 35: the goal heading the start's plus pi; the law turns the wrist itself."""
+    world, plans = World(0.65, 0.1), []
+    request = BehaviourRequest(goal_x_m=0.0, goal_y_m=0.0, proxy="bounding_box", controller="rotate_to_heading",
+                               primitive="overhead_push", arm="l", contact="random", contact_seed=1,
+                               goal_turn_rad=math.pi, timeout_s=2.0)
+
+    class Oriented(FakePerception):
+        def track(self, proxy, stamp_ns):
+            track = super().track(proxy, stamp_ns)
+            track.object.theta_rad, track.object.theta_dot_radps = 0.2, 0.0
+            return track
+
+    result, arm, _, records = _run(request, world, Oriented(world), plans)
+    plan = plans[-1]
+    assert plan.goal_theta_rad == pytest.approx(0.2 + math.pi) and result.goal_theta_rad == plan.goal_theta_rad
+    assert result.start_theta_rad == 0.2
+    # the fake's rectangle is axis-aligned: the push is along one of the axes, into the object
+    assert min(abs(math.sin(plan.heading_rad)), abs(math.cos(plan.heading_rad))) == pytest.approx(0.0, abs=1e-9)
+    assert all(r.u_phi_radps == 0.0 for r in records)  # theta_dot 0: eq. (20) asks no turn, the goal is not faced
+
+
+@pytest.mark.parametrize("fields, message", [
+    (dict(contact="nearest"), "unknown contact rule"),
+    (dict(goal_past_contact_m=0.3), "goal_ray"),
+    (dict(contact="random", goal_turn_rad=math.nan), "finite"),
+])
+def test_contact_requests_are_checked(fields, message):
+    with pytest.raises(BehaviourRejected, match=message):
+        check_request(BehaviourRequest(goal_x_m=0.6, goal_y_m=0.0, **fields))
