@@ -546,7 +546,11 @@ register_command("bench", "benchmarks (JSON lines)", _bench_arguments, _bench)
 
 
 def _eval_arguments(parser):
-    parser.add_argument("area", choices=["perception"], help="what to evaluate against the ground truth")
+    parser.add_argument("area", choices=["perception", "contact-learning"],
+                        help="perception: every proxy against the ground truth; contact-learning: ch. 4.3's "
+                             "leave-one-object-out validation of the contact learner on recorded pushes (--logs)")
+    parser.add_argument("--logs", nargs="*", default=["datasets/experiments/collect-contacts/logs"],
+                        help="contact-learning: the logs of pushlab run collect-contacts")
     parser.add_argument("--objects", nargs="*", help="library objects (all by default)")
     parser.add_argument("--out", help="folder for the CSV and the PNG (default datasets/eval/perception)")
     parser.add_argument("--seed", type=int, default=0)
@@ -559,6 +563,15 @@ def _eval_arguments(parser):
 
 
 def _eval(args) -> int:
+    if args.area == "contact-learning":
+        from workers.experiments.contact_learning import evaluate_contact_learning
+        from workers.experiments.results import markdown_table, results_dir
+
+        results = results_dir("contact-learning")
+        for table in evaluate_contact_learning(args.logs, results, Path(args.out or "datasets/eval/contact-learning")):
+            print(f"{table.title}\n{markdown_table(table.rows)}\n")
+        print(f"written: {results}")
+        return 0
     if args.contact:
         from workers.experiments.contact_evaluation import evaluate_contact as evaluate, format_table
 

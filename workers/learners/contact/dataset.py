@@ -32,7 +32,7 @@ from workers.geometry import yaw_of
 from workers.learners.contact.features import FeatureError, FeatureParams, contact_features
 from workers.learners.contact.scores import ScoreError, push_stability, rotate_score
 
-TOPICS = (EPISODE, CONTROL_PLAN, CONTROL_STEP, TRUTH_OBJECTS)  # what the learner reads of a log
+PUSH_TOPICS = (EPISODE, CONTROL_PLAN, CONTROL_STEP, TRUTH_OBJECTS)  # what the learner reads of a log
 MIN_FRAMES = 3
 DEFAULT_WHERE = {"experiment": "collect_contacts"}
 
@@ -105,7 +105,7 @@ class PushAssembler:
 
 def iter_recorded_pushes(paths: Iterable[str | Path]) -> Iterator[RecordedPush]:
     """The pushes of the logs at ``paths`` (files or folders), in the order the logs hold them."""
-    keys = [f"pushlab/*/{topic.path}" for topic in TOPICS]
+    keys = [f"pushlab/*/{topic.path}" for topic in PUSH_TOPICS]
     assembler = PushAssembler()
     for path in paths:
         for logged, message in LogReader(path, keys=keys).iter_messages():
@@ -206,5 +206,5 @@ def examples_from_logs(paths: Iterable[str | Path], where: dict[str, str] | None
     return [examples[key] for key in sorted(examples)]
 
 
-__all__ = ["ContactExample", "DEFAULT_WHERE", "PushAssembler", "RecordedPush", "TOPICS", "example_of",
+__all__ = ["ContactExample", "DEFAULT_WHERE", "PushAssembler", "RecordedPush", "PUSH_TOPICS", "example_of",
            "examples_from_logs", "iter_recorded_pushes", "matches", "push_kind"]

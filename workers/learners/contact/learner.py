@@ -9,7 +9,6 @@ the error reply's: ``bad_request`` (fewer than 3 points, values not finite, an u
 from __future__ import annotations
 
 import hashlib
-import subprocess
 from pathlib import Path
 from typing import Iterable
 
@@ -20,6 +19,7 @@ from workers.learners.contact.dataset import ContactExample
 from workers.learners.contact.features import FeatureError, FeatureParams, area_centroid, contact_features
 from workers.learners.contact.model import THESIS_PARAMS, ContactModel, KernelParams
 from workers.learners.contact.scores import log_target
+from workers.recorder.worker import git_commit
 
 SCORE_SOURCES = ("tracked", "true")  # train on the score from the recorded track, or from truth
 
@@ -32,22 +32,13 @@ class LearnerError(Exception):
         self.code, self.reason = code, reason
 
 
-def git_commit() -> str:
-    """The commit of the checkout this runs from ("unknown" outside one)."""
-    try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10,
-                              cwd=Path(__file__).resolve().parent).stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
 def training_set(examples: Iterable[ContactExample], kind: str, score: str = "tracked"
                  ) -> tuple[np.ndarray, np.ndarray, list[ContactExample]]:
     """(features (n, d), log-score targets (n,), the examples) of ``kind``, from the ``score`` source."""
     if score not in SCORE_SOURCES:
         raise ValueError(f"unknown score source {score!r}; known: {', '.join(SCORE_SOURCES)}")
     chosen = [e for e in examples if e.kind == kind]
-    features = np.array([e.features for e in chosen]).reshape(len(chosen), -1)
+    features = np.array([e.features for e in chosen]) if chosen else np.zeros((0, FeatureParams().length))
     targets = np.array([log_target(e.score if score == "tracked" else e.true_score, kind) for e in chosen])
     return features, targets, chosen
 
@@ -63,7 +54,7 @@ def train(examples: Iterable[ContactExample], kind: str, *, score: str = "tracke
     """
     x, y, chosen = training_set(examples, kind, score)
     metadata = {"objects": sorted({e.object for e in chosen}), "score_source": score,
-                "sources": list(sources or []), "commit": git_commit(),
+                "sources": list(sources or []), "commit": git_commit(Path(__file__).resolve().parent),
                 "episodes_digest": _digest([e.episode_id for e in chosen])}
     return ContactModel.fit(kind, x, y, kernel or THESIS_PARAMS[kind], features, metadata)
 
@@ -125,4 +116,4 @@ class ContactLearner:
         return scores, best, model
 
 
-__all__ = ["ContactLearner", "LearnerError", "SCORE_SOURCES", "git_commit", "train", "training_set"]
+__all__ = ["ContactLearner", "LearnerError", "SCORE_SOURCES", "train", "training_set"]

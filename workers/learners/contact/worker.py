@@ -3,11 +3,14 @@
 * ``models``: model files to load (one per push kind; `ContactModel.load`, refused when built with other feature
   parameters than the worker's ``features``, or another feature version). It scores every point of the
   requested outline (`learner.ContactLearner.score`).
-* ``learn``: it also listens to every cell's episodes, plans, control ticks and truth (``pushlab/*/...``, what
-  ``pushlab replay LOGS --fast`` publishes), assembles the pushes whose labels match ``where``
-  (`dataset.PushAssembler`) and, at the first score query after new pushes arrived, fits each kind's model to
-  all of them (`learner.train`): the same models ``pushlab learn contact`` fits from the files. With ``out``, the
-  models it fitted are written there (``<out>/<kind>.npz``) when it closes.
+* ``learn``: it also listens to every cell's episodes, plans, control ticks and truth (one subscription to
+  ``pushlab/**``, so that they come in the order they were published; what ``pushlab replay LOGS --fast``
+  publishes: ``--key`` filters a replay to what the learner reads), assembles the pushes whose labels match
+  ``where`` (`dataset.PushAssembler`) and, at the first score query after new pushes arrived, fits each kind's
+  model to all of them (`learner.train`): the same models ``pushlab learn contact`` fits from the files, once every
+  push is in (a query while a replay is still arriving is answered by the model of the pushes so far, or
+  ``no_model`` before two pushes of the kind). With ``out``, the models it fitted are written there
+  (``<out>/<kind>.npz``) when it closes.
 
 Bad requests get typed error replies (``bad_request``, ``no_model``) and the worker keeps serving.
 """
@@ -25,8 +28,8 @@ from bus.base import Bus, RawSample
 from bus.errors import DecodeError, ServiceError
 from schemas.learning import PUSH_KINDS, ContactScoreReply, ContactScoreRequest
 from schemas.perception import Point2
-from schemas.topics import LEARN_CONTACT_SCORE, split_key
-from workers.learners.contact.dataset import DEFAULT_WHERE, TOPICS, PushAssembler, example_of, matches
+from schemas.topics import LEARN_CONTACT_SCORE, TOPICS, split_key
+from workers.learners.contact.dataset import DEFAULT_WHERE, PUSH_TOPICS, PushAssembler, example_of, matches
 from workers.learners.contact.features import FeatureParams
 from workers.learners.contact.learner import SCORE_SOURCES, ContactLearner, LearnerError, train
 from workers.learners.contact.model import ModelError
@@ -83,14 +86,18 @@ class ContactLearnerWorker:
     def attach(self, bus: Bus) -> None:
         """Serves ``learn/contact/score``; with ``learn``, listens to every cell's pushes."""
         if self.config.learn:
-            for topic in TOPICS:
-                bus.subscribe_raw(f"pushlab/*/{topic.path}",
-                                  lambda sample, t=topic: self._on_sample(sample, t.type))
+            # One subscription for every key: one subscription's samples arrive in the order they were published,
+            # where separate ones (one per topic) may be called on separate threads and interleave an episode's
+            # end marker with its last ticks.
+            bus.subscribe_raw("pushlab/**", self._on_sample)
         bus.serve(LEARN_CONTACT_SCORE, self._serve)
 
-    def _on_sample(self, sample: RawSample, message_type) -> None:
+    def _on_sample(self, sample: RawSample) -> None:
+        topic = TOPICS.resolve(sample.key)
+        if topic not in PUSH_TOPICS:
+            return
         try:
-            message = codec.decode(sample.payload, message_type, sample.key)
+            message = codec.decode(sample.payload, topic.type, sample.key)
         except DecodeError as error:
             log.warning("learner: dropped %s: %s", sample.key, error)
             return

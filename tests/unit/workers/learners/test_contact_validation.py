@@ -1,0 +1,47 @@
+"""The leave-one-object-out validation (ch. 4.3) on synthetic pushes of three objects."""
+
+import numpy as np
+import pytest
+
+from bus import InMemoryBus, InMemoryNetwork
+from tests.support.contact_pushes import publish_pushes
+from workers.learners.contact.validation import score_map, table_8, thesis_rows, tracking_cost
+from workers.worker_registry import make_worker
+
+
+@pytest.fixture(scope="module")
+def examples():
+    network = InMemoryNetwork()
+    learner = make_worker("learner", learn=True)
+    learner.attach(InMemoryBus("c", "learner", network))
+    publish_pushes(InMemoryBus("c", "pushes", network), 14, names=("box_a", "box_b", "box_c"))
+    return [learner.examples[key] for key in sorted(learner.examples)]
+
+
+def test_table_8_holds_each_object_out_and_the_learned_pick_beats_random(examples):
+    rows = {row["metric"]: row for row in table_8(examples)}
+    assert set(rows["Kernel SVR (L1, log)"]) >= {"mean", "box_a", "box_b", "box_c", "thesis mean"}
+    assert rows["Kernel SVR (L1, log)"]["thesis mean"] == 0.720
+    assert rows["pushes"]["box_a"] == 14
+    # the synthetic boxes reward the middles of their sides: trained on two boxes, the third's best predicted push
+    # is better than a random one, and no better than the best there was
+    first, random_, best = (rows[r]["mean"] for r in ("1st predicted location", "Random location",
+                                                       "Best possible location"))
+    assert best <= first < random_
+    assert rows["Kernel SVR (L1, log)"]["mean"] < rows["Training mean (L1, log)"]["mean"]
+    rotate = {row["metric"]: row for row in table_8(examples, "rotate")}
+    assert rotate["1st predicted location"]["mean"] > rotate["Random location"]["mean"]  # higher is better
+    assert rotate["Kernel SVR (L1, log)"]["thesis mean"] is None
+    assert len(thesis_rows()) == 10
+
+
+def test_tracking_cost_and_the_score_maps(examples, tmp_path):
+    costs = {row["kind"]: row for row in tracking_cost(examples)}
+    assert costs["rotate"]["mean |tracked - true| score"] == pytest.approx(0.0, abs=1e-9)  # the synthetic track
+    assert costs["straight"]["pushes"] == 42                                            # is offset, not turned
+    for predicted in (False, True):
+        path = tmp_path / f"map{predicted}.png"
+        score_map(examples, path, "straight", "scores", predicted=predicted)
+        assert path.stat().st_size > 10_000
+    truth = {row["metric"]: row for row in table_8(examples, score="true")}
+    assert np.isfinite(truth["1st predicted location"]["mean"])

@@ -1,0 +1,63 @@
+"""`pushlab eval contact-learning LOGS`: the offline validation of ch. 4.3 on recorded pushes, with lasting results.
+
+Reads the pushes of ``pushlab run collect-contacts`` from its MCAP logs and writes to
+``datasets/results/contact-learning/``: Table 8 (straight pushes) beside the thesis's, trained and judged on the
+scores as the robot tracked them and, a second table, on the scores from truth; the same for rotate pushes (no
+thesis values: the thesis gives none); the pushes per object; how far the tracked scores are from the true ones;
+Figures 36 and 40 (the observed scores around each object), 37 and 41 (the scores predicted by the model trained
+without the object).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from schemas.learning import ROTATE, STRAIGHT
+from workers.experiments.results import Table, write_results
+from workers.learners.contact.dataset import DEFAULT_WHERE, examples_from_logs
+from workers.learners.contact.validation import per_object_counts, score_map, table_8, thesis_rows, tracking_cost
+
+
+def evaluate_contact_learning(paths: list[str | Path], results: Path, out: Path,
+                              where: dict[str, str] | None = DEFAULT_WHERE) -> list[Table]:
+    """Runs the validation (see the module docstring); returns its tables."""
+    started = time.monotonic()
+    examples = examples_from_logs(paths, where)
+    if not examples:
+        raise ValueError(f"no contact pushes in {', '.join(map(str, paths))} (run pushlab run collect-contacts)")
+    read_s = time.monotonic() - started
+    out.mkdir(parents=True, exist_ok=True)
+    figures = [out / "figure36.png", out / "figure37.png", out / "figure40.png", out / "figure41.png"]
+    score_map(examples, figures[0], STRAIGHT, "Figure 36: observed push-stability scores (eq. 14, as tracked) at "
+              "each push's contact, object frame", predicted=False)
+    score_map(examples, figures[1], STRAIGHT, "Figure 37: predicted push-stability scores, model trained without "
+              "the object (best circled)", predicted=True)
+    score_map(examples, figures[2], ROTATE, "Figure 40: observed rotate scores (net turn, as tracked) at each "
+              "push's contact", predicted=False)
+    score_map(examples, figures[3], ROTATE, "Figure 41: predicted rotate scores, model trained without the object "
+              "(best circled)", predicted=True)
+    planning_note = ("Planning rows: the score observed (cm) at the held-out pushes the SVR ranks 1st, 2nd, 3rd, at "
+                     "a random one (the mean), the best there was, and nearest the major and minor axes; `mean in "
+                     "truth`: the same pushes' scores from truth.")
+    tables = [
+        Table("table8", "Table 8: leave-one-object-out, straight pushes, scores as tracked", table_8(examples),
+              ["L1 rows: mean absolute error of the predicted log score (the thesis's units). " + planning_note,
+               "`thesis mean`: Table 8's mean column (the thesis's per-object values are in `table8_thesis`)."]),
+        Table("table8_truth", "Table 8 trained and judged on the scores from truth", table_8(examples, score="true"),
+              ["What the tracking noise costs the learning: compare with the table above (the thesis could not "
+               "measure this)."]),
+        Table("rotate", "Leave-one-object-out, rotate pushes, scores as tracked (planning rows: net turn, rad; "
+              "higher is better)", table_8(examples, ROTATE)),
+        Table("rotate_truth", "Rotate pushes, on the scores from truth", table_8(examples, ROTATE, score="true")),
+        Table("table8_thesis", "The thesis's Table 8", thesis_rows()),
+        Table("pushes", "Pushes per object and kind", per_object_counts(examples),
+              ["The thesis: 163 straight pushes (19-43 per object), 341 rotate pushes (50-87 per object)."]),
+        Table("tracking", "Tracked vs true scores", tracking_cost(examples)),
+    ]
+    rows = [{"object": e.object, "seed": int(e.labels.get("seed", 0)), "outcome": e.labels.get("outcome", "")}
+            for e in examples]
+    summary = (f"{len(examples)} pushes read from the logs in {read_s:.0f} s; the validation fits "
+               f"{4 * len({e.object for e in examples})} SVRs per table.")
+    write_results(results, "contact-learning", tables, figures, rows, summary)
+    return tables
