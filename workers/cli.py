@@ -469,18 +469,21 @@ def _learn_arguments(parser):
     parser.add_argument("--where", nargs="*", default=None, metavar="LABEL=VALUE",
                         help="the pushes to learn from, by episode label (default experiment=collect_contacts)")
     parser.add_argument("--exclude", nargs="*", default=[], metavar="OBJECT", help="leave these objects out")
+    parser.add_argument("--any-outcome", action="store_true",
+                        help="also learn from pushes stopped before their time (default: only those that ran it)")
     parser.add_argument("--hold-out-each", action="store_true",
                         help="also one model per object trained without it: <out>/hold_out/<object>/<kind>.npz")
 
 
 def _learn(args) -> int:
-    from workers.learners.contact.dataset import DEFAULT_WHERE, examples_from_logs
+    from workers.learners.contact.dataset import DEFAULT_WHERE, RAN_TO_THE_END, examples_from_logs
     from workers.learners.contact.learner import train
     from workers.learners.contact.model import ModelError
 
     where = DEFAULT_WHERE if args.where is None else dict(item.split("=", 1) for item in args.where)
     started = time.monotonic()
-    examples = [e for e in examples_from_logs(args.datasets, where) if e.object not in args.exclude]
+    examples = [e for e in examples_from_logs(args.datasets, where, outcomes=None if args.any_outcome else RAN_TO_THE_END)
+                if e.object not in args.exclude]
     kinds = [args.kind] if args.kind else ["straight", "rotate"]
     out = Path(args.out)
     sources = [str(Path(d)) for d in args.datasets]
@@ -601,9 +604,10 @@ register_command("eval", "evaluate against the simulator's ground truth (percept
 
 
 def _run_arguments(parser):
-    parser.add_argument("experiment", choices=["explore", "compare-controllers", "collect-contacts"],
+    parser.add_argument("experiment", choices=["explore", "compare-controllers", "collect-contacts", "contact-eval"],
                         help="explore: ch. 3.6, Tables 6-7, Figure 28; compare-controllers: ch. 5.2, Figure 42; "
-                             "collect-contacts: ch. 4.2, the pushes the contact learner trains on")
+                             "collect-contacts: ch. 4.2, the pushes the contact learner trains on; contact-eval: "
+                             "ch. 4.4, learned vs random contacts, Figures 38-39")
     parser.add_argument("--objects", nargs="*", help="library objects (default: the chapter's)")
     parser.add_argument("--out", help="results folder (default datasets/experiments/<experiment>); reruns resume")
     parser.add_argument("--seed", type=int, default=0)
@@ -615,6 +619,9 @@ def _run_arguments(parser):
     parser.add_argument("--trials", type=int, default=10, help="compare-controllers: trials per object")
     parser.add_argument("--straight", type=int, default=30, help="collect-contacts: straight pushes per object")
     parser.add_argument("--rotate", type=int, default=57, help="collect-contacts: rotate pushes per object")
+    parser.add_argument("--pushes", type=int, default=10, help="contact-eval: pushes per object, kind and method")
+    parser.add_argument("--models", default="datasets/models/contact",
+                        help="contact-eval: the contact models (with hold_out/<object>/ for the collection's objects)")
     parser.add_argument("--report", action="store_true",
                         help="only rebuild the tables and figures from the attempts already in --out")
     parser.add_argument("--from-logs", action="store_true",
@@ -653,6 +660,11 @@ def _run_experiment(args, out: Path, results: Path) -> None:
 
         collect_contacts(args.objects, out, seed=args.seed, cells=args.cells,
                          counts={"straight": args.straight, "rotate": args.rotate}, report_only=args.report)
+    elif args.experiment == "contact-eval":
+        from workers.experiments.contact_eval import contact_eval
+
+        contact_eval(args.objects, out, seed=args.seed, cells=args.cells, pushes=args.pushes, models=Path(args.models),
+                     report_only=args.report, results=results)
     else:
         from workers.experiments.compare_controllers import compare_controllers
 

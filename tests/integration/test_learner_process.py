@@ -12,7 +12,7 @@ from bus.zenoh_bus import ZenohBus
 from schemas.learning import ContactScoreRequest
 from schemas.perception import Point2
 from schemas.topics import LEARN_CONTACT_SCORE
-from tests.support.contact_pushes import box_outline, publish_pushes
+from workers.learners.contact.synthetic import box_outline, publish_pushes
 from tests.support.processes import pushlab, run_pushlab, stop, wait_until
 from workers.learners.contact.model import ContactModel
 from workers.worker_registry import make_worker

@@ -13,6 +13,7 @@ from typing import Callable
 BENCHMARKS: dict[str, tuple[str, ...]] = {
     "bus": ("workers.bench.bus:run",),
     "experiment": ("workers.experiments.bench:run",),
+    "learner": ("workers.bench.learner:run",),
     "mpc": ("workers.executor.bench:run",),
     "perception": ("workers.tracker.bench:run",),
     "recorder": ("replay.bench:bench_recorder", "workers.bench.recorder_frames:bench_rendered_frames"),

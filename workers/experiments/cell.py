@@ -73,8 +73,11 @@ class Cell:
 
     def __init__(self, proxies: list[str], seed: int = 0, camera_every_ticks: int = CAMERA_EVERY_TICKS,
                  depth_noise: bool = False, camera: CameraSetup = FULL_RESOLUTION, record: Path | None = None,
-                 record_rotate_mb: float = 512.0, options: dict[str, dict] | None = None) -> None:
-        """``options``: more config fields per worker name (``sim``, ``segmenter``, ``tracker``, ``executor``)."""
+                 record_rotate_mb: float = 512.0, options: dict[str, dict] | None = None,
+                 extra_workers: dict[str, dict] | None = None) -> None:
+        """``options``: more config fields per worker name (``sim``, ``segmenter``, ``tracker``, ``executor``);
+        ``extra_workers``: more registered workers in the cell, by name, with their config fields (the contact
+        ``learner``)."""
         options = options or {}
         network = InMemoryNetwork()
         self.recorder = None
@@ -88,7 +91,7 @@ class Cell:
                                                 camera_during_moves=False), **options.get("sim", {})})
         perception = {"segmenter": dict(stride=camera.stride, mask_dilation_px=camera.mask_dilation_px,
                                         robot_ring_px=camera.robot_ring_px),
-                      "tracker": dict(proxies=proxies), "executor": {}}
+                      "tracker": dict(proxies=proxies), "executor": {}, **(extra_workers or {})}
         workers = [self.sim]
         for name, fields in perception.items():
             worker = make_worker(name, **fields, **options.get(name, {}))

@@ -67,8 +67,8 @@ def _robot_stack(feeder: InMemoryBus) -> None:
 
 
 def _contact_model(tmp) -> str:
-    """A contact model file fitted to synthetic pushes (`tests.support.contact_pushes`)."""
-    from tests.support.contact_pushes import publish_pushes
+    """A contact model file fitted to synthetic pushes (`workers.learners.contact.synthetic`)."""
+    from workers.learners.contact.synthetic import publish_pushes
     from workers.learners.contact.learner import train
 
     network = InMemoryNetwork()

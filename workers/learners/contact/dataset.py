@@ -11,7 +11,9 @@ outline (`features.contact_features` on the plan's footprint and contact, about 
 of ch. 4.1.1 from the recorded track and, for comparison, from ``truth/``. The straight push's true score measures
 the true trajectory against the push line the robot planned (through the true start, along the tracked start's
 line to the goal). A push with fewer than `MIN_FRAMES` tracked frames in its control phase (placed, but the hand
-never pushed) gives no example.
+never pushed) gives no example, nor, by default, one that did not run its whole time (`RAN_TO_THE_END`: the ch. 4
+pushes stop after 5 s; one the monitor stopped earlier, mostly because the object was lost under the hand, has a
+short trajectory whose small deviation would read as a good contact).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from workers.learners.contact.scores import ScoreError, push_stability, rotate_s
 PUSH_TOPICS = (EPISODE, CONTROL_PLAN, CONTROL_STEP, TRUTH_OBJECTS)  # what the learner reads of a log
 MIN_FRAMES = 3
 DEFAULT_WHERE = {"experiment": "collect_contacts"}
+RAN_TO_THE_END = ("timeout", "success")  # the outcomes of a push that was not stopped early
 
 
 @dataclass
@@ -189,22 +192,28 @@ def example_of(push: RecordedPush, params: FeatureParams = FeatureParams()) -> C
                           centroid, boundary, at_plan[1:4].copy(), dict(push.labels))
 
 
-def matches(labels: dict[str, str], where: dict[str, str] | None) -> bool:
-    return all(labels.get(k) == v for k, v in (where or {}).items())
+def matches(labels: dict[str, str], where: dict[str, str] | None,
+            outcomes: tuple[str, ...] | None = RAN_TO_THE_END) -> bool:
+    """Whether a push's labels have the values of ``where`` and, unless ``outcomes`` is None, one of those
+    outcomes."""
+    return (all(labels.get(k) == v for k, v in (where or {}).items())
+            and (outcomes is None or labels.get("outcome") in outcomes))
 
 
 def examples_from_logs(paths: Iterable[str | Path], where: dict[str, str] | None = DEFAULT_WHERE,
-                       params: FeatureParams = FeatureParams()) -> list[ContactExample]:
-    """The examples of every push in the logs at ``paths`` whose labels match ``where``, one per episode id (the
-    last), in episode-id order (the order training uses, whichever way the pushes arrived)."""
+                       params: FeatureParams = FeatureParams(),
+                       outcomes: tuple[str, ...] | None = RAN_TO_THE_END) -> list[ContactExample]:
+    """The examples of every push in the logs at ``paths`` whose labels match ``where`` and ``outcomes`` (None:
+    any), one per episode id (the last), in episode-id order (the order training uses, whichever way the pushes
+    arrived)."""
     examples = {}
     for push in iter_recorded_pushes(paths):
-        if matches(push.labels, where):
+        if matches(push.labels, where, outcomes):
             example = example_of(push, params)
             if example is not None:
                 examples[example.episode_id] = example
     return [examples[key] for key in sorted(examples)]
 
 
-__all__ = ["ContactExample", "DEFAULT_WHERE", "PushAssembler", "RecordedPush", "PUSH_TOPICS", "example_of",
+__all__ = ["ContactExample", "DEFAULT_WHERE", "PushAssembler", "RAN_TO_THE_END", "RecordedPush", "PUSH_TOPICS", "example_of",
            "examples_from_logs", "iter_recorded_pushes", "matches", "push_kind"]

@@ -10,7 +10,7 @@ frame is the contact's: origin at the contact point, +x toward the object's cent
 * **global** (12 x 5 = 60): shape context about the contact (Fig. 32), every outline point's angle from the
   contact-to-centre direction (``global_angle_bins`` bins, the first starting at that direction) and log distance
   (``global_radius_bins`` bins, log-spaced from ``global_min_radius_m`` to ``global_max_radius_m``, nearer points
-  in the first, farther ones left out).
+  in the first, farther ones and the contact's own point left out).
 
 Each histogram is binarised (1 for a non-empty cell) and then L1-normalised (ch. 4.2.3). The original code built
 the local one as a 20 x 20 occupancy at 5 mm, resized it to 6 x 6 and smoothed it with a 5 x 5 Gaussian of sigma 0.2
@@ -31,6 +31,7 @@ import numpy as np
 from workers.geometry import resample_closed_polyline
 
 FEATURE_VERSION = 1
+ROUND_DIGITS = 9  # local coordinates to the nanometre
 
 
 class FeatureError(ValueError):
@@ -98,51 +99,100 @@ def contact_frame(contact: np.ndarray, centre: np.ndarray) -> np.ndarray:
     return np.array([x_axis, [-x_axis[1], x_axis[0]]])
 
 
-def _normalised_binary(histogram: np.ndarray) -> np.ndarray:
-    binary = (histogram.ravel() > 0).astype(float)
-    total = binary.sum()
-    return binary / total if total > 0 else binary
+def _normalised_binary(histograms: np.ndarray) -> np.ndarray:
+    """Each row binarised (1 for a non-empty cell), then L1-normalised (an empty row stays zero)."""
+    binary = (histograms > 0).astype(float)
+    totals = binary.sum(axis=1, keepdims=True)
+    return np.divide(binary, totals, out=np.zeros_like(binary), where=totals > 0)
 
 
-def _nearest_index(points: np.ndarray, contact: np.ndarray) -> int:
-    return int(np.argmin(np.sum((points - contact) ** 2, axis=1)))
+def _frames(contacts: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """(m, 2, 2): `contact_frame` of every contact."""
+    toward = centre[None, :] - contacts
+    lengths = np.hypot(toward[:, 0], toward[:, 1])
+    if not np.all(lengths > 1e-9):
+        raise FeatureError("the contact is at the object's centre: no push frame")
+    x_axis = toward / lengths[:, None]
+    return np.stack([x_axis, np.column_stack([-x_axis[:, 1], x_axis[:, 0]])], axis=1)
+
+
+def _local_coordinates(points: np.ndarray, contacts: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """(m, n, 2): every outline point in every contact's frame, rounded to `ROUND_DIGITS` decimals of a metre (a point on a cell's edge, such
+    as the contact's own side at local x = 0, must not fall either side of it by the rounding of the rotation)."""
+    dx = points[None, :, 0] - contacts[:, 0, None]
+    dy = points[None, :, 1] - contacts[:, 1, None]
+    local = np.stack([dx * frames[:, 0, 0, None] + dy * frames[:, 0, 1, None],
+                      dx * frames[:, 1, 0, None] + dy * frames[:, 1, 1, None]], axis=2)
+    return np.round(local, ROUND_DIGITS) + 0.0  # + 0.0: no negative zero
+
+
+def _band_walk(local: np.ndarray, half_width_m: float) -> np.ndarray:
+    """(m, n) which outline points each contact's walk selects: from the point nearest the contact, along the outline
+    both ways while the points stay within ``half_width_m`` of it in local y (Fig. 31). ``local``: (m, n, 2) the
+    outline in each contact's frame (whose origin is the contact)."""
+    m, n = local.shape[:2]
+    nearest = np.argmin(local[:, :, 0] ** 2 + local[:, :, 1] ** 2, axis=1)
+    in_band = np.abs(local[:, :, 1]) <= half_width_m
+    steps = np.arange(n)
+    selected = np.zeros((m, n), dtype=bool)
+    rows = np.arange(m)[:, None]
+    for direction in (1, -1):
+        order = (nearest[:, None] + direction * steps[None, :]) % n  # the outline walked from the start
+        # the start itself, then every point up to the first one out of the band
+        kept = np.concatenate([np.ones((m, 1), dtype=bool),
+                               np.logical_and.accumulate(in_band[rows, order[:, 1:]], axis=1)], axis=1)
+        selected[rows, order] |= kept
+    return selected
+
+
+def _histograms(rows: np.ndarray, cells: np.ndarray, count: int, length: int) -> np.ndarray:
+    """(count, length): the number of entries per row index and cell index."""
+    return np.bincount(rows * length + cells, minlength=count * length).reshape(count, length).astype(float)
+
+
+def local_histograms(points: np.ndarray, contacts: np.ndarray, frames: np.ndarray,
+                     params: FeatureParams = FeatureParams(), local: np.ndarray | None = None) -> np.ndarray:
+    """(m, ``local_bins`` squared): the local descriptor of the resampled outline ``points`` at each contact
+    (``local``: the points in the contacts' frames, when already computed)."""
+    local = _local_coordinates(points, contacts, frames) if local is None else local
+    selected = _band_walk(local, params.local_half_width_m)
+    half, bins = params.local_half_width_m, params.local_bins
+    cell = np.floor((local + half) / (2 * half) * bins).astype(int)
+    cell[local == half] = bins - 1  # the square's far edges belong to its last cells, as in numpy's histogram2d
+    inside = selected & np.all((local >= -half) & (local <= half), axis=2)
+    row, point = np.nonzero(inside)
+    counts = _histograms(row, cell[row, point, 0] * bins + cell[row, point, 1], len(contacts), bins * bins)
+    return _normalised_binary(counts)
+
+
+def global_histograms(points: np.ndarray, contacts: np.ndarray, frames: np.ndarray,
+                      params: FeatureParams = FeatureParams(), local: np.ndarray | None = None) -> np.ndarray:
+    """(m, ``global_angle_bins`` x ``global_radius_bins``): the shape context of the outline ``points`` about each
+    contact, its first angle bin starting at the contact-to-centre direction."""
+    local = _local_coordinates(points, contacts, frames) if local is None else local
+    radius = np.hypot(local[:, :, 0], local[:, :, 1])
+    angle = np.mod(np.arctan2(local[:, :, 1], local[:, :, 0]), 2 * math.pi)
+    edges = np.geomspace(params.global_min_radius_m, params.global_max_radius_m, params.global_radius_bins + 1)
+    # the contact's own point (radius 0) has no angle: left out, as shape context leaves out its reference point
+    row, point = np.nonzero((radius < params.global_max_radius_m) & (radius > 0))
+    radial = np.clip(np.searchsorted(edges, radius[row, point], side="right") - 1, 0, params.global_radius_bins - 1)
+    angular = np.minimum((angle[row, point] / (2 * math.pi) * params.global_angle_bins).astype(int),
+                         params.global_angle_bins - 1)
+    length = params.global_angle_bins * params.global_radius_bins
+    counts = _histograms(row, angular * params.global_radius_bins + radial, len(contacts), length)
+    return _normalised_binary(counts)
 
 
 def local_histogram(points: np.ndarray, contact: np.ndarray, frame: np.ndarray,
                     params: FeatureParams = FeatureParams()) -> np.ndarray:
-    """The local descriptor (``local_bins`` squared) of the resampled outline ``points`` at ``contact``."""
-    local = (points - contact) @ frame.T
-    n, start = len(points), _nearest_index(points, contact)
-    selected = {start}
-    for step in (1, -1):  # walk to either side while the points stay in the band (Fig. 31)
-        index = start
-        for _ in range(n - 1):
-            index = (index + step) % n
-            if abs(local[index, 1]) > params.local_half_width_m or index in selected:
-                break
-            selected.add(index)
-    chosen = local[sorted(selected)]
-    half = params.local_half_width_m
-    histogram, _, _ = np.histogram2d(chosen[:, 0], chosen[:, 1], bins=params.local_bins,
-                                     range=[[-half, half], [-half, half]])
-    return _normalised_binary(histogram)
+    """The local descriptor of one contact (`local_histograms` of one)."""
+    return local_histograms(points, np.asarray(contact, dtype=float)[None], np.asarray(frame)[None], params)[0]
 
 
 def global_histogram(points: np.ndarray, contact: np.ndarray, frame: np.ndarray,
                      params: FeatureParams = FeatureParams()) -> np.ndarray:
-    """The shape context (``global_angle_bins`` x ``global_radius_bins``) of the outline ``points`` about
-    ``contact``, its first angle bin starting at the contact-to-centre direction."""
-    local = (points - contact) @ frame.T
-    radius = np.hypot(local[:, 0], local[:, 1])
-    angle = np.mod(np.arctan2(local[:, 1], local[:, 0]), 2 * math.pi)
-    edges = np.geomspace(params.global_min_radius_m, params.global_max_radius_m, params.global_radius_bins + 1)
-    keep = radius < params.global_max_radius_m
-    radial = np.clip(np.searchsorted(edges, radius[keep], side="right") - 1, 0, params.global_radius_bins - 1)
-    angular = np.minimum((angle[keep] / (2 * math.pi) * params.global_angle_bins).astype(int),
-                         params.global_angle_bins - 1)
-    histogram = np.zeros((params.global_angle_bins, params.global_radius_bins))
-    np.add.at(histogram, (angular, radial), 1.0)
-    return _normalised_binary(histogram)
+    """The global descriptor of one contact (`global_histograms` of one)."""
+    return global_histograms(points, np.asarray(contact, dtype=float)[None], np.asarray(frame)[None], params)[0]
 
 
 def contact_features(boundary: np.ndarray, contacts: np.ndarray, centre: np.ndarray | None = None,
@@ -159,13 +209,11 @@ def contact_features(boundary: np.ndarray, contacts: np.ndarray, centre: np.ndar
     contacts = np.asarray(contacts, dtype=float).reshape(-1, 2)
     if not (np.all(np.isfinite(contacts)) and np.all(np.isfinite(centre))):
         raise FeatureError("contacts and the centre must be finite")
-    rows = []
-    for contact in contacts:
-        frame = contact_frame(contact, centre)
-        rows.append(np.concatenate([local_histogram(points, contact, frame, params),
-                                    global_histogram(points, contact, frame, params)]))
-    return np.array(rows).reshape(-1, params.length)
+    frames = _frames(contacts, centre)
+    local = _local_coordinates(points, contacts, frames)
+    return np.concatenate([local_histograms(points, contacts, frames, params, local),
+                           global_histograms(points, contacts, frames, params, local)], axis=1)
 
 
 __all__ = ["FEATURE_VERSION", "FeatureError", "FeatureParams", "area_centroid", "contact_features", "contact_frame",
-           "global_histogram", "local_histogram", "outline"]
+           "global_histogram", "global_histograms", "local_histogram", "local_histograms", "outline"]

@@ -1,8 +1,8 @@
 """Kernel support vector regression of a push score from contact features (ch. 4.1.3, 4.2.3), and its model file.
 
 The kernel is the exponentiated chi-squared kernel (eq. 18), K = exp(-gamma sum_k (a_k - b_k)^2 / (a_k + b_k)),
-on the local and the global histogram separately, mixed as K = w K_global + (1 - w) K_local (scikit-learn's
-``chi2_kernel`` computes each part). The regression is scikit-learn's epsilon-SVR on the precomputed kernel, fitted
+on the local and the global histogram separately, mixed as K = w K_global + (1 - w) K_local (`chi2_exp_kernel`:
+a closed form for the binarised histograms, scikit-learn's ``chi2_kernel`` for any others). The regression is scikit-learn's epsilon-SVR on the precomputed kernel, fitted
 to the log of the score (`workers.learners.contact.scores.log_target`); a prediction is exp of
 f(z) = sum_i alpha_i K(z, z_i) + b (eq. 15) over the support vectors.
 
@@ -65,12 +65,41 @@ THESIS_PARAMS = {
 }
 
 
+def _binary_counts(rows: np.ndarray) -> np.ndarray | None:
+    """The non-empty cell count of each row when every row is a binarised, L1-normalised histogram (each non-empty
+    cell holds 1 / count), else None."""
+    counts = np.count_nonzero(rows, axis=1)
+    expected = np.divide(1.0, counts, out=np.zeros(len(rows)), where=counts > 0)
+    if np.allclose(rows, (rows > 0) * expected[:, None], rtol=1e-9, atol=1e-12):
+        return counts.astype(float)
+    return None
+
+
+def chi2_exp_kernel(a: np.ndarray, b: np.ndarray, gamma: float) -> np.ndarray:
+    """exp(-gamma chi2(a_i, b_j)) (eq. 18), chi2 = sum_k (a_k - b_k)^2 / (a_k + b_k), for histogram rows.
+
+    The features are binarised, normalised histograms: a row with p non-empty cells holds 1/p in each. Between such
+    rows chi2 has a closed form in the shared cells s (one matrix product): (p - s)/p + (q - s)/q + s (q - p)^2 /
+    (p q (p + q)). Other rows go through scikit-learn's ``chi2_kernel``, which gives the same values (tested) in a
+    few times the time (the learner's score query computes 200 such rows against every support vector).
+    """
+    p, q = _binary_counts(a), _binary_counts(b)
+    if p is None or q is None:
+        return chi2_kernel(a, b, gamma=gamma)
+    shared = (a > 0).astype(float) @ (b > 0).astype(float).T
+    p, q = p[:, None], q[None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        chi2 = (np.where(p > 0, (p - shared) / p, 0.0) + np.where(q > 0, (q - shared) / q, 0.0)
+                + np.where((p > 0) & (q > 0), shared * (q - p) ** 2 / (p * q * (p + q)), 0.0))
+    return np.exp(-gamma * chi2)
+
+
 def kernel_matrix(a: np.ndarray, b: np.ndarray, kernel: KernelParams, features: FeatureParams) -> np.ndarray:
     """(len(a), len(b)) K = w exp(-gamma_g chi2_global) + (1 - w) exp(-gamma_l chi2_local) (eq. 18)."""
     split = features.local_length
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    local = chi2_kernel(a[:, :split], b[:, :split], gamma=kernel.gamma_local)
-    global_ = chi2_kernel(a[:, split:], b[:, split:], gamma=kernel.gamma_global)
+    local = chi2_exp_kernel(a[:, :split], b[:, :split], kernel.gamma_local)
+    global_ = chi2_exp_kernel(a[:, split:], b[:, split:], kernel.gamma_global)
     return kernel.global_weight * global_ + (1 - kernel.global_weight) * local
 
 
@@ -206,4 +235,4 @@ def _differences(ours, expected) -> list[str]:
 
 
 __all__ = ["ContactModel", "KernelParams", "MODEL_FORMAT", "ModelError", "ModelMismatch", "THESIS_PARAMS",
-           "kernel_matrix"]
+           "chi2_exp_kernel", "kernel_matrix"]

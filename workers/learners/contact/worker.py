@@ -29,7 +29,7 @@ from bus.errors import DecodeError, ServiceError
 from schemas.learning import PUSH_KINDS, ContactScoreReply, ContactScoreRequest
 from schemas.perception import Point2
 from schemas.topics import LEARN_CONTACT_SCORE, TOPICS, split_key
-from workers.learners.contact.dataset import DEFAULT_WHERE, PUSH_TOPICS, PushAssembler, example_of, matches
+from workers.learners.contact.dataset import DEFAULT_WHERE, PUSH_TOPICS, RAN_TO_THE_END, PushAssembler, example_of, matches
 from workers.learners.contact.features import FeatureParams
 from workers.learners.contact.learner import SCORE_SOURCES, ContactLearner, LearnerError, train
 from workers.learners.contact.model import ModelError
@@ -46,6 +46,8 @@ class ContactLearnerConfig(msgspec.Struct, kw_only=True):
         learn: Learn from the pushes heard on the bus.
         out: With ``learn``, the folder the fitted models are written to on close ("": not written).
         where: With ``learn``, the labels a push must have to be learned from.
+        outcomes: With ``learn``, the outcomes it must have (empty: any; by default a push that ran its whole
+            time, `dataset.RAN_TO_THE_END`).
         score: With ``learn``, the score trained on: ``tracked`` or ``true``.
         features: The feature parameters (a model built with others is refused).
     """
@@ -55,6 +57,7 @@ class ContactLearnerConfig(msgspec.Struct, kw_only=True):
     learn: bool = False
     out: str = ""
     where: dict[str, str] = msgspec.field(default_factory=lambda: dict(DEFAULT_WHERE))
+    outcomes: list[str] = msgspec.field(default_factory=lambda: list(RAN_TO_THE_END))
     score: str = "tracked"
     features: FeatureParams = msgspec.field(default_factory=FeatureParams)
 
@@ -106,7 +109,7 @@ class ContactLearnerWorker:
             return
         with self._lock:
             push = self._assembler.add(parts[0], message)
-            if push is not None and matches(push.labels, self.config.where):
+            if push is not None and matches(push.labels, self.config.where, tuple(self.config.outcomes) or None):
                 example = example_of(push, self.config.features)
                 if example is not None:
                     self.examples[example.episode_id] = example

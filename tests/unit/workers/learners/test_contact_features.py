@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from tests.support.contact_pushes import box_outline
+from workers.learners.contact.synthetic import box_outline
 from workers.geometry import resample_closed_polyline
 from workers.learners.contact.features import (FeatureError, FeatureParams, area_centroid, contact_features,
                                                contact_frame, local_histogram, outline)

@@ -12,7 +12,7 @@ from replay.reader import LogReader
 from schemas.learning import ContactScoreRequest
 from schemas.perception import Point2
 from schemas.topics import LEARN_CONTACT_SCORE
-from tests.support.contact_pushes import box_outline, publish_pushes
+from workers.learners.contact.synthetic import box_outline, publish_pushes
 from workers.cli import main
 from workers.learners.contact.dataset import examples_from_logs
 from workers.learners.contact.features import FeatureParams
@@ -134,3 +134,16 @@ def test_a_learner_listening_to_a_replay_trains_the_files_model(recorded, tmp_pa
     learner.close()
     assert ContactModel.load(tmp_path / "learned" / "straight.npz").version == \
         ContactModel.load(recorded / "models" / "straight.npz").version
+
+
+def test_pushes_stopped_before_their_time_are_not_learned_from_unless_asked():
+    from workers.learners.contact.synthetic import publish_push
+
+    for outcomes, expected in (([], 3), (["timeout", "success"], 1)):
+        network = InMemoryNetwork()
+        learner = make_worker("learner", learn=True, outcomes=outcomes)
+        learner.attach(InMemoryBus("cell", "learner", network))
+        pushes, stamp = InMemoryBus("cell", "pushes", network), 0
+        for index, outcome in enumerate(("no_object", "timeout", "too_far")):
+            stamp = publish_push(pushes, index, outcome=outcome, start_ns=stamp)
+        assert len(learner.examples) == expected

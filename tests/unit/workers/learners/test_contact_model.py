@@ -110,3 +110,17 @@ def test_fits_are_refused_without_enough_good_examples():
         ContactModel.fit("straight", np.full((3, 96), np.nan), [0.0, 1.0, 2.0])
     with pytest.raises(ModelError, match="unknown push kind"):
         ContactModel("sideways", THESIS_PARAMS["straight"], FEATURES, np.zeros((0, 96)), [], 0.0)
+
+
+def test_the_closed_form_for_binarised_histograms_is_scikit_learns_chi2_kernel():
+    from sklearn.metrics.pairwise import chi2_kernel
+
+    from workers.learners.contact.model import chi2_exp_kernel
+
+    rng = np.random.default_rng(6)
+    a, b = _histograms(rng, 40), _histograms(rng, 30)
+    a[3, :36] = 0.0  # an empty local histogram (no outline point in the square)
+    for part in (slice(0, 36), slice(36, 96)):
+        assert np.allclose(chi2_exp_kernel(a[:, part], b[:, part], 2.0), chi2_kernel(a[:, part], b[:, part], gamma=2.0))
+    general = rng.random((5, 10))  # not binarised: scikit-learn's kernel
+    assert np.allclose(chi2_exp_kernel(general, general, 0.5), chi2_kernel(general, general, gamma=0.5))

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from bus import InMemoryBus, InMemoryNetwork
-from tests.support.contact_pushes import publish_pushes
+from workers.learners.contact.synthetic import publish_pushes
 from workers.learners.contact.validation import score_map, table_8, thesis_rows, tracking_cost
 from workers.worker_registry import make_worker
 

@@ -1,5 +1,5 @@
 """Synthetic ch. 4 pushes, published as the executor and the simulator would (episode markers, the plan, control
-ticks, truth), for tests of the contact learner without a simulator.
+ticks, truth), for tests and benchmarks of the contact learner without a simulator.
 
 Each push meets a 0.20 x 0.08 m box at a contact on its outline and pushes toward its centre. The box drifts
 sideways off the push line, and turns, in proportion to the contact's distance from the middle of its side: the
@@ -21,6 +21,7 @@ from schemas.meta import Clock, EpisodeEvent
 from schemas.perception import Footprint, ObjectState, Point2, Rectangle2
 from schemas.sim import ObjectPose, ObjectPoses
 from schemas.topics import CLOCK, CONTROL_PLAN, CONTROL_STEP, EPISODE, TRUTH_OBJECTS
+from workers.geometry import resample_closed_polyline
 
 LENGTH_M, WIDTH_M = 0.20, 0.08
 TICK_NS = 33_333_333
@@ -29,8 +30,6 @@ TICK_NS = 33_333_333
 def box_outline(centre=(0.6, 0.0), length=LENGTH_M, width=WIDTH_M, yaw=0.0, spacing=0.01) -> np.ndarray:
     """(n, 2) points every ``spacing`` around a ``length`` x ``width`` box at ``centre`` turned by ``yaw``,
     counter-clockwise."""
-    from workers.geometry import resample_closed_polyline
-
     corners = np.array([[-length / 2, -width / 2], [length / 2, -width / 2], [length / 2, width / 2],
                         [-length / 2, width / 2]])
     rotation = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
@@ -42,9 +41,9 @@ def _quaternion(yaw: float) -> Quaternion:
 
 
 def publish_push(bus: Bus, index: int, kind: str = "straight", name: str = "box", seed: int = 0,
-                 start_ns: int = 0, ticks: int = 30) -> int:
-    """Publishes push ``index`` (its contact drawn from ``seed`` and ``index``) from sim time ``start_ns``; returns
-    the sim time after it."""
+                 start_ns: int = 0, ticks: int = 30, outcome: str = "timeout") -> int:
+    """Publishes push ``index`` (its contact drawn from ``seed`` and ``index``) from sim time ``start_ns``, ending
+    with ``outcome``; returns the sim time after it."""
     rng = np.random.default_rng([seed, index])
     yaw = float(rng.uniform(-math.pi, math.pi))
     centre = np.array([0.6, 0.0])
@@ -93,7 +92,7 @@ def publish_push(bus: Bus, index: int, kind: str = "straight", name: str = "box"
                                                 track_stamp_ns=stamp))
     stamp += TICK_NS
     bus.publish(EPISODE, EpisodeEvent(header=header(), episode_id=episode_id, event="end",
-                                      labels={**labels, "outcome": "timeout", "success": "false"}))
+                                      labels={**labels, "outcome": outcome, "success": "false"}))
     return stamp
 
 

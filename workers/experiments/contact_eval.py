@@ -1,0 +1,178 @@
+"""`pushlab run contact-eval`: learned vs random contacts on objects the learner has not seen (ch. 4.4).
+
+On each object, for each push kind, ``pushes`` pushes with the contact the learner ranks best (``learned``: the
+robot asks the learner of its cell over the bus, and takes the next best where its hand cannot reach) and as many
+with a random contact, the same procedure as the collection's (`collect_contacts`): a fresh random pose per push,
+drawn alike for the two methods (push k of either starts from the same pose), straight pushes toward a goal 0.3 m
+past the centre, rotate pushes toward the heading 180 degrees away, 5 s each.
+
+The learner of an object of the collection is the one trained without it (``<models>/hold_out/<object>/``, leave
+one object out, as the thesis did); any other object, a library object outside the thesis's six or a user's own,
+gets the one trained on all of them (``<models>/<kind>.npz``).
+
+Results (Figures 38 and 39 as box plots, tracked above and true below, and the medians) are judged on the final
+position error from the goal (straight) and the final heading error (rotate), as the robot tracked them and in
+truth, beside the thesis's findings.
+"""
+
+from __future__ import annotations
+
+import functools
+import zlib
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from workers.experiments.cell import HALF_RESOLUTION, NOT_EXECUTED, Cell
+from workers.experiments.collect_contacts import KINDS, PROXY, run_push
+from workers.experiments.progress import ExperimentProgress
+from workers.experiments.results import Table, write_results
+from workers.experiments.runner import AttemptLog, ObjectsFailed, logs_dir, read_attempts, run_objects
+from workers.sim.objects import CHAPTER_OBJECTS
+
+EXPERIMENT = "contact_eval"
+METHODS = ("learned", "random")
+MODELS = Path("datasets") / "models" / "contact"
+OUTSIDE_OBJECTS = ("hair_brush", "tv_remote", "telephone")  # library objects outside the thesis's six
+THESIS_FINDINGS = {
+    "straight": "Fig. 38: the learned contact's median final position error is below random's on every object; "
+                "consistently lower on the small brush and toothpaste, marginally on the food box and large brush, "
+                "about equal on the camcorder and soap box.",
+    "rotate": "Fig. 39: learned beats random on the toothpaste, food box, small brush and soap box; about equal on "
+              "the large brush and camcorder; the food box never ends within 2 rad.",
+}
+
+
+def model_files(name: str, models: Path) -> list[str]:
+    """The learner's model files for ``name``: trained without it when it is one of theirs, else on all."""
+    held_out = Path(models) / "hold_out" / name
+    folder = held_out if held_out.is_dir() else Path(models)
+    files = [folder / f"{kind}.npz" for kind in KINDS]
+    missing = [str(f) for f in files if not f.exists()]
+    if missing:
+        raise FileNotFoundError(f"no contact model {', '.join(missing)} (pushlab learn contact ... --hold-out-each)")
+    return [str(f) for f in files]
+
+
+def _final_error(row: dict, true: bool) -> float | None:
+    """The figure's measure: position error from the goal (straight), heading error (rotate)."""
+    if row["push_kind"] == "rotate":
+        return row["true_heading_error_rad" if true else "tracked_heading_error_rad"]
+    return row["true_error_m" if true else "tracked_error_m"]
+
+
+def _evaluate_object(name: str, out: Path, seed: int, pushes: int, models: Path) -> None:
+    log = AttemptLog(out, name)
+    done = {(r["push_kind"], r["contact"], r["trial"]) for r in log.done if r["outcome"] not in NOT_EXECUTED}
+    cell = Cell([PROXY], seed, camera=HALF_RESOLUTION, record=logs_dir(out) / name,
+                extra_workers={"learner": dict(models=model_files(name, models))})
+    try:
+        cell.place(name, 0.6, 0.0, 0.0)
+        for kind in KINDS:
+            for trial in range(pushes):
+                for method in METHODS:
+                    if (kind, method, trial) in done:
+                        continue
+                    # the same pose draws for both methods: push k of each starts alike
+                    rng = np.random.default_rng([seed, zlib.crc32(name.encode()), zlib.crc32(kind.encode()), trial])
+                    run_push(cell, EXPERIMENT, name, kind, method, trial, seed, rng, log)
+    finally:
+        cell.close()
+
+
+def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1, pushes: int = 10,
+                 models: Path = MODELS, report_only: bool = False, results: Path | None = None) -> list[dict]:
+    """Runs (or resumes) the evaluation and writes Figures 38-39 and the medians; returns every executed push."""
+    names = objects or [*CHAPTER_OBJECTS[4], *OUTSIDE_OBJECTS]
+    progress = ExperimentProgress(Path(out), len(names) * len(KINDS) * len(METHODS) * pushes,
+                                  trial_of=lambda r: (r["object"], r["push_kind"], r["contact"], r["trial"]),
+                                  trial_finished=lambda rows: rows[-1]["outcome"] not in NOT_EXECUTED, epsilon_m=0.01)
+    failures = {} if report_only else run_objects(
+        names, functools.partial(_evaluate_object, out=Path(out), seed=seed, pushes=pushes, models=Path(models)),
+        cells, progress)
+    rows = [r for r in read_attempts(Path(out)) if r.get("experiment") == EXPERIMENT and r["object"] in names
+            and r["outcome"] not in NOT_EXECUTED]
+    table = medians(rows)
+    print(format_medians(table))
+    figures = [Path(out) / "figure38.png", Path(out) / "figure39.png"]
+    for kind, path in zip(KINDS, figures):
+        box_plots(rows, kind, path)
+    if results is not None:
+        notes = [THESIS_FINDINGS["straight"], THESIS_FINDINGS["rotate"],
+                 "Straight: final position error from the goal [m]; rotate: final heading error [rad]; `tracked` as "
+                 "the robot saw it, `true` from truth. Held-out objects use the learner trained without them; "
+                 f"{', '.join(OUTSIDE_OBJECTS)} the one trained on all six."]
+        write_results(results, "contact-eval", [Table("medians", "Figures 38-39: median final error, learned vs "
+                                                                 "random contact", table, notes)], figures, rows)
+    if failures:
+        raise ObjectsFailed(failures)
+    return rows
+
+
+def medians(rows: list[dict]) -> list[dict]:
+    """Per object and kind: pushes and median final error of each method, tracked and true."""
+    groups = defaultdict(list)
+    for row in rows:
+        groups[(row["object"], row["push_kind"], row["contact"])].append(row)
+    table = []
+    for name, kind in sorted({(r["object"], r["push_kind"]) for r in rows}):
+        entry = {"object": name, "kind": kind, "held_out": name in CHAPTER_OBJECTS[4]}
+        for method in METHODS:
+            members = groups[(name, kind, method)]
+            for true in (False, True):
+                values = [v for v in (_final_error(r, true) for r in members) if v is not None]
+                entry[f"{method} {'true' if true else 'tracked'}"] = float(np.median(values)) if values else None
+            entry[f"{method} pushes"] = len(members)
+        learned, random_ = entry["learned true"], entry["random true"]
+        entry["learned below random in truth"] = None if learned is None or random_ is None else learned < random_
+        table.append(entry)
+    return table
+
+
+def format_medians(table: list[dict]) -> str:
+    lines = ["Median final error, learned vs random contact (straight: m from the goal; rotate: rad from the goal "
+             "heading), tracked / true",
+             f"{'object':14s} {'kind':9s} {'learned':>17s} {'random':>17s}  n   learned < random in truth"]
+    for e in table:
+        cells = [f"{e[f'{m} tracked'] or float('nan'):7.3f} / {e[f'{m} true'] or float('nan'):6.3f}" for m in METHODS]
+        lines.append(f"{e['object']:14s} {e['kind']:9s} {cells[0]:>17s} {cells[1]:>17s} {e['learned pushes']:2d}/"
+                     f"{e['random pushes']:<2d} {e['learned below random in truth']}")
+    lines += [THESIS_FINDINGS["straight"], THESIS_FINDINGS["rotate"]]
+    return "\n".join(lines)
+
+
+def box_plots(rows: list[dict], kind: str, path: Path) -> None:
+    """Figure 38 (straight) or 39 (rotate): per object, learned (shaded) and random (open) boxes of the final error,
+    as tracked above and in truth below (min, quartiles, max)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    chosen = [r for r in rows if r["push_kind"] == kind]
+    objects = sorted({r["object"] for r in chosen})
+    if not objects:
+        return
+    figure, axes = plt.subplots(2, 1, figsize=(max(6, 1.5 * len(objects)), 7.5), sharex=True)
+    unit = "final position error [m]" if kind == "straight" else "final heading error [rad]"
+    for ax, true in zip(axes, (False, True)):
+        for k, method in enumerate(METHODS):
+            data = [[v for v in (_final_error(r, true) for r in chosen if r["object"] == name and r["contact"] == method)
+                     if v is not None] or [np.nan] for name in objects]
+            boxes = ax.boxplot(data, positions=np.arange(len(objects)) + (k - 0.5) * 0.35, widths=0.3,
+                               patch_artist=True, whis=(0, 100))
+            for box in boxes["boxes"]:
+                box.set_facecolor("tab:blue" if method == "learned" else "white")
+            ax.plot([], [], "s", color="tab:blue" if method == "learned" else "white", markeredgecolor="k",
+                    label=method)
+        ax.set_ylabel(f"{unit}\n({'in truth' if true else 'as tracked'})")
+        ax.grid(True, axis="y", alpha=0.3)
+    axes[1].set_xticks(np.arange(len(objects)), objects, rotation=30, ha="right")
+    axes[0].legend(fontsize=8)
+    number = 38 if kind == "straight" else 39
+    axes[0].set_title(f"Figure {number}: {kind} pushes, learned vs random initial contact", fontsize=9)
+    figure.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
