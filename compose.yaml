@@ -151,6 +151,28 @@ services:
       retries: 30
       start_period: 2s
 
+  # The contact learner (ch. 4): serves learn/contact/score from the models shipped in datasets/models/contact
+  # (rebuilt by the command in datasets/models/README.md); the executor asks it for behaviours whose contact is
+  # `learned`. `pushlab up learner` runs it alone; PUSHLAB_LEARNER_LEARN=true learns from a replay instead.
+  learner:
+    <<: *worker
+    profiles: [sim, learner]
+    command: ["pushlab", "learner", "contact"]
+    environment:
+      PUSHLAB_CONNECT: ${PUSHLAB_CONNECT:-tcp/router:7447}
+      PUSHLAB_CELL: ${PUSHLAB_CELL:-cell0}
+      PUSHLAB_LEARNER_MODELS: ${PUSHLAB_LEARNER_MODELS:-[datasets/models/contact/straight.npz, datasets/models/contact/rotate.npz]}
+      PUSHLAB_LEARNER_LEARN: ${PUSHLAB_LEARNER_LEARN:-false}
+    depends_on:
+      router:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "pushlab", "health", "learner", "--timeout", "2"]
+      interval: 1s
+      timeout: 5s
+      retries: 30
+      start_period: 2s
+
   # One push-to-goal episode against the services above (what `pushlab demo` runs): it exits when done.
   episode:
     <<: *worker

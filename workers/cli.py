@@ -16,15 +16,17 @@
     pushlab episode              one push-to-goal episode (the main job's client)
     pushlab health [NAME]        exit 0 when worker NAME (or, with --router, the router) is up
     pushlab demo-publisher       the synthetic RGB-D publisher worker
-    pushlab bench AREA           benchmarks, JSON lines (bus, experiment, recorder, replay, sim, perception, mpc)
+    pushlab bench AREA           benchmarks, JSON lines (bus, experiment, learner, recorder, replay, sim, perception,
+                                 mpc)
     pushlab eval perception      every proxy on every object against the ground truth: table, CSV, PNG
                                  (--contact: while each primitive pushes it, before, in and after contact)
+    pushlab eval contact-learning  ch. 4.3's leave-one-object-out validation of the contact learner: Table 8
     pushlab run EXPERIMENT       explore (ch. 3.6), compare-controllers (ch. 5.2), collect-contacts (ch. 4.2),
-                                 resumable, --cells N
+                                 contact-eval (ch. 4.4), resumable, --cells N
     pushlab learn contact LOGS   train the contact learner's models from recorded pushes (ch. 4)
     pushlab learner contact      the contact learner worker (learn/contact/score; --model M, or --learn)
 
-The worker commands (record, demo-publisher, sim, segmenter, tracker, executor, episode) are built from the worker
+The worker commands (record, demo-publisher, sim, segmenter, tracker, executor, episode, learner) are built from the worker
 registry (`workers.worker_registry`). Every sub-command that touches the bus takes ``--connect --listen --mode
 --cell``. Usage errors exit 2.
 """
@@ -600,7 +602,8 @@ def _eval(args) -> int:
     return 0
 
 
-register_command("eval", "evaluate against the simulator's ground truth (perception)", _eval_arguments, _eval)
+register_command("eval", "evaluate against the simulator's ground truth (perception) or offline (contact-learning)",
+                 _eval_arguments, _eval)
 
 
 def _run_arguments(parser):
@@ -672,7 +675,8 @@ def _run_experiment(args, out: Path, results: Path) -> None:
                             report_only=args.report, from_logs=args.from_logs, results=results)
 
 
-register_command("run", "the thesis's experiments in the simulator (explore, compare-controllers)", _run_arguments,
+register_command("run", "the thesis's experiments in the simulator (explore, compare-controllers, collect-contacts, "
+                        "contact-eval)", _run_arguments,
                  _run)
 
 

@@ -1,0 +1,61 @@
+"""The ch. 4 experiments in the rendering simulator, small: a collection of four pushes, a learner trained on its
+log, and the evaluation of learned against random contacts with that learner in the cell."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from workers.cli import main
+from workers.experiments.collect_contacts import collect_contacts
+from workers.experiments.contact_eval import contact_eval, model_files
+from workers.experiments.runner import logs_dir, read_attempts
+from workers.learners.contact.dataset import examples_from_logs, iter_recorded_pushes
+
+
+@pytest.fixture(scope="module")
+def collected(tmp_path_factory):
+    out = tmp_path_factory.mktemp("collect")
+    rows = collect_contacts(["food_box"], out, seed=2, counts={"straight": 2, "rotate": 2})
+    return out, rows
+
+
+def test_collection_pushes_at_random_boundary_points_with_goals_from_the_contact(collected):
+    out, rows = collected
+    assert sorted({r["push_kind"] for r in rows}) == ["rotate", "straight"]
+    plans = [push for push in iter_recorded_pushes([logs_dir(out)]) if push.plan is not None]
+    assert plans and all(p.plan.contact_rule == "random" for p in plans)
+    for push in plans:
+        plan = push.plan
+        contact, centre = np.array([plan.contact.x, plan.contact.y]), plan.object.xy
+        boundary = plan.footprint.boundary_array
+        assert np.min(np.linalg.norm(boundary - contact, axis=1)) < 0.01  # a point of the tracked outline
+        if push.labels["push_kind"] == "straight":
+            assert np.linalg.norm(np.array([plan.goal_x_m, plan.goal_y_m]) - centre) == pytest.approx(0.3, abs=1e-6)
+            assert plan.primitive == "fingertips_down_push" and plan.goal_theta_rad is None
+        else:
+            assert plan.goal_theta_rad == pytest.approx(plan.object.theta_rad + math.pi)
+            assert plan.controller == "rotate_to_heading"
+    executed = [r for r in rows if r["outcome"] not in ("unreachable", "blocked", "no_placement")]
+    assert all(r["duration_s"] <= 5.0 + 0.05 for r in executed)  # stopped after 5 s
+    again = collect_contacts(["food_box"], out, seed=2, counts={"straight": 2, "rotate": 2})
+    assert again == read_attempts(out) and len(again) == len(rows)  # resumed: nothing to do
+
+
+def test_a_learner_trained_on_the_log_chooses_the_contacts_of_the_evaluation(collected, tmp_path):
+    out, _ = collected
+    examples = examples_from_logs([logs_dir(out)], outcomes=None)
+    assert {e.kind for e in examples} == {"straight", "rotate"}
+    models = tmp_path / "models"
+    assert main(["learn", "contact", str(logs_dir(out)), "--out", str(models), "--any-outcome"]) == 0
+    assert model_files("food_box", models) == [str(models / "straight.npz"), str(models / "rotate.npz")]
+    rows = contact_eval(["food_box"], tmp_path / "eval", seed=3, pushes=1, models=models,
+                        results=tmp_path / "results")
+    assert {(r["push_kind"], r["contact"]) for r in rows} <= {(k, m) for k in ("straight", "rotate")
+                                                             for m in ("learned", "random")}
+    learned = [p.plan for p in iter_recorded_pushes([logs_dir(tmp_path / "eval")])
+               if p.plan is not None and p.labels.get("contact") == "learned"]
+    assert learned and all(plan.contact_rule == "learned" and plan.contact_score is not None for plan in learned)
+    assert (tmp_path / "results" / "README.md").exists() and (tmp_path / "eval" / "figure38.png").exists()
