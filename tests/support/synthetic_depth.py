@@ -19,6 +19,8 @@ class Box:
     size: tuple[float, float, float]
     yaw: float = 0.0
     base_z: float = 0.72
+    colour: tuple[int, int, int] = (190, 150, 90)
+    stripe: tuple[float, float] | None = None  # (centre, width) along the box's length of a line painted across it
 
 
 @dataclass
@@ -62,6 +64,11 @@ class SyntheticCamera:
 
     def depth(self) -> np.ndarray:
         """(H, W) depth along the optical axis, NaN where no surface is hit."""
+        return self.render()[0]
+
+    def render(self) -> tuple[np.ndarray, np.ndarray]:
+        """(depth (H, W) as `depth` gives it, colour (H, W, 3) uint8): grey table, each box its colour, a painted
+        stripe dark, nothing black."""
         k = self.intrinsics
         rows, cols = np.mgrid[0:self.height, 0:self.width]
         rays = np.stack([(cols - k.cx) / k.fx, (rows - k.cy) / k.fy, np.ones(rows.shape)], -1).reshape(-1, 3)
@@ -69,13 +76,16 @@ class SyntheticCamera:
         directions = rays @ pose[:3, :3].T
         origin = pose[:3, 3]
         best = np.full(len(rays), np.inf)
+        colour = np.zeros((len(rays), 3), dtype=np.uint8)
         for rect in self.rects:
             with np.errstate(divide="ignore", invalid="ignore"):
                 t = (rect.z - origin[2]) / directions[:, 2]
             hit = origin + directions * t[:, None]
             inside = (t > 0) & (hit[:, 0] >= rect.x0) & (hit[:, 0] <= rect.x1) & (hit[:, 1] >= rect.y0) & (
                 hit[:, 1] <= rect.y1)
-            best = np.where(inside & (t < best), t, best)
+            nearer = inside & (t < best)
+            colour[nearer] = (128, 128, 128)
+            best = np.where(nearer, t, best)
         for box in self.boxes:
             c, s = np.cos(box.yaw), np.sin(box.yaw)
             to_box = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -87,7 +97,12 @@ class SyntheticCamera:
             near = np.nanmax(np.minimum(t1, t2), axis=1)
             far = np.nanmin(np.maximum(t1, t2), axis=1)
             hit = (near <= far) & (near > 0)
-            best = np.where(hit & (near < best), near, best)
+            nearer = hit & (near < best)
+            colour[nearer] = box.colour
+            if box.stripe is not None:
+                along = o[0] + d[:, 0] * near
+                colour[nearer & (np.abs(along - box.stripe[0]) <= box.stripe[1] / 2)] = (20, 20, 20)
+            best = np.where(nearer, near, best)
         # Depth along the optical axis is the ray parameter: the rays have unit z in the optical frame.
         depth = np.where(np.isfinite(best), best, np.nan).reshape(self.height, self.width)
-        return depth.astype(np.float32)
+        return depth.astype(np.float32), colour.reshape(self.height, self.width, 3)

@@ -5,7 +5,7 @@ Reads the pushes of ``pushlab run collect-contacts`` from its MCAP logs and writ
 scores as the robot tracked them and, a second table, on the scores from truth; the same for rotate pushes (no
 thesis values: the thesis gives none); the pushes per object; how far the tracked scores are from the true ones;
 Figures 36 and 40 (the observed scores around each object), 37 and 41 (the scores predicted by the model trained
-without the object).
+without the object); and, apart, a search around the thesis's parameters.
 """
 
 from __future__ import annotations
@@ -16,7 +16,8 @@ from pathlib import Path
 from schemas.learning import ROTATE, STRAIGHT
 from workers.experiments.results import Table, write_results
 from workers.learners.contact.dataset import DEFAULT_WHERE, examples_from_logs
-from workers.learners.contact.validation import per_object_counts, score_map, table_8, thesis_rows, tracking_cost
+from workers.learners.contact.validation import (parameter_search, per_object_counts, score_map, table_8, thesis_rows,
+                                                 tracking_cost)
 
 
 def evaluate_contact_learning(paths: list[str | Path], results: Path, out: Path,
@@ -54,6 +55,12 @@ def evaluate_contact_learning(paths: list[str | Path], results: Path, out: Path,
         Table("pushes", "Pushes per object and kind", per_object_counts(examples),
               ["The thesis: 163 straight pushes (19-43 per object), 341 rotate pushes (50-87 per object)."]),
         Table("tracking", "Tracked vs true scores", tracking_cost(examples)),
+        Table("search_straight", "Leave-one-object-out search around the thesis's parameters, straight pushes (the "
+              "ten best by L1)", parameter_search(examples, STRAIGHT)[:10],
+              ["Reported apart: Table 8 uses the thesis's values. `mean 1st predicted`: cm, the score at the push "
+               "the SVR ranks first, averaged over the held-out objects."]),
+        Table("search_rotate", "The same search, rotate pushes (the ten best by L1)",
+              parameter_search(examples, ROTATE)[:10], ["`mean 1st predicted`: rad of turn (higher is better)."]),
     ]
     rows = [{"object": e.object, "seed": int(e.labels.get("seed", 0)), "outcome": e.labels.get("outcome", "")}
             for e in examples]

@@ -10,7 +10,8 @@ For each object, every regressor is trained on the other objects' pushes and pre
   through the centroid, closest to that axis's direction);
 * for rotate pushes, the same with the net turn (higher is better; the table's planning rows are turns).
 
-The robot's numbers are from the recorded track. ``score="true"`` trains and judges on the scores from truth
+`parameter_search` is a leave-one-object-out search around the thesis's parameters, reported apart from Table 8
+(which uses the thesis's values). The robot's numbers are from the recorded track. ``score="true"`` trains and judges on the scores from truth
 instead: the difference between the two tables is what tracking noise costs the learning, which the thesis could
 not measure.
 """
@@ -20,6 +21,7 @@ from __future__ import annotations
 from collections import defaultdict
 from pathlib import Path
 
+import msgspec
 import numpy as np
 from sklearn.ensemble import GradientBoostingRegressor
 from sklearn.linear_model import Ridge
@@ -30,6 +32,7 @@ from workers.geometry import resample_closed_polyline
 from workers.learners.contact.dataset import ContactExample
 from workers.learners.contact.features import contact_features
 from workers.learners.contact.learner import train, training_set
+from workers.learners.contact.model import THESIS_PARAMS, ContactModel
 from workers.learners.contact.scores import log_target
 
 # Table 8 of the thesis: row -> (mean, camcorder, food box, large brush, small brush, soap box, toothpaste)
@@ -117,6 +120,43 @@ def table_8(examples: list[ContactExample], kind: str = STRAIGHT, score: str = "
         rows.append(entry)
     rows.append({"metric": "pushes", "mean": float(np.mean([results[n]["pushes"] for n in names])),
                  **{n: results[n]["pushes"] for n in names}, "mean in truth": None, "thesis mean": None})
+    return rows
+
+
+def parameter_search(examples: list[ContactExample], kind: str = STRAIGHT, score: str = "tracked",
+                     grid: dict[str, tuple[float, ...]] | None = None) -> list[dict]:
+    """A leave-one-object-out search around the thesis's kernel and SVR parameters for ``kind``: every combination
+    of ``grid`` (default: half, the same and twice each gamma and C, and the thesis's epsilon with half and 1.5
+    times it), with its mean L1 error of the log score and mean planning score of the 1st predicted push over the
+    held-out objects; best L1 first, the thesis's combination marked."""
+    from itertools import product
+
+    thesis = THESIS_PARAMS[kind]
+    grid = grid or {"gamma_local": (thesis.gamma_local / 2, thesis.gamma_local, thesis.gamma_local * 2),
+                    "gamma_global": (thesis.gamma_global / 2, thesis.gamma_global, thesis.gamma_global * 2),
+                    "C": (thesis.C / 2, thesis.C, thesis.C * 2),
+                    "epsilon": (thesis.epsilon / 2, thesis.epsilon, thesis.epsilon * 1.5)}
+    names = sorted({e.object for e in examples if e.kind == kind})
+    folds = []
+    for name in names:
+        train_set = [e for e in examples if e.kind == kind and e.object != name]
+        test_set = [e for e in examples if e.kind == kind and e.object == name]
+        x_train, y_train, _ = training_set(train_set, kind, score)
+        x_test, y_test, _ = training_set(test_set, kind, score)
+        folds.append((x_train, y_train, x_test, y_test, np.array([_score(e, score) for e in test_set])))
+    unit = 100.0 if kind == STRAIGHT else 1.0
+    rows = []
+    for values in product(*grid.values()):
+        params = msgspec.structs.replace(thesis, **dict(zip(grid, values)))
+        errors, planning = [], []
+        for x_train, y_train, x_test, y_test, observed in folds:
+            predicted = ContactModel.fit(kind, x_train, y_train, params).predict_log(x_test)
+            errors.append(float(np.mean(np.abs(predicted - y_test))))
+            planning.append(float(observed[np.argmax(predicted) if HIGHER_IS_BETTER[kind] else np.argmin(predicted)]))
+        rows.append({**dict(zip(grid, values)), "global_weight": params.global_weight,
+                     "mean L1 (log)": float(np.mean(errors)), "mean 1st predicted": float(np.mean(planning)) * unit,
+                     "thesis's": params == thesis})
+    rows.sort(key=lambda row: row["mean L1 (log)"])
     return rows
 
 
@@ -218,5 +258,5 @@ def tracking_cost(examples: list[ContactExample]) -> list[dict]:
     return rows
 
 
-__all__ = ["THESIS_TABLE_8", "held_out", "per_object_counts", "score_map", "table_8", "thesis_rows",
-           "tracking_cost"]
+__all__ = ["THESIS_TABLE_8", "held_out", "parameter_search", "per_object_counts", "score_map", "table_8",
+           "thesis_rows", "tracking_cost"]

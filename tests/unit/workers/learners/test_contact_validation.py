@@ -45,3 +45,11 @@ def test_tracking_cost_and_the_score_maps(examples, tmp_path):
         assert path.stat().st_size > 10_000
     truth = {row["metric"]: row for row in table_8(examples, score="true")}
     assert np.isfinite(truth["1st predicted location"]["mean"])
+
+
+def test_the_parameter_search_marks_the_thesiss_values_and_sorts_by_error(examples):
+    from workers.learners.contact.validation import parameter_search
+
+    rows = parameter_search(examples, "straight", grid={"C": (1.0, 2.0), "epsilon": (0.3,)})
+    assert len(rows) == 2 and [r["thesis's"] for r in rows].count(True) == 1
+    assert rows[0]["mean L1 (log)"] <= rows[1]["mean L1 (log)"]
