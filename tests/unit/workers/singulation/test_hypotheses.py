@@ -35,6 +35,8 @@ def test_a_painted_line_across_a_block_is_a_boundary_hypothesis():
     sides = clusters[0].points[boundary.side_a][:, 0], clusters[0].points[~boundary.side_a][:, 0]
     assert {bool(np.all(s > 0.77)) or bool(np.all(s < 0.79)) for s in sides} == {True}
     assert 0.3 < boundary.ratio < 1.0  # 8 of 20 cm on one side
+    histogram = boundary_histogram([boundary], 4)  # across the block: an angle near +-pi/2, the last bin
+    assert histogram.tolist() in ([0, 0, 0, 1], [1, 0, 0, 0])
 
 
 def test_two_blocks_pressed_together_yield_their_seam():
