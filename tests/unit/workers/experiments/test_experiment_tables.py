@@ -95,7 +95,8 @@ def test_an_attempt_row_carries_the_request_the_result_and_its_reason():
     row = Attempt.of("explore", "mug", 3, 1, (0.55, -0.1), request, result, 0.3, (0.55, -0.1), 7).to_json()
     assert row["proxy"] == "ellipse" and row["primitive"] == "gripper_sweep" and row["arm"] == "r"
     assert row["goal_y_m"] == 0.2 and row["tracked_error_m"] is None and row["reason"].startswith("pose out")
-    assert set(row) == set(_row("mug", "", "", "", 0.0)) | {"reason", "true_final_yaw_rad"}
+    assert set(row) == set(_row("mug", "", "", "", 0.0)) | {"reason", "true_final_yaw_rad", "goal_theta_rad",
+                                                          "tracked_heading_error_rad", "true_heading_error_rad"}
     assert row["true_final_yaw_rad"] is None
     row = Attempt.of("explore", "mug", 3, 1, (0.55, -0.1), request, result, 0.3, (0.55, -0.1, 0.25), 7).to_json()
     assert row["true_final_yaw_rad"] == 0.25
