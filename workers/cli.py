@@ -471,33 +471,35 @@ def _learn_arguments(parser):
     parser.add_argument("--where", nargs="*", default=None, metavar="LABEL=VALUE",
                         help="the pushes to learn from, by episode label (default experiment=collect_contacts)")
     parser.add_argument("--exclude", nargs="*", default=[], metavar="OBJECT", help="leave these objects out")
-    parser.add_argument("--any-outcome", action="store_true",
-                        help="also learn from pushes stopped before their time (default: only those that ran it)")
+    parser.add_argument("--stopped-early", choices=["penalised", "dropped", "as_measured"], default="penalised",
+                        help="pushes the monitor stopped before their time: scored as failures (default), left out, "
+                             "or as measured")
     parser.add_argument("--hold-out-each", action="store_true",
                         help="also one model per object trained without it: <out>/hold_out/<object>/<kind>.npz")
 
 
 def _learn(args) -> int:
-    from workers.learners.contact.dataset import DEFAULT_WHERE, RAN_TO_THE_END, examples_from_logs
+    from workers.learners.contact.dataset import DEFAULT_WHERE, examples_from_logs
     from workers.learners.contact.learner import train
     from workers.learners.contact.model import ModelError
 
     where = DEFAULT_WHERE if args.where is None else dict(item.split("=", 1) for item in args.where)
     started = time.monotonic()
-    examples = [e for e in examples_from_logs(args.datasets, where, outcomes=None if args.any_outcome else RAN_TO_THE_END)
-                if e.object not in args.exclude]
+    examples = [e for e in examples_from_logs(args.datasets, where) if e.object not in args.exclude]
     kinds = [args.kind] if args.kind else ["straight", "rotate"]
     out = Path(args.out)
     sources = [str(Path(d)) for d in args.datasets]
     try:
         for kind in kinds:
-            model = train(examples, kind, score=args.score, sources=sources)
+            model = train(examples, kind, score=args.score, stopped_early=args.stopped_early, sources=sources)
             path = model.save(out if args.kind else out / f"{kind}.npz")
-            print(f"{kind}: {model.metadata['examples']} pushes of {', '.join(model.metadata['objects'])}, "
+            print(f"{kind}: {model.metadata['examples']} pushes ({model.metadata['stopped_early_examples']} stopped "
+                  f"early, {args.stopped_early}) of {', '.join(model.metadata['objects'])}, "
                   f"{len(model.support)} support vectors -> {path} ({model.version})")
             if args.hold_out_each:
                 for name in model.metadata["objects"]:
-                    held = train([e for e in examples if e.object != name], kind, score=args.score, sources=sources)
+                    held = train([e for e in examples if e.object != name], kind, score=args.score,
+                                 stopped_early=args.stopped_early, sources=sources)
                     held.metadata["held_out"] = name
                     held.save(out.parent / "hold_out" / name / f"{kind}.npz" if args.kind
                               else out / "hold_out" / name / f"{kind}.npz")

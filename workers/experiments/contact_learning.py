@@ -40,7 +40,8 @@ def evaluate_contact_learning(paths: list[str | Path], results: Path, out: Path,
               "(best circled)", predicted=True)
     planning_note = ("Planning rows: the score observed (cm) at the held-out pushes the SVR ranks 1st, 2nd, 3rd, at "
                      "a random one (the mean), the best there was, and nearest the major and minor axes; `mean in "
-                     "truth`: the same pushes' scores from truth.")
+                     "truth`: the same pushes' scores from truth. A push the monitor stopped early (`stopped early`) "
+                     "scores as the worst tenth of those that ran their 5 s, in training and here.")
     tables = [
         Table("table8", "Table 8: leave-one-object-out, straight pushes, scores as tracked", table_8(examples),
               ["L1 rows: mean absolute error of the predicted log score (the thesis's units). " + planning_note,

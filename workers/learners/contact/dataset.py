@@ -11,9 +11,10 @@ outline (`features.contact_features` on the plan's footprint and contact, about 
 of ch. 4.1.1 from the recorded track and, for comparison, from ``truth/``. The straight push's true score measures
 the true trajectory against the push line the robot planned (through the true start, along the tracked start's
 line to the goal). A push with fewer than `MIN_FRAMES` tracked frames in its control phase (placed, but the hand
-never pushed) gives no example, nor, by default, one that did not run its whole time (`RAN_TO_THE_END`: the ch. 4
-pushes stop after 5 s; one the monitor stopped earlier, mostly because the object was lost under the hand, has a
-short trajectory whose small deviation would read as a good contact).
+never pushed) gives no example. Each example says whether its push ran its whole time (`RAN_TO_THE_END`: the ch. 4
+pushes stop after 5 s) or the monitor stopped it early (mostly because the object was lost under the hand): its
+short trajectory's small deviation would read as a good contact, so the learner scores it as a failure
+(`workers.learners.contact.learner.scores_of`).
 """
 
 from __future__ import annotations
@@ -136,6 +137,7 @@ class ContactExample:
         boundary: (n, 2) the tracked footprint's outline.
         true_pose: (3,) the object's true (x, y, yaw) when the plan was made (for figures in the object's frame).
         labels: The episode's labels.
+        ran_to_the_end: Whether the push ran its whole time (its outcome in `RAN_TO_THE_END`).
     """
 
     episode_id: str
@@ -149,6 +151,7 @@ class ContactExample:
     boundary: np.ndarray
     true_pose: np.ndarray
     labels: dict[str, str]
+    ran_to_the_end: bool = True
 
 
 def push_kind(push: RecordedPush) -> str:
@@ -189,26 +192,22 @@ def example_of(push: RecordedPush, params: FeatureParams = FeatureParams()) -> C
         return None
     at_plan = push.true[np.argmin(np.abs(push.true[:, 0] - plan.track_stamp_ns * 1e-9))]
     return ContactExample(push.episode_id, push.labels.get("object", ""), kind, features, score, true_score, contact,
-                          centroid, boundary, at_plan[1:4].copy(), dict(push.labels))
+                          centroid, boundary, at_plan[1:4].copy(), dict(push.labels),
+                          push.labels.get("outcome") in RAN_TO_THE_END)
 
 
-def matches(labels: dict[str, str], where: dict[str, str] | None,
-            outcomes: tuple[str, ...] | None = RAN_TO_THE_END) -> bool:
-    """Whether a push's labels have the values of ``where`` and, unless ``outcomes`` is None, one of those
-    outcomes."""
-    return (all(labels.get(k) == v for k, v in (where or {}).items())
-            and (outcomes is None or labels.get("outcome") in outcomes))
+def matches(labels: dict[str, str], where: dict[str, str] | None) -> bool:
+    """Whether a push's labels have the values of ``where``."""
+    return all(labels.get(k) == v for k, v in (where or {}).items())
 
 
 def examples_from_logs(paths: Iterable[str | Path], where: dict[str, str] | None = DEFAULT_WHERE,
-                       params: FeatureParams = FeatureParams(),
-                       outcomes: tuple[str, ...] | None = RAN_TO_THE_END) -> list[ContactExample]:
-    """The examples of every push in the logs at ``paths`` whose labels match ``where`` and ``outcomes`` (None:
-    any), one per episode id (the last), in episode-id order (the order training uses, whichever way the pushes
-    arrived)."""
+                       params: FeatureParams = FeatureParams()) -> list[ContactExample]:
+    """The examples of every push in the logs at ``paths`` whose labels match ``where``, one per episode id (the
+    last), in episode-id order (the order training uses, whichever way the pushes arrived)."""
     examples = {}
     for push in iter_recorded_pushes(paths):
-        if matches(push.labels, where, outcomes):
+        if matches(push.labels, where):
             example = example_of(push, params)
             if example is not None:
                 examples[example.episode_id] = example

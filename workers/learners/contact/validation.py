@@ -31,7 +31,7 @@ from workers.executor.contacts import SAMPLE_SPACING_M
 from workers.geometry import resample_closed_polyline
 from workers.learners.contact.dataset import ContactExample
 from workers.learners.contact.features import contact_features
-from workers.learners.contact.learner import train, training_set
+from workers.learners.contact.learner import scores_of, train, training_set
 from workers.learners.contact.model import THESIS_PARAMS, ContactModel
 from workers.learners.contact.scores import log_target
 
@@ -54,10 +54,6 @@ PLANNING_ROWS = ("1st predicted location", "2nd predicted location", "3rd predic
                  "Best possible location", "Major axis location", "Minor axis location")
 
 
-def _score(example: ContactExample, score: str) -> float:
-    return example.score if score == "tracked" else example.true_score
-
-
 def _axis_alignment(example: ContactExample) -> float:
     """|cos| of the angle between the push line (contact to centroid) and the footprint's major axis, from the
     outline's principal direction."""
@@ -68,13 +64,14 @@ def _axis_alignment(example: ContactExample) -> float:
     return float(abs(push @ major) / max(np.linalg.norm(push), 1e-12))
 
 
-def held_out(examples: list[ContactExample], kind: str, name: str, score: str = "tracked") -> dict:
-    """One object's leave-one-out results: the regressors' L1 errors and the planning picks' scores."""
+def held_out(examples: list[ContactExample], kind: str, name: str, score: str = "tracked",
+             stopped_early: str = "penalised") -> dict:
+    """One object's leave-one-out results: the regressors' L1 errors and the planning picks' scores (a held-out push
+    stopped early scored as `workers.learners.contact.learner.scores_of` scores it, among its object's pushes)."""
     train_set = [e for e in examples if e.kind == kind and e.object != name]
-    test_set = [e for e in examples if e.kind == kind and e.object == name]
-    x_train, y_train, _ = training_set(train_set, kind, score)
-    x_test, y_test, _ = training_set(test_set, kind, score)
-    svr = train(train_set, kind, score=score)
+    x_train, y_train, _ = training_set(train_set, kind, score, stopped_early)
+    x_test, y_test, test_set = training_set([e for e in examples if e.object == name], kind, score, stopped_early)
+    svr = train(train_set, kind, score=score, stopped_early=stopped_early)
     predictions = {
         "Kernel SVR (L1, log)": svr.predict_log(x_test),
         "Ridge regression (L1, log)": Ridge(alpha=1.0).fit(x_train, y_train).predict(x_test),
@@ -83,8 +80,8 @@ def held_out(examples: list[ContactExample], kind: str, name: str, score: str = 
         "Training mean (L1, log)": np.full(len(y_test), y_train.mean()),
     }
     result = {row: float(np.mean(np.abs(predicted - y_test))) for row, predicted in predictions.items()}
-    observed = np.array([_score(e, score) for e in test_set])
-    true = np.array([e.true_score for e in test_set])
+    observed = scores_of(test_set, kind, score, stopped_early)[1]
+    true = scores_of(test_set, kind, "true", stopped_early)[1]
     better_high = HIGHER_IS_BETTER[kind]
     ranked = np.argsort(-predictions["Kernel SVR (L1, log)"] if better_high else predictions["Kernel SVR (L1, log)"],
                         kind="stable")
@@ -99,14 +96,16 @@ def held_out(examples: list[ContactExample], kind: str, name: str, score: str = 
     result["Random location (true)"] = float(true.mean())
     result["Best possible location"] = float(observed.max() if better_high else observed.min())
     result["pushes"] = len(test_set)
+    result["stopped early"] = sum(not e.ran_to_the_end for e in test_set)
     return result
 
 
-def table_8(examples: list[ContactExample], kind: str = STRAIGHT, score: str = "tracked") -> list[dict]:
+def table_8(examples: list[ContactExample], kind: str = STRAIGHT, score: str = "tracked",
+            stopped_early: str = "penalised") -> list[dict]:
     """Table 8's rows for ``kind`` (scores from ``score``), one column per held-out object and the mean, with the
     thesis's values (straight pushes) beside; planning rows in cm (straight) or radians (rotate)."""
     names = sorted({e.object for e in examples if e.kind == kind})
-    results = {name: held_out(examples, kind, name, score) for name in names}
+    results = {name: held_out(examples, kind, name, score, stopped_early) for name in names}
     unit = 100.0 if kind == STRAIGHT else 1.0
     rows = []
     for row in REGRESSION_ROWS + PLANNING_ROWS:
@@ -118,8 +117,9 @@ def table_8(examples: list[ContactExample], kind: str = STRAIGHT, score: str = "
         thesis = THESIS_TABLE_8.get(row) if kind == STRAIGHT else None
         entry["thesis mean"] = thesis[0] if thesis else None
         rows.append(entry)
-    rows.append({"metric": "pushes", "mean": float(np.mean([results[n]["pushes"] for n in names])),
-                 **{n: results[n]["pushes"] for n in names}, "mean in truth": None, "thesis mean": None})
+    for count in ("pushes", "stopped early"):
+        rows.append({"metric": count, "mean": float(np.mean([results[n][count] for n in names])),
+                     **{n: results[n][count] for n in names}, "mean in truth": None, "thesis mean": None})
     return rows
 
 
@@ -139,11 +139,9 @@ def parameter_search(examples: list[ContactExample], kind: str = STRAIGHT, score
     names = sorted({e.object for e in examples if e.kind == kind})
     folds = []
     for name in names:
-        train_set = [e for e in examples if e.kind == kind and e.object != name]
-        test_set = [e for e in examples if e.kind == kind and e.object == name]
-        x_train, y_train, _ = training_set(train_set, kind, score)
-        x_test, y_test, _ = training_set(test_set, kind, score)
-        folds.append((x_train, y_train, x_test, y_test, np.array([_score(e, score) for e in test_set])))
+        x_train, y_train, _ = training_set([e for e in examples if e.object != name], kind, score)
+        x_test, y_test, test_set = training_set([e for e in examples if e.object == name], kind, score)
+        folds.append((x_train, y_train, x_test, y_test, scores_of(test_set, kind, score)[1]))
     unit = 100.0 if kind == STRAIGHT else 1.0
     rows = []
     for values in product(*grid.values()):
@@ -183,7 +181,7 @@ def _fullest(examples: list[ContactExample]) -> ContactExample:
 def score_map(examples: list[ContactExample], path: Path, kind: str, title: str, predicted: bool,
               score: str = "tracked") -> None:
     """Per object, its outline in its own frame with the scores around it: the observed score at every push's
-    contact (Figures 36 and 40), or, with ``predicted``, the score the model trained without the object predicts at
+    contact (Figures 36 and 40; pushes stopped early scored as failures, `scores_of`), or, with ``predicted``, the score the model trained without the object predicts at
     every point of its fullest outline, the best circled (Figures 37 and 41). Green is better."""
     import matplotlib
 
@@ -209,7 +207,8 @@ def score_map(examples: list[ContactExample], path: Path, kind: str, title: str,
             best = int(np.argmax(values) if HIGHER_IS_BETTER[kind] else np.argmin(values))
             ax.scatter(*where[best], s=220, facecolors="none", edgecolors="k", linewidths=2, zorder=3)
         else:
-            values = np.array([_score(e, score) for e in own]) * unit
+            own, observed = scores_of(own, kind, score)
+            values = observed * unit
             where = np.array([_object_frame(e.contact[None], e.true_pose)[0] for e in own])
         dots = ax.scatter(where[:, 0], where[:, 1], c=values, cmap=colours, s=28, zorder=2, edgecolors="k",
                           linewidths=0.3)
@@ -227,7 +226,8 @@ def score_map(examples: list[ContactExample], path: Path, kind: str, title: str,
 
 
 def per_object_counts(examples: list[ContactExample]) -> list[dict]:
-    """Pushes per object and kind, with the mean score as tracked and in truth."""
+    """Pushes per object and kind (and how many the monitor stopped early), with the mean score, as measured, as
+    tracked and in truth."""
     groups = defaultdict(list)
     for e in examples:
         groups[(e.object, e.kind)].append(e)
@@ -235,6 +235,7 @@ def per_object_counts(examples: list[ContactExample]) -> list[dict]:
     for (name, kind), members in sorted(groups.items()):
         unit = 100.0 if kind == STRAIGHT else 1.0
         rows.append({"object": name, "kind": kind, "pushes": len(members),
+                     "stopped early": sum(not m.ran_to_the_end for m in members),
                      "mean score": float(np.mean([m.score for m in members])) * unit,
                      "mean score in truth": float(np.mean([m.true_score for m in members])) * unit,
                      "unit": "cm" if kind == STRAIGHT else "rad"})
@@ -242,11 +243,11 @@ def per_object_counts(examples: list[ContactExample]) -> list[dict]:
 
 
 def tracking_cost(examples: list[ContactExample]) -> list[dict]:
-    """How far the tracked scores are from the true ones, per kind: the mean absolute difference of the log
-    targets (the learner's units) and of the scores."""
+    """How far the tracked scores are from the true ones, per kind, over the pushes that ran their time: the mean
+    absolute difference of the log targets (the learner's units) and of the scores."""
     rows = []
     for kind in (STRAIGHT, ROTATE):
-        members = [e for e in examples if e.kind == kind]
+        members = [e for e in examples if e.kind == kind and e.ran_to_the_end]
         if not members:
             continue
         logs = np.array([[log_target(e.score, kind), log_target(e.true_score, kind)] for e in members])

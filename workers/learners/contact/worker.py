@@ -29,9 +29,9 @@ from bus.errors import DecodeError, ServiceError
 from schemas.learning import PUSH_KINDS, ContactScoreReply, ContactScoreRequest
 from schemas.perception import Point2
 from schemas.topics import LEARN_CONTACT_SCORE, TOPICS, split_key
-from workers.learners.contact.dataset import DEFAULT_WHERE, PUSH_TOPICS, RAN_TO_THE_END, PushAssembler, example_of, matches
+from workers.learners.contact.dataset import DEFAULT_WHERE, PUSH_TOPICS, PushAssembler, example_of, matches
 from workers.learners.contact.features import FeatureParams
-from workers.learners.contact.learner import SCORE_SOURCES, ContactLearner, LearnerError, train
+from workers.learners.contact.learner import SCORE_SOURCES, STOPPED_EARLY, ContactLearner, LearnerError, train
 from workers.learners.contact.model import ModelError
 
 log = logging.getLogger("pushlab.learner")
@@ -46,8 +46,7 @@ class ContactLearnerConfig(msgspec.Struct, kw_only=True):
         learn: Learn from the pushes heard on the bus.
         out: With ``learn``, the folder the fitted models are written to on close ("": not written).
         where: With ``learn``, the labels a push must have to be learned from.
-        outcomes: With ``learn``, the outcomes it must have (empty: any; by default a push that ran its whole
-            time, `dataset.RAN_TO_THE_END`).
+        stopped_early: With ``learn``, how pushes the monitor stopped early count (`learner.STOPPED_EARLY`).
         score: With ``learn``, the score trained on: ``tracked`` or ``true``.
         features: The feature parameters (a model built with others is refused).
     """
@@ -57,7 +56,7 @@ class ContactLearnerConfig(msgspec.Struct, kw_only=True):
     learn: bool = False
     out: str = ""
     where: dict[str, str] = msgspec.field(default_factory=lambda: dict(DEFAULT_WHERE))
-    outcomes: list[str] = msgspec.field(default_factory=lambda: list(RAN_TO_THE_END))
+    stopped_early: str = "penalised"
     score: str = "tracked"
     features: FeatureParams = msgspec.field(default_factory=FeatureParams)
 
@@ -71,6 +70,9 @@ class ContactLearnerWorker:
         self.config = config or ContactLearnerConfig()
         if self.config.learner != "contact":
             raise ValueError(f"learner: this worker is the contact learner, not {self.config.learner!r}")
+        if self.config.stopped_early not in STOPPED_EARLY:
+            raise ValueError(f"learner: unknown stopped_early {self.config.stopped_early!r}; known: "
+                             f"{', '.join(STOPPED_EARLY)}")
         if self.config.score not in SCORE_SOURCES:
             raise ValueError(f"learner: unknown score {self.config.score!r}; known: {', '.join(SCORE_SOURCES)}")
         self.done = threading.Event()
@@ -109,7 +111,7 @@ class ContactLearnerWorker:
             return
         with self._lock:
             push = self._assembler.add(parts[0], message)
-            if push is not None and matches(push.labels, self.config.where, tuple(self.config.outcomes) or None):
+            if push is not None and matches(push.labels, self.config.where):
                 example = example_of(push, self.config.features)
                 if example is not None:
                     self.examples[example.episode_id] = example
@@ -122,6 +124,7 @@ class ContactLearnerWorker:
         for kind in PUSH_KINDS:
             try:
                 self.learner.models[kind] = train(examples, kind, score=self.config.score,
+                                                  stopped_early=self.config.stopped_early,
                                                   features=self.config.features, sources=["bus"])
                 self._fitted.add(kind)
             except ModelError as error:

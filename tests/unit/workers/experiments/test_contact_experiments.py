@@ -46,10 +46,10 @@ def test_collection_pushes_at_random_boundary_points_with_goals_from_the_contact
 
 def test_a_learner_trained_on_the_log_chooses_the_contacts_of_the_evaluation(collected, tmp_path):
     out, _ = collected
-    examples = examples_from_logs([logs_dir(out)], outcomes=None)
+    examples = examples_from_logs([logs_dir(out)])
     assert {e.kind for e in examples} == {"straight", "rotate"}
     models = tmp_path / "models"
-    assert main(["learn", "contact", str(logs_dir(out)), "--out", str(models), "--any-outcome"]) == 0
+    assert main(["learn", "contact", str(logs_dir(out)), "--out", str(models), "--stopped-early", "as_measured"]) == 0
     assert model_files("food_box", models) == [str(models / "straight.npz"), str(models / "rotate.npz")]
     rows = contact_eval(["food_box"], tmp_path / "eval", seed=3, pushes=1, models=models,
                         results=tmp_path / "results")

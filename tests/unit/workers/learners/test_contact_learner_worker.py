@@ -136,14 +136,29 @@ def test_a_learner_listening_to_a_replay_trains_the_files_model(recorded, tmp_pa
         ContactModel.load(recorded / "models" / "straight.npz").version
 
 
-def test_pushes_stopped_before_their_time_are_not_learned_from_unless_asked():
+def test_pushes_stopped_before_their_time_score_as_failures_unless_asked_otherwise():
+    from workers.learners.contact.learner import scores_of
     from workers.learners.contact.synthetic import publish_push
 
-    for outcomes, expected in (([], 3), (["timeout", "success"], 1)):
-        network = InMemoryNetwork()
-        learner = make_worker("learner", learn=True, outcomes=outcomes)
-        learner.attach(InMemoryBus("cell", "learner", network))
-        pushes, stamp = InMemoryBus("cell", "pushes", network), 0
-        for index, outcome in enumerate(("no_object", "timeout", "too_far")):
-            stamp = publish_push(pushes, index, outcome=outcome, start_ns=stamp)
-        assert len(learner.examples) == expected
+    network = InMemoryNetwork()
+    learner = make_worker("learner", learn=True)
+    learner.attach(InMemoryBus("cell", "learner", network))
+    pushes, stamp = InMemoryBus("cell", "pushes", network), 0
+    outcomes = ["timeout"] * 10 + ["no_object", "too_far"]
+    for index, outcome in enumerate(outcomes):
+        stamp = publish_push(pushes, index, outcome=outcome, start_ns=stamp)
+    examples = [learner.examples[k] for k in sorted(learner.examples)]
+    assert [e.ran_to_the_end for e in examples].count(False) == 2
+    measured = {e.episode_id: e.score for e in examples}
+    kept, penalised = scores_of(examples, "straight")
+    complete = np.array([measured[e.episode_id] for e in kept if e.ran_to_the_end])
+    for example, value in zip(kept, penalised):
+        if example.ran_to_the_end:
+            assert value == measured[example.episode_id]
+        else:  # no better than the worst tenth of the complete pushes
+            assert value == max(measured[example.episode_id], np.quantile(complete, 0.9))
+    assert len(scores_of(examples, "straight", stopped_early="dropped")[0]) == 10
+    assert np.array_equal(scores_of(examples, "straight", stopped_early="as_measured")[1],
+                          [measured[e.episode_id] for e in kept])
+    rotate_kept, _ = scores_of(examples, "rotate")
+    assert rotate_kept == []
