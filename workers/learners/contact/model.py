@@ -87,10 +87,12 @@ def chi2_exp_kernel(a: np.ndarray, b: np.ndarray, gamma: float) -> np.ndarray:
     if p is None or q is None:
         return chi2_kernel(a, b, gamma=gamma)
     shared = (a > 0).astype(float) @ (b > 0).astype(float).T
-    p, q = p[:, None], q[None, :]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        chi2 = (np.where(p > 0, (p - shared) / p, 0.0) + np.where(q > 0, (q - shared) / q, 0.0)
-                + np.where((p > 0) & (q > 0), shared * (q - p) ** 2 / (p * q * (p + q)), 0.0))
+    safe_p, safe_q = np.where(p > 0, p, 1.0)[:, None], np.where(q > 0, q, 1.0)[None, :]
+    # (p - s)/p + (q - s)/q + s (q - p)^2 / (p q (p + q)) = 2 - s (1/p + 1/q - (q - p)^2 / (p q (p + q)))
+    chi2 = 2.0 - shared * (1 / safe_p + 1 / safe_q - (safe_q - safe_p) ** 2 / (safe_p * safe_q * (safe_p + safe_q)))
+    # an empty histogram shares nothing: chi2 is 1 against a non-empty one (its own sum), 0 against an empty one
+    empty_a, empty_b = (p == 0)[:, None], (q == 0)[None, :]
+    chi2 = np.where(empty_a | empty_b, np.logical_xor(empty_a, empty_b).astype(float), chi2)
     return np.exp(-gamma * chi2)
 
 
