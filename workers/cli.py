@@ -223,7 +223,12 @@ def _replay(args) -> int:
     except LogError as error:
         print(f"pushlab replay: {error}", file=sys.stderr)
         return 2
-    with open_bus(bus_config_from_args(args), "replay") as bus, _Stop() as stop:
+    config = bus_config_from_args(args)
+    # No shared memory: Zenoh puts payloads over 3 KB in the publisher's shared memory, which goes when this
+    # short-lived process exits, and a subscriber still behind on reading them loses them (measured: a learner fed
+    # by a fast replay lost up to 14 of its 24 plans).
+    config.shared_memory = False
+    with open_bus(config, "replay") as bus, _Stop() as stop:
         result = replay(reader, bus, rate=None if args.fast else args.rate, stop=stop,
                         wait_for_subscribers_s=args.wait_subscribers)
     for report in reader.reports:
