@@ -89,11 +89,11 @@ class Cell:
                                                 depth_noise=depth_noise, lockstep_timeout_s=120.0,
                                                 camera_width=camera.width, camera_height=camera.height,
                                                 camera_during_moves=False), **options.get("sim", {})})
-        perception = {"segmenter": dict(stride=camera.stride, mask_dilation_px=camera.mask_dilation_px,
-                                        robot_ring_px=camera.robot_ring_px),
-                      "tracker": dict(proxies=proxies), "executor": {}, **(extra_workers or {})}
+        fields_by_worker = {"segmenter": dict(stride=camera.stride, mask_dilation_px=camera.mask_dilation_px,
+                                              robot_ring_px=camera.robot_ring_px),
+                            "tracker": dict(proxies=proxies), "executor": {}, **(extra_workers or {})}
         workers = [self.sim]
-        for name, fields in perception.items():
+        for name, fields in fields_by_worker.items():
             worker = make_worker(name, **fields, **options.get(name, {}))
             worker.attach(InMemoryBus("cell", name, network))
             workers.append(worker)

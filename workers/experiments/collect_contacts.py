@@ -65,10 +65,9 @@ def contact_request(kind: str, contact: str, arm: str, seed: int, episode_id: st
 
 
 def run_push(cell: Cell, experiment: str, name: str, kind: str, contact: str, trial: int, seed: int,
-             rng: np.random.Generator, log: AttemptLog) -> dict:
+             rng: np.random.Generator, log: AttemptLog) -> None:
     """Places ``name`` at a fresh pose drawn by ``rng`` and runs one push on it (drawn again while the hand cannot
-    be placed, up to `MAX_DRAWS`); records every attempt and returns the last record."""
-    row = {}
+    be placed, up to `MAX_DRAWS`); records every attempt."""
     for draw in range(1, MAX_DRAWS + 1):
         x, y, yaw = EXPERIMENT_WORKSPACE.draw(rng)
         cell.replace(x, y, yaw)
@@ -87,11 +86,9 @@ def run_push(cell: Cell, experiment: str, name: str, kind: str, contact: str, tr
         record = Attempt.of(experiment, name, trial, draw, start, request, result, true_error, final, seed,
                             true_heading_error)
         cell.report(record)
-        row = {**record.to_json(), "push_kind": kind, "contact": contact}
-        log.write(row)
+        log.write({**record.to_json(), "push_kind": kind, "contact": contact})
         if result.outcome not in NOT_EXECUTED:
             break
-    return row
 
 
 def _collect_object(name: str, out: Path, seed: int, counts: dict[str, int]) -> None:

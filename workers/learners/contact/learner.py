@@ -92,12 +92,10 @@ class ContactLearner:
 
     Args:
         features: The feature parameters this learner computes with; a model built with others is refused.
-        kernels: The kernel parameters expected per kind (None: whatever the model file says).
     """
 
-    def __init__(self, features: FeatureParams = FeatureParams(),
-                 kernels: dict[str, KernelParams] | None = None) -> None:
-        self.features, self.kernels = features, kernels
+    def __init__(self, features: FeatureParams = FeatureParams()) -> None:
+        self.features = features
         self.models: dict[str, ContactModel] = {}
 
     def load(self, path: str | Path) -> ContactModel:
@@ -107,8 +105,6 @@ class ContactLearner:
             workers.learners.contact.model.ModelError: unreadable, or built with other parameters (ModelMismatch).
         """
         model = ContactModel.load(path, features=self.features)
-        if self.kernels is not None and model.kind in self.kernels:
-            model = ContactModel.load(path, kernel=self.kernels[model.kind], features=self.features)
         self.models[model.kind] = model
         return model
 
