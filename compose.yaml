@@ -151,6 +151,25 @@ services:
       retries: 30
       start_period: 2s
 
+  # The singulation planner (ch. 2): serves planning/singulate, pushing through the executor's
+  # planning/push_request. `pushlab singulate --scene FILE` sets a scene and runs it against these services.
+  singulation:
+    <<: *worker
+    profiles: [sim]
+    command: ["pushlab", "singulation"]
+    environment:
+      PUSHLAB_CONNECT: ${PUSHLAB_CONNECT:-tcp/router:7447}
+      PUSHLAB_CELL: ${PUSHLAB_CELL:-cell0}
+    depends_on:
+      router:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "pushlab", "health", "singulation", "--timeout", "2"]
+      interval: 1s
+      timeout: 5s
+      retries: 30
+      start_period: 2s
+
   # The contact learner (ch. 4): serves learn/contact/score from the models shipped in datasets/models/contact
   # (rebuilt by the command in datasets/models/README.md); the executor asks it for behaviours whose contact is
   # `learned`. `pushlab up learner` runs it alone; PUSHLAB_LEARNER_LEARN=true learns from a replay instead.

@@ -3,7 +3,7 @@
 Importing this package registers every message type in `SCHEMAS` and every system key in `TOPICS`.
 """
 
-from schemas import demo, experiment, geometry, learning, meta, sensors, sim, visualization  # noqa: F401  (registers the types)
+from schemas import demo, experiment, geometry, learning, meta, planning, sensors, sim, visualization  # noqa: F401  (registers the types)
 from schemas.base import SCHEMAS, STAMP_AT_PUBLISH, FoxgloveStamped, Header, Message, Time, json_schema
 from schemas.topics import TOPICS, Delivery, Service, Topic
 

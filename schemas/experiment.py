@@ -87,4 +87,79 @@ class Attempt(Message, kw_only=True):
         return row
 
 
-__all__ = ["Attempt"]
+class ObjectOutcome(msgspec.Struct, kw_only=True):
+    """Where one object of a singulation scene ended, in truth, and the cluster it ended in.
+
+    Attributes:
+        object_id: The simulator's instance id.
+        name: The library object.
+        x_m, y_m, z_m: Its true final position.
+        tilt_rad: How far it is tipped from upright.
+        cluster: The track id of the planner's final cluster its centre lies in (None: in none).
+        fate: ``on_table``, ``knocked_over`` or ``fell_off``.
+    """
+
+    object_id: str
+    name: str
+    x_m: float
+    y_m: float
+    z_m: float
+    tilt_rad: float
+    cluster: int | None = None
+    fate: str = "on_table"
+
+
+class SingulationTrial(Message, kw_only=True):
+    """One singulation trial as the experimenter judged it (topic ``experiment/singulation_trial``, and one JSON
+    line each in ``trials/<set>.<method>.jsonl``): what the planner believed beside what happened.
+
+    Attributes:
+        scene_set: The scene set (``2-low-texture`` ...).
+        scene: The scene's index in its set; ``scene_name`` its name.
+        method: ``guided(4)``, ``guided(8)``, ``rand_icp``, ``fixed``.
+        seed: The trial's seed.
+        objects: How many objects the scene holds.
+        reason: How the planner's run ended (`schemas.planning.SingulateResult.reason`).
+        pushes: Pushes carried out; ``attempts`` pushes asked of the executor.
+        believed_singulated: The planner said every cluster is one object (its reason is ``singulated``).
+        believed_objects: How many clusters (objects) the planner ended with.
+        separated: In truth, every object on the table lies in its own cluster, one object per cluster.
+        success: ``separated``, the planner says so, and no object was knocked over or off.
+        cause: Why not (``fell_off``, ``knocked_over``, ``halted_early``: the planner stopped with objects sharing
+            a cluster, ``wrong_count``: it stopped with more clusters than objects, ``budget``, ``out_of_reach``,
+            ``no_frame``); empty on success.
+        outcomes: Each push's outcome as the planner explained it.
+        executed: Each push's outcome as the executor reported it (``pushed``, ``stopped``, ``blocked``).
+        final: Each object's fate.
+        unreachable: Track ids of the clusters no arm could push.
+    """
+
+    schema_name = "pushlab.experiment.SingulationTrial"
+
+    scene_set: str
+    scene: int
+    scene_name: str
+    method: str
+    seed: int
+    objects: int
+    reason: str
+    pushes: int
+    attempts: int
+    believed_singulated: bool
+    believed_objects: int
+    separated: bool
+    success: bool
+    cause: str = ""
+    outcomes: list[str] = []
+    executed: list[str] = []
+    final: list[ObjectOutcome] = []
+    unreachable: list[int] = []
+
+    def to_json(self) -> dict:
+        """The record as the JSON lines keep it (no header)."""
+        row = msgspec.to_builtins(self)
+        del row["header"]
+        return row
+
+
+__all__ = ["Attempt", "ObjectOutcome", "SingulationTrial"]

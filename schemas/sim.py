@@ -121,12 +121,45 @@ class ResetRequest(Message, kw_only=True):
     Attributes:
         seed: The seed of the scene.
         objects: Library names to place; one object is placed alone (ch. 3.6), several touching (ch. 2.3.2).
+        region: (x_min, x_max, y_min, y_max) metres where the scene's poses are drawn; empty: the simulator's
+            default workspace (`workers.sim.scenarios.Workspace`).
     """
 
     schema_name = "pushlab.sim.ResetRequest"
 
     seed: int = 0
     objects: list[str] = []
+    region: list[float] = []
+
+
+class ScenePlacement(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    """One object of a scene file.
+
+    Attributes:
+        name: The library object.
+        x_m, y_m: Its footprint centre on the table, robot frame.
+        yaw_rad: Its heading.
+    """
+
+    name: str
+    x_m: float
+    y_m: float
+    yaw_rad: float = 0.0
+
+
+class Scene(msgspec.Struct, kw_only=True, forbid_unknown_fields=True):
+    """A scene file (YAML or JSON): the objects of a table top and their poses, as a user writes one or the random
+    scene generator of ch. 2.3.2 does (`workers.experiments.scenes`).
+
+    Attributes:
+        objects: The objects and their poses.
+        name: What the scene is (``2-low-texture/3``).
+        seed: The seed the generator drew it from (0 for a scene written by hand).
+    """
+
+    objects: list[ScenePlacement]
+    name: str = ""
+    seed: int = 0
 
 
 class ListObjectsRequest(Message, kw_only=True):

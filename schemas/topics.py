@@ -21,10 +21,12 @@ from typing import Generic, TypeVar
 from schemas.base import Message
 from schemas.control import BehaviourPlan, BehaviourRequest, BehaviourResult, ControlRecord
 from schemas.demo import EchoReply, EchoRequest
-from schemas.experiment import Attempt
+from schemas.experiment import Attempt, SingulationTrial
 from schemas.geometry import FrameTransforms
 from schemas.learning import ContactScoreReply, ContactScoreRequest
 from schemas.meta import Clock, EpisodeEvent, RecorderStatus, WorkerConfig, WorkerStatus
+from schemas.planning import (PushRequest, PushResult, SingulateRequest, SingulateResult,
+                              SingulationState)
 from schemas.perception import Clusters, TableModel, TrackedObject, TrackerResetReply, TrackerResetRequest
 from schemas.sensors import CameraCalibration, DepthImage, PointCloud, RawImage
 from schemas.sim import (ArmCommand, ArmState, ListObjectsRequest, ObjectPoses, ObjectRequest, ResetRequest,
@@ -223,8 +225,20 @@ CONTROL_STEP = topic("control", "step", ControlRecord, doc="every control tick: 
 CONTROL_PLAN = topic("control", "plan", BehaviourPlan,
                      doc="each behaviour's plan: the track and footprint, contact point, hand start, heading, goal")
 
+PLANNING_PUSH_REQUEST = service("planning", "push_request", PushRequest, PushResult,
+                                doc="carry out one abstract push vector with a push behaviour of ch. 2.2.4")
+PLANNING_SINGULATE = service("planning", "singulate", SingulateRequest, SingulateResult,
+                             doc="singulate the objects on the table by pushing them apart (ch. 2)")
+PLANNING_SINGULATION = topic("planning", "singulation", SingulationState,
+                             doc="the singulation planner's clusters, hypotheses, histograms and chosen push, each step")
+PLANNING_SINGULATION_SCENE = topic("planning", "singulation/scene", SceneUpdate,
+                                   doc="the singulation planner's state as Foxglove 3D markers, each step")
+
 EXPERIMENT_ATTEMPT = topic("experiment", "attempt", Attempt,
                            doc="the experimenter's record of each attempt: outcome, tracked and true final error")
+
+EXPERIMENT_SINGULATION_TRIAL = topic("experiment", "singulation_trial", SingulationTrial,
+                                     doc="the experimenter's record of each singulation trial: belief beside truth")
 
 LEARN_CONTACT_SCORE = service("learn", "contact/score", ContactScoreRequest, ContactScoreReply,
                               doc="the contact learner's predicted score of every boundary point as a push contact")
@@ -233,8 +247,9 @@ DEMO_ECHO = service("demo", "echo", EchoRequest, EchoReply, doc="sends the reque
 
 __all__ = [
     "ARM_COMMAND", "ARM_STATE", "CAMERA_COLOR", "CAMERA_DEPTH", "CAMERA_INFO", "CAMERA_POINTS", "CAMERA_PREVIEW",
-    "CAMERA_SELF_MASK", "CLOCK", "CONTROL_BEHAVIOUR", "CONTROL_PLAN", "CONTROL_STEP", "DEMO_ECHO", "Delivery", "EPISODE", "EXPERIMENT_ATTEMPT", "KEY_PREFIX", "LEARN_CONTACT_SCORE", "PERCEPTION_CLUSTERS",
-    "PERCEPTION_CLUSTER_POINTS", "PERCEPTION_TABLE", "PERCEPTION_TRACK", "PERCEPTION_TRACK_RESET", "RECORDER_STATUS",
+    "CAMERA_SELF_MASK", "CLOCK", "CONTROL_BEHAVIOUR", "CONTROL_PLAN", "CONTROL_STEP", "DEMO_ECHO", "Delivery", "EPISODE", "EXPERIMENT_ATTEMPT", "EXPERIMENT_SINGULATION_TRIAL", "KEY_PREFIX", "LEARN_CONTACT_SCORE", "PERCEPTION_CLUSTERS",
+    "PERCEPTION_CLUSTER_POINTS", "PERCEPTION_TABLE", "PERCEPTION_TRACK", "PERCEPTION_TRACK_RESET", "PLANNING_PUSH_REQUEST",
+    "PLANNING_SINGULATE", "PLANNING_SINGULATION", "PLANNING_SINGULATION_SCENE", "RECORDER_STATUS",
     "REPLY_MIRROR", "REQUEST_MIRROR", "SCENE_MARKERS", "SIM_LIST", "SIM_REMOVE", "SIM_RESET", "SIM_SET_POSE",
     "SIM_SPAWN", "Service", "TF", "TOPICS", "TRUTH_OBJECTS", "Topic", "TopicRegistry", "WORKER_CONFIG",
     "WORKER_STATUS", "make_key", "service", "split_key", "topic",

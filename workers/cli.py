@@ -22,11 +22,13 @@
                                  (--contact: while each primitive pushes it, before, in and after contact)
     pushlab eval contact-learning  ch. 4.3's leave-one-object-out validation of the contact learner: Table 8
     pushlab run EXPERIMENT       explore (ch. 3.6), compare-controllers (ch. 5.2), collect-contacts (ch. 4.2),
-                                 contact-eval (ch. 4.4), resumable, --cells N
+                                 contact-eval (ch. 4.4), singulate (ch. 2.3.2), resumable, --cells N
+    pushlab singulate --scene F  one scene file singulated by the running workers, belief beside truth
+    pushlab singulation          the singulation planner worker (planning/singulate, ch. 2)
     pushlab learn contact LOGS   train the contact learner's models from recorded pushes (ch. 4)
     pushlab learner contact      the contact learner worker (learn/contact/score; --model M, or --learn)
 
-The worker commands (record, demo-publisher, sim, segmenter, tracker, executor, episode, learner) are built from the worker
+The worker commands (record, demo-publisher, sim, segmenter, tracker, executor, episode, learner, singulation) are built from the worker
 registry (`workers.worker_registry`). Every sub-command that touches the bus takes ``--connect --listen --mode
 --cell``. Usage errors exit 2.
 """
@@ -614,10 +616,11 @@ register_command("eval", "evaluate against the simulator's ground truth (percept
 
 
 def _run_arguments(parser):
-    parser.add_argument("experiment", choices=["explore", "compare-controllers", "collect-contacts", "contact-eval"],
+    parser.add_argument("experiment", choices=["explore", "compare-controllers", "collect-contacts", "contact-eval",
+                                               "singulate"],
                         help="explore: ch. 3.6, Tables 6-7, Figure 28; compare-controllers: ch. 5.2, Figure 42; "
                              "collect-contacts: ch. 4.2, the pushes the contact learner trains on; contact-eval: "
-                             "ch. 4.4, learned vs random contacts, Figures 38-39")
+                             "ch. 4.4, learned vs random contacts, Figures 38-39; singulate: ch. 2.3.2, Tables 1-5")
     parser.add_argument("--objects", nargs="*", help="library objects (default: the chapter's)")
     parser.add_argument("--out", help="results folder (default datasets/experiments/<experiment>); reruns resume")
     parser.add_argument("--seed", type=int, default=0)
@@ -632,6 +635,10 @@ def _run_arguments(parser):
     parser.add_argument("--pushes", type=int, default=10, help="contact-eval: pushes per object, kind and method")
     parser.add_argument("--models", default="datasets/models/contact",
                         help="contact-eval: the contact models (with hold_out/<object>/ for the collection's objects)")
+    parser.add_argument("--sets", nargs="*", help="singulate: scene sets (default all five: 2-low-texture, "
+                                                  "3-low-texture, 2-high-texture, 5-low-texture, 6-mixed)")
+    parser.add_argument("--methods", nargs="*", help="singulate: methods (default guided(4) guided(8) rand_icp fixed)")
+    parser.add_argument("--scenes", type=int, default=5, help="singulate: scenes per set (the thesis's 5)")
     parser.add_argument("--report", action="store_true",
                         help="only rebuild the tables and figures from the attempts already in --out")
     parser.add_argument("--from-logs", action="store_true",
@@ -675,6 +682,11 @@ def _run_experiment(args, out: Path, results: Path) -> None:
 
         contact_eval(args.objects, out, seed=args.seed, cells=args.cells, pushes=args.pushes, models=Path(args.models),
                      report_only=args.report, results=results)
+    elif args.experiment == "singulate":
+        from workers.experiments.singulation import singulate_experiment
+
+        singulate_experiment(out, sets=args.sets, methods=args.methods, scenes=args.scenes, seed=args.seed,
+                             cells=args.cells, report_only=args.report, results=results)
     else:
         from workers.experiments.compare_controllers import compare_controllers
 
@@ -683,8 +695,43 @@ def _run_experiment(args, out: Path, results: Path) -> None:
 
 
 register_command("run", "the thesis's experiments in the simulator (explore, compare-controllers, collect-contacts, "
-                        "contact-eval)", _run_arguments,
+                        "contact-eval, singulate)", _run_arguments,
                  _run)
+
+
+def _singulate_arguments(parser):
+    parser.add_argument("--scene", required=True, help="a scene file (YAML or JSON: objects and poses)")
+    parser.add_argument("--method", default="guided(4)",
+                        help="guided(4) (default), guided(8), rand_icp or fixed")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--max-pushes", type=int, default=50, help="the push budget")
+    parser.add_argument("--wait", type=float, default=120.0, help="seconds to wait for the workers to come up")
+    add_bus_arguments(parser)
+
+
+def _singulate(args) -> int:
+    from workers.experiments.scenes import SceneError, load_scene
+    from workers.experiments.singulation import METHODS, singulate_scene
+
+    if args.method not in METHODS:
+        print(f"pushlab singulate: unknown method {args.method!r}; known: {', '.join(METHODS)}", file=sys.stderr)
+        return 2
+    try:
+        scene = load_scene(Path(args.scene))
+    except SceneError as error:
+        print(f"pushlab singulate: {error}", file=sys.stderr)
+        return 2
+    try:
+        with open_bus(bus_config_from_args(args), "singulate") as bus:
+            trial = singulate_scene(bus, scene, args.method, args.seed, args.max_pushes, args.wait)
+    except (RuntimeError, BusError) as error:
+        print(f"pushlab singulate: {error}", file=sys.stderr)
+        return 1
+    return 0 if trial.success else 3
+
+
+register_command("singulate", "singulate one scene file on running workers (ch. 2; pushlab up --profile sim)",
+                 _singulate_arguments, _singulate)
 
 
 # --- entry point --------------------------------------------------------------------------------------------------------

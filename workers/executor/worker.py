@@ -6,9 +6,10 @@ service and ``perception/track``, the frame timing from ``sim/clock``), and the 
 (`BusContactScorer`: the contact learner's ``learn/contact/score``). Every behaviour is an episode: its
 ``meta/episode`` start and end markers carry the request's labels (object, trial, attempt, seed, as the requester
 gave them) with the behaviour's own (proxy, controller, primitive, arm, and at the end the outcome); its
-`BehaviourPlan` goes out on ``control/plan`` and each tick's `ControlRecord` on ``control/step``. A bad request
-(unknown names, an invalid combination, an arm that is neither) gets a ``bad_request`` error reply, a request while
-a behaviour runs ``busy``.
+`BehaviourPlan` goes out on ``control/plan`` and each tick's `ControlRecord` on ``control/step``. It also serves
+``planning/push_request``: the singulation planner's abstract push vectors (ch. 2.2.4, `push_vector.run_push`),
+each an episode too. A bad request (unknown names, an invalid combination, an arm that is neither) gets a
+``bad_request`` error reply, a request while a behaviour or push runs ``busy``.
 
 It imports no simulator: beside a real robot's driver that speaks the arm topics it runs unchanged.
 """
@@ -25,13 +26,16 @@ from bus.base import Bus
 from bus.errors import QueryError, ServiceError
 from schemas.control import BehaviourRequest, BehaviourResult
 from schemas.learning import ContactScoreRequest
+from schemas.meta import EpisodeEvent
 from schemas.perception import Point2, TrackedObject, TrackerResetRequest
+from schemas.planning import PushRequest, PushResult
 from schemas.topics import (CLOCK, CONTROL_BEHAVIOUR, CONTROL_PLAN, CONTROL_STEP, EPISODE, LEARN_CONTACT_SCORE,
-                            PERCEPTION_TRACK, PERCEPTION_TRACK_RESET)
+                            PERCEPTION_TRACK, PERCEPTION_TRACK_RESET, PLANNING_PUSH_REQUEST)
 from workers.arm.driver import ArmDriver
 from workers.executor.behaviour import (Behaviour, BehaviourConfig, BehaviourRejected, check_request, episode_end,
                                        episode_start, run_behaviour)
 from workers.executor.contacts import ContactUnavailable
+from workers.executor.push_vector import PushRejected, check_push, run_push
 
 
 class ExecutorConfig(msgspec.Struct, kw_only=True):
@@ -148,15 +152,47 @@ class Executor:
         self._perception: BusPerception | None = None
         self._scorer: BusContactScorer | None = None
         self._behaviours = 0
+        self._pushes = 0
         self._busy = threading.Lock()
 
     def attach(self, bus: Bus) -> None:
-        """Subscribes to the arm states, the tracks and the clock, and serves ``control/behaviour``."""
+        """Subscribes to the arm states, the tracks and the clock, and serves ``control/behaviour`` and
+        ``planning/push_request``."""
         self._bus = bus
         self._arm = ArmDriver(bus)
         self._perception = BusPerception(bus, self.config.track_wait_s, self.config.reset_timeout_s)
         self._scorer = BusContactScorer(bus, self.config.learner_timeout_s)
         bus.serve(CONTROL_BEHAVIOUR, self._serve)
+        bus.serve(PLANNING_PUSH_REQUEST, self._serve_push)
+
+    def _serve_push(self, request: PushRequest) -> PushResult:
+        try:
+            check_push(request)
+        except PushRejected as rejection:
+            raise ServiceError("bad_request", str(rejection)) from None
+        if not self._busy.acquire(blocking=False):
+            raise ServiceError("busy", "a behaviour is already running")
+        try:
+            self._pushes += 1
+            labels = {**request.labels, "behaviour": request.behaviour, "arm": request.arm}
+            episode = request.episode_id or f"push/{self._pushes}"
+            seed = labels.get("seed", "")
+            start = EpisodeEvent(episode_id=episode, event="start", labels=labels,
+                                 seed=int(seed) if seed.lstrip("-").isdigit() else 0,
+                                 description=f"{request.behaviour} from ({request.start_x_m:.3f}, "
+                                             f"{request.start_y_m:.3f}) toward {request.heading_rad:.2f} rad, "
+                                             f"{request.length_m:.3f} m")
+            self._bus.publish(EPISODE, start)
+            result = None
+            try:
+                result = run_push(request, self._arm, self.config.behaviour)
+                return result
+            finally:
+                self._bus.publish(EPISODE, EpisodeEvent(
+                    episode_id=episode, event="end", seed=start.seed, description=start.description,
+                    labels={**labels, "outcome": result.outcome if result else "failed"}))
+        finally:
+            self._busy.release()
 
     def _serve(self, request: BehaviourRequest) -> BehaviourResult:
         try:

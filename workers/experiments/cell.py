@@ -107,6 +107,7 @@ class Cell:
         self.object_id: str | None = None
 
     def _on_truth(self, truth) -> None:
+        self.truth["objects"] = {o.object_id: o for o in truth.objects}
         if truth.objects:
             self.truth["pose"] = truth.objects[0].pose
 

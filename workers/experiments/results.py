@@ -56,15 +56,16 @@ def markdown_table(rows: list[dict]) -> str:
 
 
 def write_results(folder: Path, experiment: str, tables: list[Table], figures: list[Path], attempts: list[dict],
-                  summary: str = "") -> Path:
+                  summary: str = "", subject: str = "object", outcome: str = "outcome") -> Path:
     """Writes the results folder (see the module docstring) and returns it. ``figures`` are copied in; the seeds
-    are the attempts' own (a report rebuilt later may be run with any)."""
+    are the attempts' own (a report rebuilt later may be run with any). ``subject`` and ``outcome`` name the
+    attempt fields counted as the objects and the outcomes (a singulation trial's scene set and failure cause)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     provenance = {
         "experiment": experiment, "command": " ".join(["pushlab", *sys.argv[1:]]) if sys.argv[1:] else "(python API)",
-        "commit": git_commit(Path(__file__).resolve().parent), "seeds": sorted({r["seed"] for r in attempts}), "objects": sorted({r["object"] for r in attempts}),
-        "attempts": len(attempts), "outcomes": dict(sorted(Counter(r["outcome"] for r in attempts).items())),
+        "commit": git_commit(Path(__file__).resolve().parent), "seeds": sorted({r["seed"] for r in attempts}), "objects": sorted({r[subject] for r in attempts}),
+        "attempts": len(attempts), "outcomes": dict(sorted(Counter(r[outcome] or "success" for r in attempts).items())),
         "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
     (folder / "provenance.json").write_text(json.dumps(provenance, indent=2) + "\n")
     lines = [f"# {experiment}: results", "",

@@ -43,7 +43,7 @@ from workers.sim.arm_commands import ArmMotion, CommandChecker, CommandRejected
 from workers.sim.cartesian_control import REJECTED, TRACKING, ControlStep
 from workers.sim.objects import ObjectError
 from workers.sim.pr2_model import arm_joint_names
-from workers.sim.scenarios import place_single, place_touching
+from workers.sim.scenarios import Workspace, place_single, place_touching
 from workers.sim.scene import SceneConfig, SimScene
 
 log = logging.getLogger("pushlab.sim")
@@ -354,9 +354,13 @@ class Simulator:
             self.world.arms_to_ready()
             for controller in self.controllers.values():
                 controller.desired_position = None
+            if request.region and len(request.region) != 4:
+                raise ObjectError(f"a region is (x_min, x_max, y_min, y_max), got {list(request.region)}")
+            workspace = Workspace(*request.region) if request.region else Workspace()
             if len(request.objects) == 1:
-                return [place_single(self.world, request.objects[0], request.seed)]
-            return place_touching(self.world, list(request.objects), request.seed) if request.objects else []
+                return [place_single(self.world, request.objects[0], request.seed, workspace)]
+            return place_touching(self.world, list(request.objects), request.seed, workspace) \
+                if request.objects else []
 
         return self._reply(self._guarded(reset))
 

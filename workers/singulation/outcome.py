@@ -5,10 +5,11 @@ their centroids (the Hungarian assignment, scipy's ``linear_sum_assignment``, wi
 moved cluster's motion is estimated by ICP (`workers.segmenter.icp.register`) and composed with its earlier motion,
 so its frame, and with it the push history and the orientation of its boundaries, turns with it. Then:
 
-* **split**: more clusters than before: a boundary is confirmed; the clusters that match no earlier one start
-  with an empty push history and the identity motion;
-* **merged**: fewer: the clusters that match no earlier one start afresh (a conservative view of an accidental
-  collision);
+* **split**: more clusters than before: a boundary is confirmed; the pieces (the clusters that match no earlier
+  one, and the one that matches the pushed cluster) start as new clusters, with an empty push history and the
+  identity motion;
+* **merged**: fewer: the merged cluster (one that matches no earlier one, or holds ``merged_growth`` times the points
+  of the one it matches) starts afresh (a conservative view of an accidental collision);
 * otherwise the pushed cluster either **did not move** (its centroid moved less than ``moved_m``), moved with a
   **bad fit** (after ICP's alignment, the RMS distance of every point before to its nearest point after, or the
   other way, above ``max_rmse_m``: the original's fitness score, whose limit of 1e-4 m^2 is 1 cm and has yet to be
@@ -40,6 +41,7 @@ class OutcomeParams:
     max_rmse_m: float = 0.01
     min_fitness: float = 0.8
     icp_distance_m: float = 0.02
+    merged_growth: float = 1.3
 
 
 @dataclass
@@ -128,7 +130,13 @@ def explain(before: list[ClusterTrack], after: list[np.ndarray], pushed_id: int,
             fresh += 1
         tracks.append(track)
     if len(after) != len(before):
-        # a split or a merge: the pushed cluster's history is not updated
+        # a split or a merge: no history is updated, and the pieces or the merged cluster start afresh
+        for index, track in enumerate(tracks):
+            old = before[matches[index]] if index in matches else None
+            if old is not None and (old.track_id == pushed_id if len(after) > len(before)
+                                    else len(track.points) > params.merged_growth * len(old.points)):
+                tracks[index] = ClusterTrack(fresh, track.points, history=np.zeros(bins, dtype=int))
+                fresh += 1
         return Outcome(SPLIT if len(after) > len(before) else MERGED, False,
                        None if fit is None else fit.fitness, error, None if pushed_after is None else pushed_after[1]), \
             tracks

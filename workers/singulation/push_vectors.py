@@ -8,7 +8,9 @@ original's 0.02, 0.07 and 0.30 m).
 
 The ranking is the original's, lexicographic: first the pushes that do not end off the table, then those whose path
 does not come within ``path_clearance_m`` of another cluster (0.03 m), whose start is not within
-``start_clearance_m`` of one (0.05 m), that stay inside the robot's workspace, that start inside it; among equals the
+``start_clearance_m`` of one (0.05 m), that stay inside the robot's workspace (the hand's end, and the pushed
+object's centre carried the push's length: an object pushed out of reach cannot be pushed again), that start
+inside it; among equals the
 most even split (R_AB = min(|A|, |B|) / max(|A|, |B|), higher first), then the start nearer the robot (smaller x).
 """
 
@@ -52,9 +54,9 @@ class PushVector:
     """One abstract push.
 
     Attributes:
-        cluster: The pushed cluster's index.
-        boundary: The boundary it tests (index among the cluster's).
-        side: ``A`` or ``B``: the hypothesised object pushed.
+        cluster: The pushed cluster (its index, or its track id in the planner).
+        boundary: The boundary it tests (index among the cluster's; -1: a push through the centroid).
+        side: ``A`` or ``B``: the hypothesised object pushed (empty: the whole cluster).
         start_xy: (2,) where the push starts.
         heading_rad: Its direction.
         length_m: How far.
@@ -158,8 +160,36 @@ def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], o
                     cluster, index, side, start, heading, length, boundary.ratio,
                     off_table=not table.contains(end), collides=_near(others_xy, start, end, params.path_clearance_m),
                     starts_in_collision=_near(others_xy, start, start, params.start_clearance_m),
-                    leaves_workspace=not workspace.contains(end), starts_outside=not workspace.contains(start)))
+                    leaves_workspace=_leaves(workspace, end, centre + length * direction),
+                    starts_outside=not workspace.contains(start)))
     return pushes
+
+
+def centroid_push(cluster: int, points: np.ndarray, heading_rad: float, others_xy: np.ndarray, table: Region,
+                  workspace: Region, params: PushParams = PushParams()) -> PushVector | None:
+    """A push through the cluster's centroid toward ``heading_rad`` (the random baselines of ch. 2.3.2): it starts
+    where that line enters the cluster's outline from behind and runs the cluster's extent along it plus
+    ``inflation_m`` (clamped as a boundary's push); None for a degenerate outline."""
+    xy = np.asarray(points, dtype=float)[:, :2]
+    hull = _hull(xy)
+    if hull is None:
+        return None
+    direction = np.array([math.cos(heading_rad), math.sin(heading_rad)])
+    start = _entry_point(hull, xy.mean(axis=0), direction)
+    if start is None:
+        return None
+    along = xy @ direction
+    length = float(np.clip(along.max() - along.min() + params.inflation_m, params.min_push_m, params.max_push_m))
+    end = start + length * direction
+    return PushVector(cluster, -1, "", start, float(heading_rad), length, 0.0,
+                      off_table=not table.contains(end), collides=_near(others_xy, start, end, params.path_clearance_m),
+                      starts_in_collision=_near(others_xy, start, start, params.start_clearance_m),
+                      leaves_workspace=_leaves(workspace, end, xy.mean(axis=0) + length * direction),
+                      starts_outside=not workspace.contains(start))
+
+
+def _leaves(workspace: Region, hand_end: np.ndarray, object_end: np.ndarray) -> bool:
+    return not (workspace.contains(hand_end) and workspace.contains(object_end))
 
 
 def rank(pushes: list[PushVector]) -> list[PushVector]:
@@ -167,4 +197,4 @@ def rank(pushes: list[PushVector]) -> list[PushVector]:
     return sorted(pushes, key=PushVector.rank_key)
 
 
-__all__ = ["PushParams", "PushVector", "Region", "push_vectors", "rank"]
+__all__ = ["PushParams", "PushVector", "Region", "centroid_push", "push_vectors", "rank"]

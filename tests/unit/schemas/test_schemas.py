@@ -57,7 +57,15 @@ def _example(cls):
                                 controller="centroid_alignment", primitive="overhead_push", trial=1, attempt=1,
                                 start_x_m=0.6, start_y_m=0.1, goal_x_m=0.6, goal_y_m=-0.1, outcome="success",
                                 tracked_error_m=0.009, true_error_m=0.02, true_final_x_m=0.6, true_final_y_m=-0.08,
-                                duration_s=5.0, seed=0)}
+                                duration_s=5.0, seed=0),
+                "PushRequest": dict(start_x_m=0.6, start_y_m=0.0, heading_rad=1.57, length_m=0.1),
+                "PushResult": dict(outcome="pushed"),
+                "SingulateResult": dict(reason="singulated"),
+                "SingulationState": dict(episode_id="e", method="guided"),
+                "SingulationTrial": dict(scene_set="2-low-texture", scene=0, scene_name="2-low-texture/0",
+                                         method="guided(4)", seed=1, objects=2, reason="singulated", pushes=1,
+                                         attempts=1, believed_singulated=True, believed_objects=2, separated=True,
+                                         success=True)}
     return cls(**required.get(cls.__name__, {}))
 
 

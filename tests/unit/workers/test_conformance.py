@@ -54,6 +54,15 @@ def _behaviour_request(feeder: InMemoryBus) -> None:
         feeder.query(CONTROL_BEHAVIOUR, BehaviourRequest(goal_x_m=0.7, goal_y_m=0.0, controller="pid"), timeout_s=10)
 
 
+def _singulate_request(feeder: InMemoryBus) -> None:
+    """A request the singulation planner must refuse (it answers on the bus, so it publishes the reply's mirror)."""
+    from schemas.planning import SingulateRequest
+    from schemas.topics import PLANNING_SINGULATE
+
+    with pytest.raises(QueryFailed, match="unknown singulation method"):
+        feeder.query(PLANNING_SINGULATE, SingulateRequest(method="greedy"), timeout_s=10)
+
+
 def _robot_stack(feeder: InMemoryBus) -> None:
     """The services the episode client calls, answered by stand-ins, and the executor announced alive."""
     placed = SimReply(placed=[ObjectPose(object_id="food_box#1", name="food_box", pose=Pose())],
@@ -101,6 +110,7 @@ WORKERS = {
     "executor": (lambda tmp: make_worker("executor"), _behaviour_request),
     "episode": (lambda tmp: make_worker("episode", wait_s=10.0), _robot_stack),
     "learner": (lambda tmp: make_worker("learner", models=[_contact_model(tmp)]), _score_query),
+    "singulation": (lambda tmp: make_worker("singulation"), _singulate_request),
 }
 FINITE = {"demo", "episode", "sim"}  # these finish by themselves (the sim after max_ticks), with exit code 0
 

@@ -47,6 +47,7 @@ def test_two_blocks_pushed_apart_split_the_cluster_and_start_afresh():
     assert outcome.kind == SPLIT and not outcome.counted and len(tracks) == 2
     fresh = [t for t in tracks if t.track_id == 2]
     assert len(fresh) == 1 and fresh[0].history.sum() == 0 and fresh[0].yaw_rad == 0.0
+    assert sorted(t.track_id for t in tracks) == [2, 3] and all(t.history.sum() == 0 for t in tracks)  # both pieces
 
 
 def test_a_push_that_disturbs_the_blocks_inside_one_cluster_is_a_bad_fit_and_not_counted():

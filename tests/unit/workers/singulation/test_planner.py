@@ -1,0 +1,86 @@
+"""The planner's loop without a bus, on synthetic colour and depth frames: two blocks pressed together are pushed
+along their seam and split (then Guided stops), a plain block needs no push from Guided and the pushes each
+baseline needs to be sure, an empty table is done at once, and every step's state says what the planner holds."""
+
+import math
+
+import pytest
+
+from tests.support.synthetic_depth import Box, SyntheticCamera
+from workers.segmenter.segmentation import segment
+from workers.singulation.methods import make_method, method_names
+from workers.singulation.outcome import MOVED_TOGETHER, SPLIT
+from workers.singulation.planner import Frame, FrameCluster, SingulationPlanner
+from workers.singulation.push_vectors import Region
+
+TABLE = Region(0.45, 1.14, -0.62, 0.62)
+
+
+def frame_of(boxes, stamp_ns=0):
+    """The segmented synthetic frame of ``boxes`` on the table."""
+    camera = SyntheticCamera(boxes=boxes)
+    depth, colour = camera.render()
+    clusters = segment(depth, camera.intrinsics, camera.pose).clusters
+    return Frame([FrameCluster(c.points, c.pixels, c.boundary, c.height_m) for c in clusters], colour, depth, TABLE,
+                 stamp_ns)
+
+
+PAIR = [Box(0.65, 0.0, (0.1, 0.1, 0.06), colour=(190, 150, 90)), Box(0.75, 0.0, (0.1, 0.1, 0.06), colour=(90, 120, 190))]
+APART = [Box(0.65, -0.06, (0.1, 0.1, 0.06), colour=(190, 150, 90)),
+         Box(0.75, 0.06, (0.1, 0.1, 0.06), colour=(90, 120, 190))]
+PLAIN = [Box(0.65, 0.0, (0.2, 0.1, 0.06))]
+
+
+def test_the_methods_are_registered():
+    assert method_names() == ["fixed", "guided", "rand_icp"]
+    with pytest.raises(ValueError, match="unknown singulation method"):
+        make_method("greedy")
+
+
+def test_guided_pushes_two_pressed_blocks_along_their_seam_and_stops_once_they_split():
+    planner = SingulationPlanner(make_method("guided", bins=4), 4, seed=1)
+    planner.observe(frame_of(PAIR))
+    assert len(planner.view.tracks) == 1 and not planner.finished()
+    candidates = planner.candidates(set())
+    first = candidates[0]
+    assert abs(abs(math.sin(first.heading_rad)) - 1) < 0.1  # along the seam, across the table
+    state = planner.state("run", "guided(4)")
+    assert state.clusters[0].boundary_histogram[-1] + state.clusters[0].boundary_histogram[0] >= 1
+    planner.pushed(first, "gripper_sweep", "r")
+    outcome = planner.observe(frame_of(APART, 1))
+    assert outcome.kind == SPLIT and len(planner.view.tracks) == 2
+    assert planner.finished() and planner.pushes == 1  # two plain blocks: no boundary left untested
+    assert {c.track_id for c in planner.state("run", "guided(4)").clusters} == {1, 2}  # both new clusters
+
+
+def test_an_empty_table_is_singulated_at_once_by_every_method():
+    for name in method_names():
+        planner = SingulationPlanner(make_method(name), 4)
+        planner.observe(frame_of([]))
+        assert planner.finished() and planner.candidates(set()) == [] and planner.pushes == 0
+
+
+def test_a_plain_block_needs_no_push_from_guided_and_the_baselines_push_it_until_sure():
+    guided = SingulationPlanner(make_method("guided"), 4)
+    guided.observe(frame_of(PLAIN))
+    assert guided.finished()
+    for name, needed in (("rand_icp", 1), ("fixed", 3)):
+        planner = SingulationPlanner(make_method(name, fixed_pushes=3), 4, seed=2)
+        planner.observe(frame_of(PLAIN))
+        x, y = 0.65, 0.0
+        for push in range(needed):
+            assert not planner.finished()
+            candidate = planner.candidates(set())[0]
+            assert candidate.boundary == -1  # through the centroid
+            planner.pushed(candidate, "fingertip_push", "l")
+            x, y = x + 0.03 * math.cos(candidate.heading_rad), y + 0.03 * math.sin(candidate.heading_rad)
+            assert planner.observe(frame_of([Box(x, y, (0.2, 0.1, 0.06))], push + 1)).kind == MOVED_TOGETHER
+        assert planner.finished() and planner.pushes == needed
+
+
+def test_a_cluster_out_of_the_workspace_gets_no_candidate():
+    planner = SingulationPlanner(make_method("guided"), 4)
+    far = [Box(1.05, 0.0, (0.1, 0.1, 0.06), colour=(190, 150, 90)), Box(1.05, 0.1, (0.1, 0.1, 0.06),
+                                                                         colour=(90, 120, 190))]
+    planner.observe(frame_of(far))
+    assert not planner.finished() and planner.candidates(set()) == []

@@ -1,0 +1,69 @@
+"""The singulation planner worker on an in-memory bus against a synthetic table (`tests.support.synthetic_table`):
+two pressed blocks singulated by Guided(4) with its state and markers published every step; the bad inputs of
+issue 16: an empty table (done at once, no push), objects out of the workspace (reported, not pushed), objects the
+arms cannot reach (reported after the tries), an unknown method (``bad_request``)."""
+
+import pytest
+
+from bus import InMemoryBus, InMemoryNetwork, QueryFailed
+from schemas.planning import SingulateRequest
+from schemas.topics import PLANNING_SINGULATE, PLANNING_SINGULATION, PLANNING_SINGULATION_SCENE
+from tests.support.synthetic_depth import Box
+from tests.support.synthetic_table import SyntheticTable
+from workers.worker_registry import make_worker
+
+PAIR = [Box(0.65, 0.0, (0.1, 0.1, 0.06), colour=(190, 150, 90)), Box(0.75, 0.0, (0.1, 0.1, 0.06), colour=(90, 120, 190))]
+
+
+def _stack(boxes, **table):
+    network = InMemoryNetwork()
+    world = SyntheticTable(boxes, **table)
+    world.attach(InMemoryBus("c", "table", network))
+    planner = make_worker("singulation", settle_ticks=1, frame_wait_ticks=6)
+    planner.attach(InMemoryBus("c", "singulation", network))
+    client = InMemoryBus("c", "client", network)
+    states, scenes = [], []
+    client.subscribe(PLANNING_SINGULATION, states.append)
+    client.subscribe(PLANNING_SINGULATION_SCENE, scenes.append)
+    return world, client, states, scenes
+
+
+def test_two_pressed_blocks_are_singulated_by_guided_pushing_along_their_seam():
+    world, client, states, scenes = _stack([Box(b.x, b.y, b.size, colour=b.colour) for b in PAIR])
+    result = client.query(PLANNING_SINGULATE, SingulateRequest(method="guided", bins=4, seed=3), timeout_s=120)
+    assert result.reason == "singulated" and result.pushes >= 1 and len(result.clusters) == 2
+    assert result.outcomes[0] == "split" and all(c.singulated for c in result.clusters)
+    first = world.pushes[0]
+    assert first.behaviour == "gripper_sweep" and first.arm in "lr"  # along the seam: a lateral push
+    assert states[0].chosen is not None and states[0].clusters[0].boundaries and not states[0].done
+    assert states[-1].done and states[-1].reason == "singulated" and states[-1].chosen is None
+    assert len(scenes) == len(states) and any(e.id == "chosen_push" for e in scenes[0].entities)
+
+
+def test_an_empty_table_is_done_at_once_with_no_push():
+    world, client, states, _ = _stack([])
+    result = client.query(PLANNING_SINGULATE, SingulateRequest(method="fixed"), timeout_s=60)
+    assert result.reason == "singulated" and result.pushes == 0 and result.attempts == 0 and world.pushes == []
+    assert states[-1].done and states[-1].clusters == []
+
+
+def test_objects_out_of_the_workspace_are_reported_and_not_pushed():
+    far = [Box(0.95, 0.0, (0.1, 0.1, 0.06), colour=(190, 150, 90)), Box(1.05, 0.0, (0.1, 0.1, 0.06),
+                                                                         colour=(90, 120, 190))]
+    world, client, _, _ = _stack(far)
+    result = client.query(PLANNING_SINGULATE, SingulateRequest(method="guided"), timeout_s=60)
+    assert result.reason == "no_push" and result.attempts == 0 and world.pushes == []
+    assert result.unreachable == [c.track_id for c in result.clusters] and not result.clusters[0].reachable
+
+
+def test_objects_no_arm_reaches_are_reported_after_trying_both_arms():
+    world, client, _, _ = _stack([Box(b.x, b.y, b.size, colour=b.colour) for b in PAIR], reach_x_m=0.3)
+    result = client.query(PLANNING_SINGULATE, SingulateRequest(method="guided"), timeout_s=60)
+    assert result.reason == "no_push" and result.pushes == 0 and result.attempts >= 2
+    assert {p.arm for p in world.pushes} == {"l", "r"} and result.unreachable == [0]
+
+
+def test_an_unknown_method_is_a_bad_request():
+    _, client, _, _ = _stack([])
+    with pytest.raises(QueryFailed, match="unknown singulation method"):
+        client.query(PLANNING_SINGULATE, SingulateRequest(method="greedy"), timeout_s=10)

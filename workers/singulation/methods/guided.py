@@ -1,0 +1,46 @@
+"""Guided pushing (ch. 2.2): push along boundary hypotheses in untested orientations until every cluster's
+boundaries lie only in pushed bins.
+
+A cluster is singulated when no bin of its boundary histogram that holds a boundary is empty in its push history
+(`workers.singulation.outcome.singulated`). The cluster pushed last is pushed again while it is not singulated (the
+original executive's rule); otherwise the first unsingulated cluster by track id. Its candidates are the push vectors
+of its boundaries in unpushed bins, ranked (`workers.singulation.push_vectors.rank`), without those starting
+outside the robot's workspace (an object out of reach is reported, not pushed).
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+
+from workers.singulation.hypotheses import orientation_bin
+from workers.singulation.methods import PlannerView, register_method
+from workers.singulation.outcome import singulated
+from workers.singulation.push_vectors import PushVector, rank
+
+
+@register_method
+class Guided:
+    name: ClassVar[str] = "guided"
+
+    def __init__(self, bins: int = 4, **_: object) -> None:
+        self.bins = bins
+
+    def singulated(self, view: PlannerView) -> set[int]:
+        return {t.track_id for t in view.tracks if singulated(t, view.histograms[t.track_id])}
+
+    def candidates(self, view: PlannerView, rng: np.random.Generator, excluded: set[int]) -> list[PushVector]:
+        done = self.singulated(view)
+        order = sorted(t.track_id for t in view.tracks if t.track_id not in done and t.track_id not in excluded)
+        if view.last_pushed in order:
+            order.remove(view.last_pushed)
+            order.insert(0, view.last_pushed)
+        for track_id in order:
+            track, boundaries = view.track(track_id), view.boundaries[track_id]
+            untested = [p for p in view.pushes[track_id]
+                        if track.history[orientation_bin(boundaries[p.boundary].angle_rad, self.bins)] == 0
+                        and not p.starts_outside]
+            if untested:
+                return rank(untested)
+        return []
