@@ -3,6 +3,8 @@ two pressed blocks singulated by Guided(4) with its state and markers published 
 issue 16: an empty table (done at once, no push), objects out of the workspace (reported, not pushed), objects the
 arms cannot reach (reported after the tries), an unknown method (``bad_request``)."""
 
+import math
+
 import pytest
 
 from bus import InMemoryBus, InMemoryNetwork, QueryFailed
@@ -34,7 +36,8 @@ def test_two_pressed_blocks_are_singulated_by_guided_pushing_along_their_seam():
     assert result.reason == "singulated" and result.pushes >= 1 and len(result.clusters) == 2
     assert result.outcomes[0] == "split" and all(c.singulated for c in result.clusters)
     first = world.pushes[0]
-    assert first.behaviour == "gripper_sweep" and first.arm in "lr"  # along the seam: a lateral push
+    assert abs(math.sin(first.heading_rad)) > 0.9  # along the seam: a lateral push,
+    assert first.behaviour == "overhead_push" and first.arm in "lr"  # near the robot: the overhead hand
     assert states[0].chosen is not None and states[0].clusters[0].boundaries and not states[0].done
     assert states[-1].done and states[-1].reason == "singulated" and states[-1].chosen is None
     assert len(scenes) == len(states) and any(e.id == "chosen_push" for e in scenes[0].entities)
