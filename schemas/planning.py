@@ -31,6 +31,9 @@ class PushRequest(Message, kw_only=True):
             (`workers.executor.push_vector.PUSH_BEHAVIOURS`).
         arm: ``l`` or ``r``.
         object_height_m: The pushed cluster's height above the table (sets the hand's height).
+        width_m: How wide the pushed part is across the push: an opened hand (the overhead one) opens no wider than
+            this less a margin either side, so that it pushes that part and not its neighbour; 0: the primitive's
+            own opening.
         clearance_height_m: The hand comes to its start from at least this high above the table (the tallest
             cluster's top and a margin, so that the arm passes over the scene); 0: the behaviour's own clearance.
         speed_mps: The hand's speed along the push.
@@ -47,6 +50,7 @@ class PushRequest(Message, kw_only=True):
     behaviour: str = "fingertip_push"
     arm: str = "r"
     object_height_m: float = 0.05
+    width_m: float = 0.0
     clearance_height_m: float = 0.0
     speed_mps: float = 0.05
     episode_id: str = ""

@@ -17,6 +17,7 @@
     pushlab health [NAME]        exit 0 when worker NAME (or, with --router, the router) is up
     pushlab demo-publisher       the synthetic RGB-D publisher worker
     pushlab bench AREA           benchmarks, JSON lines (bus, experiment, learner, recorder, replay, sim, perception,
+                                 singulation,
                                  mpc)
     pushlab eval perception      every proxy on every object against the ground truth: table, CSV, PNG
                                  (--contact: while each primitive pushes it, before, in and after contact)

@@ -11,7 +11,9 @@ orientation for a heading, its height for the object's height, its standoff) and
   robot; it comes to its start from `PULL_CLEARANCE_M` above the object's top (Z_h), so as not to meet the object
   it pulls on its way over it.
 
-Each moves in joint space to above its start (the primitive's standoff behind the contact, against the push; at
+An opened hand (the overhead one's two fingers) opens to at most the request's ``width_m`` less
+`SIDE_MARGIN_M` either side, closed when the part is narrower than the closed fingers: pushed along a boundary, a
+wider hand comes down on the neighbouring object. Each moves in joint space to above its start (the primitive's standoff behind the contact, against the push; at
 least the request's ``clearance_height_m`` above the table, so that the arm passes over the rest of the scene),
 straight down to the primitive's height, then in a straight line ``standoff + d_p`` along the push at
 ``speed_mps`` (the hand's centre moves normal to its pushing face), then straight up and back to its ready pose.
@@ -53,6 +55,7 @@ PUSH_BEHAVIOURS: dict[str, PushBehaviour] = {
     "overhead_push": PushBehaviour("overhead_push"),
     "overhead_pull": PushBehaviour("overhead_push", facing_rad=math.pi, from_above=True),
 }
+SIDE_MARGIN_M = 0.005
 PULL_CLEARANCE_M = 0.05  # Z_h of ch. 2.2.4: the hand's lowest point this far above the object's top
 
 
@@ -71,7 +74,7 @@ def check_push(request: PushRequest) -> PushBehaviour:
     if request.arm not in ("l", "r"):
         raise PushRejected(f"unknown arm {request.arm!r}: use l or r")
     values = (request.start_x_m, request.start_y_m, request.heading_rad, request.length_m, request.speed_mps,
-              request.object_height_m, request.clearance_height_m)
+              request.object_height_m, request.clearance_height_m, request.width_m)
     if not all(math.isfinite(v) for v in values) or request.length_m <= 0 or request.speed_mps <= 0:
         raise PushRejected("start, heading, length, speed and height must be finite, length and speed positive")
     return PUSH_BEHAVIOURS[request.behaviour]
@@ -91,8 +94,12 @@ def run_push(request: PushRequest, arm: ArmPort, config: BehaviourConfig = Behav
     if behaviour.from_above:  # the fingertips reach about 4 cm below the overhead hand's tool frame
         above = max(above, config.table_height_m + request.object_height_m + PULL_CLEARANCE_M + 0.04)
     above = max(above, config.table_height_m + request.clearance_height_m)
+    gap = primitive.gripper_width_m
+    thickness = getattr(primitive, "finger_thickness_m", None)
+    if request.width_m > 0 and thickness is not None:
+        gap = float(np.clip(request.width_m - 2 * SIDE_MARGIN_M - 2 * thickness, 0.0, gap))
     try:
-        arm.move(side, pose_command((*start, above), rpy, joint_space=True, gripper_width_m=primitive.gripper_width_m))
+        arm.move(side, pose_command((*start, above), rpy, joint_space=True, gripper_width_m=gap))
     except MotionFailed as failure:
         if failure.kind == "rejected":  # nothing moved
             return PushResult(outcome="unreachable", reason=str(failure), arm=side,
@@ -120,4 +127,4 @@ def _ended(arm: ArmPort, side: str, config: BehaviourConfig, outcome: str, reaso
                       end_stamp_ns=arm.states[side].header.stamp_ns)
 
 
-__all__ = ["PUSH_BEHAVIOURS", "PushBehaviour", "PushRejected", "check_push", "run_push"]
+__all__ = ["PULL_CLEARANCE_M", "PUSH_BEHAVIOURS", "SIDE_MARGIN_M", "PushBehaviour", "PushRejected", "check_push", "run_push"]

@@ -22,7 +22,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
 
@@ -81,30 +80,54 @@ def half_turn_angle(angle_rad: float) -> float:
 def fit_line_ransac(points: np.ndarray, threshold_m: float, iterations: int, rng: np.random.Generator
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """A 3D line through ``points`` ((k, 3)) by RANSAC: (point, unit direction, inlier mask), refitted to the inliers
-    by their principal axis; None for fewer than 2 distinct points. (None of the project's libraries fits 3D lines
-    by RANSAC: Open3D fits planes, scikit-learn regresses y on x.)"""
+    by their principal axis; None for fewer than 2 distinct points. Every hypothesis (a pair of points) is scored in
+    one array pass; the first with the most inliers wins. (None of the project's libraries fits 3D lines by
+    RANSAC: Open3D fits planes, scikit-learn regresses y on x.)"""
     points = np.asarray(points, dtype=float)
     if len(points) < 2:
         return None
-    best = None
-    for _ in range(iterations):
-        a, b = points[rng.choice(len(points), 2, replace=False)]
-        direction = b - a
-        length = float(np.linalg.norm(direction))
-        if length < 1e-6:
-            continue
-        direction /= length
-        offset = points - a
-        distance = np.linalg.norm(offset - np.outer(offset @ direction, direction), axis=1)
-        inliers = distance <= threshold_m
-        if best is None or inliers.sum() > best.sum():
-            best = inliers
-    if best is None or best.sum() < 2:
+    first = rng.integers(0, len(points), iterations)
+    second = (first + rng.integers(1, len(points), iterations)) % len(points)  # never the same point twice
+    direction = points[second] - points[first]
+    length = np.linalg.norm(direction, axis=1)
+    usable = length >= 1e-6
+    if not usable.any():
+        return None
+    a, direction = points[first[usable]], direction[usable] / length[usable, None]
+    inliers = np.zeros((len(a), len(points)), dtype=bool)
+    for start in range(0, len(a), 64):  # (64, k, 3) at a time
+        offset = points[None, :, :] - a[start:start + 64, None, :]
+        along = np.einsum("ikj,ij->ik", offset, direction[start:start + 64])
+        squared = np.einsum("ikj,ikj->ik", offset, offset) - along ** 2
+        inliers[start:start + 64] = squared <= threshold_m ** 2
+    best = inliers[int(np.argmax(inliers.sum(axis=1)))]
+    if best.sum() < 2:
         return None
     chosen = points[best]
     centre = chosen.mean(axis=0)
     _, _, axes = np.linalg.svd(chosen - centre)
     return centre, axes[0], best
+
+
+def _points_on_edges(pixels: np.ndarray, image_shape: tuple[int, int], edges: list[np.ndarray],
+                     radius: int) -> dict[int, np.ndarray]:
+    """Edge index -> the indices of ``pixels`` within ``radius`` pixels of it (a square window: the edge dilated
+    by a (2r+1)-square), for the edges that have any."""
+    labels = np.zeros(image_shape, dtype=np.int32)
+    for index, edge in enumerate(edges):
+        labels[edge[:, 1], edge[:, 0]] = index + 1
+    rows = pixels[:, 1].clip(0, image_shape[0] - 1)
+    columns = pixels[:, 0].clip(0, image_shape[1] - 1)
+    near = np.zeros((len(pixels), (2 * radius + 1) ** 2), dtype=np.int32)
+    k = 0
+    for dy in range(-radius, radius + 1):
+        for dx in range(-radius, radius + 1):
+            near[:, k] = labels[(rows + dy).clip(0, image_shape[0] - 1), (columns + dx).clip(0, image_shape[1] - 1)]
+            k += 1
+    found = {}
+    for label in np.unique(near[near > 0]):
+        found[int(label) - 1] = np.nonzero(np.any(near == label, axis=1))[0]
+    return found
 
 
 def boundary_hypotheses(points: np.ndarray, pixels: np.ndarray, image_shape: tuple[int, int],
@@ -122,14 +145,9 @@ def boundary_hypotheses(points: np.ndarray, pixels: np.ndarray, image_shape: tup
     """
     points, pixels = np.asarray(points, dtype=float), np.asarray(pixels, dtype=int)
     rng = np.random.default_rng(seed)
-    kernel = np.ones((2 * params.pixel_radius + 1, 2 * params.pixel_radius + 1), np.uint8)
     boundaries = []
-    for index, edge in enumerate(edges):
-        mask = np.zeros(image_shape, np.uint8)
-        mask[edge[:, 1], edge[:, 0]] = 1
-        mask = cv2.dilate(mask, kernel)
-        on_edge = mask[pixels[:, 1].clip(0, image_shape[0] - 1), pixels[:, 0].clip(0, image_shape[1] - 1)] > 0
-        remaining = np.nonzero(on_edge)[0]
+    on_edges = _points_on_edges(pixels, tuple(image_shape), edges, params.pixel_radius) if len(pixels) else {}
+    for index, remaining in sorted(on_edges.items()):
         for _ in range(params.lines_per_edge):
             if len(remaining) < params.min_edge_points:
                 break

@@ -61,6 +61,7 @@ class PushVector:
         heading_rad: Its direction.
         length_m: How far.
         ratio: The boundary's R_AB.
+        width_m: How wide the pushed part (the hypothesised object, or the cluster) is across the push.
         off_table, collides, starts_in_collision, leaves_workspace, starts_outside: What the ranking avoids.
     """
 
@@ -71,6 +72,7 @@ class PushVector:
     heading_rad: float
     length_m: float
     ratio: float
+    width_m: float = 0.0
     off_table: bool = False
     collides: bool = False
     starts_in_collision: bool = False
@@ -157,7 +159,7 @@ def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], o
                 heading = math.atan2(direction[1], direction[0])
                 end = start + length * direction
                 pushes.append(PushVector(
-                    cluster, index, side, start, heading, length, boundary.ratio,
+                    cluster, index, side, start, heading, length, boundary.ratio, _across(xy[members], direction),
                     off_table=not table.contains(end), collides=_near(others_xy, start, end, params.path_clearance_m),
                     starts_in_collision=_near(others_xy, start, start, params.start_clearance_m),
                     leaves_workspace=_leaves(workspace, end, centre + length * direction),
@@ -181,11 +183,17 @@ def centroid_push(cluster: int, points: np.ndarray, heading_rad: float, others_x
     along = xy @ direction
     length = float(np.clip(along.max() - along.min() + params.inflation_m, params.min_push_m, params.max_push_m))
     end = start + length * direction
-    return PushVector(cluster, -1, "", start, float(heading_rad), length, 0.0,
+    return PushVector(cluster, -1, "", start, float(heading_rad), length, 0.0, _across(xy, direction),
                       off_table=not table.contains(end), collides=_near(others_xy, start, end, params.path_clearance_m),
                       starts_in_collision=_near(others_xy, start, start, params.start_clearance_m),
                       leaves_workspace=_leaves(workspace, end, xy.mean(axis=0) + length * direction),
                       starts_outside=not workspace.contains(start))
+
+
+def _across(xy: np.ndarray, direction: np.ndarray) -> float:
+    """The extent of ``xy`` across the unit ``direction``."""
+    lateral = xy @ np.array([-direction[1], direction[0]])
+    return float(lateral.max() - lateral.min())
 
 
 def _leaves(workspace: Region, hand_end: np.ndarray, object_end: np.ndarray) -> bool:

@@ -223,7 +223,7 @@ class SingulationPlannerWorker:
         push_request = PushRequest(start_x_m=float(push.start_xy[0]), start_y_m=float(push.start_xy[1]),
                                    heading_rad=float(push.heading_rad), length_m=float(push.length_m),
                                    behaviour=chosen.behaviour, arm=chosen.arm,
-                                   object_height_m=planner.height_of(push.cluster),
+                                   object_height_m=planner.height_of(push.cluster), width_m=float(push.width_m),
                                    clearance_height_m=planner.tallest_m() + self.config.clearance_m,
                                    speed_mps=self.config.push_speed_mps,
                                    episode_id=f"{episode_id}/push/{attempt}", labels=labels)
