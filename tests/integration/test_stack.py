@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -167,7 +168,7 @@ def test_up_with_the_sim_profile_runs_simulator_and_perception_and_records_them(
         code, _ = stop(up, timeout_s=60)
     output = log.read_text()
     assert code == 0, output
-    for service in ("sim", "segmenter", "tracker", "demo"):
-        assert f"{service:9s} | [up] stopped (exit 0)" in output or f"{service:9s} | [up] exited with 0" in output, output
+    for service in ("sim", "segmenter", "tracker", "singulation", "demo"):
+        assert re.search(rf"^{service} +\| \[up\] (stopped \(exit 0\)|exited with 0)$", output, re.M), output
     summary = summarize(tmp_path / "run")
     assert all(summary.keys[t.key("uptest")].count >= 10 for t in (CLOCK, TRUTH_OBJECTS, PERCEPTION_CLUSTERS))

@@ -5,7 +5,8 @@ carry each cluster's points and pixels); never ``truth/``. A run:
 
 1. holds both arms still (lockstep ticks, `workers.arm.driver.ArmDriver`) for ``settle_ticks``, then until the
    segmenter's clusters of a frame after that arrive with the frame's colour and depth (at most
-   ``frame_wait_ticks``), and gives them to the planner;
+   ``frame_wait_ticks``; a malformed frame, whose clusters' arrays do not decode or whose images differ in size,
+   is skipped), and gives them to the planner;
 2. stops when the method believes every cluster singulated (``singulated``: at once for an empty table), when
    ``max_pushes`` pushes were made (``budget``) or when no cluster left unsingulated can be pushed (``no_push``);
 3. otherwise tries the method's candidates, best first (at most ``candidate_tries``), each with its behaviour and
@@ -118,10 +119,19 @@ class SingulationPlannerWorker:
                        min(p.y for p in polygon) + margin, max(p.y for p in polygon) - margin) if polygon else \
             Region(-np.inf, np.inf, -np.inf, np.inf)
         members = []
-        for message in clusters.clusters:
-            cluster = cluster_from_message(message)
-            members.append(FrameCluster(cluster.points, cluster.pixels, cluster.boundary, cluster.height_m))
-        return Frame(members, colour.to_array(), depth.metres(), table, stamp)
+        try:
+            for message in clusters.clusters:
+                cluster = cluster_from_message(message)
+                members.append(FrameCluster(cluster.points, cluster.pixels, cluster.boundary, cluster.height_m))
+            frame = Frame(members, colour.to_array(), depth.metres(), table, stamp)
+        except ValueError as error:  # a malformed frame: the next one is waited for
+            log.warning("singulation: frame at %d ns skipped: %s", stamp, error)
+            return None
+        if frame.colour.shape[:2] != frame.depth_m.shape:
+            log.warning("singulation: frame at %d ns skipped: colour %s and depth %s differ", stamp,
+                        frame.colour.shape[:2], frame.depth_m.shape)
+            return None
+        return frame
 
     def _look(self, after_ns: int) -> Frame | None:
         """Holds the arms until a frame after ``after_ns`` is segmented (see the module docstring)."""

@@ -84,3 +84,19 @@ def test_a_cluster_out_of_the_workspace_gets_no_candidate():
                                                                          colour=(90, 120, 190))]
     planner.observe(frame_of(far))
     assert not planner.finished() and planner.candidates(set()) == []
+
+
+def test_the_state_shows_as_foxglove_markers_replacing_the_last_steps():
+    from workers.singulation.markers import UNTESTED, singulation_markers
+    from workers.singulation.planner import PendingPush
+
+    planner = SingulationPlanner(make_method("guided", bins=4), 4, seed=1)
+    planner.observe(frame_of(PAIR))
+    push = planner.candidates(set())[0]
+    update = singulation_markers(planner.state("run", "guided(4)", chosen=PendingPush(push, "overhead_push", "r")),
+                                 0.72)
+    cluster, arrow = update.entities
+    assert cluster.id == "cluster/0" and len(cluster.lines) >= 2 and UNTESTED in [l.color for l in cluster.lines]
+    assert "pushed [0, 0, 0, 0]" in cluster.texts[0].text
+    assert arrow.id == "chosen_push" and arrow.arrows[0].pose.position.x == pytest.approx(push.start_xy[0])
+    assert update.deletions[0].type == 1  # everything from the step before goes first

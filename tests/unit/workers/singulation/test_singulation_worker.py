@@ -1,7 +1,8 @@
 """The singulation planner worker on an in-memory bus against a synthetic table (`tests.support.synthetic_table`):
 two pressed blocks singulated by Guided(4) with its state and markers published every step; the bad inputs of
 issue 16: an empty table (done at once, no push), objects out of the workspace (reported, not pushed), objects the
-arms cannot reach (reported after the tries), an unknown method (``bad_request``)."""
+arms cannot reach (reported after the tries), an unknown method (``bad_request``), a malformed frame (skipped); the
+same seed, the same run."""
 
 import math
 
@@ -70,3 +71,47 @@ def test_an_unknown_method_is_a_bad_request():
     _, client, _, _ = _stack([])
     with pytest.raises(QueryFailed, match="unknown singulation method"):
         client.query(PLANNING_SINGULATE, SingulateRequest(method="greedy"), timeout_s=10)
+
+
+def test_the_same_seed_gives_the_same_run():
+    runs = []
+    for _ in range(2):
+        world, client, _, _ = _stack([Box(b.x, b.y, b.size, colour=b.colour) for b in PAIR])
+        result = client.query(PLANNING_SINGULATE, SingulateRequest(method="rand_icp", seed=7), timeout_s=120)
+        runs.append((result.outcomes, [(p.start_x_m, p.start_y_m, p.heading_rad, p.behaviour, p.arm)
+                                       for p in world.pushes]))
+    assert runs[0] == runs[1] and runs[0][1]
+
+
+def test_a_malformed_frame_is_skipped_and_the_next_one_used(caplog):
+    from schemas.topics import PERCEPTION_CLUSTERS
+
+    class Garbling(SyntheticTable):
+        """Publishes its first frame's clusters with points cut short."""
+
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.garbled = False
+
+        def _frame(self, stamp):
+            original = self.bus.publish
+
+            def publish(topic, message):
+                if topic is PERCEPTION_CLUSTERS and not self.garbled and message.clusters:
+                    self.garbled = True
+                    message.clusters[0].points_xyz = message.clusters[0].points_xyz[:-5]
+                original(topic, message)
+
+            self.bus.publish = publish
+            try:
+                super()._frame(stamp)
+            finally:
+                self.bus.publish = original
+
+    network = InMemoryNetwork()
+    world = Garbling([Box(0.65, 0.0, (0.2, 0.1, 0.06))])
+    world.attach(InMemoryBus("c", "table", network))
+    make_worker("singulation", settle_ticks=1, frame_wait_ticks=9).attach(InMemoryBus("c", "singulation", network))
+    result = InMemoryBus("c", "client", network).query(PLANNING_SINGULATE, SingulateRequest(), timeout_s=60)
+    assert world.garbled and "frame at" in caplog.text and "skipped" in caplog.text
+    assert result.reason == "singulated" and len(result.clusters) == 1  # from the next, whole frame
