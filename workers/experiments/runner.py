@@ -15,6 +15,8 @@ import functools
 import json
 import multiprocessing
 import os
+import signal
+import sys
 import traceback
 from pathlib import Path
 from typing import Callable
@@ -103,6 +105,22 @@ def one_render_thread() -> None:
     os.environ.setdefault("LP_NUM_THREADS", "1")
 
 
+def die_with_parent() -> None:
+    """On Linux, the calling process gets SIGTERM when its parent dies: a cell of a stopped experiment stops too,
+    rather than writing on into files a rerun has started again (measured: two pool processes outlived their killed
+    parent and appended a second record of the same trials). Elsewhere nothing happens."""
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        PR_SET_PDEATHSIG = 1
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+def _start_cell_process() -> None:
+    die_with_parent()
+    one_render_thread()
+
+
 def run_objects(objects: list[str], run_one: Callable[[str], None], cells: int,
                 progress: contextlib.AbstractContextManager | None = None) -> dict[str, str]:
     """``run_one(object)`` for every object, ``cells`` processes at a time (in this process for one cell), within
@@ -115,6 +133,6 @@ def run_objects(objects: list[str], run_one: Callable[[str], None], cells: int,
             outcomes = [guarded(name) for name in objects]
         else:
             context = multiprocessing.get_context("spawn")  # a fresh process: its own renderer and physics
-            with context.Pool(cells, initializer=one_render_thread) as pool:
+            with context.Pool(cells, initializer=_start_cell_process) as pool:
                 outcomes = list(pool.imap_unordered(guarded, objects))
     return {name: text for name, text in outcomes if text is not None}

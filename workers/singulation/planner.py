@@ -7,7 +7,10 @@ clusters by ICP, keeps or renews their identity, frame and push history, and jud
 moved, bad fit, moved together). Then, for every cluster, the frame's edges (`edges`) give its boundary hypotheses
 in its own frame (`hypotheses`), their orientation histogram and their push vectors (`push_vectors`). The method
 (`methods`) says which clusters it believes singulated and which pushes to try next; `pushed` records the push the
-executor carried out, for the next frame's explanation.
+executor carried out, for the next frame's explanation. A push that left its cluster where it was (``not_moved``)
+``max_not_moved`` times is not offered again (from within ``same_start_m`` and ``same_heading_rad`` of it): a hand
+that stops short against something, or misses, would otherwise be sent the same way until the budget is spent
+(Guided pushes a bin until it is counted); a cluster with nothing else to push is left out, as one out of reach.
 
 `state` gives the `schemas.planning.SingulationState` of the step: what a person watching needs to see the planner
 think.
@@ -26,7 +29,7 @@ from schemas.planning import BoundaryHypothesis, ChosenPush, ClusterState, Singu
 from workers.singulation.edges import EdgeParams, edge_components, edge_image
 from workers.singulation.hypotheses import HypothesisParams, boundary_histogram, boundary_hypotheses, orientation_bin
 from workers.singulation.methods import Method, PlannerView
-from workers.singulation.outcome import ClusterTrack, Outcome, OutcomeParams, explain
+from workers.singulation.outcome import NOT_MOVED, ClusterTrack, Outcome, OutcomeParams, explain
 from workers.singulation.push_vectors import PushParams, PushVector, Region, push_vectors
 
 
@@ -84,6 +87,9 @@ class PlannerConfig:
     pushes: PushParams = PushParams()
     outcome: OutcomeParams = OutcomeParams()
     workspace: Region = Region(0.45, 0.75, -0.30, 0.30)
+    max_not_moved: int = 3
+    same_start_m: float = 0.03
+    same_heading_rad: float = 0.3
 
 
 @dataclass
@@ -116,6 +122,7 @@ class SingulationPlanner:
     _next_id: int = 0
     _frames: int = 0
     _frame_clusters: dict[int, FrameCluster] = field(default_factory=dict)
+    _not_moved: dict[int, list[PushVector]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.bins < 1:
@@ -146,6 +153,8 @@ class SingulationPlanner:
         if self._pending is not None and any(t.track_id == self._pending.push.cluster for t in tracks):
             last_pushed = self._pending.push.cluster
             last[last_pushed] = self.outcome.kind
+            if self.outcome.kind == NOT_MOVED:
+                self._not_moved.setdefault(last_pushed, []).append(self._pending.push)
         self._pending = None
         self.view = self._view(frame, tracks, counts, last, last_pushed)
         self._frame_clusters = {t.track_id: c for t, c in zip(tracks, frame.clusters)}
@@ -179,8 +188,22 @@ class SingulationPlanner:
         return len(self.singulated()) == len(self.view.tracks)
 
     def candidates(self, excluded: set[int]) -> list[PushVector]:
-        """The method's pushes to try next (see `workers.singulation.methods.Method.candidates`)."""
-        return self.method.candidates(self.view, self.rng, excluded)
+        """The method's pushes to try next (see `workers.singulation.methods.Method.candidates`), without those
+        that failed to move their cluster ``max_not_moved`` times (see the module docstring)."""
+        excluded = set(excluded)
+        while True:
+            offered = self.method.candidates(self.view, self.rng, excluded)
+            kept = [push for push in offered if not self._failed(push)]
+            if kept or not offered:
+                return kept
+            excluded.add(offered[0].cluster)
+
+    def _failed(self, push: PushVector) -> bool:
+        config = self.config
+        alike = [p for p in self._not_moved.get(push.cluster, [])
+                 if np.linalg.norm(p.start_xy - push.start_xy) < config.same_start_m
+                 and abs(math.remainder(p.heading_rad - push.heading_rad, 2 * math.pi)) < config.same_heading_rad]
+        return len(alike) >= config.max_not_moved
 
     def height_of(self, track_id: int) -> float:
         """The cluster's height above the table in the latest frame."""

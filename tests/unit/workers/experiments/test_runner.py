@@ -37,3 +37,28 @@ def test_the_run_command_names_the_failed_objects_and_exits_1(monkeypatch, tmp_p
     assert main(["run", "explore", "--out", str(tmp_path)]) == 1
     err = capsys.readouterr().err
     assert "1 object(s) failed" in err and "salt: QueryFailed" in err and "resumes them" in err
+
+
+def test_a_cell_process_stops_when_its_parent_dies():
+    import os
+    import subprocess
+    import sys
+    import time
+
+    child = ("import time; from workers.experiments.runner import die_with_parent; die_with_parent(); "
+             "print('ready', flush=True); time.sleep(60)")
+    parent = ("import subprocess, sys; p = subprocess.Popen([sys.executable, '-c', %r], stdout=subprocess.PIPE, "
+              "text=True); p.stdout.readline(); print(p.pid, flush=True)" % child)
+    from tests.support.processes import REPO
+
+    out = subprocess.run([sys.executable, "-c", parent], capture_output=True, text=True, timeout=60, cwd=REPO)
+    pid = int(out.stdout.strip())
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline:
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            return
+        time.sleep(0.05)  # polling another process's exit
+    os.kill(pid, 9)
+    raise AssertionError("the child outlived its parent")

@@ -4,6 +4,7 @@ baseline needs to be sure, an empty table is done at once, and every step's stat
 
 import math
 
+import numpy as np
 import pytest
 
 from tests.support.synthetic_depth import Box, SyntheticCamera
@@ -100,3 +101,17 @@ def test_the_state_shows_as_foxglove_markers_replacing_the_last_steps():
     assert "pushed [0, 0, 0, 0]" in cluster.texts[0].text
     assert arrow.id == "chosen_push" and arrow.arrows[0].pose.position.x == pytest.approx(push.start_xy[0])
     assert update.deletions[0].type == 1  # everything from the step before goes first
+
+
+def test_a_push_that_moved_nothing_three_times_is_not_offered_again():
+    planner = SingulationPlanner(make_method("guided", bins=4), 4, seed=1)
+    frame = frame_of(PAIR)
+    planner.observe(frame)
+    first = planner.candidates(set())[0]
+    for _ in range(3):
+        assert planner.candidates(set())[0] is not None
+        planner.pushed(planner.candidates(set())[0], "overhead_push", "r")
+        assert planner.observe(frame).kind == "not_moved"
+    remaining = planner.candidates(set())
+    assert all(np.linalg.norm(p.start_xy - first.start_xy) >= 0.03 or abs(p.heading_rad - first.heading_rad) > 0.3
+               for p in remaining)
