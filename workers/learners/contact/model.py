@@ -70,38 +70,77 @@ def _binary_counts(rows: np.ndarray) -> np.ndarray | None:
     cell holds 1 / count), else None."""
     counts = np.count_nonzero(rows, axis=1)
     expected = np.divide(1.0, counts, out=np.zeros(len(rows)), where=counts > 0)
-    if np.allclose(rows, (rows > 0) * expected[:, None], rtol=1e-9, atol=1e-12):
+    if rows.size == 0 or np.abs(rows - (rows > 0) * expected[:, None]).max() <= 1e-12 + 1e-9 * expected.max():
         return counts.astype(float)
     return None
 
 
-def chi2_exp_kernel(a: np.ndarray, b: np.ndarray, gamma: float) -> np.ndarray:
-    """exp(-gamma chi2(a_i, b_j)) (eq. 18), chi2 = sum_k (a_k - b_k)^2 / (a_k + b_k), for histogram rows.
+class Histograms:
+    """Histogram rows with what the closed-form chi-squared needs of them, computed once (a model's support vectors
+    are prepared when it is made, not at every query).
+
+    Attributes:
+        rows: (n, k) the histograms.
+        counts: (n,) each row's non-empty cells when every row is binarised and normalised, else None.
+        occupied: (n, k) 1.0 where a cell is non-empty (with ``counts`` only).
+    """
+
+    def __init__(self, rows: np.ndarray) -> None:
+        self.rows = np.asarray(rows, dtype=float)
+        self.counts = _binary_counts(self.rows)
+        self.occupied = (self.rows > 0).astype(float) if self.counts is not None else None
+        self._tables: tuple[np.ndarray, np.ndarray] | None = None
+
+    def tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """(constant, slope), each (k + 1, n): chi2 between a row with p non-empty cells and row j of these is
+        constant[p, j] - s * slope[p, j], s their shared cells (see `chi2_exp_kernel`). Rows of counts: every p
+        from 0 to k."""
+        if self._tables is None:
+            p = np.arange(self.rows.shape[1] + 1, dtype=float)[:, None]
+            q = self.counts[None, :]
+            safe_p, safe_q = np.where(p > 0, p, 1.0), np.where(q > 0, q, 1.0)
+            slope = 1 / safe_p + 1 / safe_q - (safe_q - safe_p) ** 2 / (safe_p * safe_q * (safe_p + safe_q))
+            # an empty histogram shares nothing: chi2 is 1 against a non-empty one (its own sum), 0 against an empty
+            constant = np.where((p == 0) | (q == 0), np.logical_xor(p == 0, q == 0).astype(float), 2.0)
+            self._tables = (constant, np.where((p == 0) | (q == 0), 0.0, slope))
+        return self._tables
+
+
+def chi2_exp_kernel(a: np.ndarray | Histograms, b: np.ndarray | Histograms, gamma: float) -> np.ndarray:
+    """exp(-gamma chi2(a_i, b_j)) (eq. 18), chi2 = sum_k (a_k - b_k)^2 / (a_k + b_k), for histogram rows (arrays, or
+    `Histograms` prepared once).
 
     The features are binarised, normalised histograms: a row with p non-empty cells holds 1/p in each. Between such
     rows chi2 has a closed form in the shared cells s (one matrix product): (p - s)/p + (q - s)/q + s (q - p)^2 /
-    (p q (p + q)). Other rows go through scikit-learn's ``chi2_kernel``, which gives the same values (tested) in a
-    few times the time (the learner's score query computes 200 such rows against every support vector).
+    (p q (p + q)) = 2 - s (1/p + 1/q - (q - p)^2 / (p q (p + q))), whose constant and slope depend on the counts
+    alone and are looked up (`Histograms.tables`). Other rows go through scikit-learn's ``chi2_kernel``, which gives
+    the same values (tested) in a few times the time (the learner's score query computes 200 such rows against
+    every support vector).
     """
-    p, q = _binary_counts(a), _binary_counts(b)
-    if p is None or q is None:
-        return chi2_kernel(a, b, gamma=gamma)
-    shared = (a > 0).astype(float) @ (b > 0).astype(float).T
-    safe_p, safe_q = np.where(p > 0, p, 1.0)[:, None], np.where(q > 0, q, 1.0)[None, :]
-    # (p - s)/p + (q - s)/q + s (q - p)^2 / (p q (p + q)) = 2 - s (1/p + 1/q - (q - p)^2 / (p q (p + q)))
-    chi2 = 2.0 - shared * (1 / safe_p + 1 / safe_q - (safe_q - safe_p) ** 2 / (safe_p * safe_q * (safe_p + safe_q)))
-    # an empty histogram shares nothing: chi2 is 1 against a non-empty one (its own sum), 0 against an empty one
-    empty_a, empty_b = (p == 0)[:, None], (q == 0)[None, :]
-    chi2 = np.where(empty_a | empty_b, np.logical_xor(empty_a, empty_b).astype(float), chi2)
+    a = a if isinstance(a, Histograms) else Histograms(a)
+    b = b if isinstance(b, Histograms) else Histograms(b)
+    if a.counts is None or b.counts is None:
+        return chi2_kernel(a.rows, b.rows, gamma=gamma)
+    constant, slope = b.tables()
+    p = a.counts.astype(int)
+    chi2 = constant[p] - (a.occupied @ b.occupied.T) * slope[p]
     return np.exp(-gamma * chi2)
 
 
-def kernel_matrix(a: np.ndarray, b: np.ndarray, kernel: KernelParams, features: FeatureParams) -> np.ndarray:
-    """(len(a), len(b)) K = w exp(-gamma_g chi2_global) + (1 - w) exp(-gamma_l chi2_local) (eq. 18)."""
-    split = features.local_length
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    local = chi2_exp_kernel(a[:, :split], b[:, :split], kernel.gamma_local)
-    global_ = chi2_exp_kernel(a[:, split:], b[:, split:], kernel.gamma_global)
+def split_histograms(features: np.ndarray, params: FeatureParams) -> tuple[Histograms, Histograms]:
+    """The local and the global histograms of feature rows, prepared for `chi2_exp_kernel`."""
+    features = np.asarray(features, dtype=float)
+    return Histograms(features[:, :params.local_length]), Histograms(features[:, params.local_length:])
+
+
+def kernel_matrix(a: np.ndarray, b: np.ndarray | tuple[Histograms, Histograms], kernel: KernelParams,
+                  features: FeatureParams) -> np.ndarray:
+    """(len(a), len(b)) K = w exp(-gamma_g chi2_global) + (1 - w) exp(-gamma_l chi2_local) (eq. 18); ``b`` may
+    come prepared (`split_histograms`)."""
+    a_local, a_global = split_histograms(a, features)
+    b_local, b_global = b if isinstance(b, tuple) else split_histograms(b, features)
+    local = chi2_exp_kernel(a_local, b_local, kernel.gamma_local)
+    global_ = chi2_exp_kernel(a_global, b_global, kernel.gamma_global)
     return kernel.global_weight * global_ + (1 - kernel.global_weight) * local
 
 
@@ -127,6 +166,7 @@ class ContactModel:
         self.coefficients = np.asarray(coefficients, dtype=float).ravel()
         self.intercept = float(intercept)
         self.metadata = dict(metadata or {})
+        self._support = split_histograms(self.support, features)
 
     @classmethod
     def fit(cls, kind: str, features: np.ndarray, targets: np.ndarray, kernel: KernelParams | None = None,
@@ -152,7 +192,7 @@ class ContactModel:
     def predict_log(self, features: np.ndarray) -> np.ndarray:
         """f(z) (eq. 15): the predicted log score of each row of ``features``."""
         features = np.asarray(features, dtype=float).reshape(-1, self.features.length)
-        return kernel_matrix(features, self.support, self.kernel, self.features) @ self.coefficients + self.intercept
+        return kernel_matrix(features, self._support, self.kernel, self.features) @ self.coefficients + self.intercept
 
     def predict(self, features: np.ndarray) -> np.ndarray:
         """The predicted score (exp of the log score) of each row of ``features``."""
