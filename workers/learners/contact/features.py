@@ -129,25 +129,30 @@ def _local_coordinates(points: np.ndarray, contacts: np.ndarray, frames: np.ndar
 def _band_walk(local: np.ndarray, half_width_m: float) -> np.ndarray:
     """(m, n) which outline points each contact's walk selects: from the point nearest the contact, along the outline
     both ways while the points stay within ``half_width_m`` of it in local y (Fig. 31). ``local``: (m, n, 2) the
-    outline in each contact's frame (whose origin is the contact)."""
+    outline in each contact's frame (whose origin is the contact). The walks are counted, not stepped: each row's
+    in-band flags in walking order, the length of the leading run each way, then every point by its steps from
+    the start."""
     m, n = local.shape[:2]
     nearest = np.argmin(local[:, :, 0] ** 2 + local[:, :, 1] ** 2, axis=1)
     in_band = np.abs(local[:, :, 1]) <= half_width_m
-    steps = np.arange(n)
-    selected = np.zeros((m, n), dtype=bool)
-    rows = np.arange(m)[:, None]
-    for direction in (1, -1):
-        order = (nearest[:, None] + direction * steps[None, :]) % n  # the outline walked from the start
-        # the start itself, then every point up to the first one out of the band
-        kept = np.concatenate([np.ones((m, 1), dtype=bool),
-                               np.logical_and.accumulate(in_band[rows, order[:, 1:]], axis=1)], axis=1)
-        selected[rows, order] |= kept
-    return selected
+    steps = np.arange(n)[None, :]
+    walked = np.take_along_axis(in_band, (nearest[:, None] + steps) % n, axis=1)
+
+    def leading_run(flags: np.ndarray) -> np.ndarray:
+        out = ~flags
+        return np.where(out.any(axis=1), np.argmax(out, axis=1), flags.shape[1])
+
+    forward, backward = leading_run(walked[:, 1:]), leading_run(walked[:, :0:-1])
+    offset = (steps - nearest[:, None]) % n  # each point's steps from the start, walking forward
+    return (offset <= forward[:, None]) | (offset >= n - backward[:, None])
 
 
-def _histograms(rows: np.ndarray, cells: np.ndarray, count: int, length: int) -> np.ndarray:
-    """(count, length): the number of entries per row index and cell index."""
-    return np.bincount(rows * length + cells, minlength=count * length).reshape(count, length).astype(float)
+def _histograms(cells: np.ndarray, keep: np.ndarray, length: int) -> np.ndarray:
+    """(m, length): per row of ``cells`` ((m, n) cell indices), how many of the entries ``keep`` selects fall in
+    each cell (the others are counted in a spare cell, then dropped: no gather of the kept entries)."""
+    m = len(cells)
+    flat = np.where(keep, cells, length) + (length + 1) * np.arange(m)[:, None]
+    return np.bincount(flat.ravel(), minlength=m * (length + 1)).reshape(m, length + 1)[:, :length].astype(float)
 
 
 def local_histograms(points: np.ndarray, contacts: np.ndarray, frames: np.ndarray,
@@ -160,8 +165,7 @@ def local_histograms(points: np.ndarray, contacts: np.ndarray, frames: np.ndarra
     cell = np.floor((local + half) / (2 * half) * bins).astype(int)
     cell[local == half] = bins - 1  # the square's far edges belong to its last cells, as in numpy's histogram2d
     inside = selected & np.all((local >= -half) & (local <= half), axis=2)
-    row, point = np.nonzero(inside)
-    counts = _histograms(row, cell[row, point, 0] * bins + cell[row, point, 1], len(contacts), bins * bins)
+    counts = _histograms(cell[:, :, 0] * bins + cell[:, :, 1], inside, bins * bins)
     return _normalised_binary(counts)
 
 
@@ -174,12 +178,11 @@ def global_histograms(points: np.ndarray, contacts: np.ndarray, frames: np.ndarr
     angle = np.mod(np.arctan2(local[:, :, 1], local[:, :, 0]), 2 * math.pi)
     edges = np.geomspace(params.global_min_radius_m, params.global_max_radius_m, params.global_radius_bins + 1)
     # the contact's own point (radius 0) has no angle: left out, as shape context leaves out its reference point
-    row, point = np.nonzero((radius < params.global_max_radius_m) & (radius > 0))
-    radial = np.clip(np.searchsorted(edges, radius[row, point], side="right") - 1, 0, params.global_radius_bins - 1)
-    angular = np.minimum((angle[row, point] / (2 * math.pi) * params.global_angle_bins).astype(int),
-                         params.global_angle_bins - 1)
+    keep = (radius < params.global_max_radius_m) & (radius > 0)
+    radial = np.clip(np.searchsorted(edges, radius, side="right") - 1, 0, params.global_radius_bins - 1)
+    angular = np.minimum((angle / (2 * math.pi) * params.global_angle_bins).astype(int), params.global_angle_bins - 1)
     length = params.global_angle_bins * params.global_radius_bins
-    counts = _histograms(row, angular * params.global_radius_bins + radial, len(contacts), length)
+    counts = _histograms(angular * params.global_radius_bins + radial, keep, length)
     return _normalised_binary(counts)
 
 

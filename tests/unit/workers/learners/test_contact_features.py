@@ -90,3 +90,27 @@ def test_resampling_is_even_along_the_outline():
     points = resample_closed_polyline(SQUARE, 0.01)
     steps = np.linalg.norm(np.diff(np.vstack([points, points[:1]]), axis=0), axis=1)
     assert len(points) == 64 and np.allclose(steps, 0.01)
+
+
+def test_the_counted_band_walk_selects_what_stepping_the_outline_selects():
+    from workers.learners.contact.features import _band_walk
+
+    def stepped(local, half_width):
+        m, n = local.shape[:2]
+        selected = np.zeros((m, n), dtype=bool)
+        for row in range(m):
+            start = int(np.argmin(np.hypot(local[row, :, 0], local[row, :, 1])))
+            selected[row, start] = True
+            for direction in (1, -1):
+                for step in range(1, n):
+                    index = (start + direction * step) % n
+                    if abs(local[row, index, 1]) > half_width:
+                        break
+                    selected[row, index] = True
+        return selected
+
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        local = rng.normal(0.0, 0.03, (int(rng.integers(1, 12)), int(rng.integers(3, 40)), 2))
+        half_width = float(rng.uniform(0.002, 0.06))
+        assert np.array_equal(_band_walk(local, half_width), stepped(local, half_width))
