@@ -1,12 +1,13 @@
 """The singulation planner worker: serves ``planning/singulate`` by running `planner.SingulationPlanner` over the bus.
 
 Subscribes: ``sensors/camera/color``, ``sensors/camera/depth`` and ``perception/clusters`` (the segmenter's, which
-carry each cluster's points and pixels); never ``truth/``. A run:
+carry each cluster's points and the pixels they came from, so the camera's calibration is not needed again); never
+``truth/``. A run:
 
 1. holds both arms still (lockstep ticks, `workers.arm.driver.ArmDriver`) for ``settle_ticks``, then until the
    segmenter's clusters of a frame after that arrive with the frame's colour and depth (at most
-   ``frame_wait_ticks``; a malformed frame, whose clusters' arrays do not decode or whose images differ in size,
-   is skipped), and gives them to the planner;
+   ``frame_wait_ticks``; a malformed frame, whose clusters' arrays do not decode or whose colour, depth and
+   clusters' source image differ in size, is skipped), and gives them to the planner;
 2. stops when the method believes every cluster singulated (``singulated``: at once for an empty table), when
    ``max_pushes`` pushes were made (``budget``) or when no cluster left unsingulated can be pushed (``no_push``);
 3. otherwise tries the method's candidates, best first (at most ``candidate_tries``), each with its behaviour and
@@ -127,9 +128,12 @@ class SingulationPlannerWorker:
         except ValueError as error:  # a malformed frame: the next one is waited for
             log.warning("singulation: frame at %d ns skipped: %s", stamp, error)
             return None
-        if frame.colour.shape[:2] != frame.depth_m.shape:
-            log.warning("singulation: frame at %d ns skipped: colour %s and depth %s differ", stamp,
-                        frame.colour.shape[:2], frame.depth_m.shape)
+        shapes = {frame.colour.shape[:2], frame.depth_m.shape}
+        if clusters.image_width:  # the clusters' pixels refer to their source image
+            shapes.add((clusters.image_height, clusters.image_width))
+        if len(shapes) > 1:
+            log.warning("singulation: frame at %d ns skipped: its colour, depth and clusters' images differ in size "
+                        "(%s)", stamp, sorted(shapes))
             return None
         return frame
 
