@@ -30,7 +30,7 @@ import numpy as np
 from bus.base import Bus
 from bus.errors import QueryError, ServiceError
 from schemas.perception import Clusters
-from schemas.planning import PushRequest, SingulateRequest, SingulateResult
+from schemas.planning import PushRequest, PushResult, SingulateRequest, SingulateResult
 from schemas.topics import (CAMERA_COLOR, CAMERA_DEPTH, PERCEPTION_CLUSTERS, PLANNING_PUSH_REQUEST,
                             PLANNING_SINGULATE, PLANNING_SINGULATION, PLANNING_SINGULATION_SCENE)
 from workers.arm.driver import ArmDriver
@@ -190,25 +190,8 @@ class SingulationPlannerWorker:
             if planner.pushes >= request.max_pushes:
                 reason = "budget"
                 break
-            executed, unreachable = None, set()
-            while executed is None:
-                candidates = planner.candidates(unreachable)
-                if not candidates:
-                    break
-                for push in candidates[:config.candidate_tries]:
-                    for behaviour, arm in behaviour_choices(push):
-                        chosen = PendingPush(push, behaviour, arm)
-                        self._publish(planner, episode_id, name, chosen=chosen, last_push=last_push,
-                                      unreachable=unreachable)
-                        result = self._push(request, planner, chosen, episode_id, attempts)
-                        attempts += 1
-                        if result.outcome != "unreachable":
-                            executed = (chosen, result)
-                            break
-                    if executed is not None:
-                        break
-                if executed is None:
-                    unreachable.add(candidates[0].cluster)
+            executed, unreachable, tries = self._next_push(request, planner, episode_id, name, last_push, attempts)
+            attempts += tries
             if executed is None:  # every cluster left unsingulated is out of reach
                 reason = "no_push"
                 unreachable = {t.track_id for t in planner.view.tracks} - planner.singulated()
@@ -229,8 +212,28 @@ class SingulationPlannerWorker:
         return SingulateResult(reason=reason, pushes=planner.pushes, attempts=attempts, clusters=final.clusters,
                                unreachable=sorted(unreachable), outcomes=outcomes, executed=executed_outcomes)
 
+    def _next_push(self, request: SingulateRequest, planner: SingulationPlanner, episode_id: str, name: str,
+                   last_push: str, attempts: int) -> tuple[tuple[PendingPush, PushResult] | None, set[int], int]:
+        """Tries the method's candidates (see the module docstring, 3): (the push carried out and its result, or
+        None; the clusters no arm reached; the pushes asked of the executor)."""
+        unreachable, tries = set(), 0
+        while True:
+            candidates = planner.candidates(unreachable)
+            if not candidates:
+                return None, unreachable, tries
+            for push in candidates[:self.config.candidate_tries]:
+                for behaviour, arm in behaviour_choices(push):
+                    chosen = PendingPush(push, behaviour, arm)
+                    self._publish(planner, episode_id, name, chosen=chosen, last_push=last_push,
+                                  unreachable=unreachable)
+                    result = self._push(request, planner, chosen, episode_id, attempts + tries)
+                    tries += 1
+                    if result.outcome != "unreachable":
+                        return (chosen, result), unreachable, tries
+            unreachable.add(candidates[0].cluster)
+
     def _push(self, request: SingulateRequest, planner: SingulationPlanner, chosen: PendingPush, episode_id: str,
-              attempt: int):
+              attempt: int) -> PushResult:
         push = chosen.push
         labels = {**request.labels, "method": request.method, "bins": str(request.bins), "step": str(planner.pushes),
                   "seed": str(request.seed), "track_id": str(push.cluster)}
