@@ -374,6 +374,15 @@ def format_tables(rows: list[dict]) -> str:
     return "\n\n".join(f"{t.title}\n{markdown_table(t.rows)}" for t in tables(rows))
 
 
+def _workspace_view(image: np.ndarray) -> np.ndarray:
+    """The part of a Kinect picture that shows the robot's workspace (the head camera is fixed: at 640 x 480 the
+    table between x 0.45 and 0.85 m, |y| < 0.35 m, lies within rows 130-430 and columns 100-540), enlarged 1.5
+    times."""
+    rows, columns = image.shape[:2]
+    crop = image[rows * 130 // 480:rows * 430 // 480, columns * 100 // 640:columns * 540 // 640]
+    return cv2.resize(crop, (int(crop.shape[1] * 1.5), int(crop.shape[0] * 1.5)), interpolation=cv2.INTER_CUBIC)
+
+
 def plot_scene_set(out: Path, scene_set: str, methods: list[str]) -> Path | None:
     """``<out>/plots/<set>.png``: the set's first scene before and after, one row per method (the camera's view)."""
     frames = Path(out) / "plots" / "frames"
@@ -382,6 +391,7 @@ def plot_scene_set(out: Path, scene_set: str, methods: list[str]) -> Path | None
         pair = [cv2.imread(str(frames / f"{_unit(scene_set, method)}.{name}.png")) for name in ("before", "after")]
         if any(p is None for p in pair):
             continue
+        pair = [_workspace_view(p) for p in pair]
         row = np.hstack(pair)
         cv2.putText(row, f"{method}: before", (10, 30), cv2.FONT_HERSHEY_SIMPLEX, 0.9, (255, 255, 255), 2)
         cv2.putText(row, "after", (pair[0].shape[1] + 10, 30), cv2.FONT_HERSHEY_SIMPLEX, 0.9, (255, 255, 255), 2)
