@@ -181,6 +181,10 @@ def run_trial(bus: Bus, truth_now: Callable[[], dict], scene_set: str, index: in
     truth = truth_now()
     objects = []
     for object_id, placement in zip(ids, scene.objects):
+        if object_id not in truth:  # gone from the simulation: it left the table (recorded on the floor, at 0)
+            objects.append(ObjectOutcome(object_id=object_id, name=placement.name, x_m=0.0, y_m=0.0, z_m=0.0,
+                                         tilt_rad=0.0))
+            continue
         pose = truth[object_id].pose
         objects.append(ObjectOutcome(object_id=object_id, name=placement.name, x_m=pose.position.x,
                                      y_m=pose.position.y, z_m=pose.position.z, tilt_rad=tilt_of(pose.orientation)))
@@ -189,7 +193,8 @@ def run_trial(bus: Bus, truth_now: Callable[[], dict], scene_set: str, index: in
                             objects=len(objects), reason=result.reason, pushes=result.pushes,
                             attempts=result.attempts, believed_singulated=result.reason == "singulated",
                             believed_objects=len(result.clusters), separated=separated, success=success, cause=cause,
-                            outcomes=result.outcomes, executed=result.executed, final=objects, unreachable=result.unreachable)
+                            outcomes=result.outcomes, executed=result.executed, final=objects,
+                            unreachable=result.unreachable)
 
 
 def singulate_scene(bus: Bus, scene: Scene, method: str = "guided(4)", seed: int = 0, max_pushes: int = MAX_PUSHES,
