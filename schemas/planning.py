@@ -62,8 +62,8 @@ class PushResult(Message, kw_only=True):
 
     Attributes:
         outcome: ``pushed`` (the whole distance), ``stopped`` (the hand stopped on the way: against something it
-            could not move), ``unreachable`` (no arm pose for the start), ``blocked`` (the hand stopped on its way
-            down, on an object).
+            could not move), ``unreachable`` (no arm pose for the start or the end: nothing was pushed),
+            ``blocked`` (the hand stopped on its way down, on an object).
         reason: Details.
         arm: The arm used.
         pushed_m: How far the hand moved along the push.

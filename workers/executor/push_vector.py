@@ -18,7 +18,8 @@ least the request's ``clearance_height_m`` above the table, so that the arm pass
 straight down to the primitive's height, then in a straight line ``standoff + d_p`` along the push at
 ``speed_mps`` (the hand's centre moves normal to its pushing face), then straight up and back to its ready pose.
 The outcomes (`schemas.planning.PushResult`): ``pushed``, ``stopped`` (the hand stopped on the way), ``unreachable``
-(no arm pose for the start), ``blocked`` (the hand stopped on its way down, on an object).
+(no arm pose for the start, or for the push's end: the arm refuses the straight line before the hand moves along
+it, and takes the hand back up), ``blocked`` (the hand stopped on its way down, on an object).
 """
 
 from __future__ import annotations
@@ -115,7 +116,7 @@ def run_push(request: PushRequest, arm: ArmPort, config: BehaviourConfig = Behav
     try:
         arm.move(side, pose_command((*end, height), rpy, speed_mps=request.speed_mps))
     except MotionFailed as stopped:
-        outcome, reason = "stopped", str(stopped)
+        outcome, reason = ("unreachable" if stopped.kind == "rejected" else "stopped"), str(stopped)
     pushed = float((hand_position(arm.states[side])[:2] - began) @ direction)
     return _ended(arm, side, config, outcome, reason, pushed)
 

@@ -1,6 +1,6 @@
 """Abstract push vectors carried out open loop (ch. 2.2.4) against the fake arm of the behaviour tests: the hand
 comes down its standoff behind the start, moves the push's length along it and retreats; a start out of reach is
-``unreachable`` with nothing moved; the pull comes from above the object, facing away from the robot."""
+``unreachable`` with nothing moved, an end out of reach too (the hand goes back); the pull comes from above the object, facing away from the robot."""
 
 import math
 
@@ -36,6 +36,15 @@ def test_a_start_out_of_reach_is_unreachable_and_nothing_moves():
     arm.refuse = (np.array([0.86, 0.0]), 0.05)
     result = run_push(PushRequest(start_x_m=0.9, start_y_m=0.0, heading_rad=0.0, length_m=0.1, arm="r"), arm)
     assert result.outcome == "unreachable" and len(arm.moves) == 1 and np.allclose(arm.hands["r"], [0.4, -0.3, 1.0])
+
+
+def test_a_push_whose_end_is_out_of_reach_is_unreachable_and_the_hand_goes_back():
+    arm = FakeArm(World(0.64, 0.0))
+    arm.refuse = (np.array([0.70, 0.0]), 0.01)  # the push's end
+    result = run_push(PushRequest(start_x_m=0.6, start_y_m=0.0, heading_rad=0.0, length_m=0.1, arm="l",
+                                  behaviour="overhead_push"), arm)
+    assert result.outcome == "unreachable" and result.pushed_m == 0.0 and "out of reach" in result.reason
+    assert result.retreated and arm.moves[-1][1].get("ready")
 
 
 def test_the_overhead_pull_comes_from_above_the_object_facing_away_from_the_robot():
