@@ -19,7 +19,7 @@ BENCHMARKS: dict[str, tuple[str, ...]] = {
     "recorder": ("replay.bench:bench_recorder", "workers.bench.recorder_frames:bench_rendered_frames"),
     "replay": ("replay.bench:bench_replay",),
     "sim": ("workers.sim.bench:run",),
-    "singulation": ("workers.singulation.bench:run",),
+    "singulation": ("workers.experiments.singulation_bench:run",),
 }
 
 

@@ -8,7 +8,8 @@ the singulated test), `methods` (the registered push choices: ``guided``, ``rand
 (the push behaviour and arm of ch. 2.2.4), `planner` (the loop without a bus), `markers` (its state for Foxglove).
 `worker` is the bus adapter (``planning/singulate``); the executor carries out its pushes
 (`workers.executor.push_vector`). Scenes and the experiment of ch. 2.3 are system-level:
-`workers.experiments.singulation` (``pushlab run singulate``, ``pushlab singulate --scene``).
+`workers.experiments.singulation` (``pushlab run singulate``, ``pushlab singulate --scene``), and its benchmark
+`workers.experiments.singulation_bench` (``pushlab bench singulation``).
 """
 
 from workers.worker_registry import WorkerEntry

@@ -18,6 +18,8 @@ import cv2
 import numpy as np
 
 from bus.measurement import stats_ms
+from workers.experiments.scenes import SCENE_REGION
+from workers.experiments.singulation import SCENE_SETS
 from workers.segmenter.cloud import Intrinsics
 from workers.segmenter.segmentation import segment
 from workers.singulation.edges import edge_components, edge_image
@@ -31,8 +33,6 @@ TARGET_MS = 50.0
 
 def _frames(scenes_per_set: int) -> list[tuple[Frame, Frame]]:
     """(frame, the frame after one object moved) per scene."""
-    from workers.experiments.scenes import SCENE_REGION
-    from workers.experiments.singulation import SCENE_SETS
     from workers.sim.camera import CameraConfig, KinectCamera
     from workers.sim.scenarios import Workspace, place_touching
     from workers.sim.scene import SceneConfig, SimScene
