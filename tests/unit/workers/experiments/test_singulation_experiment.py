@@ -80,3 +80,24 @@ def test_the_tables_print_ours_beside_the_thesis():
     text = format_tables(rows)
     assert text.startswith("Table 1: 2-low-texture") and "| guided(4) | 2/3 |" in text
     assert "Table 4" not in text and "not run" in format_tables([_row("guided(8)", True, 5, "", "5-low-texture")])
+
+
+def test_the_report_rebuilds_the_tables_and_the_lasting_results_from_the_trial_files(tmp_path, capsys):
+    import json
+
+    from workers.experiments.singulation import singulate_experiment, trials_path
+
+    path = trials_path(tmp_path, "2-low-texture", "guided(4)")
+    path.parent.mkdir(parents=True)
+    rows = [dict(_row("guided(4)", True, 2), seed=1, scene=0), dict(_row("guided(4)", False, 4, "halted_early"),
+                                                                      seed=2, scene=1)]
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows) + '{"cut off')
+    found = singulate_experiment(tmp_path, sets=["2-low-texture"], methods=["guided(4)"], scenes=2, report_only=True,
+                                 results=tmp_path / "results")
+    assert len(found) == 2 and "| guided(4) | 1/2 |" in capsys.readouterr().out
+    readme = (tmp_path / "results" / "README.md").read_text()
+    provenance = json.loads((tmp_path / "results" / "provenance.json").read_text())
+    assert "Table 1: 2-low-texture" in readme and provenance["outcomes"] == {"halted_early": 1, "success": 1}
+    assert provenance["objects"] == ["2-low-texture"] and provenance["seeds"] == [1, 2]
+    with pytest.raises(ValueError, match="unknown scene set"):
+        singulate_experiment(tmp_path, sets=["7-objects"], report_only=True)
