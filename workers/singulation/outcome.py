@@ -12,10 +12,17 @@ so its frame, and with it the push history and the orientation of its boundaries
   of the one it matches) starts afresh (a conservative view of an accidental collision);
 * otherwise the pushed cluster either **did not move** (its centroid moved less than ``moved_m``), moved with a
   **bad fit** (after ICP's alignment, the RMS distance of every point before to its nearest point after, or the
-  other way, above ``max_rmse_m``: the original's fitness score, whose limit of 1e-4 m^2 is 1 cm and has yet to be
-  set from the rendered scenes' noise; or ICP's fitness below ``min_fitness``: the push began to disturb
+  other way, above ``max_rmse_m``: the original's fitness score, whose limit of 1e-4 m^2 is 1 cm; or ICP's fitness
+  below ``min_fitness``: the push began to disturb
   several objects inside it without separating them, so the same push may yet do it) or **moved together**, one
   rigid body: only then does the push's direction bin of its history count (Fig. 10).
+
+The 1 cm limit, measured on rendered 640 x 480 frames with depth noise (two blocks pressed together, moved by
+set poses): the pair moved rigidly fits within 0.27-0.31 cm for moves up to 6 cm and 0.2 rad, 0.43-1.02 cm when it
+turns 0.5-1.5 rad (the camera sees other faces); one block slid 1-3 cm along the seam fits within 0.33-0.57 cm,
+0.69-0.85 cm when the pair also turned. No limit tells a slid pair from a turned rigid one: 1 cm counts every
+rigid push but the largest turns, and a slid pair is judged as one body, the failure the thesis names for
+rand-ICP ("moved together after being pushed").
 """
 
 from __future__ import annotations
