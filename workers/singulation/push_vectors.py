@@ -3,8 +3,10 @@
 A boundary splits its cluster into hypothesised objects A and B. For each, the line through its centroid parallel to
 the splitting plane gives two pushes (one each way along it): four per boundary. A push starts where that line
 enters the hypothesised object's outline (its convex hull on the table) from behind, and runs ``length`` =
-the boundary's length in the table plane plus ``inflation_m``, clamped to [``min_push_m``, ``max_push_m``] (the
-original's 0.02, 0.07 and 0.30 m).
+the hypothesised object's extent along the push plus ``inflation_m``, clamped to [``min_push_m``, ``max_push_m``]
+(the original's 0.02, 0.07 and 0.30 m). The original measured the boundary's own length; an edge is often seen
+along part of its boundary only, and a push shorter than the object leaves it touching its neighbour, while the
+whole cluster's extent (our first choice) sent the objects of a five-object cluster 27-29 cm.
 
 The ranking is the original's, lexicographic: first the pushes that do not end off the table, then those whose path
 does not come within ``path_clearance_m`` of another cluster (0.03 m), whose start is not within
@@ -134,22 +136,22 @@ def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], o
         points: (n, 3) its points.
         boundaries: Its boundary hypotheses.
         others_xy: (m, 2) the other clusters' points on the table.
-        boundary_lengths: Each boundary's length in the table plane (None: the split plane's extent across the
-            cluster).
+        boundary_lengths: Each boundary's push length less the inflation (None: each hypothesised object's
+            extent along the push).
     """
     xy = np.asarray(points, dtype=float)[:, :2]
     pushes = []
     for index, boundary in enumerate(boundaries):
-        if boundary_lengths is not None:
-            extent = boundary_lengths[index]
-        else:
-            along = xy @ boundary.direction
-            extent = float(along.max() - along.min())
-        length = float(np.clip(extent + params.inflation_m, params.min_push_m, params.max_push_m))
         for side, members in (("A", boundary.side_a), ("B", ~boundary.side_a)):
             hull = _hull(xy[members])
             if hull is None:
                 continue
+            if boundary_lengths is not None:
+                extent = boundary_lengths[index]
+            else:
+                along = xy[members] @ boundary.direction
+                extent = float(along.max() - along.min())
+            length = float(np.clip(extent + params.inflation_m, params.min_push_m, params.max_push_m))
             centre = xy[members].mean(axis=0)
             for sign in (1.0, -1.0):
                 direction = sign * boundary.direction

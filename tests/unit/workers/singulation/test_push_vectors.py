@@ -42,7 +42,7 @@ def test_the_ranking_avoids_the_table_edge_and_other_clusters_before_evenness(se
     blocked = [p for p in pushes if p.collides]
     assert blocked and all(abs(p.start_xy[0] - 0.70) < 0.02 and math.sin(p.heading_rad) > 0 for p in blocked)
     assert not pushes[0].collides and pushes[-1].collides
-    narrow = Region(0.42, 1.17, -0.08, 0.65)  # the table's edge 3 cm past the blocks on -y
+    narrow = Region(0.42, 1.17, -0.07, 0.65)  # the table's edge 2 cm past the blocks on -y: a 12 cm push ends off it
     ranked = rank(push_vectors(0, points, [boundary], np.zeros((0, 2)), narrow, WORKSPACE))
     assert not ranked[0].off_table and any(p.off_table for p in ranked)
     assert all(math.sin(p.heading_rad) < 0 for p in ranked if p.off_table)
