@@ -328,13 +328,20 @@ def episode_end(start: EpisodeEvent, result: BehaviourResult | None) -> EpisodeE
                         description=start.description)
 
 
-def retreat(arm: ArmPort, side: str, config: BehaviourConfig) -> bool:
-    """Raises the hand of ``side`` straight up and takes it to the ready pose; whether it got there."""
+def retreat(arm: ArmPort, side: str, config: BehaviourConfig, up_to_z_m: float | None = None,
+            aside_xy: tuple[float, float] | None = None) -> bool:
+    """Raises the hand of ``side`` straight up (``approach_clearance_m``, and at least to ``up_to_z_m``), moves it
+    in a straight line at that height to ``aside_xy`` when given (out over the table's edge, so that the joint-space
+    move to the ready pose does not sweep the arm through the scene), and takes it to the ready pose; whether it
+    got there."""
     try:
         hand = arm.states[side].hand  # straight up, the hand's orientation kept
-        above = Pose(position=Vector3(hand.position.x, hand.position.y, hand.position.z + config.approach_clearance_m),
-                     orientation=hand.orientation)
+        z = max(hand.position.z + config.approach_clearance_m, up_to_z_m if up_to_z_m is not None else -math.inf)
+        above = Pose(position=Vector3(hand.position.x, hand.position.y, z), orientation=hand.orientation)
         arm.move(side, dict(pose=above, speed_mps=config.move_speed_mps))
+        if aside_xy is not None:
+            arm.move(side, dict(pose=Pose(position=Vector3(float(aside_xy[0]), float(aside_xy[1]), z),
+                                          orientation=hand.orientation), speed_mps=config.move_speed_mps))
     except MotionFailed as failure:
         log.warning("executor: raising the hand failed: %s", failure)
     try:

@@ -13,11 +13,13 @@ orientation for a heading, its height for the object's height, its standoff) and
 
 An opened hand (the overhead one's two fingers) opens to at most the request's ``width_m`` less
 `SIDE_MARGIN_M` either side, closed when the part is narrower than the closed fingers: pushed along a boundary, a
-wider hand comes down on the neighbouring object. Each moves in joint space to above its start (the primitive's standoff behind the contact, against the push; at
-least the request's ``clearance_height_m`` above the table, so that the arm passes over the rest of the scene),
-straight down to the primitive's height, then in a straight line ``standoff + d_p`` along the push at
-``speed_mps`` (the hand's centre moves normal to its pushing face), then straight up and back to its ready pose.
-The outcomes (`schemas.planning.PushResult`): ``pushed``, ``stopped`` (the hand stopped on the way), ``unreachable``
+wider hand comes down on the neighbouring object. Each moves in joint space to above the table's near corner on
+the arm's side (`ASIDE_XY`) and from there in a straight line to above its start (the primitive's standoff behind the contact, against the push; at least the
+request's ``clearance_height_m`` above the table), so that the arm passes over the rest of the scene (in joint
+space straight to above the start, the forearm swept a 10 cm mug over: measured; that way is the fallback when the
+corner is out of reach), straight down to the primitive's height, then in a straight line ``standoff + d_p`` along the push at
+``speed_mps`` (the hand's centre moves normal to its pushing face), then straight up (to the clearance height),
+back to the corner at that height, and to its ready pose. The outcomes (`schemas.planning.PushResult`): ``pushed``, ``stopped`` (the hand stopped on the way), ``unreachable``
 (no arm pose for the start, or for the push's end: the arm refuses the straight line before the hand moves along
 it, and takes the hand back up), ``blocked`` (the hand stopped on its way down, on an object).
 """
@@ -57,6 +59,7 @@ PUSH_BEHAVIOURS: dict[str, PushBehaviour] = {
     "overhead_pull": PushBehaviour("overhead_push", facing_rad=math.pi, from_above=True),
 }
 SIDE_MARGIN_M = 0.005
+ASIDE_XY = {"l": (0.45, 0.40), "r": (0.45, -0.40)}  # over the table's near corner on each arm's side, off the scene
 PULL_CLEARANCE_M = 0.05  # Z_h of ch. 2.2.4: the hand's lowest point this far above the object's top
 
 
@@ -100,17 +103,19 @@ def run_push(request: PushRequest, arm: ArmPort, config: BehaviourConfig = Behav
     if request.width_m > 0 and thickness is not None:
         gap = float(np.clip(request.width_m - 2 * SIDE_MARGIN_M - 2 * thickness, 0.0, gap))
     try:
-        arm.move(side, pose_command((*start, above), rpy, joint_space=True, gripper_width_m=gap))
-    except MotionFailed as failure:
-        if failure.kind == "rejected":  # nothing moved
-            return PushResult(outcome="unreachable", reason=str(failure), arm=side,
-                              end_stamp_ns=arm.states[side].header.stamp_ns)
-        return _ended(arm, side, config, "blocked", str(failure), 0.0)
+        try:  # in joint space to above the table's corner on the arm's side, then in a straight line over the scene
+            arm.move(side, pose_command((*ASIDE_XY[side], above), rpy, joint_space=True, gripper_width_m=gap))
+            arm.move(side, pose_command((*start, above), rpy, speed_mps=config.move_speed_mps))
+        except MotionFailed:  # that way out of reach: in joint space from where the hand is
+            arm.move(side, pose_command((*start, above), rpy, joint_space=True, gripper_width_m=gap))
+    except MotionFailed as failure:  # the hand may be at the corner: back to the ready pose either way
+        return _ended(arm, side, config, "unreachable" if failure.kind == "rejected" else "blocked", str(failure), 0.0,
+                      above)
     try:
         arm.move(side, pose_command((*start, height), rpy, speed_mps=0.05))
     except MotionFailed as stopped:
         if stopped.kind != "blocked" or stopped.distance_m > config.contact_tolerance_m:
-            return _ended(arm, side, config, "blocked", str(stopped), 0.0)
+            return _ended(arm, side, config, "blocked", str(stopped), 0.0, above)
     began = hand_position(arm.states[side])[:2]
     outcome, reason = "pushed", ""
     try:
@@ -118,14 +123,14 @@ def run_push(request: PushRequest, arm: ArmPort, config: BehaviourConfig = Behav
     except MotionFailed as stopped:
         outcome, reason = ("unreachable" if stopped.kind == "rejected" else "stopped"), str(stopped)
     pushed = float((hand_position(arm.states[side])[:2] - began) @ direction)
-    return _ended(arm, side, config, outcome, reason, pushed)
+    return _ended(arm, side, config, outcome, reason, pushed, above)
 
 
-def _ended(arm: ArmPort, side: str, config: BehaviourConfig, outcome: str, reason: str, pushed_m: float
-           ) -> PushResult:
-    retreated = retreat(arm, side, config)
+def _ended(arm: ArmPort, side: str, config: BehaviourConfig, outcome: str, reason: str, pushed_m: float,
+           up_to_z_m: float | None = None) -> PushResult:
+    retreated = retreat(arm, side, config, up_to_z_m, ASIDE_XY[side])
     return PushResult(outcome=outcome, reason=reason, arm=side, pushed_m=max(0.0, pushed_m), retreated=retreated,
                       end_stamp_ns=arm.states[side].header.stamp_ns)
 
 
-__all__ = ["PULL_CLEARANCE_M", "PUSH_BEHAVIOURS", "SIDE_MARGIN_M", "PushBehaviour", "PushRejected", "check_push", "run_push"]
+__all__ = ["ASIDE_XY", "PULL_CLEARANCE_M", "PUSH_BEHAVIOURS", "SIDE_MARGIN_M", "PushBehaviour", "PushRejected", "check_push", "run_push"]
