@@ -132,6 +132,7 @@ class SingulationTrial(Message, kw_only=True):
         executed: Each push's outcome as the executor reported it (``pushed``, ``stopped``, ``blocked``).
         final: Each object's fate.
         unreachable: Track ids of the clusters no arm could push.
+        commit: The git commit of the code that ran the trial (empty when unknown).
     """
 
     schema_name = "pushlab.experiment.SingulationTrial"
@@ -154,6 +155,7 @@ class SingulationTrial(Message, kw_only=True):
     executed: list[str] = []
     final: list[ObjectOutcome] = []
     unreachable: list[int] = []
+    commit: str = ""
 
     def to_json(self) -> dict:
         """The record as the JSON lines keep it (no header)."""

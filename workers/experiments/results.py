@@ -56,10 +56,12 @@ def markdown_table(rows: list[dict]) -> str:
 
 
 def write_results(folder: Path, experiment: str, tables: list[Table], figures: list[Path], attempts: list[dict],
-                  summary: str = "", subject: str = "object", outcome: str = "outcome") -> Path:
+                  summary: str = "", subject: str = "object", outcome: str = "outcome",
+                  counted: tuple[str, str] = ("attempts", "objects")) -> Path:
     """Writes the results folder (see the module docstring) and returns it. ``figures`` are copied in; the seeds
     are the attempts' own (a report rebuilt later may be run with any). ``subject`` and ``outcome`` name the
-    attempt fields counted as the objects and the outcomes (a singulation trial's scene set and failure cause)."""
+    attempt fields counted as the objects and the outcomes (a singulation trial's scene set and failure cause), and
+    ``counted`` what the header calls the attempts and the objects."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     provenance = {
@@ -71,7 +73,7 @@ def write_results(folder: Path, experiment: str, tables: list[Table], figures: l
     lines = [f"# {experiment}: results", "",
              f"Made by `{provenance['command']}` at commit `{provenance['commit']}`, seed "
              f"{', '.join(map(str, provenance['seeds'])) or '-'}, "
-             f"{len(attempts)} attempts on {len(provenance['objects'])} objects ({provenance['written']}). "
+             f"{len(attempts)} {counted[0]} on {len(provenance['objects'])} {counted[1]} ({provenance['written']}). "
              "Errors are in metres; each column's name and the notes say what it measures (as the robot "
              "tracked it, or in truth).", ""]
     if summary:

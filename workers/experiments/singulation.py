@@ -40,6 +40,7 @@ from schemas.sim import Scene
 from schemas.topics import CAMERA_COLOR, EXPERIMENT_SINGULATION_TRIAL, PLANNING_SINGULATE, TRUTH_OBJECTS
 from workers.experiments.cell import FULL_RESOLUTION, Cell
 from workers.experiments.results import Table, markdown_table, write_results
+from workers.recorder.worker import git_commit
 from workers.experiments.runner import ObjectsFailed, logs_dir, run_objects
 from workers.experiments.scenes import generate_scene, load_scene, save_scene, set_scene
 from workers.geometry import tilt_of
@@ -87,6 +88,16 @@ THESIS_TABLES: dict[str, dict[str, tuple]] = {
     "5-low-texture": {"guided(4)": (3, 5, 6, 24, 18.3), "rand_icp": (1, 5, 7, 7, 7), "fixed": (0, 5, None, None, None)},
     "6-mixed": {"guided(4)": (1, 5, 12, 12, 12), "rand_icp": (0, 5, None, None, None), "fixed": (1, 5, 30, 30, 30)},
 }
+
+
+RESULTS_SUMMARY = (
+    "Ch. 2.3.2 in the simulator: every method on the same scenes (drawn by the random scene generator, a random pose "
+    "per object pushed together until they touch; the scene files are in the experiment's folder). A trial succeeds "
+    "when, judged from truth, every object is upright on the table in a cluster of its own and the planner says "
+    "so; 'planner believed singulated' is what the robot concluded, beside it. Pushes are counted over the "
+    "successful trials, as in the thesis. Failure causes: fell_off, knocked_over (an object tipped), halted_early "
+    "(the planner stopped with objects sharing a cluster), wrong_count (it stopped with more clusters than "
+    "objects), out_of_reach (clusters left that no arm could push), budget (50 pushes).")
 
 
 def scene_path(out: Path, scene_set: str, index: int) -> Path:
@@ -194,7 +205,7 @@ def run_trial(bus: Bus, truth_now: Callable[[], dict], scene_set: str, index: in
                             attempts=result.attempts, believed_singulated=result.reason == "singulated",
                             believed_objects=len(result.clusters), separated=separated, success=success, cause=cause,
                             outcomes=result.outcomes, executed=result.executed, final=objects,
-                            unreachable=result.unreachable)
+                            unreachable=result.unreachable, commit=git_commit(Path(__file__).resolve().parent))
 
 
 def singulate_scene(bus: Bus, scene: Scene, method: str = "guided(4)", seed: int = 0, max_pushes: int = MAX_PUSHES,
@@ -325,7 +336,10 @@ def singulate_experiment(out: Path, sets: list[str] | None = None, methods: list
     print(format_tables(rows))
     figures = [p for p in (plot_scene_set(out, s, methods) for s in sets) if p is not None]
     if results is not None and rows:
-        write_results(results, EXPERIMENT, tables(rows), figures, rows, subject="scene_set", outcome="cause")
+        commits = sorted({r.get("commit", "") for r in rows} - {""})
+        write_results(results, EXPERIMENT, tables(rows), figures, rows, subject="scene_set", outcome="cause",
+                      counted=("trials", "scene sets"), summary=RESULTS_SUMMARY + (
+                          f" The trials were run at commit {', '.join(f'`{c}`' for c in commits)}." if commits else ""))
     if failures:
         raise ObjectsFailed(failures)
     return rows
@@ -380,12 +394,11 @@ def format_tables(rows: list[dict]) -> str:
 
 
 def _workspace_view(image: np.ndarray) -> np.ndarray:
-    """The part of a Kinect picture that shows the robot's workspace (the head camera is fixed: at 640 x 480 the
-    table between x 0.45 and 0.85 m, |y| < 0.35 m, lies within rows 130-430 and columns 100-540), enlarged 1.5
-    times."""
+    """The part of a Kinect picture that shows the table top the robot reaches (the head camera is fixed: at 640 x
+    480, rows 110-440 and columns 20-620), enlarged 1.25 times."""
     rows, columns = image.shape[:2]
-    crop = image[rows * 130 // 480:rows * 430 // 480, columns * 100 // 640:columns * 540 // 640]
-    return cv2.resize(crop, (int(crop.shape[1] * 1.5), int(crop.shape[0] * 1.5)), interpolation=cv2.INTER_CUBIC)
+    crop = image[rows * 110 // 480:rows * 440 // 480, columns * 20 // 640:columns * 620 // 640]
+    return cv2.resize(crop, (int(crop.shape[1] * 1.25), int(crop.shape[0] * 1.25)), interpolation=cv2.INTER_CUBIC)
 
 
 def plot_scene_set(out: Path, scene_set: str, methods: list[str]) -> Path | None:
