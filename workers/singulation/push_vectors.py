@@ -127,8 +127,7 @@ def _near(points_xy: np.ndarray, start: np.ndarray, end: np.ndarray, distance_m:
 
 
 def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], others_xy: np.ndarray,
-                 table: Region, workspace: Region, boundary_lengths: list[float] | None = None,
-                 params: PushParams = PushParams()) -> list[PushVector]:
+                 table: Region, workspace: Region, params: PushParams = PushParams()) -> list[PushVector]:
     """The four pushes of each boundary of one cluster (see the module docstring), unranked.
 
     Args:
@@ -136,8 +135,6 @@ def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], o
         points: (n, 3) its points.
         boundaries: Its boundary hypotheses.
         others_xy: (m, 2) the other clusters' points on the table.
-        boundary_lengths: Each boundary's push length less the inflation (None: each hypothesised object's
-            extent along the push).
     """
     xy = np.asarray(points, dtype=float)[:, :2]
     pushes = []
@@ -146,12 +143,9 @@ def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], o
             hull = _hull(xy[members])
             if hull is None:
                 continue
-            if boundary_lengths is not None:
-                extent = boundary_lengths[index]
-            else:
-                along = xy[members] @ boundary.direction
-                extent = float(along.max() - along.min())
-            length = float(np.clip(extent + params.inflation_m, params.min_push_m, params.max_push_m))
+            along = xy[members] @ boundary.direction
+            length = float(np.clip(float(along.max() - along.min()) + params.inflation_m, params.min_push_m,
+                                   params.max_push_m))
             centre = xy[members].mean(axis=0)
             for sign in (1.0, -1.0):
                 direction = sign * boundary.direction
