@@ -170,27 +170,34 @@ class Executor:
             check_push(request)
         except PushRejected as rejection:
             raise ServiceError("bad_request", str(rejection)) from None
+        return self._exclusively(lambda: self._push(request))
+
+    def _push(self, request: PushRequest) -> PushResult:
+        self._pushes += 1
+        labels = {**request.labels, "behaviour": request.behaviour, "arm": request.arm}
+        episode = request.episode_id or f"push/{self._pushes}"
+        seed = labels.get("seed", "")
+        start = EpisodeEvent(episode_id=episode, event="start", labels=labels,
+                             seed=int(seed) if seed.lstrip("-").isdigit() else 0,
+                             description=f"{request.behaviour} from ({request.start_x_m:.3f}, "
+                                         f"{request.start_y_m:.3f}) toward {request.heading_rad:.2f} rad, "
+                                         f"{request.length_m:.3f} m")
+        self._bus.publish(EPISODE, start)
+        result = None
+        try:
+            result = run_push(request, self._arm, self.config.behaviour)
+            return result
+        finally:
+            self._bus.publish(EPISODE, EpisodeEvent(
+                episode_id=episode, event="end", seed=start.seed, description=start.description,
+                labels={**labels, "outcome": result.outcome if result else "failed"}))
+
+    def _exclusively(self, run):
+        """``run()`` while no other behaviour or push runs (``busy`` otherwise): one arm driver, one at a time."""
         if not self._busy.acquire(blocking=False):
             raise ServiceError("busy", "a behaviour is already running")
         try:
-            self._pushes += 1
-            labels = {**request.labels, "behaviour": request.behaviour, "arm": request.arm}
-            episode = request.episode_id or f"push/{self._pushes}"
-            seed = labels.get("seed", "")
-            start = EpisodeEvent(episode_id=episode, event="start", labels=labels,
-                                 seed=int(seed) if seed.lstrip("-").isdigit() else 0,
-                                 description=f"{request.behaviour} from ({request.start_x_m:.3f}, "
-                                             f"{request.start_y_m:.3f}) toward {request.heading_rad:.2f} rad, "
-                                             f"{request.length_m:.3f} m")
-            self._bus.publish(EPISODE, start)
-            result = None
-            try:
-                result = run_push(request, self._arm, self.config.behaviour)
-                return result
-            finally:
-                self._bus.publish(EPISODE, EpisodeEvent(
-                    episode_id=episode, event="end", seed=start.seed, description=start.description,
-                    labels={**labels, "outcome": result.outcome if result else "failed"}))
+            return run()
         finally:
             self._busy.release()
 
@@ -199,13 +206,12 @@ class Executor:
             behaviour = check_request(request)
         except BehaviourRejected as rejection:
             raise ServiceError("bad_request", str(rejection)) from None
-        if not self._busy.acquire(blocking=False):
-            raise ServiceError("busy", "a behaviour is already running")
-        try:
+
+        def run() -> BehaviourResult:
             self._behaviours += 1
             return self._run(behaviour, self._behaviours)
-        finally:
-            self._busy.release()
+
+        return self._exclusively(run)
 
     def _run(self, behaviour: Behaviour, number: int) -> BehaviourResult:
         bus, start = self._bus, episode_start(behaviour.request, number)

@@ -41,24 +41,26 @@ def test_the_run_command_names_the_failed_objects_and_exits_1(monkeypatch, tmp_p
 
 def test_a_cell_process_stops_when_its_parent_dies():
     import os
+    import select
     import subprocess
     import sys
-    import time
 
-    child = ("import time; from workers.experiments.runner import die_with_parent; die_with_parent(); "
-             "print('ready', flush=True); time.sleep(60)")
+    child = ("import signal; from workers.experiments.runner import die_with_parent; die_with_parent(); "
+             "print('ready', flush=True); signal.pause()")
     parent = ("import subprocess, sys; p = subprocess.Popen([sys.executable, '-c', %r], stdout=subprocess.PIPE, "
               "text=True); p.stdout.readline(); print(p.pid, flush=True)" % child)
     from tests.support.processes import REPO
 
     out = subprocess.run([sys.executable, "-c", parent], capture_output=True, text=True, timeout=60, cwd=REPO)
     pid = int(out.stdout.strip())
-    deadline = time.monotonic() + 10
-    while time.monotonic() < deadline:
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            return
-        time.sleep(0.05)  # polling another process's exit
-    os.kill(pid, 9)
-    raise AssertionError("the child outlived its parent")
+    try:
+        exited = os.pidfd_open(pid)  # readable once the process has exited
+    except ProcessLookupError:
+        return  # already gone
+    try:
+        readable, _, _ = select.select([exited], [], [], 10)
+        if not readable:
+            os.kill(pid, 9)
+            raise AssertionError("the child outlived its parent")
+    finally:
+        os.close(exited)
