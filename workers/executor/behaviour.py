@@ -304,15 +304,20 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
                            start_theta_rad=first.theta_rad, final_theta_rad=final.theta_rad)
 
 
+def seed_of(labels: dict[str, str]) -> int:
+    """The requester's ``seed`` label as a number (0 without one, or for one that is not a whole number)."""
+    seed = labels.get("seed", "")
+    return int(seed) if seed.lstrip("-").isdigit() else 0
+
+
 def episode_start(request: BehaviourRequest, behaviour_id: int) -> EpisodeEvent:
     """The start marker of a behaviour's episode: the request's episode id (``behaviour/<n>`` without one) and
     labels, with the behaviour's own; the seed from the labels (0 without one)."""
     labels = {**request.labels, "proxy": request.proxy, "controller": request.controller,
               "primitive": request.primitive, "arm": request.arm, "behaviour_id": str(behaviour_id)}
-    seed = labels.get("seed", "")
     thing = labels.get("object", "the object")
     return EpisodeEvent(episode_id=request.episode_id or f"behaviour/{behaviour_id}", event="start",
-                        seed=int(seed) if seed.lstrip("-").isdigit() else 0, labels=labels,
+                        seed=seed_of(labels), labels=labels,
                         description=f"{thing}: {request.proxy} x {request.controller} x {request.primitive}, arm "
                                     f"{request.arm}, to ({request.goal_x_m:.3f}, {request.goal_y_m:.3f})")
 

@@ -33,7 +33,7 @@ from schemas.topics import (CLOCK, CONTROL_BEHAVIOUR, CONTROL_PLAN, CONTROL_STEP
                             PERCEPTION_TRACK, PERCEPTION_TRACK_RESET, PLANNING_PUSH_REQUEST)
 from workers.arm.driver import ArmDriver
 from workers.executor.behaviour import (Behaviour, BehaviourConfig, BehaviourRejected, check_request, episode_end,
-                                       episode_start, run_behaviour)
+                                       episode_start, run_behaviour, seed_of)
 from workers.executor.contacts import ContactUnavailable
 from workers.executor.push_vector import PushRejected, check_push, run_push
 
@@ -176,9 +176,7 @@ class Executor:
         self._pushes += 1
         labels = {**request.labels, "behaviour": request.behaviour, "arm": request.arm}
         episode = request.episode_id or f"push/{self._pushes}"
-        seed = labels.get("seed", "")
-        start = EpisodeEvent(episode_id=episode, event="start", labels=labels,
-                             seed=int(seed) if seed.lstrip("-").isdigit() else 0,
+        start = EpisodeEvent(episode_id=episode, event="start", labels=labels, seed=seed_of(labels),
                              description=f"{request.behaviour} from ({request.start_x_m:.3f}, "
                                          f"{request.start_y_m:.3f}) toward {request.heading_rad:.2f} rad, "
                                          f"{request.length_m:.3f} m")

@@ -31,16 +31,22 @@ def logs_dir(out: Path) -> Path:
     return Path(out) / "logs"
 
 
+def read_json_lines(path: Path) -> list[dict]:
+    """The records of a JSON-lines file (none when it does not exist; a truncated line, from a crash, is skipped)."""
+    if not Path(path).exists():
+        return []
+    rows = []
+    for line in Path(path).read_text().splitlines():
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return rows
+
+
 def read_attempts(out: Path) -> list[dict]:
     """Every recorded attempt under ``out`` (a truncated last line, from a crash, is skipped)."""
-    rows = []
-    for path in sorted(attempts_dir(out).glob("*.jsonl")):
-        for line in path.read_text().splitlines():
-            try:
-                rows.append(json.loads(line))
-            except json.JSONDecodeError:
-                continue
-    return rows
+    return [row for path in sorted(attempts_dir(out).glob("*.jsonl")) for row in read_json_lines(path)]
 
 
 def read_logged_attempts(out: Path) -> list[dict]:

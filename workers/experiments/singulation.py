@@ -41,7 +41,7 @@ from schemas.topics import CAMERA_COLOR, EXPERIMENT_SINGULATION_TRIAL, PLANNING_
 from workers.experiments.cell import FULL_RESOLUTION, Cell
 from workers.experiments.results import Table, markdown_table, write_results
 from workers.recorder.worker import git_commit
-from workers.experiments.runner import ObjectsFailed, logs_dir, run_objects
+from workers.experiments.runner import ObjectsFailed, logs_dir, read_json_lines, run_objects
 from workers.experiments.scenes import generate_scene, load_scene, save_scene, set_scene
 from workers.geometry import tilt_of
 
@@ -259,7 +259,7 @@ def _run_unit(unit: str, out: Path, seed: int, scenes: int) -> None:
     scene_set, method = unit.split(".", 1)
     path = trials_path(out, scene_set, method)
     path.parent.mkdir(parents=True, exist_ok=True)
-    done = {row["scene"] for row in _read_rows(path)}
+    done = {row["scene"] for row in read_json_lines(path)}
     todo = [i for i in range(scenes) if i not in done]
     if not todo:
         return
@@ -289,21 +289,9 @@ def _run_unit(unit: str, out: Path, seed: int, scenes: int) -> None:
         cell.close()
 
 
-def _read_rows(path: Path) -> list[dict]:
-    if not path.exists():
-        return []
-    rows = []
-    for line in path.read_text().splitlines():
-        try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:  # a line cut off by a crash
-            continue
-    return rows
-
-
 def read_trials(out: Path) -> list[dict]:
     """Every trial recorded under ``out``."""
-    return [row for path in sorted((Path(out) / "trials").glob("*.jsonl")) for row in _read_rows(path)]
+    return [row for path in sorted((Path(out) / "trials").glob("*.jsonl")) for row in read_json_lines(path)]
 
 
 def singulate_experiment(out: Path, sets: list[str] | None = None, methods: list[str] | None = None, scenes: int = 5,

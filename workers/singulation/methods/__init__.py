@@ -104,10 +104,10 @@ def random_centroid_pushes(view: PlannerView, track_id: int, rng: np.random.Gene
     return kept
 
 
-def random_cluster_pushes(view: PlannerView, rng: np.random.Generator, pending: list[int], excluded: set[int]
+def random_cluster_pushes(view: PlannerView, rng: np.random.Generator, done: set[int], excluded: set[int]
                           ) -> list[PushVector]:
-    """Random centroid pushes of a random cluster among ``pending`` not ``excluded`` with a feasible push."""
-    choices = [i for i in pending if i not in excluded]
+    """Random centroid pushes of a random cluster neither ``done`` nor ``excluded`` with a feasible push."""
+    choices = [t.track_id for t in view.tracks if t.track_id not in done and t.track_id not in excluded]
     rng.shuffle(choices)
     for track_id in choices:
         pushes = random_centroid_pushes(view, track_id, rng)

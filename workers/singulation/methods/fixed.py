@@ -22,5 +22,4 @@ class Fixed:
         return {t.track_id for t in view.tracks if view.counts.get(t.track_id, 0) >= self.fixed_pushes}
 
     def candidates(self, view: PlannerView, rng: np.random.Generator, excluded: set[int]) -> list[PushVector]:
-        done = self.singulated(view)
-        return random_cluster_pushes(view, rng, [t.track_id for t in view.tracks if t.track_id not in done], excluded)
+        return random_cluster_pushes(view, rng, self.singulated(view), excluded)

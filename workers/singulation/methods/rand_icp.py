@@ -28,5 +28,4 @@ class RandIcp:
         return {t.track_id for t in view.tracks if view.last_outcome.get(t.track_id) == MOVED_TOGETHER}
 
     def candidates(self, view: PlannerView, rng: np.random.Generator, excluded: set[int]) -> list[PushVector]:
-        done = self.singulated(view)
-        return random_cluster_pushes(view, rng, [t.track_id for t in view.tracks if t.track_id not in done], excluded)
+        return random_cluster_pushes(view, rng, self.singulated(view), excluded)
