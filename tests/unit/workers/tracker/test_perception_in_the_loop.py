@@ -1,5 +1,6 @@
-"""Simulator, segmenter and tracker on one in-memory bus, rendering on the CPU: a fingertip push of the food box,
-watched through every proxy and checked against the ground truth."""
+"""Simulator, segmenter and tracker on one in-memory bus, rendering on the CPU: a fingertip push of the food box
+(and of a round bottle, for the registered model), watched through every proxy and checked against the ground
+truth."""
 
 from __future__ import annotations
 
@@ -16,8 +17,9 @@ from workers.sim.worker import Simulator, SimulatorConfig
 from workers.tracker.worker import Tracker
 
 
-@pytest.fixture(scope="module")
-def pushed():
+def _push_then_hover(name: str, x_m: float, y_m: float, half_length_m: float, height_m: float) -> dict:
+    """Spawns the object at (x, y), pushes it 0.07 m along +x with the right fingertips and then holds the open hand
+    9 cm over its top; returns every track, cluster list, true position and hand position by sim time, and the phases' times."""
     network = InMemoryNetwork()
     sim = Simulator(SimulatorConfig(render=True, camera_every_ticks=2, lockstep_timeout_s=30.0))
     segmenter, tracker = Segmenter(), Tracker()
@@ -32,9 +34,9 @@ def pushed():
     sim.attach(InMemoryBus("loop", "sim", network))
     try:
         driver = ArmDriver(bus)
-        bus.query(SIM_SPAWN, SpawnRequest(name="food_box", x_m=0.72, y_m=-0.2), timeout_s=10)
+        bus.query(SIM_SPAWN, SpawnRequest(name=name, x_m=x_m, y_m=y_m), timeout_s=10)
         table = sim.world.config.table_height_m
-        start = np.array([0.72 - 0.11 - 0.04, -0.2, table])
+        start = np.array([x_m - half_length_m - 0.04, y_m, table])
         fingers = (0.0, 0.35, 0.0)
         driver.hold(4)
         record["before_push_ns"] = driver.states["r"].header.stamp_ns
@@ -46,8 +48,8 @@ def pushed():
             record["hand"][state.header.stamp_ns] = hand_position(state)
         record["push_end_ns"] = state.header.stamp_ns
         driver.move("r", pose_command(hand_position(state) + [0, 0, 0.1], fingers))
-        box = record["truth"][state.header.stamp_ns]
-        over = driver.move("r", pose_command((box.x - 0.07, box.y, table + 0.15), (0.0, 0.0, 0.0)))  # hand over it
+        pushed = record["truth"][state.header.stamp_ns]
+        over = driver.move("r", pose_command((pushed.x - 0.07, pushed.y, table + height_m + 0.09), (0.0, 0.0, 0.0)))  # over it
         record["over_start_ns"] = over.header.stamp_ns
         driver.hold(10)
         record["over_end_ns"] = driver.states["r"].header.stamp_ns
@@ -56,6 +58,16 @@ def pushed():
     finally:
         sim.close()
     return record
+
+
+@pytest.fixture(scope="module")
+def pushed():
+    return _push_then_hover("food_box", 0.72, -0.2, 0.11, 0.06)
+
+
+@pytest.fixture(scope="module")
+def pushed_bottle():
+    return _push_then_hover("large_vitamins", 0.72, -0.2, 0.045, 0.14)
 
 
 def _tracks(record, proxy):
@@ -114,7 +126,10 @@ def _errors(record, proxy, start_ns, end_ns):
     return errors, sum(t.detected for t in tracks) / max(len(tracks), 1)
 
 
-def test_the_registered_model_stays_on_the_box_under_the_hand_where_the_centroid_drifts(pushed):
+@pytest.mark.parametrize("push", ["pushed", "pushed_bottle"])
+def test_the_registered_model_stays_on_the_object_under_the_hand_where_the_centroid_drifts(push, request):
+    """On the box and on a round bottle, while the fingertips push it and while the hand hovers over it."""
+    pushed = request.getfixturevalue(push)
     for start, end in (("push_start_ns", "push_end_ns"), ("over_start_ns", "over_end_ns")):
         model, detected = _errors(pushed, "registered_model", pushed[start], pushed[end])
         centroid, _ = _errors(pushed, "centroid", pushed[start], pushed[end])
