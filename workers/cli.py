@@ -628,7 +628,8 @@ def _run_arguments(parser):
     parser.add_argument("--cells", type=int, default=1, help="robot cells run in parallel, one object each")
     parser.add_argument("--attempts", type=int, default=3, help="explore: attempts per behaviour")
     parser.add_argument("--arms", nargs="*", default=["l", "r"], help="explore: the arms to try")
-    parser.add_argument("--proxies", nargs="*", help="explore: proxies (default the four of ch. 3)")
+    parser.add_argument("--proxies", nargs="*", help="explore: proxies (default the four of ch. 3); "
+                                                     "compare-controllers: the one proxy (default feature_points)")
     parser.add_argument("--primitives", nargs="*", help="explore: primitives (default all four)")
     parser.add_argument("--trials", type=int, default=10, help="compare-controllers: trials per object")
     parser.add_argument("--straight", type=int, default=30, help="collect-contacts: straight pushes per object")
@@ -689,10 +690,13 @@ def _run_experiment(args, out: Path, results: Path) -> None:
         singulate_experiment(out, sets=args.sets, methods=args.methods, scenes=args.scenes, seed=args.seed,
                              cells=args.cells, report_only=args.report, results=results)
     else:
-        from workers.experiments.compare_controllers import compare_controllers
+        from workers.experiments.compare_controllers import PROXY, compare_controllers
 
+        proxies = args.proxies or [PROXY]
+        if len(proxies) != 1:
+            raise SystemExit(f"pushlab run compare-controllers: one proxy drives every controller, got {proxies}")
         compare_controllers(args.objects, out, seed=args.seed, cells=args.cells, trials=args.trials,
-                            report_only=args.report, from_logs=args.from_logs, results=results)
+                            proxy=proxies[0], report_only=args.report, from_logs=args.from_logs, results=results)
 
 
 register_command("run", "the thesis's experiments in the simulator (explore, compare-controllers, collect-contacts, "

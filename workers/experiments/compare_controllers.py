@@ -31,6 +31,7 @@ from workers.experiments.results import Table, write_results
 from workers.experiments.runner import (AttemptLog, ObjectsFailed, logs_dir, read_attempts, read_logged_attempts,
                                        run_objects)
 from workers.sim.objects import CHAPTER_OBJECTS
+from workers.tracker.proxies import proxy_class
 
 CONTROLLERS = ("centroid_alignment_wrist", "open_loop_naive", "mpc")
 PROXY = "feature_points"
@@ -92,6 +93,7 @@ def compare_controllers(objects: list[str] | None, out: Path, seed: int = 0, cel
     returns every executed attempt (with ``from_logs``, as the MCAP logs recorded them rather than the JSON
     lines)."""
     names = objects or list(CHAPTER_OBJECTS[5])
+    proxy_class(proxy)  # an unknown name fails here, before any cell starts
     progress = ExperimentProgress(
         Path(out), len(names) * len(CONTROLLERS) * trials, trial_of=lambda r: (r["object"], r["controller"], r["trial"]),
         trial_finished=lambda rows: rows[-1]["outcome"] not in NOT_EXECUTED, epsilon_m=EPSILON_M)
@@ -106,6 +108,7 @@ def compare_controllers(objects: list[str] | None, out: Path, seed: int = 0, cel
     box_plots(rows, Path(out) / "figure42.png")
     if results is not None:
         notes = [f"Thesis (ch. 5.2, no numbers given): {THESIS_FINDINGS}",
+                 f"Every controller's input: the `{proxy}` proxy (the thesis's: `{PROXY}`).",
                  "`median_m` as tracked, `true_median_m` in truth; `true_within_0.02`: trials ending within 2 cm "
                  "in truth."]
         table = [{**row, "true_within_0.02": sum(r["true_error_m"] <= 0.02 for r in rows

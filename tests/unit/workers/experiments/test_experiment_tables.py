@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from schemas.control import BehaviourRequest, BehaviourResult
 from schemas.experiment import Attempt
@@ -122,6 +123,15 @@ def test_a_report_only_run_rebuilds_the_tables_and_figures_from_the_logs(tmp_pat
     kept = (tmp_path / "kept" / "README.md").read_text()
     assert "Figure 42" in kept and "MPC has the lowest median" in kept and "![figure42](figure42.png)" in kept
     assert (tmp_path / "kept" / "medians.csv").read_text().splitlines()[0].endswith("true_within_0.02,thesis_mpc_lowest")
+    assert "the `feature_points` proxy" in kept
+
+
+def test_the_controller_comparison_refuses_an_unknown_proxy_before_any_cell_starts(tmp_path):
+    from workers.experiments.compare_controllers import compare_controllers
+
+    with pytest.raises(ValueError, match="unknown proxy 'nope'"):
+        compare_controllers(["mug"], tmp_path, proxy="nope")
+    assert not (tmp_path / "logs").exists()
 
 
 def test_a_trial_drawn_again_counts_only_its_last_draw():
