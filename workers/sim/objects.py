@@ -99,15 +99,29 @@ class ObjectSpec(msgspec.Struct, forbid_unknown_fields=True):
     @property
     def extent_m(self) -> tuple[np.ndarray, np.ndarray]:
         """(min, max) corners of the axis-aligned box around all parts, metres, object frame (rotations included)."""
-        lows, highs = [], []
+        corners = [_part_corners(part) for part in self.parts]
+        return np.min([c.min(axis=0) for c in corners], axis=0), np.max([c.max(axis=0) for c in corners], axis=0)
+
+    @property
+    def footprint_radius_m(self) -> float:
+        """The radius of a circle about the origin that holds the footprint at any heading: the farthest any part
+        reaches, an upright round part by its centre's distance plus its radius, any other by its box's corners."""
+        radius = 0.0
         for part in self.parts:
-            half = _half_extent(part)
-            rotation = matrix_from_rpy(part.rpy_rad)
-            corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
-            world = corners @ rotation.T + np.asarray(part.xyz_m)
-            lows.append(world.min(axis=0))
-            highs.append(world.max(axis=0))
-        return np.min(lows, axis=0), np.max(highs, axis=0)
+            if part.shape != "box" and np.allclose(part.rpy_rad[:2], 0.0):
+                reach = float(np.hypot(*part.xyz_m[:2])) + part.size_m[0]
+            else:
+                reach = float(np.max(np.linalg.norm(_part_corners(part)[:, :2], axis=1)))
+            radius = max(radius, reach)
+        return radius
+
+
+_CORNER_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+
+
+def _part_corners(part: PartSpec) -> np.ndarray:
+    """The 8 corners (8, 3) of the box around a part, in the object's frame."""
+    return (_CORNER_SIGNS * _half_extent(part)) @ matrix_from_rpy(part.rpy_rad).T + np.asarray(part.xyz_m)
 
 
 def _half_extent(part: PartSpec) -> np.ndarray:

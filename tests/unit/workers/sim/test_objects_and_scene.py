@@ -33,6 +33,18 @@ def test_the_properties_that_shape_pushes_are_there(library):
     assert high[2] - low[2] <= 0.03  # low
 
 
+def test_the_footprint_radius_holds_every_part_at_any_heading(tmp_path, library):
+    assert library["wooden_block"].footprint_radius_m == pytest.approx(np.hypot(0.05, 0.025))
+    assert library["salt"].footprint_radius_m == pytest.approx(0.045)  # an upright cylinder: its radius
+    path = tmp_path / "x.yaml"
+    path.write_text("name: x\nmass_kg: 1\nparts: [{shape: cylinder, size_m: [0.02, 0.1], xyz_m: [0.03, 0.04, 0.05]},"
+                    " {shape: box, size_m: [0.02, 0.02, 0.02], xyz_m: [-0.05, 0, 0.01]}]\n")
+    assert load_object(path).footprint_radius_m == pytest.approx(0.05 + 0.02)  # the cylinder reaches farther
+    for spec in library.values():  # never smaller than the box's farthest side
+        low, high = spec.extent_m
+        assert spec.footprint_radius_m >= max(np.abs(low[:2]).max(), np.abs(high[:2]).max()) - 1e-9, spec.name
+
+
 @pytest.mark.parametrize("text, message", [
     ("name: x\nmass_kg: 1\nparts: [{shape: cone, size_m: [1]}]\n", "not one of"),
     ("name: x\nmass_kg: -1\nparts: [{shape: box, size_m: [1, 1, 1]}]\n", "mass_kg must be positive"),

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from workers.sim.objects import ObjectError
-from workers.sim.scenarios import Workspace, _tilt_rad, contact_graph_connected, place_single, place_touching
+from workers.sim.scenarios import (Workspace, _tilt_rad, contact_graph_connected, draw_apart, place_single,
+                                   place_touching)
 from workers.sim.scene import SceneConfig, SimScene
 
 
@@ -47,3 +48,19 @@ def test_a_single_object_lands_at_its_seeded_pose_in_the_workspace():
 def test_a_touching_scene_needs_two_objects():
     with pytest.raises(ObjectError, match="at least two"):
         place_touching(SimScene(SceneConfig()), ["wooden_block"], seed=0)
+
+
+def test_objects_are_drawn_apart_and_none_may_end_on_another():
+    rng = np.random.default_rng(0)
+    radii = [0.09, 0.065, 0.056, 0.056, 0.054, 0.045]
+    poses = draw_apart(rng, Workspace(0.50, 0.77, -0.25, 0.25), radii)
+    for i in range(len(radii)):
+        for j in range(i):
+            assert np.hypot(poses[i][0] - poses[j][0], poses[i][1] - poses[j][1]) >= radii[i] + radii[j]
+    assert draw_apart(rng, Workspace(0.6, 0.65, 0.0, 0.05), [0.05, 0.05]) is None  # no room for the second
+    # Two blocks drawn 8 mm apart, as this seed did before the draws kept apart, popped one onto the other.
+    world = SimScene(SceneConfig())
+    ids = place_touching(world, ["wooden_block", "wooden_block_low_texture"], 2008856762,
+                         Workspace(0.55, 0.72, -0.20, 0.20))
+    assert contact_graph_connected(world, ids)
+    assert all(world.object_pose(i).p[2] <= world.config.table_height_m + 0.003 for i in ids)
