@@ -11,7 +11,10 @@
 5. Euclidean clustering with tolerance ``cluster_tolerance_m`` (connected components of the neighbour graph;
    scipy's k-d tree and csgraph) on a coarser ``cluster_voxel_m`` grid, each fine voxel taking its coarse voxel's
    cluster: a gap wider than the tolerance still separates (representatives are real points on either side of
-   it), a surface stays connected, and the neighbour graph is a sixteenth of the size. Clusters of
+   it), a surface stays connected, and the neighbour graph is a sixteenth of the size. Heights count
+   ``cluster_vertical_scale`` of their difference: objects stand apart across the table, while a part of one
+   object can sit below another part with only a vertical gap in view (a mug's handle 2 cm under its rim, the
+   handle's side of the body hidden, split off at full scale in 2 of 12 headings). Clusters of
    ``min_cluster_points`` to ``max_cluster_points`` fine voxels are kept, and smaller ones down to
    ``min_occluded_cluster_points`` when some of their pixels lie in the ring around the self-mask (step 6): an
    object the arm covers shows only a sliver (a 4 cm bottle under the overhead hand: 14-16 voxels of its 196),
@@ -55,6 +58,7 @@ class SegmenterConfig:
     robot_remnant_fraction: float = 0.8
     voxel_m: float = 0.005
     cluster_tolerance_m: float = 0.02
+    cluster_vertical_scale: float = 0.5
     cluster_voxel_m: float = 0.01
     min_cluster_points: int = 30
     min_occluded_cluster_points: int = 10
@@ -136,7 +140,8 @@ def segment(depth_m: np.ndarray, intrinsics: Intrinsics, camera_to_robot: np.nda
     first, _, counts = _voxel_representatives(points, config.voxel_m)
     points, pixels, heights = points[first], pixels[first], heights[first]
     coarse, coarse_of, _ = _voxel_representatives(points, config.cluster_voxel_m)
-    labels = euclidean_clusters(points[coarse], config.cluster_tolerance_m)[coarse_of]
+    scale = np.array([1.0, 1.0, config.cluster_vertical_scale], dtype=points.dtype)
+    labels = euclidean_clusters(points[coarse] * scale, config.cluster_tolerance_m)[coarse_of]
     clusters, dropped = [], 0
     for label in np.unique(labels):
         members = np.flatnonzero(labels == label)

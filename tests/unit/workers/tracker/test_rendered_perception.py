@@ -80,6 +80,19 @@ def test_round_objects_are_located_by_each_proxy_within_its_bound(rendered, name
         assert error < bound, (name, proxy, error)
 
 
+@pytest.mark.parametrize("x, y", [(0.62, 0.0), (0.58, -0.2)])
+def test_a_mug_is_one_cluster_whichever_way_its_handle_points(rendered, x, y):
+    world, camera, intrinsics = rendered
+    counts = []
+    for yaw in np.linspace(-np.pi, np.pi, 12, endpoint=False):
+        _clear(world)
+        world.spawn("mug", x, y, yaw)
+        world.step(30)
+        result, _ = _segment(camera, intrinsics)
+        counts.append(len(result.clusters))
+    assert counts == [1] * 12, counts
+
+
 def test_half_resolution_at_stride_1_segments_as_full_resolution_at_stride_2(rendered):
     """The experiments' cells render 320 x 240 and segment every pixel (`HALF_RESOLUTION`): the same rays as the
     main job's 640 x 480 at stride 2, so the same clusters, with an arm reaching over the table in view."""
