@@ -203,6 +203,8 @@ class TrackedObject(Message, kw_only=True):
         point_count: Points of the tracked cluster.
         cluster_id: The cluster chosen in this frame's `Clusters`, -1 when none.
         footprint: The tracked cluster's outline (None when not detected).
+        hidden_by_hand: Not detected, but hidden by a hand that is at it: the state is the proxy's model carried
+            with the hand (proxies that follow the hand only), not a repeat.
     """
 
     schema_name = "pushlab.perception.TrackedObject"
@@ -215,6 +217,7 @@ class TrackedObject(Message, kw_only=True):
     point_count: int = 0
     cluster_id: int = -1
     footprint: Footprint | None = None
+    hidden_by_hand: bool = False
 
 
 class TrackerResetRequest(Message, kw_only=True):

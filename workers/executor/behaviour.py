@@ -263,11 +263,12 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
     start_xy, ticks, outcome, reason = state.object_xy, 0, None, ""
     while True:
         # A hand that covers the object hides it; holding still would keep it hidden until the monitor gives up
-        # (lost_s), so through a gap the law goes on from the last estimate and the hand's current pose. Only
-        # ticks with a detection are recorded: a held state is not something a learner should fit.
+        # (lost_s), so through a gap the law goes on from the last estimate (or, for a proxy that follows the
+        # hand, the model carried with it) and the hand's current pose. Only ticks with a detection are recorded:
+        # a held or carried state is not something a learner should fit.
         detected = track.detected
-        outcome = monitor.update(state.object_xy if detected else None, state.hand_xy, goal.xy, state.time_s,
-                                 track.header.stamp_ns)
+        outcome = monitor.update(state.object_xy if detected or track.hidden_by_hand else None, state.hand_xy,
+                                 goal.xy, state.time_s, track.header.stamp_ns, seen=detected)
         if outcome:
             break
         try:

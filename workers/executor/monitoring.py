@@ -6,7 +6,8 @@ outcome: ``success`` when the object is within ``epsilon_m`` of the goal in ``su
 row (at 15 Hz tracking, two frames are 67 ms: one noisy frame is not a success, as it was when one frame sufficed;
 a tick that repeats a frame counts once), or an abort reason:
 
-* ``no_object``: the object not detected for ``lost_s`` of sim time;
+* ``no_object``: the object not detected for ``lost_s`` of sim time, or not seen for ``hidden_s`` while the
+  tracker carried it with the hand that hides it (a state, but not an observation: it never counts toward success);
 * ``not_moving``: neither the hand nor the object faster than ``still_mps`` for ``still_s`` (stuck);
 * ``too_far``: the hand farther than ``max_hand_object_m`` from the object for ``far_s`` (pushing air);
 * ``not_between``: (push laws) the object not between the hand and the goal, by ``between_epsilon_m``, for
@@ -31,6 +32,7 @@ TOO_FAR = "too_far"
 NOT_BETWEEN = "not_between"
 TIMEOUT = "timeout"
 ABORT_REASONS = (NO_OBJECT, NOT_MOVING, TOO_FAR, NOT_BETWEEN, TIMEOUT)
+HIDDEN = "hidden"  # (a condition the monitor times, ending as NO_OBJECT)
 
 
 @dataclass(frozen=True)
@@ -39,6 +41,7 @@ class MonitorConfig:
 
     epsilon_m: float = 0.02
     lost_s: float = 0.5
+    hidden_s: float = 2.0
     still_mps: float = 0.002
     still_s: float = 1.0
     max_hand_object_m: float = 0.25
@@ -72,7 +75,8 @@ class Monitor:
         """A new run starting at sim time ``start_time_s``."""
         self.start_time_s = start_time_s
         # When each condition began to hold (None: it does not hold now).
-        self._since: dict[str, float | None] = {NO_OBJECT: None, NOT_MOVING: None, TOO_FAR: None, NOT_BETWEEN: None}
+        self._since: dict[str, float | None] = {NO_OBJECT: None, NOT_MOVING: None, TOO_FAR: None, NOT_BETWEEN: None,
+                                                 HIDDEN: None}
         self._last_hand: np.ndarray | None = None
         self._last_object: np.ndarray | None = None
         self._last_time_s = start_time_s
@@ -80,20 +84,23 @@ class Monitor:
         self._last_frame_ns: int | None = None
 
     def update(self, object_xy: np.ndarray | None, hand_xy: np.ndarray, goal_xy: np.ndarray,
-               time_s: float, frame_ns: int | None = None) -> str | None:
+               time_s: float, frame_ns: int | None = None, seen: bool = True) -> str | None:
         """None to go on, else ``success`` or the abort reason. ``frame_ns``: the stamp of the frame the object's
-        state comes from (None: every call is a new frame)."""
+        state comes from (None: every call is a new frame); ``seen`` False: ``object_xy`` is the state carried
+        with the hand that hides the object, not an observation."""
         config = self.config
         hand_xy, goal_xy = np.asarray(hand_xy, dtype=float), np.asarray(goal_xy, dtype=float)
         if time_s - self.start_time_s > config.timeout_s:
             return TIMEOUT
         if self._held(NO_OBJECT, object_xy is None, time_s, config.lost_s):
             return NO_OBJECT
+        if self._held(HIDDEN, object_xy is not None and not seen, time_s, config.hidden_s):
+            return NO_OBJECT
         if object_xy is None:
             return None
         object_xy = np.asarray(object_xy, dtype=float)
         if frame_ns is None or frame_ns != self._last_frame_ns:
-            within = np.linalg.norm(object_xy - goal_xy) < config.epsilon_m
+            within = seen and np.linalg.norm(object_xy - goal_xy) < config.epsilon_m
             self._frames_within = self._frames_within + 1 if within else 0
             self._last_frame_ns = frame_ns
         if self._frames_within >= config.success_frames:

@@ -11,6 +11,11 @@ theta + k period nearest the previous one, so theta is unwrapped over time and a
 Velocities are differences over sim time between detections. The occluded fraction is the share of the first
 detection's footprint area missing now.
 
+A frame without the object (no cluster, none near the last state, or the proxy could not fit) holds the last
+state, except for a proxy that follows the hand (`proxies.follows_hand`): when a hand is within
+``follow_reach_m`` of the last state, the object is taken as hidden by it, and the proxy's model moves with that
+hand's displacement since the previous frame (``hidden_by_hand``; still not detected, so never a success).
+
 Each frame gives a `TrackedObject` without its header (the worker stamps it): the `ObjectState`, and the chosen
 cluster's footprint with its index in the frame's cluster list as ``cluster_id``.
 """
@@ -25,7 +30,7 @@ from schemas.perception import ObjectState, TrackedObject
 from workers.segmenter.footprint import polygon_area
 from workers.segmenter.messages import footprint_message
 from workers.segmenter.cluster import SegmentedCluster
-from workers.tracker.proxies import Proxy, ProxyFailed, ProxyInput
+from workers.tracker.proxies import Proxy, ProxyFailed, ProxyInput, follows_hand
 
 
 @dataclass(frozen=True)
@@ -36,11 +41,14 @@ class TrackerConfig:
         max_jump_m: How far the object may seem to move between consecutive frames.
         max_speed_mps: How fast it may move during a gap in detections.
         robot_adjacent_limit: Clusters this close to the self-mask (share of pixels) are never the object.
+        follow_reach_m: A hand this close (tool frame to the last state, on the table) hides the object it
+            cannot see, for proxies that follow the hand.
     """
 
     max_jump_m: float = 0.05
     max_speed_mps: float = 0.5
     robot_adjacent_limit: float = 0.8
+    follow_reach_m: float = 0.15
 
 
 class SingleObjectTracker:
@@ -58,28 +66,68 @@ class SingleObjectTracker:
         self._last_stamp_ns: int | None = None
         self._initial_area: float | None = None
         self._misses = 0  # frames without a detection since the last one
+        self._hands: np.ndarray | None = None  # the hands' table positions at the previous frame
 
-    def _missing(self, reason: str) -> TrackedObject:
+    def _missing(self, reason: str, hands: np.ndarray | None = None, stamp_ns: int | None = None) -> TrackedObject:
         last = self.last
         if last is None:
             return TrackedObject(proxy=self.proxy.name, detected=False, reason=reason)
         self._misses += 1
+        if hands is not None and follows_hand(self.proxy):
+            followed = self._follow(hands, stamp_ns)
+            if followed is not None:
+                return followed
         held = ObjectState(x_m=last.x_m, y_m=last.y_m, theta_rad=last.theta_rad,
                            theta_dot_radps=None if last.theta_rad is None else 0.0,
                            occluded_fraction=last.occluded_fraction, fit_residual_m=last.fit_residual_m,
                            frames_since_good_fit=last.frames_since_good_fit + self._misses)
         return TrackedObject(proxy=self.proxy.name, detected=False, reason=reason, object=held)
 
+    def _follow(self, hands: np.ndarray, stamp_ns: int) -> TrackedObject | None:
+        """The last state carried with the nearest hand, when one is within reach and was seen a frame ago."""
+        last, previous = self.last, self._hands
+        if previous is None or previous.shape != hands.shape or not len(hands):
+            return None
+        distances = np.linalg.norm(hands - [last.x_m, last.y_m], axis=1)
+        nearest = int(np.argmin(distances))
+        if distances[nearest] > self.config.follow_reach_m:
+            return None
+        displacement = hands[nearest] - previous[nearest]
+        try:
+            estimate = self.proxy.follow(displacement)
+        except ProxyFailed:
+            return None
+        dt = (stamp_ns - self._last_stamp_ns) * 1e-9 if self._last_stamp_ns is not None else 0.0
+        state = ObjectState(x_m=estimate.x_m, y_m=estimate.y_m, theta_rad=last.theta_rad,
+                            x_dot_mps=displacement[0] / dt if dt > 0 else 0.0,
+                            y_dot_mps=displacement[1] / dt if dt > 0 else 0.0,
+                            theta_dot_radps=None if last.theta_rad is None else 0.0,
+                            fit_quality=estimate.quality, occluded_fraction=estimate.occluded_fraction,
+                            frames_since_good_fit=estimate.frames_since_good_fit)
+        self.last, self._last_stamp_ns = state, stamp_ns
+        self._last_centroid = self._last_centroid + np.append(displacement, 0.0)
+        return TrackedObject(proxy=self.proxy.name, detected=False, hidden_by_hand=True, object=state,
+                             reason=f"hidden by the hand {distances[nearest]:.3f} m from it: moved with it")
+
     def update(self, stamp_ns: int, clusters: list[SegmentedCluster], color: np.ndarray | None = None,
-               segmentation_reason: str = "") -> TrackedObject:
+               segmentation_reason: str = "", hands: np.ndarray | None = None) -> TrackedObject:
         """The track at sim time ``stamp_ns`` from this frame's clusters (``segmentation_reason``: why the frame
-        has none, when segmentation failed); ``cluster_id`` is the chosen cluster's index in ``clusters``."""
+        has none, when segmentation failed; ``hands``: (n, 2) the hands' table positions at this frame, for
+        proxies that follow the hand); ``cluster_id`` is the chosen cluster's index in ``clusters``."""
+        hands = None if hands is None else np.asarray(hands, dtype=float).reshape(-1, 2)
+        try:
+            return self._update(stamp_ns, clusters, color, segmentation_reason, hands)
+        finally:
+            self._hands = hands
+
+    def _update(self, stamp_ns: int, clusters: list[SegmentedCluster], color: np.ndarray | None,
+                segmentation_reason: str, hands: np.ndarray | None) -> TrackedObject:
         if segmentation_reason:
             return self._missing(f"segmentation failed: {segmentation_reason}")
         candidates = [(i, c) for i, c in enumerate(clusters)
                       if c.robot_adjacent_fraction < self.config.robot_adjacent_limit]
         if not candidates:
-            return self._missing("no clusters")
+            return self._missing("no clusters", hands, stamp_ns)
         if self._last_centroid is None:
             index, cluster = max(candidates, key=lambda ic: ic[1].point_count)
         else:
@@ -89,12 +137,12 @@ class SingleObjectTracker:
             limit = self.config.max_jump_m + self.config.max_speed_mps * max(gap_s - 0.04, 0.0)
             if distances[nearest] > limit:
                 return self._missing(f"no cluster near the last state (nearest {distances[nearest]:.3f} m away, "
-                                     f"limit {limit:.3f} m)")
+                                     f"limit {limit:.3f} m)", hands, stamp_ns)
             index, cluster = candidates[nearest]
         try:
             estimate = self.proxy.estimate(ProxyInput(cluster, color))
         except ProxyFailed as failure:
-            return self._missing(f"proxy failed: {failure}")
+            return self._missing(f"proxy failed: {failure}", hands, stamp_ns)
         state = ObjectState(x_m=estimate.x_m, y_m=estimate.y_m, theta_rad=estimate.theta_rad,
                             fit_quality=estimate.quality, fit_residual_m=estimate.fit_residual_m,
                             frames_since_good_fit=estimate.frames_since_good_fit)

@@ -1,7 +1,8 @@
 """The tracker worker: follows one object through the segmenter's clusters with one or more perceptual proxies.
 
-Subscribes: ``perception/clusters`` and, when a proxy needs it, ``sensors/camera/color`` (matched to the clusters
-by header stamp). Publishes ``perception/track`` once per frame and proxy (the ``proxy`` field tells them apart),
+Subscribes: ``perception/clusters``, the arms' states (where each hand is at a frame's stamp, for proxies that
+follow the hand that hides the object) and, when a proxy needs it, ``sensors/camera/color`` (matched to the
+clusters by header stamp). Publishes ``perception/track`` once per frame and proxy (the ``proxy`` field tells them apart),
 stamped with the frame's time, with the tracked cluster's footprint. Serves ``perception/track/reset``: forget the
 object and take the next frame's largest cluster (the executor calls it at the start of each episode), tracking from
 then on the proxies the request names (the behaviour's own: the others would cost every frame's work for nobody),
@@ -12,16 +13,19 @@ worker goes on.
 
 from __future__ import annotations
 
+import collections
+import functools
 import logging
 import threading
 
 import msgspec
+import numpy as np
 
 from bus.base import Bus
 from bus.errors import ServiceError
 from schemas.base import Header
 from schemas.perception import TrackerResetReply
-from schemas.topics import CAMERA_COLOR, PERCEPTION_CLUSTERS, PERCEPTION_TRACK, PERCEPTION_TRACK_RESET
+from schemas.topics import ARM_STATE, CAMERA_COLOR, PERCEPTION_CLUSTERS, PERCEPTION_TRACK, PERCEPTION_TRACK_RESET
 from workers.segmenter.messages import cluster_from_message
 from workers.tracker.proxies import make_proxy, proxy_names
 from workers.tracker.tracker import SingleObjectTracker, TrackerConfig
@@ -37,12 +41,14 @@ class TrackerWorkerConfig(msgspec.Struct, kw_only=True):
         max_jump_m: Largest apparent motion between consecutive frames.
         max_speed_mps: Largest motion speed during a gap in detections.
         color_frames_kept: Colour images kept while their clusters are computed.
+        hand_states_kept: Hand positions kept per arm, to find each hand at a frame's stamp.
     """
 
     proxies: list[str] = msgspec.field(default_factory=proxy_names)
     max_jump_m: float = 0.05
     max_speed_mps: float = 0.5
     color_frames_kept: int = 8
+    hand_states_kept: int = 64
 
 
 class Tracker:
@@ -57,6 +63,8 @@ class Tracker:
         self._settings = TrackerConfig(max_jump_m=self.config.max_jump_m, max_speed_mps=self.config.max_speed_mps)
         self._track(self.config.proxies)
         self._colors: dict[int, object] = {}
+        self._hands: dict[str, collections.deque] = {}  # side -> (stamp ns, hand x, hand y), oldest first
+        self._hands_lock = threading.Lock()
         self.done = threading.Event()  # never set: the worker serves until stopped
         self.exit_code = 0
 
@@ -80,7 +88,25 @@ class Tracker:
         self._bus = bus
         self._subscribe_color()
         bus.subscribe(PERCEPTION_CLUSTERS, self._on_clusters)
+        for side, key in ARM_STATE.items():
+            bus.subscribe(key, functools.partial(self._on_arm_state, side))
         bus.serve(PERCEPTION_TRACK_RESET, self._reset)
+
+    def _on_arm_state(self, side: str, state) -> None:
+        with self._hands_lock:
+            kept = self._hands.setdefault(side, collections.deque(maxlen=self.config.hand_states_kept))
+            kept.append((state.header.stamp_ns, state.hand.position.x, state.hand.position.y))
+
+    def _hands_at(self, stamp_ns: int) -> np.ndarray | None:
+        """(n, 2) each arm's hand position at ``stamp_ns`` (its latest state not after it), or None."""
+        hands = []
+        with self._hands_lock:
+            kept_by_side = [list(self._hands[side]) for side in sorted(self._hands)]
+        for kept in kept_by_side:
+            before = [h for h in kept if h[0] <= stamp_ns]
+            if before:
+                hands.append(before[-1][1:])
+        return np.array(hands) if hands else None
 
     def _reset(self, request) -> TrackerResetReply:
         try:
@@ -116,8 +142,9 @@ class Tracker:
                 color = self._colors.pop(stamp).to_array()
             except ValueError as error:
                 log.warning("tracker: colour image at %d ns unreadable: %s", stamp, error)
+        hands = self._hands_at(stamp)
         for tracker in trackers.values():
-            track = tracker.update(stamp, clusters, color if tracker.proxy.needs_color else None, failure)
+            track = tracker.update(stamp, clusters, color if tracker.proxy.needs_color else None, failure, hands)
             track.header = Header(stamp_ns=stamp, frame_id=message.header.frame_id)
             if track.detected:  # the frame's own id of the chosen cluster
                 track.cluster_id = message.clusters[track.cluster_id].cluster_id

@@ -21,10 +21,11 @@ from workers.worker_registry import make_worker, worker_names
 
 
 def _camera_frame(feeder: InMemoryBus, stamp_ns: int = 1_000_000, depth: bool = True,
-                  mask: RawImage | None = None) -> None:
+                  mask: RawImage | None = None, boxes: list[Box] | None = None) -> None:
     """One synthetic camera frame (depth, calibration, an empty self-mask, the camera pose) at ``stamp_ns``;
-    without the depth when ``depth`` is False, with ``mask`` in place of the empty one."""
-    camera = SyntheticCamera(boxes=[Box(0.75, 0.0, (0.2, 0.1, 0.06))])
+    without the depth when ``depth`` is False, with ``mask`` in place of the empty one, of ``boxes`` (default one
+    box at (0.75, 0))."""
+    camera = SyntheticCamera(boxes=[Box(0.75, 0.0, (0.2, 0.1, 0.06))] if boxes is None else boxes)
     image, k, pose = camera.depth(), camera.intrinsics, camera.pose
     header = lambda: Header(stamp_ns=stamp_ns, frame_id="head_mount_kinect_rgb_optical_frame")  # noqa: E731
     if depth:

@@ -7,6 +7,11 @@ proxy says whether it gives an orientation (``provides_theta``) and whether it n
 Contract (`Proxy`): ``estimate`` takes a `ProxyInput` (the tracked cluster, and the colour image for proxies that
 set ``needs_color``) and returns a `ProxyEstimate` (x, y, theta or None, a fit quality), or raises `ProxyFailed`
 with the reason when it cannot fit this frame. ``reset`` forgets any model built from earlier frames.
+
+A proxy that keeps a model of the object may also set ``follows_hand`` and offer ``follow(displacement_xy)``: the
+tracker calls it on a frame where the object is not seen while a hand is at it (hidden by the hand, not gone), and
+the proxy moves its model with the hand and returns that estimate. The thesis's proxies do not (they summarise
+what is visible, and keep their definitions).
 """
 
 from __future__ import annotations
@@ -68,6 +73,11 @@ class Proxy(Protocol):
     def reset(self) -> None: ...
 
     def estimate(self, observation: ProxyInput) -> ProxyEstimate: ...
+
+
+def follows_hand(proxy: Proxy) -> bool:
+    """Whether ``proxy`` can carry its model with the hand that hides the object (see the module docstring)."""
+    return bool(getattr(proxy, "follows_hand", False))
 
 
 PROXIES = Registry("proxy", __name__)

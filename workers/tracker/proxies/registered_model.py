@@ -20,6 +20,10 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   pose moves less than 0.05 mm.
 - **Estimate.** The model rectangle's centre and long axis, moved by the registration: a full heading, continuous
   from the first frame (period 2 pi).
+- **Hidden under the hand** (``follows_hand``): on a frame where the tracker finds nothing of the object while a
+  hand is at it (a small box under the overhead hand shows no cluster at all), `follow` moves the model by the
+  hand's displacement since the last frame (in contact, the object goes where the hand pushes it: the naive model
+  of ch. 5) and counts the frame as not a good fit; the next frame that shows the object is registered from there.
 - **Uncertainty**, in the track: ``fit_residual_m``, the weighted RMS distance of the visible outline to the
   model's; ``occluded_fraction``, the share of the model's outline with no visible outline point within 1 cm
   (hidden by the hand, or by the object's own turn); ``frames_since_good_fit``, frames since the residual was
@@ -66,6 +70,7 @@ class RegisteredModelProxy:
     name: ClassVar[str] = "registered_model"
     provides_theta: ClassVar[bool] = True
     needs_color: ClassVar[bool] = False
+    follows_hand: ClassVar[bool] = True
 
     def __init__(self, spacing_m: float = 0.002, robust_m: float = 0.008, inlier_m: float = 0.004,
                  good_residual_m: float = 0.004, iterations: int = 30, min_points: int = 10) -> None:
@@ -130,3 +135,19 @@ class RegisteredModelProxy:
         self._pose = (t, theta)
         return ProxyEstimate(float(t[0]), float(t[1]), theta, quality=quality, fit_residual_m=residual,
                              occluded_fraction=occluded, frames_since_good_fit=self._frames_since_good)
+
+    def follow(self, displacement_xy: np.ndarray) -> ProxyEstimate:
+        """The model moved by the hand's ``displacement_xy`` (m) since the last frame, the object being hidden.
+
+        Raises:
+            ProxyFailed: no model yet (nothing was seen since the reset).
+        """
+        if self._pose is None:
+            raise ProxyFailed("no model to move: the object was not seen since the reset")
+        displacement = np.asarray(displacement_xy, dtype=float)
+        t, theta = self._pose
+        self._pose = (t + displacement, theta)
+        self._motion = (displacement, 0.0)
+        self._frames_since_good += 1
+        return ProxyEstimate(float(self._pose[0][0]), float(self._pose[0][1]), theta, quality=0.0,
+                             occluded_fraction=1.0, frames_since_good_fit=self._frames_since_good)

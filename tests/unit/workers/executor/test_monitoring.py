@@ -11,12 +11,13 @@ from workers.executor.monitoring import (NO_OBJECT, NOT_BETWEEN, NOT_MOVING, SUC
 GOAL = np.array([0.9, 0.0])
 
 
-def _run(monitor, samples, dt=1 / 30, frames=None):
+def _run(monitor, samples, dt=1 / 30, frames=None, seen=None):
     """Feeds ``samples`` (object, hand) one per tick, with ``frames`` (each tick's frame stamp; None: every tick its
-    own frame); (outcome, tick) or (None, ticks)."""
+    own frame) and ``seen`` (whether each tick's object was observed; None: all); (outcome, tick) or (None, ticks)."""
     for k, (obj, hand) in enumerate(samples):
         frame = None if frames is None else frames[k]
-        outcome = monitor.update(None if obj is None else np.array(obj), np.array(hand), GOAL, k * dt, frame)
+        outcome = monitor.update(None if obj is None else np.array(obj), np.array(hand), GOAL, k * dt, frame,
+                                 seen=True if seen is None else seen[k])
         if outcome:
             return outcome, k
     return None, len(samples)
@@ -63,3 +64,13 @@ def test_object_between():
     assert object_between(hand, np.array([0.6, 0.02]), goal, 0.05)
     assert not object_between(hand, np.array([0.4, 0.0]), goal, 0.05)  # behind the hand
     assert not object_between(hand, np.array([0.95 + 0.06, 0.0]), goal, 0.05)  # past the goal
+
+
+def test_a_state_carried_with_the_hand_is_never_a_success_and_ends_after_hidden_s():
+    arrived = [((0.895, 0.0), (0.795, 0.0))] * 10
+    assert _run(Monitor(), arrived, seen=[False] * 10) == (None, 10)  # at the goal, but not seen there
+    assert _run(Monitor(), arrived, seen=[False] * 4 + [True] * 6) == (SUCCESS, 5)  # seen in two frames
+    hidden = [_pushing(k) for k in range(90)]
+    assert _run(Monitor(), hidden, seen=[True] * 3 + [False] * 87) == (NO_OBJECT, 3 + 60)  # 2 s after hiding
+    glimpses = [True, False, False, False, False] * 18  # seen again every sixth of a second: goes on
+    assert _run(Monitor(), hidden, seen=glimpses) == (None, 90)

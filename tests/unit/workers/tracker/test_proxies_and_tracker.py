@@ -96,6 +96,28 @@ def test_the_tracker_takes_the_largest_cluster_then_the_nearest_and_reports_no_d
     assert abs(tracker.update(5 * FRAME_NS, _clusters(small)).object.y_m - 0.25) < 0.01  # after a reset: the largest
 
 
+def test_an_object_hidden_by_the_hand_moves_with_it_for_the_registered_model_and_holds_for_the_thesiss_proxies():
+    box = Box(0.70, 0.0, (0.10, 0.06, 0.04))
+    model, centroid = SingleObjectTracker(make_proxy("registered_model")), SingleObjectTracker(make_proxy("centroid"))
+    hand = np.array([[0.60, 0.0], [0.40, 0.4]])  # the right hand behind the box, the left one far
+    first = [tracker.update(0, _clusters(box), hands=hand) for tracker in (model, centroid)]
+    assert all(track.detected for track in first)
+    for k in range(1, 6):  # the hand covers the box and pushes it 1 cm a frame: nothing of it is seen
+        hand = hand + [[0.01, 0.0], [0.0, 0.0]]
+        carried, held = (t.update(k * FRAME_NS, [], hands=hand) for t in (model, centroid))
+        assert not carried.detected and carried.hidden_by_hand and "hidden by the hand" in carried.reason
+        assert carried.object.x_m == pytest.approx(0.70 + 0.01 * k, abs=0.003) and carried.object.occluded_fraction == 1
+        assert carried.object.frames_since_good_fit == k and carried.object.x_dot_mps == pytest.approx(0.3)
+        assert not held.detected and not held.hidden_by_hand and held.object.x_m == first[1].object.x_m
+    back = model.update(6 * FRAME_NS, _clusters(Box(0.755, 0.0, box.size)), hands=hand)  # the hand lifts off
+    assert back.detected and back.object.x_m == pytest.approx(0.755, abs=0.003)
+    # A hand out of reach does not carry the object: it is lost, and the state holds.
+    far = np.array([[0.40, -0.4], [0.40, 0.4]])
+    model.update(7 * FRAME_NS, _clusters(box), hands=far)
+    gone = model.update(8 * FRAME_NS, [], hands=far + [[0.02, 0.0], [0.0, 0.0]])
+    assert not gone.detected and not gone.hidden_by_hand
+
+
 def test_the_occluded_fraction_grows_when_part_of_the_object_is_hidden():
     tracker = SingleObjectTracker(make_proxy("centroid"))
     tracker.update(0, _clusters(Box(0.75, 0.0, (0.2, 0.1, 0.05))))

@@ -1,13 +1,16 @@
 """The tracker worker's reset: it tracks the proxies the request names (a behaviour's own), only those, until the
-next reset; an unknown name is refused and changes nothing."""
+next reset; an unknown name is refused and changes nothing. And the hands it follows: each at the frame's stamp."""
 
 from __future__ import annotations
 
 import pytest
 
 from bus import InMemoryBus, InMemoryNetwork, QueryFailed
+from schemas.base import Header
+from schemas.geometry import Pose, Vector3
 from schemas.perception import TrackerResetRequest
-from schemas.topics import PERCEPTION_TRACK, PERCEPTION_TRACK_RESET
+from schemas.sim import ArmState
+from schemas.topics import ARM_STATE, PERCEPTION_TRACK, PERCEPTION_TRACK_RESET
 from tests.unit.workers.test_conformance import _camera_frame
 from workers.segmenter.worker import Segmenter
 from workers.tracker.worker import Tracker, TrackerWorkerConfig
@@ -52,3 +55,24 @@ def test_a_reset_naming_an_unknown_proxy_is_refused_and_changes_nothing(rig):
         feeder.query(PERCEPTION_TRACK_RESET, TrackerResetRequest(proxies=["centroid", "wobble"]), timeout_s=10)
     assert refused.value.code == "bad_request"
     assert proxies_of_a_frame(1_000) == ["centroid"]
+
+
+def test_the_worker_carries_the_registered_model_with_the_hand_that_hides_it(rig):
+    feeder, _ = rig
+    tracks = []
+    feeder.subscribe(PERCEPTION_TRACK, tracks.append)
+    feeder.query(PERCEPTION_TRACK_RESET, TrackerResetRequest(proxies=["registered_model"]), timeout_s=10)
+
+    def hand_at(x_m: float, stamp_ns: int) -> None:
+        feeder.publish(ARM_STATE["r"], ArmState(tick=0, joint_names=[], positions_rad=[], velocities_radps=[],
+                                                hand=Pose(Vector3(x_m, 0.0, 0.8)),
+                                                header=Header(stamp_ns=stamp_ns)))
+
+    hand_at(0.62, 1_000)
+    _camera_frame(feeder, stamp_ns=1_000)
+    hand_at(0.64, 2_000)
+    hand_at(0.70, 3_000)  # after the frame: not where the hand was when it was taken
+    _camera_frame(feeder, stamp_ns=2_000, boxes=[])  # the hand hides the whole box
+    seen, hidden = tracks[-2:]
+    assert seen.detected and not hidden.detected and hidden.hidden_by_hand
+    assert hidden.object.x_m == pytest.approx(seen.object.x_m + 0.02)
