@@ -1,8 +1,10 @@
 """Abstract push vectors for a boundary hypothesis, and their ranking (ch. 2.2.2).
 
 A boundary splits its cluster into hypothesised objects A and B. For each, the line through its centroid parallel to
-the splitting plane gives two pushes (one each way along it): four per boundary. A push starts where that line
-enters the hypothesised object's outline (its convex hull on the table) from behind, and runs ``length`` =
+the splitting plane gives two pushes (one each way along it): four per boundary. A push starts on that line, level
+with the hypothesised object's rearmost point along it (so the hand, as wide as the object, comes down behind all
+of it: the point where the line enters its outline lies inside the object's extent whenever the object is turned
+to the push, and the hand then came down on its corner and was blocked), and runs ``length`` =
 the hypothesised object's extent along the push plus ``inflation_m``, clamped to [``min_push_m``, ``max_push_m``]
 (the original's 0.02, 0.07 and 0.30 m). The original measured the boundary's own length; an edge is often seen
 along part of its boundary only, and a push shorter than the object leaves it touching its neighbour, while the
@@ -10,7 +12,9 @@ whole cluster's extent (our first choice) sent the objects of a five-object clus
 
 The ranking is the original's, lexicographic: first the pushes that do not end off the table, then those whose path
 does not come within ``path_clearance_m`` of another cluster (0.03 m), whose start is not within
-``start_clearance_m`` of one (0.05 m), that stay inside the robot's workspace (the hand's end, and the pushed
+``start_clearance_m`` of one (0.05 m) nor has the other hypothesised object under the hand's way down (within
+``approach_m`` behind the start and the pushed object's half width beside it: the hand would land on it), that
+stay inside the robot's workspace (the hand's end, and the pushed
 object's centre carried the push's length: an object pushed out of reach cannot be pushed again), that start
 inside it; among equals the
 most even split (R_AB = min(|A|, |B|) / max(|A|, |B|), higher first), then the start nearer the robot (smaller x).
@@ -22,7 +26,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
 
 from workers.singulation.hypotheses import Boundary
 
@@ -36,6 +39,7 @@ class PushParams:
     max_push_m: float = 0.30
     path_clearance_m: float = 0.03
     start_clearance_m: float = 0.05
+    approach_m: float = 0.05
 
 
 @dataclass(frozen=True)
@@ -91,28 +95,21 @@ class PushVector:
                 -self.ratio, float(self.start_xy[0]))
 
 
-def _entry_point(hull_xy: np.ndarray, through: np.ndarray, direction: np.ndarray) -> np.ndarray | None:
-    """Where the line through ``through`` along ``direction`` enters the convex polygon ``hull_xy`` from behind (the
-    hull's farthest point behind ``through`` along the line), None when the line misses it."""
-    lateral = np.array([-direction[1], direction[0]])
-    behind = None
-    for a, b in zip(hull_xy, np.roll(hull_xy, -1, axis=0)):
-        s_a, s_b = float((a - through) @ lateral), float((b - through) @ lateral)
-        if s_a == s_b or s_a * s_b > 0:
-            continue
-        crossing = a + (b - a) * (s_a / (s_a - s_b))
-        along = float((crossing - through) @ direction)
-        if behind is None or along < behind:
-            behind = along
-    return None if behind is None else through + behind * direction
+def _start_behind(part_xy: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """On the line through the part's centroid along the unit ``direction``, level with its rearmost point."""
+    centre = part_xy.mean(axis=0)
+    return centre + float(np.min((part_xy - centre) @ direction)) * direction
 
 
-def _hull(points_xy: np.ndarray) -> np.ndarray | None:
-    try:
-        hull = ConvexHull(points_xy)
-    except (QhullError, ValueError):
-        return None
-    return points_xy[hull.vertices]
+def _under_the_way_down(points_xy: np.ndarray, start: np.ndarray, direction: np.ndarray, half_width_m: float,
+                        approach_m: float) -> bool:
+    """Whether any of ``points_xy`` lies where the hand comes down: up to ``approach_m`` behind ``start`` and within
+    ``half_width_m`` of the push's line."""
+    if len(points_xy) == 0:
+        return False
+    relative = points_xy - start
+    along, lateral = relative @ direction, relative @ np.array([-direction[1], direction[0]])
+    return bool(np.any((along < 0.0) & (along > -approach_m) & (np.abs(lateral) <= half_width_m)))
 
 
 def _near(points_xy: np.ndarray, start: np.ndarray, end: np.ndarray, distance_m: float) -> bool:
@@ -140,24 +137,24 @@ def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], o
     pushes = []
     for index, boundary in enumerate(boundaries):
         for side, members in (("A", boundary.side_a), ("B", ~boundary.side_a)):
-            hull = _hull(xy[members])
-            if hull is None:
+            part, rest = xy[members], xy[~members]
+            if len(part) < 3:
                 continue
-            along = xy[members] @ boundary.direction
+            along = part @ boundary.direction
             length = float(np.clip(float(along.max() - along.min()) + params.inflation_m, params.min_push_m,
                                    params.max_push_m))
-            centre = xy[members].mean(axis=0)
+            centre = part.mean(axis=0)
             for sign in (1.0, -1.0):
                 direction = sign * boundary.direction
-                start = _entry_point(hull, centre, direction)
-                if start is None:
-                    continue
+                start = _start_behind(part, direction)
                 heading = math.atan2(direction[1], direction[0])
                 end = start + length * direction
+                width = _across(part, direction)
+                lands_on_rest = _under_the_way_down(rest, start, direction, width / 2, params.approach_m)
                 pushes.append(PushVector(
-                    cluster, index, side, start, heading, length, boundary.ratio, _across(xy[members], direction),
+                    cluster, index, side, start, heading, length, boundary.ratio, width,
                     off_table=not table.contains(end), collides=_near(others_xy, start, end, params.path_clearance_m),
-                    starts_in_collision=_near(others_xy, start, start, params.start_clearance_m),
+                    starts_in_collision=lands_on_rest or _near(others_xy, start, start, params.start_clearance_m),
                     leaves_workspace=_leaves(workspace, end, centre + length * direction),
                     starts_outside=not workspace.contains(start)))
     return pushes
@@ -166,16 +163,13 @@ def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], o
 def centroid_push(cluster: int, points: np.ndarray, heading_rad: float, others_xy: np.ndarray, table: Region,
                   workspace: Region, params: PushParams = PushParams()) -> PushVector | None:
     """A push through the cluster's centroid toward ``heading_rad`` (the random baselines of ch. 2.3.2): it starts
-    where that line enters the cluster's outline from behind and runs the cluster's extent along it plus
-    ``inflation_m`` (clamped as a boundary's push); None for a degenerate outline."""
+    level with the cluster's rearmost point along that line and runs the cluster's extent along it plus
+    ``inflation_m`` (clamped as a boundary's push); None for fewer than 3 points."""
     xy = np.asarray(points, dtype=float)[:, :2]
-    hull = _hull(xy)
-    if hull is None:
+    if len(xy) < 3:
         return None
     direction = np.array([math.cos(heading_rad), math.sin(heading_rad)])
-    start = _entry_point(hull, xy.mean(axis=0), direction)
-    if start is None:
-        return None
+    start = _start_behind(xy, direction)
     along = xy @ direction
     length = float(np.clip(along.max() - along.min() + params.inflation_m, params.min_push_m, params.max_push_m))
     end = start + length * direction

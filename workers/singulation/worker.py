@@ -50,7 +50,7 @@ class SingulationConfig(msgspec.Struct, kw_only=True):
         settle_ticks: Ticks held after a push before looking (the objects come to rest).
         clearance_m: A push's hand comes to its start this far above the tallest cluster's top.
         frame_wait_ticks: Ticks held at most for a segmented frame.
-        candidate_tries: Candidates tried per step while no arm reaches them.
+        candidate_tries: Candidates tried per step while no arm reaches them (the original's ``push_guess_limit``).
         push_speed_mps: The hand's speed along a push.
         push_timeout_s: Wall time one push may take.
         workspace: (x_min, x_max, y_min, y_max) where pushes may start and end, metres.
@@ -60,7 +60,7 @@ class SingulationConfig(msgspec.Struct, kw_only=True):
     settle_ticks: int = 15
     clearance_m: float = 0.06
     frame_wait_ticks: int = 60
-    candidate_tries: int = 6
+    candidate_tries: int = 16
     push_speed_mps: float = 0.05
     push_timeout_s: float = 900.0
     workspace: tuple[float, float, float, float] = (0.45, 0.75, -0.30, 0.30)

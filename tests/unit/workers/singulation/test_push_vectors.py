@@ -8,7 +8,8 @@ import pytest
 
 from tests.unit.workers.singulation.test_hypotheses import _hypotheses
 from tests.support.synthetic_depth import Box
-from workers.singulation.push_vectors import Region, push_vectors, rank
+from workers.singulation.hypotheses import Boundary
+from workers.singulation.push_vectors import Region, centroid_push, push_vectors, rank
 
 TABLE = Region(0.42, 1.17, -0.65, 0.65)
 WORKSPACE = Region(0.45, 0.9, -0.4, 0.4)
@@ -46,3 +47,27 @@ def test_the_ranking_avoids_the_table_edge_and_other_clusters_before_evenness(se
     ranked = rank(push_vectors(0, points, [boundary], np.zeros((0, 2)), narrow, WORKSPACE))
     assert not ranked[0].off_table and any(p.off_table for p in ranked)
     assert all(math.sin(p.heading_rad) < 0 for p in ranked if p.off_table)
+
+
+def _grid(x0, x1, y0, y1, step=0.005):
+    xs, ys = np.meshgrid(np.arange(x0, x1 + 1e-9, step), np.arange(y0, y1 + 1e-9, step))
+    return np.column_stack([xs.ravel(), ys.ravel(), np.full(xs.size, 0.77)])
+
+
+def test_the_hand_comes_down_behind_all_of_the_part_and_not_on_the_rest_of_the_cluster():
+    # A turned block: where the line through its centre enters it lies inside its extent along the push.
+    angle = math.radians(30)
+    block = _grid(-0.05, 0.05, -0.025, 0.025)[:, :2] @ np.array([[math.cos(angle), math.sin(angle)],
+                                                                 [-math.sin(angle), math.cos(angle)]])
+    block = np.column_stack([block + [0.70, 0.0], np.full(len(block), 0.77)])
+    push = centroid_push(0, block, 0.0, np.zeros((0, 2)), TABLE, WORKSPACE)
+    assert np.min((block[:, :2] - push.start_xy) @ [1.0, 0.0]) >= -1e-9  # nothing of it behind the start
+    # Part B behind part A along the boundary's line: the hand pushing A toward +x would land on B.
+    points = np.vstack([_grid(0.70, 0.80, -0.05, 0.05), _grid(0.66, 0.695, -0.05, 0.05)])
+    boundary = Boundary(edge=0, point=np.array([0.70, 0.0, 0.77]), direction=np.array([1.0, 0.0]), angle_rad=0.0,
+                        side_a=points[:, 0] >= 0.70, ratio=0.4, inliers=20)
+    pushes = {(p.side, round(math.cos(p.heading_rad))): p
+              for p in push_vectors(0, points, [boundary], np.zeros((0, 2)), TABLE, WORKSPACE)}
+    assert pushes[("A", 1)].starts_in_collision and pushes[("B", -1)].starts_in_collision  # onto the other part
+    assert not pushes[("A", -1)].starts_in_collision and not pushes[("B", 1)].starts_in_collision
+    assert pushes[("A", 1)].start_xy[0] == pytest.approx(0.70) and pushes[("B", 1)].start_xy[0] == pytest.approx(0.66)
