@@ -41,7 +41,7 @@ class MonitorConfig:
 
     epsilon_m: float = 0.02
     lost_s: float = 0.5
-    hidden_s: float = 2.0
+    hidden_s: float = 3.0
     still_mps: float = 0.002
     still_s: float = 1.0
     max_hand_object_m: float = 0.25

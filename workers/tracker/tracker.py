@@ -14,7 +14,8 @@ detection's footprint area missing now.
 A frame without the object (no cluster, none near the last state, or the proxy could not fit) holds the last
 state, except for a proxy that follows the hand (`proxies.follows_hand`): when a hand is within
 ``follow_reach_m`` of the last state, the object is taken as hidden by it, and the proxy's model moves with that
-hand's displacement since the previous frame (``hidden_by_hand``; still not detected, so never a success).
+hand's displacement since the previous frame if the hand was within reach then too (``hidden_by_hand``; still not
+detected, so never a success).
 
 Each frame gives a `TrackedObject` without its header (the worker stamps it): the `ObjectState`, and the chosen
 cluster's footprint with its index in the frame's cluster list as ``cluster_id``.
@@ -84,15 +85,20 @@ class SingleObjectTracker:
         return TrackedObject(proxy=self.proxy.name, detected=False, reason=reason, object=held)
 
     def _follow(self, hands: np.ndarray, stamp_ns: int) -> TrackedObject | None:
-        """The last state carried with the nearest hand, when one is within reach and was seen a frame ago."""
+        """The last state carried with the nearest hand, when one is within reach: by its displacement since the
+        previous frame when it was within reach then too (pushing), else not at all (it has just come over the
+        object: a hand arriving from afar does not carry what it covers)."""
         last, previous = self.last, self._hands
-        if previous is None or previous.shape != hands.shape or not len(hands):
+        if not len(hands):
             return None
         distances = np.linalg.norm(hands - [last.x_m, last.y_m], axis=1)
         nearest = int(np.argmin(distances))
         if distances[nearest] > self.config.follow_reach_m:
             return None
-        displacement = hands[nearest] - previous[nearest]
+        displacement = np.zeros(2)
+        if previous is not None and previous.shape == hands.shape and \
+                np.linalg.norm(previous[nearest] - [last.x_m, last.y_m]) <= self.config.follow_reach_m:
+            displacement = hands[nearest] - previous[nearest]
         try:
             estimate = self.proxy.follow(displacement)
         except ProxyFailed:

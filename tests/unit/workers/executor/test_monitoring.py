@@ -70,7 +70,7 @@ def test_a_state_carried_with_the_hand_is_never_a_success_and_ends_after_hidden_
     arrived = [((0.895, 0.0), (0.795, 0.0))] * 10
     assert _run(Monitor(), arrived, seen=[False] * 10) == (None, 10)  # at the goal, but not seen there
     assert _run(Monitor(), arrived, seen=[False] * 4 + [True] * 6) == (SUCCESS, 5)  # seen in two frames
-    hidden = [_pushing(k) for k in range(90)]
-    assert _run(Monitor(), hidden, seen=[True] * 3 + [False] * 87) == (NO_OBJECT, 3 + 60)  # 2 s after hiding
-    glimpses = [True, False, False, False, False] * 18  # seen again every sixth of a second: goes on
-    assert _run(Monitor(), hidden, seen=glimpses) == (None, 90)
+    hidden = [_pushing(k) for k in range(120)]
+    assert _run(Monitor(), hidden, seen=[True] * 3 + [False] * 117) == (NO_OBJECT, 3 + 90)  # 3 s after hiding
+    glimpses = [True, False, False, False, False] * 24  # seen again every sixth of a second: goes on
+    assert _run(Monitor(), hidden, seen=glimpses) == (None, 120)

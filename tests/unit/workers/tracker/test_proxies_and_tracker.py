@@ -111,10 +111,15 @@ def test_an_object_hidden_by_the_hand_moves_with_it_for_the_registered_model_and
         assert not held.detected and not held.hidden_by_hand and held.object.x_m == first[1].object.x_m
     back = model.update(6 * FRAME_NS, _clusters(Box(0.755, 0.0, box.size)), hands=hand)  # the hand lifts off
     assert back.detected and back.object.x_m == pytest.approx(0.755, abs=0.003)
+    # A hand that has just come over the object hides it without carrying it.
+    arriving = np.array([[0.40, -0.4], [0.40, 0.4]])
+    assert model.update(7 * FRAME_NS, _clusters(Box(0.755, 0.0, box.size)), hands=arriving).detected
+    covered = model.update(8 * FRAME_NS, [], hands=np.array([[0.64, 0.0], [0.40, 0.4]]))
+    assert covered.hidden_by_hand and covered.object.x_m == pytest.approx(0.755, abs=0.003)
     # A hand out of reach does not carry the object: it is lost, and the state holds.
     far = np.array([[0.40, -0.4], [0.40, 0.4]])
-    model.update(7 * FRAME_NS, _clusters(box), hands=far)
-    gone = model.update(8 * FRAME_NS, [], hands=far + [[0.02, 0.0], [0.0, 0.0]])
+    assert model.update(9 * FRAME_NS, _clusters(Box(0.755, 0.0, box.size)), hands=far).detected
+    gone = model.update(10 * FRAME_NS, [], hands=far + [[0.02, 0.0], [0.0, 0.0]])
     assert not gone.detected and not gone.hidden_by_hand
 
 
