@@ -10,14 +10,17 @@ the hypothesised object's extent along the push plus ``inflation_m``, clamped to
 along part of its boundary only, and a push shorter than the object leaves it touching its neighbour, while the
 whole cluster's extent (our first choice) sent the objects of a five-object cluster 27-29 cm.
 
-The ranking is the original's, lexicographic: first the pushes that do not end off the table, then those whose path
-does not come within ``path_clearance_m`` of another cluster (0.03 m), whose start is not within
-``start_clearance_m`` of one (0.05 m) nor has the other hypothesised object under the hand's way down (within
-``approach_m`` behind the start and the pushed object's half width beside it: the hand would land on it), that
-stay inside the robot's workspace (the hand's end, and the pushed
-object's centre carried the push's length: an object pushed out of reach cannot be pushed again), that start
-inside it; among equals the
-most even split (R_AB = min(|A|, |B|) / max(|A|, |B|), higher first), then the start nearer the robot (smaller x).
+The ranking is lexicographic, the original's keys with reachability first (as ch. 2.2.2 lists them): first the
+pushes that do not end off the table, then those that stay inside the robot's workspace (the hand's end, and the
+pushed object's centre carried the push's length: an object pushed out of reach cannot be pushed again) and start
+inside it, then those whose path does not come within ``path_clearance_m`` of another cluster (0.03 m), whose start
+is not within ``start_clearance_m`` of one (0.05 m) nor has the other hypothesised object under the hand's way down
+(within ``approach_m`` behind the start and the pushed object's half width beside it: the hand would land on it);
+among equals the most even split (R_AB = min(|A|, |B|) / max(|A|, |B|), higher first), then the start nearer the
+robot (smaller x). The original ranked the workspace after collisions; its PR2 could still carry out a push that
+left its workspace, ours cannot (the overhead hand at the table reaches x = 0.80 m at most): a push into a
+neighbour can still be made and tested, one out of reach only fails (on 2-high-texture, trials ended with 16
+candidates out of reach while the pull the other way ran into the neighbour).
 """
 
 from __future__ import annotations
@@ -91,7 +94,7 @@ class PushVector:
 
     def rank_key(self) -> tuple:
         """Sorts best first (see the module docstring)."""
-        return (self.off_table, self.collides, self.starts_in_collision, self.leaves_workspace, self.starts_outside,
+        return (self.off_table, self.leaves_workspace, self.starts_outside, self.collides, self.starts_in_collision,
                 -self.ratio, float(self.start_xy[0]))
 
 

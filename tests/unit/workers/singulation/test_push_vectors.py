@@ -71,3 +71,16 @@ def test_the_hand_comes_down_behind_all_of_the_part_and_not_on_the_rest_of_the_c
     assert pushes[("A", 1)].starts_in_collision and pushes[("B", -1)].starts_in_collision  # onto the other part
     assert not pushes[("A", -1)].starts_in_collision and not pushes[("B", 1)].starts_in_collision
     assert pushes[("A", 1)].start_xy[0] == pytest.approx(0.70) and pushes[("B", 1)].start_xy[0] == pytest.approx(0.66)
+
+
+def test_reach_ranks_before_collision_an_out_of_reach_push_can_only_fail():
+    from workers.singulation.push_vectors import PushVector
+
+    def push(**flags):
+        return PushVector(0, 0, "A", np.array([0.6, 0.0]), 0.0, 0.1, 0.5, **flags)
+
+    ranked = rank([push(leaves_workspace=True), push(collides=True), push(starts_outside=True), push(off_table=True),
+                   push(starts_in_collision=True), push()])
+    assert [next((k for k in ("off_table", "leaves_workspace", "starts_outside", "collides", "starts_in_collision")
+                  if getattr(p, k)), "clear") for p in ranked] == [
+        "clear", "starts_in_collision", "collides", "starts_outside", "leaves_workspace", "off_table"]
