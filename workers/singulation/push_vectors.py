@@ -6,9 +6,10 @@ with the hypothesised object's rearmost point along it (so the hand, as wide as 
 of it: the point where the line enters its outline lies inside the object's extent whenever the object is turned
 to the push, and the hand then came down on its corner and was blocked), and runs ``length`` =
 the hypothesised object's extent along the push plus ``inflation_m``, clamped to [``min_push_m``, ``max_push_m``]
-(the original's 0.02, 0.07 and 0.30 m). The original measured the boundary's own length; an edge is often seen
-along part of its boundary only, and a push shorter than the object leaves it touching its neighbour, while the
-whole cluster's extent (our first choice) sent the objects of a five-object cluster 27-29 cm.
+(the original's 0.02, 0.07 and 0.30 m), and cut short where the hand's end or the object's centre would leave the
+robot's workspace, while at least ``min_push_m`` remains. The original measured the boundary's own length; an edge
+is often seen along part of its boundary only, and a push shorter than the object leaves it touching its
+neighbour, while the whole cluster's extent (our first choice) sent the objects of a five-object cluster 27-29 cm.
 
 The ranking is lexicographic, the original's keys with reachability first (as ch. 2.2.2 lists them): first the
 pushes that do not end off the table, then those that stay inside the robot's workspace (the hand's end, and the
@@ -98,6 +99,27 @@ class PushVector:
                 -self.ratio, float(self.start_xy[0]))
 
 
+def _room_along(region: Region, point: np.ndarray, direction: np.ndarray) -> float:
+    """How far from ``point`` (inside ``region``) along the unit ``direction`` the region reaches (0 outside)."""
+    if not region.contains(point):
+        return 0.0
+    room = math.inf
+    for axis, (low, high) in enumerate(((region.x_min, region.x_max), (region.y_min, region.y_max))):
+        if direction[axis] > 1e-12:
+            room = min(room, (high - point[axis]) / direction[axis])
+        elif direction[axis] < -1e-12:
+            room = min(room, (low - point[axis]) / direction[axis])
+    return float(room)
+
+
+def _within_reach(length_m: float, start: np.ndarray, centre: np.ndarray, direction: np.ndarray, workspace: Region,
+                  min_push_m: float) -> float:
+    """``length_m``, shortened so the hand's end and the object's carried centre stay in ``workspace`` when at
+    least ``min_push_m`` remains (a push cut short at the edge of reach still opens a gap; one past it only fails)."""
+    room = min(_room_along(workspace, start, direction), _room_along(workspace, centre, direction))
+    return min(length_m, room) if room >= min_push_m else length_m
+
+
 def _start_behind(part_xy: np.ndarray, direction: np.ndarray) -> np.ndarray:
     """On the line through the part's centroid along the unit ``direction``, level with its rearmost point."""
     centre = part_xy.mean(axis=0)
@@ -144,13 +166,14 @@ def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], o
             if len(part) < 3:
                 continue
             along = part @ boundary.direction
-            length = float(np.clip(float(along.max() - along.min()) + params.inflation_m, params.min_push_m,
-                                   params.max_push_m))
+            full_length = float(np.clip(float(along.max() - along.min()) + params.inflation_m, params.min_push_m,
+                                        params.max_push_m))
             centre = part.mean(axis=0)
             for sign in (1.0, -1.0):
                 direction = sign * boundary.direction
                 start = _start_behind(part, direction)
                 heading = math.atan2(direction[1], direction[0])
+                length = _within_reach(full_length, start, centre, direction, workspace, params.min_push_m)
                 end = start + length * direction
                 width = _across(part, direction)
                 lands_on_rest = _under_the_way_down(rest, start, direction, width / 2, params.approach_m)
@@ -175,6 +198,7 @@ def centroid_push(cluster: int, points: np.ndarray, heading_rad: float, others_x
     start = _start_behind(xy, direction)
     along = xy @ direction
     length = float(np.clip(along.max() - along.min() + params.inflation_m, params.min_push_m, params.max_push_m))
+    length = _within_reach(length, start, xy.mean(axis=0), direction, workspace, params.min_push_m)
     end = start + length * direction
     return PushVector(cluster, -1, "", start, float(heading_rad), length, 0.0, _across(xy, direction),
                       off_table=not table.contains(end), collides=_near(others_xy, start, end, params.path_clearance_m),

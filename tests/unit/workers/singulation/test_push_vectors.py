@@ -84,3 +84,14 @@ def test_reach_ranks_before_collision_an_out_of_reach_push_can_only_fail():
     assert [next((k for k in ("off_table", "leaves_workspace", "starts_outside", "collides", "starts_in_collision")
                   if getattr(p, k)), "clear") for p in ranked] == [
         "clear", "starts_in_collision", "collides", "starts_outside", "leaves_workspace", "off_table"]
+
+
+def test_a_push_is_cut_short_at_the_edge_of_reach_while_the_least_push_remains():
+    block = _grid(0.55, 0.65, -0.025, 0.025)
+    reach = Region(0.45, 0.75, -0.4, 0.4)
+    push = centroid_push(0, block, 0.0, np.zeros((0, 2)), TABLE, reach)  # 0.12 m from x = 0.55 would end at 0.67
+    assert push.length_m == pytest.approx(0.12, abs=0.006) and not push.leaves_workspace
+    near_edge = centroid_push(0, block + [0.06, 0.0, 0.0], 0.0, np.zeros((0, 2)), TABLE, reach)
+    assert near_edge.length_m == pytest.approx(0.75 - 0.66, abs=0.006) and not near_edge.leaves_workspace  # centre
+    at_edge = centroid_push(0, block + [0.09, 0.0, 0.0], 0.0, np.zeros((0, 2)), TABLE, reach)
+    assert at_edge.length_m == pytest.approx(0.12, abs=0.006) and at_edge.leaves_workspace  # 6 cm left: too short
