@@ -87,6 +87,19 @@ def test_a_cluster_out_of_the_workspace_gets_no_candidate():
     assert not planner.finished() and planner.candidates(set()) == []
 
 
+def test_a_cluster_at_the_edge_of_reach_offers_its_pushes_from_beyond_it():
+    """Two blocks pressed together across x with their centroid inside the workspace (x up to 0.75 m): the seam's
+    pushes back toward the robot start past x = 0.75 m, and are offered before those away from it, which would end
+    out of reach."""
+    planner = SingulationPlanner(make_method("guided"), 4)
+    edge = [Box(0.72, -0.05, (0.1, 0.1, 0.06), colour=(190, 150, 90)),
+            Box(0.72, 0.05, (0.1, 0.1, 0.06), colour=(90, 120, 190))]
+    planner.observe(frame_of(edge))
+    candidates = planner.candidates(set())
+    assert [(c.starts_outside, c.leaves_workspace) for c in candidates] == [(True, False)] * 2 + [(False, True)] * 2
+    assert all(math.cos(c.heading_rad) < -0.9 for c in candidates[:2])
+
+
 def test_the_state_shows_as_foxglove_markers_replacing_the_last_steps():
     from workers.singulation.markers import UNTESTED, singulation_markers
     from workers.singulation.planner import PendingPush
