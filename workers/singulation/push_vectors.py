@@ -6,15 +6,19 @@ with the hypothesised object's rearmost point along it (so the hand, as wide as 
 of it: the point where the line enters its outline lies inside the object's extent whenever the object is turned
 to the push, and the hand then came down on its corner and was blocked), and runs ``length`` =
 the hypothesised object's extent along the push plus ``inflation_m``, clamped to [``min_push_m``, ``max_push_m``]
-(the original's 0.02, 0.07 and 0.30 m), and cut short where the hand's end or the object's centre would leave the
+(the original's 0.02, 0.07 and 0.30 m), and cut short where the hand's end or the object's front would leave the
 robot's workspace, while at least ``min_push_m`` remains. The original measured the boundary's own length; an edge
 is often seen along part of its boundary only, and a push shorter than the object leaves it touching its
 neighbour, while the whole cluster's extent (our first choice) sent the objects of a five-object cluster 27-29 cm.
 
 The ranking is lexicographic, the original's keys with reachability first (as ch. 2.2.2 lists them): first the
 pushes that do not end off the table, then those that stay inside the robot's workspace (the hand's end, and the
-pushed object's centre carried the push's length: an object pushed out of reach cannot be pushed again) and start
-inside it, then those whose path does not come within ``path_clearance_m`` of another cluster (0.03 m), whose start
+pushed object's front, on the line through its centre, carried the push's length: an object pushed even partly out
+of reach cannot be pulled back, as the hand must come down behind it; with only its centre kept inside, pairs on
+2-high-texture ended 0.73-0.85 m out, where no arm reaches behind them) and start inside it, then those whose path
+does not come within ``path_clearance_m`` of another cluster (0.03 m), nor the area the pushed object sweeps ahead
+of itself (it runs ahead of the hand: a push of a block toward a neighbour 4 cm before it passed the hand's path
+test and merged them again), whose start
 is not within ``start_clearance_m`` of one (0.05 m) nor has the other hypothesised object under the hand's way down
 (within ``approach_m`` behind the start and the pushed object's half width beside it: the hand would land on it);
 among equals the most even split (R_AB = min(|A|, |B|) / max(|A|, |B|), higher first), then the start nearer the
@@ -112,14 +116,6 @@ def _room_along(region: Region, point: np.ndarray, direction: np.ndarray) -> flo
     return float(room)
 
 
-def _within_reach(length_m: float, start: np.ndarray, centre: np.ndarray, direction: np.ndarray, workspace: Region,
-                  min_push_m: float) -> float:
-    """``length_m``, shortened so the hand's end and the object's carried centre stay in ``workspace`` when at
-    least ``min_push_m`` remains (a push cut short at the edge of reach still opens a gap; one past it only fails)."""
-    room = min(_room_along(workspace, start, direction), _room_along(workspace, centre, direction))
-    return min(length_m, room) if room >= min_push_m else length_m
-
-
 def _start_behind(part_xy: np.ndarray, direction: np.ndarray) -> np.ndarray:
     """On the line through the part's centroid along the unit ``direction``, level with its rearmost point."""
     centre = part_xy.mean(axis=0)
@@ -168,21 +164,12 @@ def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], o
             along = part @ boundary.direction
             full_length = float(np.clip(float(along.max() - along.min()) + params.inflation_m, params.min_push_m,
                                         params.max_push_m))
-            centre = part.mean(axis=0)
             for sign in (1.0, -1.0):
                 direction = sign * boundary.direction
-                start = _start_behind(part, direction)
-                heading = math.atan2(direction[1], direction[0])
-                length = _within_reach(full_length, start, centre, direction, workspace, params.min_push_m)
-                end = start + length * direction
-                width = _across(part, direction)
-                lands_on_rest = _under_the_way_down(rest, start, direction, width / 2, params.approach_m)
-                pushes.append(PushVector(
-                    cluster, index, side, start, heading, length, boundary.ratio, width,
-                    off_table=not table.contains(end), collides=_near(others_xy, start, end, params.path_clearance_m),
-                    starts_in_collision=lands_on_rest or _near(others_xy, start, start, params.start_clearance_m),
-                    leaves_workspace=_leaves(workspace, end, centre + length * direction),
-                    starts_outside=not workspace.contains(start)))
+                lands_on_rest = _under_the_way_down(rest, _start_behind(part, direction), direction,
+                                                    _across(part, direction) / 2, params.approach_m)
+                pushes.append(_planned_push(cluster, index, side, part, direction, full_length, boundary.ratio,
+                                            others_xy, table, workspace, params, lands_on_rest))
     return pushes
 
 
@@ -195,26 +182,51 @@ def centroid_push(cluster: int, points: np.ndarray, heading_rad: float, others_x
     if len(xy) < 3:
         return None
     direction = np.array([math.cos(heading_rad), math.sin(heading_rad)])
-    start = _start_behind(xy, direction)
     along = xy @ direction
     length = float(np.clip(along.max() - along.min() + params.inflation_m, params.min_push_m, params.max_push_m))
-    length = _within_reach(length, start, xy.mean(axis=0), direction, workspace, params.min_push_m)
+    return _planned_push(cluster, -1, "", xy, direction, length, 0.0, others_xy, table, workspace, params)
+
+
+def _planned_push(cluster: int, boundary: int, side: str, part_xy: np.ndarray, direction: np.ndarray,
+                  full_length_m: float, ratio: float, others_xy: np.ndarray, table: Region, workspace: Region,
+                  params: PushParams, lands_on_rest: bool = False) -> PushVector:
+    """The push of ``part_xy`` along the unit ``direction``: its start behind the part, its length cut short at the
+    edge of reach, and the ranking's flags (see the module docstring)."""
+    start = _start_behind(part_xy, direction)
+    centre = part_xy.mean(axis=0)
+    lead = centre + float(np.max((part_xy - centre) @ direction)) * direction  # the part's front on its line
+    room = min(_room_along(workspace, start, direction), _room_along(workspace, lead, direction))
+    length = min(full_length_m, room) if room >= params.min_push_m else full_length_m
     end = start + length * direction
-    return PushVector(cluster, -1, "", start, float(heading_rad), length, 0.0, _across(xy, direction),
-                      off_table=not table.contains(end), collides=_near(others_xy, start, end, params.path_clearance_m),
-                      starts_in_collision=_near(others_xy, start, start, params.start_clearance_m),
-                      leaves_workspace=_leaves(workspace, end, xy.mean(axis=0) + length * direction),
+    collides = (_near(others_xy, start, end, params.path_clearance_m)
+                or _in_sweep(others_xy, part_xy, direction, length, params.path_clearance_m))
+    return PushVector(cluster, boundary, side, start, math.atan2(direction[1], direction[0]), length, ratio,
+                      _across(part_xy, direction), off_table=not table.contains(end), collides=collides,
+                      starts_in_collision=lands_on_rest or _near(others_xy, start, start, params.start_clearance_m),
+                      leaves_workspace=not (workspace.contains(end) and workspace.contains(lead + length * direction)),
                       starts_outside=not workspace.contains(start))
+
+
+def _in_sweep(points_xy: np.ndarray, part_xy: np.ndarray, direction: np.ndarray, length_m: float,
+              clearance_m: float) -> bool:
+    """Whether any of ``points_xy`` lies ahead of ``part_xy`` in the area it sweeps when carried ``length_m`` along
+    the unit ``direction``, grown by ``clearance_m`` (the pushed object runs ahead of the hand, into what lies
+    before it; what lies beside it is the hand's path's to judge)."""
+    if len(points_xy) == 0:
+        return False
+    lateral_axis = np.array([-direction[1], direction[0]])
+    along, lateral = part_xy @ direction, part_xy @ lateral_axis
+    other_along, other_lateral = points_xy @ direction, points_xy @ lateral_axis
+    return bool(np.any((other_along > along.max())
+                       & (other_along <= along.max() + length_m + clearance_m)
+                       & (other_lateral >= lateral.min() - clearance_m)
+                       & (other_lateral <= lateral.max() + clearance_m)))
 
 
 def _across(xy: np.ndarray, direction: np.ndarray) -> float:
     """The extent of ``xy`` across the unit ``direction``."""
     lateral = xy @ np.array([-direction[1], direction[0]])
     return float(lateral.max() - lateral.min())
-
-
-def _leaves(workspace: Region, hand_end: np.ndarray, object_end: np.ndarray) -> bool:
-    return not (workspace.contains(hand_end) and workspace.contains(object_end))
 
 
 def rank(pushes: list[PushVector]) -> list[PushVector]:

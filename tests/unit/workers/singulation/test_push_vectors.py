@@ -86,12 +86,24 @@ def test_reach_ranks_before_collision_an_out_of_reach_push_can_only_fail():
         "clear", "starts_in_collision", "collides", "starts_outside", "leaves_workspace", "off_table"]
 
 
-def test_a_push_is_cut_short_at_the_edge_of_reach_while_the_least_push_remains():
-    block = _grid(0.55, 0.65, -0.025, 0.025)
+def test_a_push_is_cut_short_where_the_objects_front_reaches_the_edge_of_reach_while_the_least_push_remains():
+    block = _grid(0.50, 0.60, -0.025, 0.025)
     reach = Region(0.45, 0.75, -0.4, 0.4)
-    push = centroid_push(0, block, 0.0, np.zeros((0, 2)), TABLE, reach)  # 0.12 m from x = 0.55 would end at 0.67
+    push = centroid_push(0, block, 0.0, np.zeros((0, 2)), TABLE, reach)  # its front carried 0.12 m: 0.72
     assert push.length_m == pytest.approx(0.12, abs=0.006) and not push.leaves_workspace
     near_edge = centroid_push(0, block + [0.06, 0.0, 0.0], 0.0, np.zeros((0, 2)), TABLE, reach)
-    assert near_edge.length_m == pytest.approx(0.75 - 0.66, abs=0.006) and not near_edge.leaves_workspace  # centre
-    at_edge = centroid_push(0, block + [0.09, 0.0, 0.0], 0.0, np.zeros((0, 2)), TABLE, reach)
-    assert at_edge.length_m == pytest.approx(0.12, abs=0.006) and at_edge.leaves_workspace  # 6 cm left: too short
+    assert near_edge.length_m == pytest.approx(0.75 - 0.66, abs=0.006) and not near_edge.leaves_workspace  # front
+    at_edge = centroid_push(0, block + [0.10, 0.0, 0.0], 0.0, np.zeros((0, 2)), TABLE, reach)
+    assert at_edge.length_m == pytest.approx(0.12, abs=0.006) and at_edge.leaves_workspace  # 5 cm left: too short
+    # a 6 cm block pushed 8 cm: its centre ends at 0.73, inside, its front at 0.76, where no hand reaches behind it
+    short = centroid_push(0, _grid(0.62, 0.68, -0.025, 0.025), 0.0, np.zeros((0, 2)), TABLE, Region(0.45, 0.74, -1, 1))
+    assert short.length_m == pytest.approx(0.08, abs=0.006) and short.leaves_workspace
+
+
+def test_a_push_that_carries_the_object_into_a_cluster_before_it_collides_though_the_hand_passes_clear():
+    block = _grid(0.50, 0.60, -0.05, 0.05)
+    ahead = _grid(0.64, 0.70, 0.036, 0.05)[:, :2]  # 4 cm before the block's front, 3.6 cm beside the hand's line
+    push = centroid_push(0, block, 0.0, ahead, TABLE, WORKSPACE)
+    assert push.collides
+    assert not centroid_push(0, block, 0.0, ahead + [0.0, 0.05], TABLE, WORKSPACE).collides  # beside its sweep
+    assert not centroid_push(0, block, math.pi / 2, ahead + [0.15, 0.0], TABLE, WORKSPACE).collides  # behind it
