@@ -160,6 +160,9 @@ class ChosenPush(msgspec.Struct, kw_only=True):
         start, heading_rad, length_m: The abstract push vector.
         behaviour, arm: How it is carried out (ch. 2.2.4).
         boundary_angle_rad: The boundary it tests (None for the random methods).
+        avoided: What the ranking avoids that this push still does (``off_table``, ``leaves_workspace``,
+            ``starts_outside``, ``collides``, ``starts_in_collision``): empty for a clear push; a flag here means
+            every better-ranked candidate had one too, or could not be carried out.
     """
 
     track_id: int
@@ -169,6 +172,7 @@ class ChosenPush(msgspec.Struct, kw_only=True):
     behaviour: str
     arm: str
     boundary_angle_rad: float | None = None
+    avoided: list[str] = []
 
 
 class SingulationState(Message, kw_only=True):

@@ -247,7 +247,8 @@ class SingulationPlanner:
                 angle = float(view.boundaries[push.cluster][push.boundary].angle_rad)
             chosen_push = ChosenPush(track_id=push.cluster, start=Point2(*map(float, push.start_xy)),
                                      heading_rad=float(push.heading_rad), length_m=float(push.length_m),
-                                     behaviour=chosen.behaviour, arm=chosen.arm, boundary_angle_rad=angle)
+                                     behaviour=chosen.behaviour, arm=chosen.arm, boundary_angle_rad=angle,
+                                     avoided=push.avoided())
         return SingulationState(header=Header(stamp_ns=self.frame_stamp_ns, frame_id="base_footprint"),
                                 episode_id=episode_id, method=method, bins=self.bins, step=self.pushes,
                                 frame_stamp_ns=self.frame_stamp_ns, clusters=clusters,

@@ -63,6 +63,10 @@ class Region:
         return bool(self.x_min <= xy[0] <= self.x_max and self.y_min <= xy[1] <= self.y_max)
 
 
+# The flags the ranking avoids, first the most avoided (see the module docstring).
+RANKED_FLAGS = ("off_table", "leaves_workspace", "starts_outside", "collides", "starts_in_collision")
+
+
 @dataclass(frozen=True)
 class PushVector:
     """One abstract push.
@@ -97,10 +101,13 @@ class PushVector:
     def end_xy(self) -> np.ndarray:
         return self.start_xy + self.length_m * np.array([math.cos(self.heading_rad), math.sin(self.heading_rad)])
 
+    def avoided(self) -> list[str]:
+        """The names of the flags the ranking avoids that this push carries, in ranking order."""
+        return [name for name in RANKED_FLAGS if getattr(self, name)]
+
     def rank_key(self) -> tuple:
         """Sorts best first (see the module docstring)."""
-        return (self.off_table, self.leaves_workspace, self.starts_outside, self.collides, self.starts_in_collision,
-                -self.ratio, float(self.start_xy[0]))
+        return (*(getattr(self, name) for name in RANKED_FLAGS), -self.ratio, float(self.start_xy[0]))
 
 
 def _room_along(region: Region, point: np.ndarray, direction: np.ndarray) -> float:
@@ -234,4 +241,4 @@ def rank(pushes: list[PushVector]) -> list[PushVector]:
     return sorted(pushes, key=PushVector.rank_key)
 
 
-__all__ = ["PushParams", "PushVector", "Region", "centroid_push", "push_vectors", "rank"]
+__all__ = ["RANKED_FLAGS", "PushParams", "PushVector", "Region", "centroid_push", "push_vectors", "rank"]

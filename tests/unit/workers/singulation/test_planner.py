@@ -107,8 +107,9 @@ def test_the_state_shows_as_foxglove_markers_replacing_the_last_steps():
     planner = SingulationPlanner(make_method("guided", bins=4), 4, seed=1)
     planner.observe(frame_of(PAIR))
     push = planner.candidates(set())[0]
-    update = singulation_markers(planner.state("run", "guided(4)", chosen=PendingPush(push, "overhead_push", "r")),
-                                 0.72)
+    state = planner.state("run", "guided(4)", chosen=PendingPush(push, "overhead_push", "r"))
+    assert state.chosen.avoided == push.avoided()  # what the ranking could not avoid, in the log
+    update = singulation_markers(state, 0.72)
     cluster, arrow = update.entities
     assert cluster.id == "cluster/0" and len(cluster.lines) >= 2 and UNTESTED in [l.color for l in cluster.lines]
     assert "pushed [0, 0, 0, 0]" in cluster.texts[0].text

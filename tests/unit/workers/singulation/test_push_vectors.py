@@ -84,6 +84,7 @@ def test_reach_ranks_before_collision_an_out_of_reach_push_can_only_fail():
     assert [next((k for k in ("off_table", "leaves_workspace", "starts_outside", "collides", "starts_in_collision")
                   if getattr(p, k)), "clear") for p in ranked] == [
         "clear", "starts_in_collision", "collides", "starts_outside", "leaves_workspace", "off_table"]
+    assert ranked[0].avoided() == [] and push(collides=True, off_table=True).avoided() == ["off_table", "collides"]
 
 
 def test_a_push_is_cut_short_where_the_objects_front_reaches_the_edge_of_reach_while_the_least_push_remains():
