@@ -6,20 +6,18 @@ with the hypothesised object's rearmost point along it (so the hand, as wide as 
 of it: the point where the line enters its outline lies inside the object's extent whenever the object is turned
 to the push, and the hand then came down on its corner and was blocked), and runs ``length`` =
 the hypothesised object's extent along the push plus ``inflation_m``, clamped to [``min_push_m``, ``max_push_m``]
-(the original's 0.02, 0.07 and 0.30 m), and cut short where the hand's end or the object's front would leave the
+(the original's 0.02, 0.07 and 0.30 m), and cut short where the hand's end or the object's centre would leave the
 robot's workspace, while at least ``min_push_m`` remains. The original measured the boundary's own length; an edge
 is often seen along part of its boundary only, and a push shorter than the object leaves it touching its
 neighbour, while the whole cluster's extent (our first choice) sent the objects of a five-object cluster 27-29 cm.
 
 The ranking is lexicographic, the original's keys with reachability first (as ch. 2.2.2 lists them): first the
 pushes that do not end off the table, then those that stay inside the robot's workspace (the hand's end, and the
-pushed object's front, on the line through its centre, carried the push's length: an object pushed even partly out
-of reach cannot be pulled back, as the hand must come down behind it; with only its centre kept inside, pairs on
-2-high-texture ended 0.73-0.85 m out, where no arm reaches behind them) and start inside it, then those whose path
-does not come within ``path_clearance_m`` of another cluster (0.03 m), nor the area the pushed object sweeps ahead
-of itself (it runs ahead of the hand: a push of a block toward a neighbour 4 cm before it passed the hand's path
-test and merged them again), whose start
-is not within ``start_clearance_m`` of one (0.05 m) nor has the other hypothesised object under the hand's way down
+pushed object's centre carried the push's length: an object pushed out of reach cannot be pushed again) and start
+inside it, then those whose path does not come within ``path_clearance_m`` of another cluster (0.03 m), nor has one
+ahead of the pushed object in the area it sweeps (it runs ahead of the hand: a push of a block toward a neighbour
+4 cm before it passed the hand's path test and merged the two again), whose start is not within
+``start_clearance_m`` of one (0.05 m) nor has the other hypothesised object under the hand's way down
 (within ``approach_m`` behind the start and the pushed object's half width beside it: the hand would land on it);
 among equals the most even split (R_AB = min(|A|, |B|) / max(|A|, |B|), higher first), then the start nearer the
 robot (smaller x). The original ranked the workspace after collisions; its PR2 could still carry out a push that
@@ -201,8 +199,7 @@ def _planned_push(cluster: int, boundary: int, side: str, part_xy: np.ndarray, d
     edge of reach, and the ranking's flags (see the module docstring)."""
     start = _start_behind(part_xy, direction)
     centre = part_xy.mean(axis=0)
-    lead = centre + float(np.max((part_xy - centre) @ direction)) * direction  # the part's front on its line
-    room = min(_room_along(workspace, start, direction), _room_along(workspace, lead, direction))
+    room = min(_room_along(workspace, start, direction), _room_along(workspace, centre, direction))
     length = min(full_length_m, room) if room >= params.min_push_m else full_length_m
     end = start + length * direction
     collides = (_near(others_xy, start, end, params.path_clearance_m)
@@ -210,7 +207,7 @@ def _planned_push(cluster: int, boundary: int, side: str, part_xy: np.ndarray, d
     return PushVector(cluster, boundary, side, start, math.atan2(direction[1], direction[0]), length, ratio,
                       _across(part_xy, direction), off_table=not table.contains(end), collides=collides,
                       starts_in_collision=lands_on_rest or _near(others_xy, start, start, params.start_clearance_m),
-                      leaves_workspace=not (workspace.contains(end) and workspace.contains(lead + length * direction)),
+                      leaves_workspace=not (workspace.contains(end) and workspace.contains(centre + length * direction)),
                       starts_outside=not workspace.contains(start))
 
 

@@ -87,18 +87,15 @@ def test_reach_ranks_before_collision_an_out_of_reach_push_can_only_fail():
     assert ranked[0].avoided() == [] and push(collides=True, off_table=True).avoided() == ["off_table", "collides"]
 
 
-def test_a_push_is_cut_short_where_the_objects_front_reaches_the_edge_of_reach_while_the_least_push_remains():
-    block = _grid(0.50, 0.60, -0.025, 0.025)
+def test_a_push_is_cut_short_at_the_edge_of_reach_while_the_least_push_remains():
+    block = _grid(0.55, 0.65, -0.025, 0.025)
     reach = Region(0.45, 0.75, -0.4, 0.4)
-    push = centroid_push(0, block, 0.0, np.zeros((0, 2)), TABLE, reach)  # its front carried 0.12 m: 0.72
+    push = centroid_push(0, block, 0.0, np.zeros((0, 2)), TABLE, reach)  # 0.12 m from x = 0.55 would end at 0.67
     assert push.length_m == pytest.approx(0.12, abs=0.006) and not push.leaves_workspace
     near_edge = centroid_push(0, block + [0.06, 0.0, 0.0], 0.0, np.zeros((0, 2)), TABLE, reach)
-    assert near_edge.length_m == pytest.approx(0.75 - 0.66, abs=0.006) and not near_edge.leaves_workspace  # front
-    at_edge = centroid_push(0, block + [0.10, 0.0, 0.0], 0.0, np.zeros((0, 2)), TABLE, reach)
-    assert at_edge.length_m == pytest.approx(0.12, abs=0.006) and at_edge.leaves_workspace  # 5 cm left: too short
-    # a 6 cm block pushed 8 cm: its centre ends at 0.73, inside, its front at 0.76, where no hand reaches behind it
-    short = centroid_push(0, _grid(0.62, 0.68, -0.025, 0.025), 0.0, np.zeros((0, 2)), TABLE, Region(0.45, 0.74, -1, 1))
-    assert short.length_m == pytest.approx(0.08, abs=0.006) and short.leaves_workspace
+    assert near_edge.length_m == pytest.approx(0.75 - 0.66, abs=0.006) and not near_edge.leaves_workspace  # centre
+    at_edge = centroid_push(0, block + [0.09, 0.0, 0.0], 0.0, np.zeros((0, 2)), TABLE, reach)
+    assert at_edge.length_m == pytest.approx(0.12, abs=0.006) and at_edge.leaves_workspace  # 6 cm left: too short
 
 
 def test_a_push_that_carries_the_object_into_a_cluster_before_it_collides_though_the_hand_passes_clear():
