@@ -25,9 +25,13 @@ from schemas.sim import ResetRequest, Scene, ScenePlacement, SpawnRequest
 from schemas.topics import SIM_RESET, SIM_SPAWN
 from workers.geometry import yaw_of
 
-# Where scenes are set: inside the region both arms push in (`workers.experiments.cell.EXPERIMENT_WORKSPACE`),
-# 5 cm further out so that the near side of a group still leaves the hand room.
-SCENE_REGION = (0.55, 0.72, -0.20, 0.20)
+# Where scenes are set (the objects' centres once they touch): the x range of the ch. 3 experiments' object starts
+# (`workers.experiments.cell.EXPERIMENT_WORKSPACE`, where either arm brings the fingers-down hand around an object at
+# every heading), across the middle 0.4 m. The singulation planner must be able to push every object every way,
+# and a pull needs the hand beyond the object's far side: the hand reaches x = 0.75 m, so far sides must lie inside
+# about 0.72 m. With centres out to 0.72 m (5 cm further out, once chosen for hand room on the near side), pairs
+# on 2-high-texture started 0.74-0.81 m deep, and 8 of 10 trials ended with the pulls back out of reach.
+SCENE_REGION = (0.50, 0.68, -0.20, 0.20)
 
 
 class SceneError(ValueError):
