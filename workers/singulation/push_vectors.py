@@ -19,15 +19,11 @@ ahead of the pushed object in the area it sweeps (it runs ahead of the hand: a p
 4 cm before it passed the hand's path test and merged the two again), whose start is not within
 ``start_clearance_m`` of one (0.05 m) nor has the other hypothesised object under the hand's way down
 (within ``approach_m`` behind the start and the pushed object's half width beside it: the hand would land on it);
-among equals the most even split (R_AB = min(|A|, |B|) / max(|A|, |B|), higher first), then the push that leaves
-the pushed object's centre nearest the workspace's centre (``off_centre_m``), then the start nearer the robot
-(smaller x). The original broke ties by the start alone, which picks, of a boundary's four pushes, one away from
-the robot: push after push the objects went further out, and all 6 failures in 30 trials of Guided(4) on 2-low,
-3-low and 2-high-texture were clusters left where no arm reaches behind them. The original ranked the workspace
-after collisions; its PR2 could still carry out a push that left its workspace, ours cannot (the overhead hand at
-the table reaches x = 0.80 m at most): a push into a neighbour can still be made and tested, one out of reach only
-fails (on 2-high-texture, trials ended with 16 candidates out of reach while the pull the other way ran into the
-neighbour).
+among equals the most even split (R_AB = min(|A|, |B|) / max(|A|, |B|), higher first), then the start nearer the
+robot (smaller x). The original ranked the workspace after collisions; its PR2 could still carry out a push that
+left its workspace, ours cannot (the overhead hand at the table reaches x = 0.80 m at most): a push into a
+neighbour can still be made and tested, one out of reach only fails (on 2-high-texture, trials ended with 16
+candidates out of reach while the pull the other way ran into the neighbour).
 """
 
 from __future__ import annotations
@@ -83,7 +79,6 @@ class PushVector:
         ratio: The boundary's R_AB.
         width_m: How wide the pushed part (the hypothesised object, or the cluster) is across the push.
         off_table, collides, starts_in_collision, leaves_workspace, starts_outside: What the ranking avoids.
-        off_centre_m: How far from the workspace's centre the push leaves the pushed object's centre.
     """
 
     cluster: int
@@ -99,7 +94,6 @@ class PushVector:
     starts_in_collision: bool = False
     leaves_workspace: bool = False
     starts_outside: bool = False
-    off_centre_m: float = 0.0
 
     @property
     def end_xy(self) -> np.ndarray:
@@ -111,8 +105,7 @@ class PushVector:
 
     def rank_key(self) -> tuple:
         """Sorts best first (see the module docstring)."""
-        return (*(getattr(self, name) for name in RANKED_FLAGS), -self.ratio, self.off_centre_m,
-                float(self.start_xy[0]))
+        return (*(getattr(self, name) for name in RANKED_FLAGS), -self.ratio, float(self.start_xy[0]))
 
 
 def _room_along(region: Region, point: np.ndarray, direction: np.ndarray) -> float:
@@ -215,8 +208,7 @@ def _planned_push(cluster: int, boundary: int, side: str, part_xy: np.ndarray, d
                       _across(part_xy, direction), off_table=not table.contains(end), collides=collides,
                       starts_in_collision=lands_on_rest or _near(others_xy, start, start, params.start_clearance_m),
                       leaves_workspace=not (workspace.contains(end) and workspace.contains(centre + length * direction)),
-                      starts_outside=not workspace.contains(start),
-                      off_centre_m=_off_centre(workspace, centre + length * direction))
+                      starts_outside=not workspace.contains(start))
 
 
 def _in_sweep(points_xy: np.ndarray, part_xy: np.ndarray, direction: np.ndarray, length_m: float,
@@ -233,12 +225,6 @@ def _in_sweep(points_xy: np.ndarray, part_xy: np.ndarray, direction: np.ndarray,
                        & (other_along <= along.max() + length_m + clearance_m)
                        & (other_lateral >= lateral.min() - clearance_m)
                        & (other_lateral <= lateral.max() + clearance_m)))
-
-
-def _off_centre(region: Region, xy: np.ndarray) -> float:
-    """How far ``xy`` lies from ``region``'s centre (0 for a region without one: unbounded)."""
-    centre = np.array([(region.x_min + region.x_max) / 2, (region.y_min + region.y_max) / 2])
-    return float(np.linalg.norm(xy - centre)) if np.all(np.isfinite(centre)) else 0.0
 
 
 def _across(xy: np.ndarray, direction: np.ndarray) -> float:

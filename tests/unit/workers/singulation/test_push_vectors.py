@@ -105,16 +105,3 @@ def test_a_push_that_carries_the_object_into_a_cluster_before_it_collides_though
     assert push.collides
     assert not centroid_push(0, block, 0.0, ahead + [0.0, 0.05], TABLE, WORKSPACE).collides  # beside its sweep
     assert not centroid_push(0, block, math.pi / 2, ahead + [0.15, 0.0], TABLE, WORKSPACE).collides  # behind it
-
-
-def test_of_equal_pushes_the_one_that_keeps_the_object_nearest_the_middle_of_the_workspace_ranks_first():
-    # two blocks side by side across y, seam along x, at x = 0.62 in a workspace 0.45-0.75 m deep (centre 0.60)
-    points = np.vstack([_grid(0.57, 0.67, -0.05, 0.0), _grid(0.57, 0.67, 0.0, 0.05)])
-    boundary = Boundary(edge=0, point=np.array([0.62, 0.0, 0.77]), direction=np.array([1.0, 0.0]), angle_rad=0.0,
-                        side_a=points[:, 1] > 0.0, ratio=1.0, inliers=20)
-    ranked = rank(push_vectors(0, points, [boundary], np.zeros((0, 2)), TABLE, Region(0.45, 0.75, -0.3, 0.3)))
-    assert not any(p.avoided() for p in ranked)
-    # away from the robot would carry a block's centre to 0.74 m, toward it to 0.50 m: toward it first (the
-    # original's tie-break, the start nearer the robot, took the push away)
-    assert math.cos(ranked[0].heading_rad) < -0.99 and math.cos(ranked[-1].heading_rad) > 0.99
-    assert ranked[0].off_centre_m < ranked[-1].off_centre_m
