@@ -170,11 +170,8 @@ def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], o
             full_length = float(np.clip(float(along.max() - along.min()) + params.inflation_m, params.min_push_m,
                                         params.max_push_m))
             for sign in (1.0, -1.0):
-                direction = sign * boundary.direction
-                lands_on_rest = _under_the_way_down(rest, _start_behind(part, direction), direction,
-                                                    _across(part, direction) / 2, params.approach_m)
-                pushes.append(_planned_push(cluster, index, side, part, direction, full_length, boundary.ratio,
-                                            others_xy, table, workspace, params, lands_on_rest))
+                pushes.append(_planned_push(cluster, index, side, part, sign * boundary.direction, full_length,
+                                            boundary.ratio, others_xy, table, workspace, params, rest))
     return pushes
 
 
@@ -194,18 +191,21 @@ def centroid_push(cluster: int, points: np.ndarray, heading_rad: float, others_x
 
 def _planned_push(cluster: int, boundary: int, side: str, part_xy: np.ndarray, direction: np.ndarray,
                   full_length_m: float, ratio: float, others_xy: np.ndarray, table: Region, workspace: Region,
-                  params: PushParams, lands_on_rest: bool = False) -> PushVector:
+                  params: PushParams, rest_xy: np.ndarray | None = None) -> PushVector:
     """The push of ``part_xy`` along the unit ``direction``: its start behind the part, its length cut short at the
-    edge of reach, and the ranking's flags (see the module docstring)."""
+    edge of reach, and the ranking's flags (see the module docstring); ``rest_xy``: the rest of its cluster."""
     start = _start_behind(part_xy, direction)
+    width = _across(part_xy, direction)
+    lands_on_rest = rest_xy is not None and _under_the_way_down(rest_xy, start, direction, width / 2,
+                                                                params.approach_m)
     centre = part_xy.mean(axis=0)
     room = min(_room_along(workspace, start, direction), _room_along(workspace, centre, direction))
     length = min(full_length_m, room) if room >= params.min_push_m else full_length_m
     end = start + length * direction
     collides = (_near(others_xy, start, end, params.path_clearance_m)
                 or _in_sweep(others_xy, part_xy, direction, length, params.path_clearance_m))
-    return PushVector(cluster, boundary, side, start, math.atan2(direction[1], direction[0]), length, ratio,
-                      _across(part_xy, direction), off_table=not table.contains(end), collides=collides,
+    return PushVector(cluster, boundary, side, start, math.atan2(direction[1], direction[0]), length, ratio, width,
+                      off_table=not table.contains(end), collides=collides,
                       starts_in_collision=lands_on_rest or _near(others_xy, start, start, params.start_clearance_m),
                       leaves_workspace=not (workspace.contains(end) and workspace.contains(centre + length * direction)),
                       starts_outside=not workspace.contains(start))
