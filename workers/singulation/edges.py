@@ -39,12 +39,12 @@ class EdgeParams:
 
 def gradient_magnitude(image: np.ndarray) -> np.ndarray:
     """The Scharr gradient magnitude of a float image, per pixel of step (NaN treated as 0 difference)."""
-    image = np.asarray(image, dtype=np.float32)
-    valid = np.isfinite(image)
-    filled = np.where(valid, image, 0.0).astype(np.float32)
+    filled = np.array(image, dtype=np.float32)  # a copy: the missing readings are zeroed in it
+    valid = np.isfinite(filled)
+    filled[~valid] = 0.0
     dx = cv2.Scharr(filled, cv2.CV_32F, 1, 0)
     dy = cv2.Scharr(filled, cv2.CV_32F, 0, 1)
-    magnitude = np.hypot(dx, dy) / SCHARR_WEIGHT
+    magnitude = cv2.magnitude(dx, dy) / SCHARR_WEIGHT
     # next to a missing depth there is no measured difference
     near_invalid = cv2.dilate((~valid).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
     magnitude[near_invalid] = 0.0
@@ -70,11 +70,15 @@ def edge_components(edges: np.ndarray, params: EdgeParams = EdgeParams()) -> lis
     """Each 8-connected component of ``edges`` with at least ``min_edge_pixels`` pixels, as (k, 2) (column, row)
     pixel arrays, largest first."""
     count, labels, stats, _ = cv2.connectedComponentsWithStats(edges.astype(np.uint8), connectivity=8)
+    rows, columns = np.nonzero(labels)  # every edge pixel once, in row-major order
+    pixel_labels = labels[rows, columns]
+    order = np.argsort(pixel_labels, kind="stable")  # grouped by component, row-major within each
+    starts = np.searchsorted(pixel_labels[order], np.arange(1, count + 1))
     components = []
     for label in range(1, count):
         if stats[label, cv2.CC_STAT_AREA] >= params.min_edge_pixels:
-            rows, columns = np.nonzero(labels == label)
-            components.append(np.column_stack([columns, rows]))
+            chosen = order[starts[label - 1]:starts[label]]
+            components.append(np.column_stack([columns[chosen], rows[chosen]]))
     components.sort(key=len, reverse=True)
     return components
 

@@ -93,13 +93,14 @@ def fit_line_ransac(points: np.ndarray, threshold_m: float, iterations: int, rng
     usable = length >= 1e-6
     if not usable.any():
         return None
-    a, direction = points[first[usable]], direction[usable] / length[usable, None]
-    inliers = np.zeros((len(a), len(points)), dtype=bool)
-    for start in range(0, len(a), 64):  # (64, k, 3) at a time
-        offset = points[None, :, :] - a[start:start + 64, None, :]
-        along = np.einsum("ikj,ij->ik", offset, direction[start:start + 64])
-        squared = np.einsum("ikj,ikj->ik", offset, offset) - along ** 2
-        inliers[start:start + 64] = squared <= threshold_m ** 2
+    direction = direction[usable] / length[usable, None]
+    centred = points - points.mean(axis=0)  # centimetre-sized values: the expansion below loses nothing
+    a = centred[first[usable]]
+    # |p - a|^2 - ((p - a) . d)^2 for every hypothesis (rows) and point (columns), expanded into matrix products
+    along = direction @ centred.T - np.einsum("ij,ij->i", direction, a)[:, None]
+    squared = (np.einsum("kj,kj->k", centred, centred)[None, :] - 2.0 * (a @ centred.T)
+               + np.einsum("ij,ij->i", a, a)[:, None] - along ** 2)
+    inliers = squared <= threshold_m ** 2
     best = inliers[int(np.argmax(inliers.sum(axis=1)))]
     if best.sum() < 2:
         return None

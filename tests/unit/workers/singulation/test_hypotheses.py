@@ -57,3 +57,28 @@ def test_ransac_finds_the_line_among_outliers_and_angles_fold_into_a_half_turn()
     assert inliers[:40].all() and abs(abs(direction @ np.array([2, 1, 0]) / math.sqrt(5)) - 1) < 1e-6
     assert half_turn_angle(math.pi) == pytest.approx(0.0) and half_turn_angle(-math.pi / 2) == pytest.approx(math.pi / 2)
     assert [orientation_bin(a, 4) for a in (-1.5, -0.5, 0.2, 1.5)] == [0, 1, 2, 3]
+
+
+def test_ransac_inliers_are_the_points_within_the_threshold_wherever_the_cloud_lies():
+    rng = np.random.default_rng(3)
+    along = np.linspace(0, 0.2, 41)
+    line = np.column_stack([along, np.zeros(41), np.zeros(41)])
+    # beside the line: 4.9 mm (inliers) and 5.1 mm (outliers) off it, either side
+    beside = np.array([[0.05, 0.0049, 0], [0.1, -0.0049, 0], [0.07, 0, 0.0051], [0.15, -0.0051, 0]])
+    cloud = np.vstack([line, beside])
+    for offset in ([0, 0, 0], [0.7, -0.3, 0.75], [1e5, 1e5, 1e5]):  # the robot frame, and far enough to need care
+        _, direction, inliers = fit_line_ransac(cloud + offset, 0.005, 200, np.random.default_rng(rng.integers(99)))
+        assert inliers.tolist() == [True] * 41 + [True, True, False, False], offset
+        assert abs(direction[0]) == pytest.approx(1.0, abs=1e-5)  # refitted to the inliers, the 4.9 mm ones too
+
+
+def test_edge_components_are_each_blobs_pixels_largest_first_and_small_ones_dropped():
+    edges = np.zeros((40, 60), dtype=bool)
+    edges[5, 10:40] = True  # 30 pixels
+    edges[20:35, 50] = True  # 15 pixels
+    edges[30, 5:10] = True  # 5 pixels: noise
+    components = edge_components(edges)
+    assert [len(c) for c in components] == [30, 15]
+    assert components[0].tolist() == [[column, 5] for column in range(10, 40)]  # (column, row), row-major
+    assert components[1].tolist() == [[50, row] for row in range(20, 35)]
+    assert edge_components(np.zeros((40, 60), dtype=bool)) == []
