@@ -236,3 +236,31 @@ def _outline(xy: np.ndarray, cell_m: float = 0.01) -> np.ndarray:
 def _signed_area(polygon: np.ndarray) -> float:
     x, y = polygon[:, 0], polygon[:, 1]
     return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+class TableMemory:
+    """Which table a stream of frames keeps (the segmenter worker's rule): the last table searched for, kept by
+    `find_table` while it still holds, for at most ``kept_frames`` frames after its search (then searched for
+    again; 0: in every frame), and forgotten after a jump back in sim time (a reset) or a frame with no table."""
+
+    def __init__(self, kept_frames: int) -> None:
+        self.kept_frames = kept_frames
+        self._table: TableFit | None = None
+        self._frames = 0  # frames since it was searched for
+        self._last_stamp_ns = -1
+
+    def known(self, stamp_ns: int) -> TableFit | None:
+        """The table to pass to `find_table` for the frame at ``stamp_ns``, if any."""
+        if stamp_ns < self._last_stamp_ns or self._frames >= self.kept_frames:
+            self._table = None
+        self._last_stamp_ns = stamp_ns
+        return self._table
+
+    def remember(self, table: TableFit) -> None:
+        """What the frame found: a new search's table, the kept one, or none."""
+        if table.ok and not table.kept:
+            self._table, self._frames = table, 0
+        elif table.ok:
+            self._frames += 1
+        else:
+            self._table = None

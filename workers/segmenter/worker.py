@@ -29,7 +29,7 @@ from workers.geometry import pose_matrix
 from workers.segmenter.cloud import Intrinsics
 from workers.segmenter.messages import cluster_message, table_message
 from workers.segmenter.segmentation import SegmenterConfig, segment
-from workers.segmenter.table import TableConfig, TableFit
+from workers.segmenter.table import TableConfig, TableMemory
 
 log = logging.getLogger("pushlab.segmenter")
 
@@ -104,24 +104,7 @@ class Segmenter:
         self.frames_segmented = 0
         self.frames_incomplete = 0
         self.frames_failed = 0
-        self._table: TableFit | None = None  # the last table searched for, kept while it holds
-        self._table_frames = 0  # frames since it was searched for
-        self._last_stamp_ns = -1
-
-    def _known_table(self, stamp_ns: int) -> TableFit | None:
-        """The table to keep for the frame at ``stamp_ns``, if any (none after a jump back in sim time: a reset)."""
-        if stamp_ns < self._last_stamp_ns or self._table_frames >= self.config.table_kept_frames:
-            self._table = None
-        self._last_stamp_ns = stamp_ns
-        return self._table
-
-    def _remember_table(self, table: TableFit) -> None:
-        if table.ok and not table.kept:
-            self._table, self._table_frames = table, 0
-        elif table.ok:
-            self._table_frames += 1
-        else:
-            self._table = None
+        self._tables = TableMemory(self.config.table_kept_frames)
 
     def attach(self, bus: Bus) -> None:
         """Subscribes to the camera topics and the frame tree."""
@@ -168,14 +151,14 @@ class Segmenter:
             t = parts["pose"]
             pose = pose_matrix((t.translation.x, t.translation.y, t.translation.z),
                                (t.rotation.x, t.rotation.y, t.rotation.z, t.rotation.w))
-            result = segment(depth, self._intrinsics, pose, mask, self._pipeline, self._known_table(stamp_ns))
+            result = segment(depth, self._intrinsics, pose, mask, self._pipeline, self._tables.known(stamp_ns))
         except ValueError as error:
             self.frames_failed += 1
             log.warning("segmenter: frame at %d ns not segmented: %s", stamp_ns, error)
             self._bus.publish(PERCEPTION_CLUSTERS, Clusters(header=header(), status="bad_input", reason=str(error)))
             return
         self.frames_segmented += 1
-        self._remember_table(result.table)
+        self._tables.remember(result.table)
         table = table_message(result.table, header=header())
         self._bus.publish(PERCEPTION_TABLE, table)
         clusters = [cluster_message(i, c) for i, c in enumerate(result.clusters)]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from workers.segmenter.table import TableConfig, find_table, ransac_plane
+from workers.segmenter.table import TableConfig, TableMemory, find_table, ransac_plane
 
 
 def _table_with_a_box(rng: np.random.Generator) -> np.ndarray:
@@ -50,3 +50,25 @@ def test_a_known_table_is_kept_while_it_holds_and_searched_for_again_once_it_doe
     raised = _table_with_a_box(rng) + np.float32([0.0, 0.0, 0.05])
     moved = find_table(raised, TableConfig(), seed=2, known=found)
     assert moved.ok and not moved.kept and abs(-moved.offset_m / moved.normal[2] - 0.77) < 0.002
+
+
+def test_a_stream_keeps_its_table_for_the_kept_frames_and_forgets_it_after_a_reset_or_a_frame_without_one():
+    rng = np.random.default_rng(9)
+    cloud = _table_with_a_box(rng)
+    tables = TableMemory(kept_frames=3)
+    searched = []
+    for stamp in range(8):
+        table = find_table(cloud, TableConfig(), seed=2, known=tables.known(stamp))
+        tables.remember(table)
+        searched.append(not table.kept)
+    assert searched == [True, False, False, False, True, False, False, False]  # searched, kept 3, searched again
+    assert tables.known(2) is None  # sim time jumped back: a reset
+    tables.remember(find_table(cloud, TableConfig(), seed=2))
+    assert tables.known(3) is not None
+    tables.remember(find_table(np.zeros((0, 3), np.float32), TableConfig()))  # a frame without depth
+    assert tables.known(4) is None
+    every_frame = TableMemory(kept_frames=0)
+    for stamp in range(2):
+        table = find_table(cloud, TableConfig(), seed=2, known=every_frame.known(stamp))
+        every_frame.remember(table)
+        assert not table.kept
