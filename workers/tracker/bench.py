@@ -2,7 +2,10 @@
 
 Frames: the simulator renders a table with five library objects (Kinect depth noise on), which are nudged between
 frames so no two frames are alike. The process is pinned to one CPU core for the measurement (the budget:
-segmentation plus one proxy within 15 ms median, to keep up with a 30 Hz camera).
+segmentation plus one proxy within 15 ms median, to keep up with a 30 Hz camera). Segmentation is timed as the
+segmenter worker runs it, the table searched for once and kept while it holds for the worker's
+``table_kept_frames`` (`workers.segmenter.table.TableMemory`), and beside it with the table searched for in every
+frame.
 """
 
 from __future__ import annotations
@@ -15,6 +18,8 @@ import numpy as np
 from bus.measurement import stats_ms
 from workers.segmenter.cloud import Intrinsics
 from workers.segmenter.segmentation import segment
+from workers.segmenter.table import TableMemory
+from workers.segmenter.worker import SegmenterWorkerConfig
 from workers.tracker.proxies import ProxyInput, make_proxy, proxy_names
 
 
@@ -30,15 +35,23 @@ def run(quick: bool = False) -> list[dict]:
         os.sched_setaffinity(0, {pinned})
     try:
         segment(frames[0].depth_m, intrinsics, frames[0].optical_pose, frames[0].self_mask)  # warm-up
-        segmentation_s, results = [], []
-        for frame in frames:
+        searched_s, segmentation_s, results = [], [], []
+        tables = TableMemory(SegmenterWorkerConfig().table_kept_frames)
+        for index, frame in enumerate(frames):
             started = time.perf_counter()
-            result = segment(frame.depth_m, intrinsics, frame.optical_pose, frame.self_mask)
+            segment(frame.depth_m, intrinsics, frame.optical_pose, frame.self_mask)
+            searched_s.append(time.perf_counter() - started)
+            started = time.perf_counter()
+            result = segment(frame.depth_m, intrinsics, frame.optical_pose, frame.self_mask,
+                             known_table=tables.known(index))
             segmentation_s.append(time.perf_counter() - started)
+            tables.remember(result.table)
             results.append(result)
         rows = [{"bench": "perception.segmentation", "image": "640x480", "frames": len(frames), "cpu_core": pinned,
                  "clusters_per_frame": round(float(np.mean([len(r.clusters) for r in results])), 2),
-                 "ms_per_frame": stats_ms(segmentation_s, digits=2)}]
+                 "ms_per_frame": stats_ms(segmentation_s, digits=2),
+                 "table_searched_in": sum(not r.table.kept for r in results),
+                 "ms_per_frame_table_searched_every_frame": stats_ms(searched_s, digits=2)}]
         segmentation_median = float(np.median(segmentation_s))
         for name in proxy_names():
             proxy = make_proxy(name)
