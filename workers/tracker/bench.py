@@ -35,18 +35,20 @@ def run(quick: bool = False) -> list[dict]:
         os.sched_setaffinity(0, {pinned})
     try:
         segment(frames[0].depth_m, intrinsics, frames[0].optical_pose, frames[0].self_mask)  # warm-up
-        searched_s, segmentation_s, results = [], [], []
+        segmentation_s, results = [], []
         tables = TableMemory(SegmenterWorkerConfig().table_kept_frames)
         for index, frame in enumerate(frames):
-            started = time.perf_counter()
-            segment(frame.depth_m, intrinsics, frame.optical_pose, frame.self_mask)
-            searched_s.append(time.perf_counter() - started)
             started = time.perf_counter()
             result = segment(frame.depth_m, intrinsics, frame.optical_pose, frame.self_mask,
                              known_table=tables.known(index))
             segmentation_s.append(time.perf_counter() - started)
             tables.remember(result.table)
             results.append(result)
+        searched_s = []  # a pass of its own, so that neither pass finds the other's frame in the caches
+        for frame in frames:
+            started = time.perf_counter()
+            segment(frame.depth_m, intrinsics, frame.optical_pose, frame.self_mask)
+            searched_s.append(time.perf_counter() - started)
         rows = [{"bench": "perception.segmentation", "image": "640x480", "frames": len(frames), "cpu_core": pinned,
                  "clusters_per_frame": round(float(np.mean([len(r.clusters) for r in results])), 2),
                  "ms_per_frame": stats_ms(segmentation_s, digits=2),
