@@ -2,12 +2,10 @@
 
 A file describes a rigid object built from primitives, with its origin at the centre of its footprint on the table
 surface (z up). The origin is the object's position in the ground truth (``truth/objects``) that every true error is
-measured from: an origin off the centre of what the camera sees adds up to the offset to every true error (an
-L-shaped user object with its origin 1 cm from its outline's centre ended the main job 1.5 cm from the goal in
-truth, 1.2 cm with it centred). Six library objects have theirs 0.5 to 2.5 cm from the centre of their bounding box,
-where the head and handle meet or at the body with its handle or lens to one side (the camcorder 2.5 cm, the mug
-1.25 cm, the hair and large brushes 1 cm, the small brush and the teddy bear 0.5 cm): their true errors include up
-to that much.
+measured from: an origin off the centre of what the camera sees adds up to that offset to every true error. Six
+library objects have theirs off the centre of their bounding box, at the body with a handle or lens to one side or
+where head and handle meet: the camcorder 2.5 cm, the mug 1.25 cm, the hair and large brushes 1 cm, the small brush
+and the teddy bear 0.5 cm.
 
     name: food_box
     chapters: [3, 5]                 # the thesis chapters whose experiments use it
