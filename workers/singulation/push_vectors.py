@@ -2,28 +2,35 @@
 
 A boundary splits its cluster into hypothesised objects A and B. For each, the line through its centroid parallel to
 the splitting plane gives two pushes (one each way along it): four per boundary. A push starts on that line, level
-with the hypothesised object's rearmost point along it (so the hand, as wide as the object, comes down behind all
-of it: the point where the line enters its outline lies inside the object's extent whenever the object is turned
-to the push, and the hand then came down on its corner and was blocked), and runs ``length`` =
-the hypothesised object's extent along the push plus ``inflation_m``, clamped to [``min_push_m``, ``max_push_m``]
-(the original's 0.02, 0.07 and 0.30 m), and cut short where the hand's end or the object's centre would leave the
-robot's workspace, while at least ``min_push_m`` remains. The original measured the boundary's own length; an edge
-is often seen along part of its boundary only, and a push shorter than the object leaves it touching its
-neighbour, while the whole cluster's extent (our first choice) sent the objects of a five-object cluster 27-29 cm.
+with the hypothesised object's rearmost point along it (so the hand, as wide as the object, comes down behind all of
+it: the point where the line enters its outline lies inside the object's extent whenever the object is turned to the
+push, and the hand then came down on its corner and was blocked), and runs ``length`` = the hypothesised object's
+extent along the push plus ``inflation_m``, clamped to [``min_push_m``, ``max_push_m``] (the original's 0.02, 0.07
+and 0.30 m), and cut short where the hand's end or anything the push carries would leave the robot's reach, while at
+least ``min_push_m`` remains. What a push carries is the hypothesised object and the rest of its cluster lying
+before it in its lane (between its sides, ahead of its front: the hypothesis may be wrong, and what lies there is
+carried along: its points in the lane stand for it); all of it must end inside the workspace with its far side
+``pull_margin_m`` short of the workspace's far edge (0.03 m), because a pull back comes down that far beyond the
+object. With the pushed object's centre as the only test, 4 of 15 Guided(4) trials on the 2- and 3-object sets ended
+out of reach: a part pushed into the rest of its cluster carried that rest 7-10 cm deeper (2-low-texture/1,
+2-high-texture/1), and objects whose centres ended at 0.73-0.76 m had their far sides where the pull's hand
+(0.77-0.84 m) could not reach. The original measured the boundary's own length; an edge is often seen along part of
+its boundary only, and a push shorter than the object leaves it touching its neighbour, while the whole cluster's
+extent (our first choice) sent the objects of a five-object cluster 27-29 cm.
 
 The ranking is lexicographic, the original's keys with reachability first (as ch. 2.2.2 lists them): first the
-pushes that do not end off the table, then those that stay inside the robot's workspace (the hand's end, and the
-pushed object's centre carried the push's length: an object pushed out of reach cannot be pushed again) and start
-inside it, then those whose path does not come within ``path_clearance_m`` of another cluster (0.03 m), nor has one
-ahead of the pushed object in the area it sweeps (it runs ahead of the hand: a push of a block toward a neighbour
-4 cm before it passed the hand's path test and merged the two again), whose start is not within
-``start_clearance_m`` of one (0.05 m) nor has the other hypothesised object under the hand's way down
-(within ``approach_m`` behind the start and the pushed object's half width beside it: the hand would land on it);
-among equals the most even split (R_AB = min(|A|, |B|) / max(|A|, |B|), higher first), then the start nearer the
-robot (smaller x). The original ranked the workspace after collisions; its PR2 could still carry out a push that
-left its workspace, ours cannot (the overhead hand at the table reaches x = 0.80 m at most): a push into a
-neighbour can still be made and tested, one out of reach only fails (on 2-high-texture, trials ended with 16
-candidates out of reach while the pull the other way ran into the neighbour).
+pushes that do not end off the table, then those that stay inside the robot's workspace (the hand's end, and all the
+push carries, carried the push's length: an object pushed out of reach cannot be pushed again) and start inside it,
+then those whose path does not come within ``path_clearance_m`` of another cluster (0.03 m), nor has one ahead of
+the pushed object in the area it sweeps (it runs ahead of the hand: a push of a block toward a neighbour 4 cm before
+it passed the hand's path test and merged the two again), whose start is not within ``start_clearance_m`` of one
+(0.05 m) nor has the other hypothesised object under the hand's way down (within ``approach_m`` behind the start and
+the pushed object's half width beside it: the hand would land on it); among equals the most even split (R_AB =
+min(|A|, |B|) / max(|A|, |B|), higher first), then the start nearer the robot (smaller x). The original ranked the
+workspace after collisions; its PR2 could still carry out a push that left its workspace, ours cannot (the overhead
+hand at the table reaches x = 0.80 m at most): a push into a neighbour can still be made and tested, one out of
+reach only fails (on 2-high-texture, trials ended with 16 candidates out of reach while the pull the other way ran
+into the neighbour).
 """
 
 from __future__ import annotations
@@ -46,6 +53,7 @@ class PushParams:
     path_clearance_m: float = 0.03
     start_clearance_m: float = 0.05
     approach_m: float = 0.05
+    pull_margin_m: float = 0.03
 
 
 @dataclass(frozen=True)
@@ -108,16 +116,19 @@ class PushVector:
         return (*(getattr(self, name) for name in RANKED_FLAGS), -self.ratio, float(self.start_xy[0]))
 
 
-def _room_along(region: Region, point: np.ndarray, direction: np.ndarray) -> float:
-    """How far from ``point`` (inside ``region``) along the unit ``direction`` the region reaches (0 outside)."""
-    if not region.contains(point):
+def _room_along(region: Region, points: np.ndarray, direction: np.ndarray) -> float:
+    """How far ``points`` ((2,) or (n, 2)) can move along the unit ``direction`` before one leaves ``region`` (0 when
+    one is outside it already)."""
+    points = np.atleast_2d(points)
+    if not _inside(region, points):
         return 0.0
+    low, high = points.min(axis=0), points.max(axis=0)
     room = math.inf
-    for axis, (low, high) in enumerate(((region.x_min, region.x_max), (region.y_min, region.y_max))):
+    for axis, (region_low, region_high) in enumerate(((region.x_min, region.x_max), (region.y_min, region.y_max))):
         if direction[axis] > 1e-12:
-            room = min(room, (high - point[axis]) / direction[axis])
+            room = min(room, (region_high - high[axis]) / direction[axis])
         elif direction[axis] < -1e-12:
-            room = min(room, (low - point[axis]) / direction[axis])
+            room = min(room, (region_low - low[axis]) / direction[axis])
     return float(room)
 
 
@@ -198,8 +209,9 @@ def _planned_push(cluster: int, boundary: int, side: str, part_xy: np.ndarray, d
     width = _across(part_xy, direction)
     lands_on_rest = rest_xy is not None and _under_the_way_down(rest_xy, start, direction, width / 2,
                                                                 params.approach_m)
-    centre = part_xy.mean(axis=0)
-    room = min(_room_along(workspace, start, direction), _room_along(workspace, centre, direction))
+    carried = part_xy if rest_xy is None else np.vstack([part_xy, _in_lane_ahead(rest_xy, part_xy, direction)])
+    pullable = Region(workspace.x_min, workspace.x_max - params.pull_margin_m, workspace.y_min, workspace.y_max)
+    room = min(_room_along(workspace, start, direction), _room_along(pullable, carried, direction))
     length = min(full_length_m, room) if room >= params.min_push_m else full_length_m
     end = start + length * direction
     collides = (_near(others_xy, start, end, params.path_clearance_m)
@@ -207,8 +219,23 @@ def _planned_push(cluster: int, boundary: int, side: str, part_xy: np.ndarray, d
     return PushVector(cluster, boundary, side, start, math.atan2(direction[1], direction[0]), length, ratio, width,
                       off_table=not table.contains(end), collides=collides,
                       starts_in_collision=lands_on_rest or _near(others_xy, start, start, params.start_clearance_m),
-                      leaves_workspace=not (workspace.contains(end) and workspace.contains(centre + length * direction)),
+                      leaves_workspace=not (workspace.contains(end) and _inside(pullable, carried + length * direction)),
                       starts_outside=not workspace.contains(start))
+
+
+def _inside(region: Region, points_xy: np.ndarray) -> bool:
+    """Whether all of ``points_xy`` lie inside ``region``."""
+    low, high = points_xy.min(axis=0), points_xy.max(axis=0)
+    return region.contains(low) and region.contains(high)
+
+
+def _in_lane_ahead(points_xy: np.ndarray, part_xy: np.ndarray, direction: np.ndarray) -> np.ndarray:
+    """Those of ``points_xy`` in ``part_xy``'s lane along the unit ``direction`` (between its sides) and ahead of
+    its front: what the part, pushed that way, carries along."""
+    lateral_axis = np.array([-direction[1], direction[0]])
+    lateral, other_lateral = part_xy @ lateral_axis, points_xy @ lateral_axis
+    return points_xy[(points_xy @ direction > float(np.max(part_xy @ direction)))
+                     & (other_lateral >= lateral.min()) & (other_lateral <= lateral.max())]
 
 
 def _in_sweep(points_xy: np.ndarray, part_xy: np.ndarray, direction: np.ndarray, length_m: float,

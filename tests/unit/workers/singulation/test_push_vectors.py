@@ -87,15 +87,38 @@ def test_reach_ranks_before_collision_an_out_of_reach_push_can_only_fail():
     assert ranked[0].avoided() == [] and push(collides=True, off_table=True).avoided() == ["off_table", "collides"]
 
 
-def test_a_push_is_cut_short_at_the_edge_of_reach_while_the_least_push_remains():
-    block = _grid(0.55, 0.65, -0.025, 0.025)
-    reach = Region(0.45, 0.75, -0.4, 0.4)
-    push = centroid_push(0, block, 0.0, np.zeros((0, 2)), TABLE, reach)  # 0.12 m from x = 0.55 would end at 0.67
+def test_a_push_is_cut_short_where_the_objects_far_side_leaves_the_pulls_reach_while_the_least_push_remains():
+    block = _grid(0.50, 0.60, -0.025, 0.025)
+    reach = Region(0.45, 0.75, -0.4, 0.4)  # far sides must end by 0.72 m: a pull's hand comes down 3 cm beyond them
+    push = centroid_push(0, block, 0.0, np.zeros((0, 2)), TABLE, reach)  # 0.12 m: its far side ends at 0.72
     assert push.length_m == pytest.approx(0.12, abs=0.006) and not push.leaves_workspace
-    near_edge = centroid_push(0, block + [0.06, 0.0, 0.0], 0.0, np.zeros((0, 2)), TABLE, reach)
-    assert near_edge.length_m == pytest.approx(0.75 - 0.66, abs=0.006) and not near_edge.leaves_workspace  # centre
-    at_edge = centroid_push(0, block + [0.09, 0.0, 0.0], 0.0, np.zeros((0, 2)), TABLE, reach)
+    near_edge = centroid_push(0, block + [0.03, 0.0, 0.0], 0.0, np.zeros((0, 2)), TABLE, reach)
+    assert near_edge.length_m == pytest.approx(0.72 - 0.63, abs=0.006) and not near_edge.leaves_workspace
+    at_edge = centroid_push(0, block + [0.06, 0.0, 0.0], 0.0, np.zeros((0, 2)), TABLE, reach)
     assert at_edge.length_m == pytest.approx(0.12, abs=0.006) and at_edge.leaves_workspace  # 6 cm left: too short
+    back = centroid_push(0, block + [0.14, 0.0, 0.0], math.pi, np.zeros((0, 2)), TABLE, reach)  # far side at 0.74
+    assert not back.leaves_workspace  # pulled back inside: it ends where it can be pushed again
+
+
+def _pushes_by_side_and_way(part, rest, boundary_point, reach):
+    points = np.vstack([part, rest])
+    side_a = np.hstack([np.ones(len(part), bool), np.zeros(len(rest), bool)])
+    boundary = Boundary(edge=0, point=np.array(boundary_point), direction=np.array([1.0, 0.0]), angle_rad=0.0,
+                        side_a=side_a, ratio=1.0, inliers=20)
+    return {(p.side, round(math.cos(p.heading_rad))): p
+            for p in push_vectors(0, points, [boundary], np.zeros((0, 2)), TABLE, reach)}
+
+
+def test_the_rest_of_the_cluster_before_the_pushed_part_in_its_lane_is_carried_and_must_stay_in_reach():
+    reach = Region(0.45, 0.75, -0.4, 0.4)  # far sides must end by 0.72 m
+    part, rest = _grid(0.55, 0.61, -0.03, 0.03), _grid(0.615, 0.675, -0.03, 0.03)
+    # A wrong hypothesis: the boundary runs along x, and B lies before A in its lane; A's 8 cm push toward +x
+    # would end its own far side at 0.69 m, but carries B's to 0.755 m.
+    wrong = _pushes_by_side_and_way(part, rest, [0.6125, 0.0, 0.77], reach)
+    assert wrong[("A", 1)].leaves_workspace and not wrong[("A", -1)].leaves_workspace
+    # B beside A's lane instead: A pushed toward +x carries nothing else, and stays in reach.
+    beside = _pushes_by_side_and_way(part, rest + [-0.065, 0.065, 0.0], [0.58, 0.0325, 0.77], reach)
+    assert not beside[("A", 1)].leaves_workspace and beside[("A", 1)].length_m == pytest.approx(0.08, abs=0.006)
 
 
 def test_a_push_that_carries_the_object_into_a_cluster_before_it_collides_though_the_hand_passes_clear():
