@@ -6,17 +6,20 @@ with the hypothesised object's rearmost point along it (so the hand, as wide as 
 it: the point where the line enters its outline lies inside the object's extent whenever the object is turned to the
 push, and the hand then came down on its corner and was blocked), and runs ``length`` = the hypothesised object's
 extent along the push plus ``inflation_m``, clamped to [``min_push_m``, ``max_push_m``] (the original's 0.02, 0.07
-and 0.30 m), and cut short where the hand's end or anything the push carries would leave the robot's reach, while at
-least ``min_push_m`` remains. What a push carries is the hypothesised object and the rest of its cluster lying
-before it in its lane (between its sides, ahead of its front: the hypothesis may be wrong, and what lies there is
-carried along: its points in the lane stand for it); all of it must end inside the workspace with its far side
-``pull_margin_m`` short of the workspace's far edge (0.03 m), because a pull back comes down that far beyond the
-object. With the pushed object's centre as the only test, 4 of 15 Guided(4) trials on the 2- and 3-object sets ended
-out of reach: a part pushed into the rest of its cluster carried that rest 7-10 cm deeper (2-low-texture/1,
-2-high-texture/1), and objects whose centres ended at 0.73-0.76 m had their far sides where the pull's hand
-(0.77-0.84 m) could not reach. The original measured the boundary's own length; an edge is often seen along part of
-its boundary only, and a push shorter than the object leaves it touching its neighbour, while the whole cluster's
-extent (our first choice) sent the objects of a five-object cluster 27-29 cm.
+and 0.30 m), and cut short where the hand's end or anything the push carries would leave the robot's reach (or, out
+of it already, go further out), while at least ``min_push_m`` remains. What a push carries is the hypothesised
+object and the rest of its cluster lying before it in its lane (between its sides, ahead of its front: the
+hypothesis may be wrong, and what lies there is carried along: its points in the lane stand for it); all of it must
+end inside the workspace with its far side ``pull_margin_m`` (0.05 m) short of the workspace's far edge, so that a
+pull can bring it back (``reach_slack_m`` = 1 cm further out is let pass: a boundary's direction, fitted anew every
+frame, turns a push along the table's width by a few degrees), as the pull's hand comes down 3 cm beyond the far
+side, and the overhead hand facing away reaches x = 0.73-0.74 m at y = 0 and 0.75-0.77 m at |y| = 0.15-0.30 m (the
+arms' IK, 5 to 22.5 cm above the table). With the pushed object's centre as the only test, 4 of 15 Guided(4) trials
+on the 2- and 3-object sets ended out of reach: a part pushed into the rest of its cluster carried that rest 7-10 cm
+deeper (2-low-texture/1, 2-high-texture/1), and objects whose centres ended at 0.73-0.76 m had their far sides where
+the pull's hand (0.77-0.84 m) could not reach. The original measured the boundary's own length; an edge is often
+seen along part of its boundary only, and a push shorter than the object leaves it touching its neighbour, while the
+whole cluster's extent (our first choice) sent the objects of a five-object cluster 27-29 cm.
 
 The ranking is lexicographic, the original's keys with reachability first (as ch. 2.2.2 lists them): first the
 pushes that do not end off the table, then those that stay inside the robot's workspace (the hand's end, and all the
@@ -28,9 +31,9 @@ it passed the hand's path test and merged the two again), whose start is not wit
 the pushed object's half width beside it: the hand would land on it); among equals the most even split (R_AB =
 min(|A|, |B|) / max(|A|, |B|), higher first), then the start nearer the robot (smaller x). The original ranked the
 workspace after collisions; its PR2 could still carry out a push that left its workspace, ours cannot (the overhead
-hand at the table reaches x = 0.80 m at most): a push into a neighbour can still be made and tested, one out of
-reach only fails (on 2-high-texture, trials ended with 16 candidates out of reach while the pull the other way ran
-into the neighbour).
+hand reaches x = 0.77 m at most): a push into a neighbour can still be made and tested, one out of reach only fails
+(on 2-high-texture, trials ended with 16 candidates out of reach while the pull the other way ran into the
+neighbour).
 """
 
 from __future__ import annotations
@@ -53,7 +56,8 @@ class PushParams:
     path_clearance_m: float = 0.03
     start_clearance_m: float = 0.05
     approach_m: float = 0.05
-    pull_margin_m: float = 0.03
+    pull_margin_m: float = 0.05
+    reach_slack_m: float = 0.01
 
 
 @dataclass(frozen=True)
@@ -117,19 +121,26 @@ class PushVector:
 
 
 def _room_along(region: Region, points: np.ndarray, direction: np.ndarray) -> float:
-    """How far ``points`` ((2,) or (n, 2)) can move along the unit ``direction`` before one leaves ``region`` (0 when
-    one is outside it already)."""
+    """How far ``points`` ((2,) or (n, 2)) can move along the unit ``direction`` before one of them leaves
+    ``region``, or, for points outside it already, goes further out (0 when that is at once)."""
     points = np.atleast_2d(points)
-    if not _inside(region, points):
-        return 0.0
     low, high = points.min(axis=0), points.max(axis=0)
     room = math.inf
     for axis, (region_low, region_high) in enumerate(((region.x_min, region.x_max), (region.y_min, region.y_max))):
         if direction[axis] > 1e-12:
-            room = min(room, (region_high - high[axis]) / direction[axis])
+            room = min(room, max(region_high - high[axis], 0.0) / direction[axis])
         elif direction[axis] < -1e-12:
-            room = min(room, (region_low - low[axis]) / direction[axis])
+            room = min(room, min(region_low - low[axis], 0.0) / direction[axis])
     return float(room)
+
+
+def _goes_further_out(region: Region, points: np.ndarray, moved: np.ndarray, slack_m: float) -> bool:
+    """Whether ``moved`` (``points`` after the push) lies more than ``slack_m`` further outside ``region`` than
+    ``points`` did."""
+    def excess(xy: np.ndarray) -> float:
+        low, high = xy.min(axis=0), xy.max(axis=0)
+        return max(region.x_min - low[0], high[0] - region.x_max, region.y_min - low[1], high[1] - region.y_max, 0.0)
+    return excess(np.atleast_2d(moved)) > excess(np.atleast_2d(points)) + slack_m
 
 
 def _start_behind(part_xy: np.ndarray, direction: np.ndarray) -> np.ndarray:
@@ -219,14 +230,10 @@ def _planned_push(cluster: int, boundary: int, side: str, part_xy: np.ndarray, d
     return PushVector(cluster, boundary, side, start, math.atan2(direction[1], direction[0]), length, ratio, width,
                       off_table=not table.contains(end), collides=collides,
                       starts_in_collision=lands_on_rest or _near(others_xy, start, start, params.start_clearance_m),
-                      leaves_workspace=not (workspace.contains(end) and _inside(pullable, carried + length * direction)),
+                      leaves_workspace=(_goes_further_out(workspace, start, end, params.reach_slack_m)
+                                        or _goes_further_out(pullable, carried, carried + length * direction,
+                                                             params.reach_slack_m)),
                       starts_outside=not workspace.contains(start))
-
-
-def _inside(region: Region, points_xy: np.ndarray) -> bool:
-    """Whether all of ``points_xy`` lie inside ``region``."""
-    low, high = points_xy.min(axis=0), points_xy.max(axis=0)
-    return region.contains(low) and region.contains(high)
 
 
 def _in_lane_ahead(points_xy: np.ndarray, part_xy: np.ndarray, direction: np.ndarray) -> np.ndarray:

@@ -88,16 +88,19 @@ def test_reach_ranks_before_collision_an_out_of_reach_push_can_only_fail():
 
 
 def test_a_push_is_cut_short_where_the_objects_far_side_leaves_the_pulls_reach_while_the_least_push_remains():
-    block = _grid(0.50, 0.60, -0.025, 0.025)
-    reach = Region(0.45, 0.75, -0.4, 0.4)  # far sides must end by 0.72 m: a pull's hand comes down 3 cm beyond them
-    push = centroid_push(0, block, 0.0, np.zeros((0, 2)), TABLE, reach)  # 0.12 m: its far side ends at 0.72
+    block = _grid(0.48, 0.58, -0.025, 0.025)
+    reach = Region(0.45, 0.75, -0.4, 0.4)  # far sides must end by 0.70 m, where a pull's hand can still come down
+    push = centroid_push(0, block, 0.0, np.zeros((0, 2)), TABLE, reach)  # 0.12 m: its far side ends at 0.70
     assert push.length_m == pytest.approx(0.12, abs=0.006) and not push.leaves_workspace
     near_edge = centroid_push(0, block + [0.03, 0.0, 0.0], 0.0, np.zeros((0, 2)), TABLE, reach)
-    assert near_edge.length_m == pytest.approx(0.72 - 0.63, abs=0.006) and not near_edge.leaves_workspace
+    assert near_edge.length_m == pytest.approx(0.70 - 0.61, abs=0.006) and not near_edge.leaves_workspace
     at_edge = centroid_push(0, block + [0.06, 0.0, 0.0], 0.0, np.zeros((0, 2)), TABLE, reach)
     assert at_edge.length_m == pytest.approx(0.12, abs=0.006) and at_edge.leaves_workspace  # 6 cm left: too short
-    back = centroid_push(0, block + [0.14, 0.0, 0.0], math.pi, np.zeros((0, 2)), TABLE, reach)  # far side at 0.74
-    assert not back.leaves_workspace  # pulled back inside: it ends where it can be pushed again
+    beyond = block + [0.14, 0.0, 0.0]  # its far side at 0.72 m already
+    assert not centroid_push(0, beyond, math.pi, np.zeros((0, 2)), TABLE, reach).leaves_workspace  # brought back
+    aside = centroid_push(0, beyond, math.pi / 2, np.zeros((0, 2)), TABLE, reach)  # no further out: not held
+    assert not aside.leaves_workspace and aside.length_m == pytest.approx(0.07, abs=0.006)  # 0.05 + 0.02, clamped
+    assert centroid_push(0, beyond, 0.3, np.zeros((0, 2)), TABLE, reach).leaves_workspace  # further out
 
 
 def _pushes_by_side_and_way(part, rest, boundary_point, reach):
@@ -110,7 +113,7 @@ def _pushes_by_side_and_way(part, rest, boundary_point, reach):
 
 
 def test_the_rest_of_the_cluster_before_the_pushed_part_in_its_lane_is_carried_and_must_stay_in_reach():
-    reach = Region(0.45, 0.75, -0.4, 0.4)  # far sides must end by 0.72 m
+    reach = Region(0.45, 0.75, -0.4, 0.4)  # far sides must end by 0.70 m
     part, rest = _grid(0.55, 0.61, -0.03, 0.03), _grid(0.615, 0.675, -0.03, 0.03)
     # A wrong hypothesis: the boundary runs along x, and B lies before A in its lane; A's 8 cm push toward +x
     # would end its own far side at 0.69 m, but carries B's to 0.755 m.
