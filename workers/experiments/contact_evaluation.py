@@ -11,12 +11,14 @@ Phases, from the behaviour's own records: ``before`` (frames from the behaviour'
 tick: the object at rest, the hand on its way), ``contact`` (frames of the control phase: the hand at the object and
 pushing), ``after`` (frames from the last control tick to the end: the hand leaving).
 
-Per object, primitive, proxy and phase: frames, the share detected, position error against the true footprint
-centre (median, p95, max), heading error (the proxy's change of theta since the behaviour's first frame against the
-true change of yaw; for proxies with an orientation, on objects whose footprint has one: several parts, or a box
-whose sides differ by 20 % or more), and the largest step between consecutive detections. Written to ``out``:
-``contact_eval.csv`` (one row each), ``contact_eval.png`` (box plots of the position error per proxy and phase)
-and a table printed per proxy and phase over every object and primitive, with the targets of the registered model.
+Per object, primitive, proxy and phase: frames, the share detected, position error against the true position
+(median, p95, max; the object's origin, by the library's convention the centre of its footprint: six objects have
+theirs up to 2.5 cm off it, `workers.sim.objects`, and a tipped object's footprint moves off it), heading error (the
+proxy's change of theta since the behaviour's first frame against the true change of yaw; for proxies with an
+orientation, on objects whose footprint has one: several parts, or a box whose sides differ by 20 % or more), and
+the largest step between consecutive detections. Written to ``out``: ``contact_eval.csv`` (one row each),
+``contact_eval.png`` (box plots of the position error per proxy and phase) and a table printed per proxy and phase
+over every object and primitive, with the targets of the registered model.
 """
 
 from __future__ import annotations

@@ -8,7 +8,8 @@ its ready pose for ``static_frames`` frames (the static phase), then makes a fin
 Measured per object, proxy and phase, against ``truth/objects``:
 
 * detection rate;
-* centroid error: distance between the proxy's (x, y) and the true footprint centre, mean and std;
+* centroid error: distance between the proxy's (x, y) and the true position (the object's origin, the centre of
+  its footprint by the library's convention), mean and std;
 * orientation error: the proxy's change of theta since the phase's first frame against the true change of yaw
   (an axis proxy's 180-degree ambiguity is unwrapped by the tracker, so a flip shows as an error), mean |.| and std;
 * jitter (static phase): RMS frame-to-frame change of the error in (x, y) and in theta, the tracking noise the
