@@ -44,10 +44,13 @@ from workers.recorder.worker import git_commit
 from workers.experiments.runner import ObjectsFailed, logs_dir, read_json_lines, run_objects
 from workers.experiments.scenes import generate_scene, load_scene, save_scene, set_scene
 from workers.geometry import tilt_of
+from workers.sim.scene import SceneConfig
 
 EXPERIMENT = "singulate"
-TABLE_HEIGHT_M = 0.72
 FELL_BELOW_M = 0.62  # an object whose base is this low has left the table top
+_TABLE = SceneConfig()
+TABLE_TOP_XY = (_TABLE.table_front_x_m, _TABLE.table_front_x_m + _TABLE.table_depth_m, -_TABLE.table_width_m / 2,
+                _TABLE.table_width_m / 2)  # (x_min, x_max, y_min, y_max) of the simulator's table top
 KNOCKED_OVER_RAD = 0.5
 INSIDE_TOLERANCE_M = 0.02  # an object's centre this close outside a cluster's outline is in it
 
@@ -123,13 +126,16 @@ def _inside(footprint: list, xy: np.ndarray) -> float:
 def judge(objects: list[ObjectOutcome], clusters: list[ClusterState], reason: str) -> tuple[bool, bool, str]:
     """(separated in truth, success, failure cause) of a trial's end; fills each object's ``cluster`` and ``fate``.
 
-    An object whose base is below `FELL_BELOW_M` fell off; one tipped more than `KNOCKED_OVER_RAD` was knocked over.
+    An object whose base is below `FELL_BELOW_M`, or whose centre is no longer over the table top (`TABLE_TOP_XY`:
+    pulled over the near edge, a bowl stayed at the table's height held up by the robot), fell off; one tipped more
+    than `KNOCKED_OVER_RAD` was knocked over.
     Each object on the table lies in the cluster whose outline holds its centre (within `INSIDE_TOLERANCE_M`; the
     deepest one). Separated: every object on the table in a cluster of its own and no cluster without an object.
     """
     for item in objects:
-        item.fate = "fell_off" if item.z_m < FELL_BELOW_M else ("knocked_over" if item.tilt_rad > KNOCKED_OVER_RAD
-                                                                 else "on_table")
+        x_min, x_max, y_min, y_max = TABLE_TOP_XY
+        off = item.z_m < FELL_BELOW_M or not (x_min <= item.x_m <= x_max and y_min <= item.y_m <= y_max)
+        item.fate = "fell_off" if off else ("knocked_over" if item.tilt_rad > KNOCKED_OVER_RAD else "on_table")
         if item.fate == "fell_off":
             continue
         depths = [(_inside(c.footprint, np.array([item.x_m, item.y_m])), c.track_id) for c in clusters]

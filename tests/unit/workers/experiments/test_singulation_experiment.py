@@ -60,6 +60,8 @@ def test_judging_from_truth():
     assert judge(tipped, two, "singulated") == (True, False, "knocked_over") and tipped[1].fate == "knocked_over"
     fallen = [_object("a", 0.6, 0.0), _object("b", 0.3, 0.5, z=0.02)]
     assert judge(fallen, two[:1], "singulated") == (True, False, "fell_off") and fallen[1].cluster is None
+    over_the_edge = [_object("a", 0.6, 0.0), _object("b", 0.30, 0.1, z=0.707)]  # held up by the robot, not the table
+    assert judge(over_the_edge, two[:1], "no_push") == (True, False, "fell_off") and over_the_edge[1].fate == "fell_off"
     assert judge([_object("a", 0.9, 0.0)], [_cluster(1, 0.9, 0.0)], "no_push")[2] == "out_of_reach"
 
 
