@@ -8,17 +8,19 @@ push, and the hand then came down on its corner and was blocked), and runs ``len
 extent along the push plus ``inflation_m``, clamped to [``min_push_m``, ``max_push_m``] (the original's 0.02, 0.07
 and 0.30 m), and cut short where the hand's end or anything the push carries would leave the robot's reach (or, out
 of it already, go further out), while at least ``min_push_m`` remains. What a push carries is the hypothesised
-object and the rest of its cluster lying before it in its lane (between its sides, ahead of its front: the
-hypothesis may be wrong, and what lies there is carried along: its points in the lane stand for it); all of it must
-end inside the workspace with its far side ``pull_margin_m`` (0.05 m) short of the workspace's far edge, so that a
-pull can bring it back (``reach_slack_m`` = 1 cm further out is let pass: a boundary's direction, fitted anew every
-frame, turns a push along the table's width by a few degrees), as the pull's hand comes down 3 cm beyond the far
-side, and the overhead hand facing away reaches x = 0.73-0.74 m at y = 0 and 0.75-0.77 m at |y| = 0.15-0.30 m (the
-arms' IK, 5 to 22.5 cm above the table). With the pushed object's centre as the only test, 4 of 15 Guided(4) trials
-on the 2- and 3-object sets ended out of reach: a part pushed into the rest of its cluster carried that rest 7-10 cm
-deeper (2-low-texture/1, 2-high-texture/1), and objects whose centres ended at 0.73-0.76 m had their far sides where
-the pull's hand (0.77-0.84 m) could not reach. The original measured the boundary's own length; an edge is often
-seen along part of its boundary only, and a push shorter than the object leaves it touching its neighbour, while the
+object and whatever lies before it in its lane (between its sides, ahead of its front by at most the push's length:
+the rest of its cluster, where the hypothesis is wrong, and other clusters, where the push collides; their points in
+the lane stand for them); all of it must end inside the workspace with its far side ``pull_margin_m`` (0.05 m) short
+of the workspace's far edge, so that a pull can bring it back (``reach_slack_m`` = 1 cm further out is let pass: a
+boundary's direction, fitted anew every frame, turns a push along the table's width by a few degrees), as the pull's
+hand comes down 3 cm beyond the far side, and the overhead hand facing away reaches x = 0.73-0.74 m at y = 0 and
+0.75-0.77 m at |y| = 0.15-0.30 m (the arms' IK, 5 to 22.5 cm above the table). With the pushed object's centre as
+the only test, 4 of 15 Guided(4) trials on the 2- and 3-object sets ended out of reach: a part pushed into the rest
+of its cluster carried that rest 7-10 cm deeper (2-low-texture/1, 2-high-texture/1), and objects whose centres ended
+at 0.73-0.76 m had their far sides where the pull's hand (0.77-0.84 m) could not reach; with other clusters not
+counted, a pull of a 5-object set's part dragged the block before it over the table's near edge (a colliding push,
+chosen as every other left the workspace). The original measured the boundary's own length; an edge is often seen
+along part of its boundary only, and a push shorter than the object leaves it touching its neighbour, while the
 whole cluster's extent (our first choice) sent the objects of a five-object cluster 27-29 cm.
 
 The ranking is lexicographic, the original's keys with reachability first (as ch. 2.2.2 lists them): first the
@@ -220,7 +222,9 @@ def _planned_push(cluster: int, boundary: int, side: str, part_xy: np.ndarray, d
     width = _across(part_xy, direction)
     lands_on_rest = rest_xy is not None and _under_the_way_down(rest_xy, start, direction, width / 2,
                                                                 params.approach_m)
-    carried = part_xy if rest_xy is None else np.vstack([part_xy, _in_lane_ahead(rest_xy, part_xy, direction)])
+    before = [_in_lane_ahead(points, part_xy, direction, full_length_m) for points in (rest_xy, others_xy)
+              if points is not None]
+    carried = np.vstack([part_xy, *before])
     pullable = Region(workspace.x_min, workspace.x_max - params.pull_margin_m, workspace.y_min, workspace.y_max)
     room = min(_room_along(workspace, start, direction), _room_along(pullable, carried, direction))
     length = min(full_length_m, room) if room >= params.min_push_m else full_length_m
@@ -236,12 +240,13 @@ def _planned_push(cluster: int, boundary: int, side: str, part_xy: np.ndarray, d
                       starts_outside=not workspace.contains(start))
 
 
-def _in_lane_ahead(points_xy: np.ndarray, part_xy: np.ndarray, direction: np.ndarray) -> np.ndarray:
+def _in_lane_ahead(points_xy: np.ndarray, part_xy: np.ndarray, direction: np.ndarray, reach_m: float) -> np.ndarray:
     """Those of ``points_xy`` in ``part_xy``'s lane along the unit ``direction`` (between its sides) and ahead of
-    its front: what the part, pushed that way, carries along."""
+    its front by at most ``reach_m``: what the part, pushed that far that way, carries along."""
     lateral_axis = np.array([-direction[1], direction[0]])
     lateral, other_lateral = part_xy @ lateral_axis, points_xy @ lateral_axis
-    return points_xy[(points_xy @ direction > float(np.max(part_xy @ direction)))
+    front, other_along = float(np.max(part_xy @ direction)), points_xy @ direction
+    return points_xy[(other_along > front) & (other_along <= front + reach_m)
                      & (other_lateral >= lateral.min()) & (other_lateral <= lateral.max())]
 
 

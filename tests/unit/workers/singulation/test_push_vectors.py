@@ -131,3 +131,19 @@ def test_a_push_that_carries_the_object_into_a_cluster_before_it_collides_though
     assert push.collides
     assert not centroid_push(0, block, 0.0, ahead + [0.0, 0.05], TABLE, WORKSPACE).collides  # beside its sweep
     assert not centroid_push(0, block, math.pi / 2, ahead + [0.15, 0.0], TABLE, WORKSPACE).collides  # behind it
+
+
+def test_another_cluster_before_the_pushed_part_is_carried_and_must_not_be_dragged_off_the_near_edge():
+    reach = Region(0.45, 0.75, -0.4, 0.4)
+    block = _grid(0.54, 0.60, -0.03, 0.03)
+    toward_robot = math.pi  # a pull, 0.08 m: the block's near side ends at 0.46 m, inside
+    alone = centroid_push(0, block, toward_robot, np.zeros((0, 2)), TABLE, reach)
+    assert not alone.leaves_workspace and alone.length_m == pytest.approx(0.08, abs=0.006)
+    other = _grid(0.47, 0.53, -0.02, 0.02)[:, :2]  # another cluster 1 cm before it: dragged to 0.39 m
+    dragged = centroid_push(0, block, toward_robot, other, TABLE, reach)
+    assert dragged.collides and dragged.leaves_workspace
+    # both 5 cm further out: the other's near side at 0.52 m, 7 cm from the edge of reach: cut short to 7 cm
+    room = centroid_push(0, block + [0.05, 0.0, 0.0], toward_robot, other + [0.05, 0.0], TABLE, reach)
+    assert room.collides and not room.leaves_workspace and room.length_m == pytest.approx(0.07, abs=0.006)
+    far = other - [0.20, 0.0]  # beyond the push's reach: not carried
+    assert not centroid_push(0, block, toward_robot, far, TABLE, reach).leaves_workspace
