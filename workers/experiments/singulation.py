@@ -132,8 +132,8 @@ def judge(objects: list[ObjectOutcome], clusters: list[ClusterState], reason: st
     Each object on the table lies in the cluster whose outline holds its centre (within `INSIDE_TOLERANCE_M`; the
     deepest one). Separated: every object on the table in a cluster of its own and no cluster without an object.
     """
+    x_min, x_max, y_min, y_max = TABLE_TOP_XY
     for item in objects:
-        x_min, x_max, y_min, y_max = TABLE_TOP_XY
         off = item.z_m < FELL_BELOW_M or not (x_min <= item.x_m <= x_max and y_min <= item.y_m <= y_max)
         item.fate = "fell_off" if off else ("knocked_over" if item.tilt_rad > KNOCKED_OVER_RAD else "on_table")
         if item.fate == "fell_off":
