@@ -74,8 +74,7 @@ def _breakdown(frame: Frame) -> dict[str, float]:
     hypothesised = time.perf_counter()
     for index, (cluster, found) in enumerate(zip(frame.clusters, boundaries)):
         others = [c.points[:, :2] for j, c in enumerate(frame.clusters) if j != index]
-        rank(push_vectors(index, cluster.points, found, np.vstack(others) if others else np.zeros((0, 2)),
-                          frame.table, Region(0.45, 0.75, -0.3, 0.3)))
+        rank(push_vectors(index, cluster.points, found, others, frame.table, Region(0.45, 0.75, -0.3, 0.3)))
     ranked = time.perf_counter()
     return {"edges": edged - started, "hypotheses": hypothesised - edged, "push_vectors_and_ranking": ranked - hypothesised}
 

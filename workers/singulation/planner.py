@@ -175,7 +175,7 @@ class SingulationPlanner:
             view.boundaries[track.track_id] = boundaries
             view.histograms[track.track_id] = boundary_histogram(boundaries, self.bins)
             view.pushes[track.track_id] = push_vectors(track.track_id, cluster.points, boundaries,
-                                                       view.others_xy(track.track_id), frame.table, config.workspace,
+                                                       view.others(track.track_id), frame.table, config.workspace,
                                                        params=config.pushes)
         return view
 

@@ -9,8 +9,10 @@ extent along the push plus ``inflation_m``, clamped to [``min_push_m``, ``max_pu
 and 0.30 m), and cut short where the hand's end or anything the push carries would leave the robot's reach (or, out
 of it already, go further out), while at least ``min_push_m`` remains. What a push carries is the hypothesised
 object and whatever lies before it in its lane (between its sides, ahead of its front by at most the push's length:
-the rest of its cluster, where the hypothesis is wrong, and other clusters, where the push collides; their points in
-the lane stand for them); all of it must end inside the workspace with its far side ``pull_margin_m`` (0.05 m) short
+the rest of its cluster, where the hypothesis is wrong, its points in the lane standing for it; and, whole, every
+other cluster with a point in the lane, where the push collides: a pulled salt shaker that brushed a bowl's rim, 7 mm
+of it in the lane, pushed the whole bowl 5 cm over the table's near edge on 6-mixed); all of it must end inside the
+workspace with its far side ``pull_margin_m`` (0.05 m) short
 of the workspace's far edge, so that a pull can bring it back (``reach_slack_m`` = 1 cm further out is let pass: a
 boundary's direction, fitted anew every frame, turns a push along the table's width by a few degrees), as the pull's
 hand comes down 3 cm beyond the far side, and the overhead hand facing away reaches x = 0.73-0.74 m at y = 0 and
@@ -24,7 +26,8 @@ along part of its boundary only, and a push shorter than the object leaves it to
 whole cluster's extent (our first choice) sent the objects of a five-object cluster 27-29 cm.
 
 The ranking is lexicographic, the original's keys with reachability first (as ch. 2.2.2 lists them): first the
-pushes that do not end off the table, then those that stay inside the robot's workspace (the hand's end, and all the
+pushes that do not end off the table (the hand's end, or anything the push carries ending off the table top or further
+off it: Guided never makes those, `workers.singulation.methods.feasible` keeps none for the baselines), then those that stay inside the robot's workspace (the hand's end, and all the
 push carries, carried the push's length: an object pushed out of reach cannot be pushed again) and start inside it,
 then those whose path does not come within ``path_clearance_m`` of another cluster (0.03 m), nor has one ahead of
 the pushed object in the area it sweeps (it runs ahead of the hand: a push of a block toward a neighbour 4 cm before
@@ -41,6 +44,7 @@ neighbour).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -173,7 +177,7 @@ def _near(points_xy: np.ndarray, start: np.ndarray, end: np.ndarray, distance_m:
     return bool(np.min(np.linalg.norm(points_xy - closest, axis=1)) < distance_m)
 
 
-def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], others_xy: np.ndarray,
+def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], others: Sequence[np.ndarray],
                  table: Region, workspace: Region, params: PushParams = PushParams()) -> list[PushVector]:
     """The four pushes of each boundary of one cluster (see the module docstring), unranked.
 
@@ -181,7 +185,7 @@ def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], o
         cluster: The cluster's index.
         points: (n, 3) its points.
         boundaries: Its boundary hypotheses.
-        others_xy: (m, 2) the other clusters' points on the table.
+        others: The other clusters' points on the table, (m_i, 2) each.
     """
     xy = np.asarray(points, dtype=float)[:, :2]
     pushes = []
@@ -195,11 +199,11 @@ def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], o
                                         params.max_push_m))
             for sign in (1.0, -1.0):
                 pushes.append(_planned_push(cluster, index, side, part, sign * boundary.direction, full_length,
-                                            boundary.ratio, others_xy, table, workspace, params, rest))
+                                            boundary.ratio, others, table, workspace, params, rest))
     return pushes
 
 
-def centroid_push(cluster: int, points: np.ndarray, heading_rad: float, others_xy: np.ndarray, table: Region,
+def centroid_push(cluster: int, points: np.ndarray, heading_rad: float, others: Sequence[np.ndarray], table: Region,
                   workspace: Region, params: PushParams = PushParams()) -> PushVector | None:
     """A push through the cluster's centroid toward ``heading_rad`` (the random baselines of ch. 2.3.2): it starts
     level with the cluster's rearmost point along that line and runs the cluster's extent along it plus
@@ -210,33 +214,36 @@ def centroid_push(cluster: int, points: np.ndarray, heading_rad: float, others_x
     direction = np.array([math.cos(heading_rad), math.sin(heading_rad)])
     along = xy @ direction
     length = float(np.clip(along.max() - along.min() + params.inflation_m, params.min_push_m, params.max_push_m))
-    return _planned_push(cluster, -1, "", xy, direction, length, 0.0, others_xy, table, workspace, params)
+    return _planned_push(cluster, -1, "", xy, direction, length, 0.0, others, table, workspace, params)
 
 
 def _planned_push(cluster: int, boundary: int, side: str, part_xy: np.ndarray, direction: np.ndarray,
-                  full_length_m: float, ratio: float, others_xy: np.ndarray, table: Region, workspace: Region,
+                  full_length_m: float, ratio: float, others: Sequence[np.ndarray], table: Region, workspace: Region,
                   params: PushParams, rest_xy: np.ndarray | None = None) -> PushVector:
     """The push of ``part_xy`` along the unit ``direction``: its start behind the part, its length cut short at the
-    edge of reach, and the ranking's flags (see the module docstring); ``rest_xy``: the rest of its cluster."""
+    edge of reach, and the ranking's flags (see the module docstring); ``others``: the other clusters' points,
+    ``rest_xy``: the rest of its cluster."""
     start = _start_behind(part_xy, direction)
     width = _across(part_xy, direction)
     lands_on_rest = rest_xy is not None and _under_the_way_down(rest_xy, start, direction, width / 2,
                                                                 params.approach_m)
-    before = [_in_lane_ahead(points, part_xy, direction, full_length_m) for points in (rest_xy, others_xy)
-              if points is not None]
-    carried = np.vstack([part_xy, *before])
+    others = [np.asarray(other, dtype=float).reshape(-1, 2) for other in others]
+    others_xy = np.vstack(others) if others else np.zeros((0, 2))
+    rest_ahead = [] if rest_xy is None else [_in_lane_ahead(rest_xy, part_xy, direction, full_length_m)]
+    others_hit = [other for other in others if len(_in_lane_ahead(other, part_xy, direction, full_length_m))]
+    carried = np.vstack([part_xy, *rest_ahead, *others_hit])
     pullable = Region(workspace.x_min, workspace.x_max - params.pull_margin_m, workspace.y_min, workspace.y_max)
     room = min(_room_along(workspace, start, direction), _room_along(pullable, carried, direction))
     length = min(full_length_m, room) if room >= params.min_push_m else full_length_m
-    end = start + length * direction
+    end, moved = start + length * direction, carried + length * direction
     collides = (_near(others_xy, start, end, params.path_clearance_m)
                 or _in_sweep(others_xy, part_xy, direction, length, params.path_clearance_m))
     return PushVector(cluster, boundary, side, start, math.atan2(direction[1], direction[0]), length, ratio, width,
-                      off_table=not table.contains(end), collides=collides,
+                      off_table=not table.contains(end) or _goes_further_out(table, carried, moved, 0.0),
+                      collides=collides,
                       starts_in_collision=lands_on_rest or _near(others_xy, start, start, params.start_clearance_m),
                       leaves_workspace=(_goes_further_out(workspace, start, end, params.reach_slack_m)
-                                        or _goes_further_out(pullable, carried, carried + length * direction,
-                                                             params.reach_slack_m)),
+                                        or _goes_further_out(pullable, carried, moved, params.reach_slack_m)),
                       starts_outside=not workspace.contains(start))
 
 

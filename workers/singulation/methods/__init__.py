@@ -57,10 +57,9 @@ class PlannerView:
     def track(self, track_id: int) -> ClusterTrack:
         return next(t for t in self.tracks if t.track_id == track_id)
 
-    def others_xy(self, track_id: int) -> np.ndarray:
-        """(m, 2) the points of every cluster but ``track_id`` on the table."""
-        others = [np.asarray(t.points, dtype=float)[:, :2] for t in self.tracks if t.track_id != track_id]
-        return np.vstack(others) if others else np.zeros((0, 2))
+    def others(self, track_id: int) -> list[np.ndarray]:
+        """The points on the table, (m_i, 2), of every cluster but ``track_id``."""
+        return [np.asarray(t.points, dtype=float)[:, :2] for t in self.tracks if t.track_id != track_id]
 
 
 class Method(Protocol):
@@ -92,7 +91,7 @@ def random_centroid_pushes(view: PlannerView, track_id: int, rng: np.random.Gene
                            draws: int = 32) -> list[PushVector]:
     """Up to ``count`` feasible pushes through the cluster's centroid in uniformly random directions, in the order
     drawn (of ``draws`` tried)."""
-    track, others = view.track(track_id), view.others_xy(track_id)
+    track, others = view.track(track_id), view.others(track_id)
     kept = []
     for heading in rng.uniform(-math.pi, math.pi, draws):
         push = centroid_push(track_id, track.points, float(heading), others, view.table, view.workspace,

@@ -4,9 +4,11 @@ boundaries lie only in pushed bins.
 A cluster is singulated when no bin of its boundary histogram that holds a boundary is empty in its push history
 (`workers.singulation.outcome.singulated`). The cluster pushed last is pushed again while it is not singulated (the
 original executive's rule); otherwise the first unsingulated cluster by track id. Its candidates are the push vectors
-of its boundaries in unpushed bins, ranked (`workers.singulation.push_vectors.rank`); a cluster whose centroid lies
-outside the robot's workspace offers none that start outside it (an object out of reach is reported, not pushed),
-one inside it offers them last (a pull from the far side of an object at the edge of reach is its only way back).
+of its boundaries in unpushed bins, ranked (`workers.singulation.push_vectors.rank`), but none that would end it, or
+anything it carries, off the table (an object pushed off is lost; with nothing else left, the cluster is passed
+over); a cluster whose centroid lies outside the robot's workspace offers none that start outside it (an object out
+of reach is reported, not pushed), one inside it offers them last (a pull from the far side of an object at the edge
+of reach is its only way back).
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ class Guided:
             within_reach = view.workspace.contains(np.asarray(track.points, dtype=float)[:, :2].mean(axis=0))
             untested = [p for p in view.pushes[track_id]
                         if track.history[orientation_bin(boundaries[p.boundary].angle_rad, self.bins)] == 0
-                        and (within_reach or not p.starts_outside)]
+                        and not p.off_table and (within_reach or not p.starts_outside)]
             if untested:
                 return rank(untested)
         return []

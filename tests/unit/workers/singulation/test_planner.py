@@ -17,12 +17,12 @@ from workers.singulation.push_vectors import Region
 TABLE = Region(0.45, 1.14, -0.62, 0.62)
 
 
-def frame_of(boxes, stamp_ns=0):
-    """The segmented synthetic frame of ``boxes`` on the table."""
+def frame_of(boxes, stamp_ns=0, table=TABLE):
+    """The segmented synthetic frame of ``boxes`` on the ``table``."""
     camera = SyntheticCamera(boxes=boxes)
     depth, colour = camera.render()
     clusters = segment(depth, camera.intrinsics, camera.pose).clusters
-    return Frame([FrameCluster(c.points, c.pixels, c.boundary, c.height_m) for c in clusters], colour, depth, TABLE,
+    return Frame([FrameCluster(c.points, c.pixels, c.boundary, c.height_m) for c in clusters], colour, depth, table,
                  stamp_ns)
 
 
@@ -98,6 +98,19 @@ def test_a_cluster_at_the_edge_of_reach_offers_its_pushes_from_beyond_it():
     candidates = planner.candidates(set())
     assert [(c.starts_outside, c.leaves_workspace) for c in candidates] == [(True, False)] * 2 + [(False, True)] * 2
     assert all(math.cos(c.heading_rad) < -0.9 for c in candidates[:2])
+
+
+def test_guided_never_offers_a_push_that_would_end_something_off_the_table():
+    """The pair's seam runs along y; with the table's edge 2 cm past the blocks on -y, the pushes that way (12 cm)
+    would end off it and are not offered; with both edges that close, the cluster has nothing to offer."""
+    planner = SingulationPlanner(make_method("guided"), 4, seed=1)
+    planner.observe(frame_of(PAIR, table=Region(0.45, 1.14, -0.07, 0.62)))
+    candidates = planner.candidates(set())
+    assert candidates and all(math.sin(c.heading_rad) > 0.9 and not c.off_table for c in candidates)
+    assert any(p.off_table for p in planner.view.pushes[0])
+    planner = SingulationPlanner(make_method("guided"), 4, seed=1)
+    planner.observe(frame_of(PAIR, table=Region(0.45, 1.14, -0.07, 0.07)))
+    assert not planner.finished() and planner.candidates(set()) == []
 
 
 def test_the_state_shows_as_foxglove_markers_replacing_the_last_steps():
