@@ -103,6 +103,26 @@ def random_centroid_pushes(view: PlannerView, track_id: int, rng: np.random.Gene
     return kept
 
 
+def recentring_pushes(view: PlannerView, track_id: int, min_offset_m: float,
+                      spread_rad: tuple[float, ...] = tuple(math.radians(d) for d in (0, 15, -15, 30, -30, 45, -45))
+                      ) -> list[PushVector]:
+    """Pushes through the cluster's centroid back toward the centre of the robot's workspace, or turned from that
+    line by up to ``spread_rad``, in that order, those starting inside the workspace first: only those that end
+    nothing off the table or out of the workspace, run into no other cluster and start clear of them; none when the
+    centroid lies within ``min_offset_m`` of the centre."""
+    track, others, workspace = view.track(track_id), view.others(track_id), view.workspace
+    offset = (np.array([(workspace.x_min + workspace.x_max) / 2, (workspace.y_min + workspace.y_max) / 2])
+              - np.asarray(track.points, dtype=float)[:, :2].mean(axis=0))
+    if np.linalg.norm(offset) < min_offset_m:
+        return []
+    toward = math.atan2(offset[1], offset[0])
+    pushes = [centroid_push(track_id, track.points, toward + turn, others, view.table, workspace, view.push_params)
+              for turn in spread_rad]
+    clear = [p for p in pushes if p is not None
+             and not (p.off_table or p.leaves_workspace or p.collides or p.starts_in_collision)]
+    return sorted(clear, key=lambda p: p.starts_outside)
+
+
 def random_cluster_pushes(view: PlannerView, rng: np.random.Generator, done: set[int], excluded: set[int]
                           ) -> list[PushVector]:
     """Random centroid pushes of a random cluster neither ``done`` nor ``excluded`` with a feasible push."""
@@ -116,4 +136,4 @@ def random_cluster_pushes(view: PlannerView, rng: np.random.Generator, done: set
 
 
 __all__ = ["METHODS", "Method", "PlannerView", "feasible", "make_method", "method_names", "random_centroid_pushes",
-           "random_cluster_pushes", "register_method"]
+           "random_cluster_pushes", "recentring_pushes", "register_method"]

@@ -11,7 +11,7 @@ from tests.support.synthetic_depth import Box, SyntheticCamera
 from workers.segmenter.segmentation import segment
 from workers.singulation.methods import make_method, method_names
 from workers.singulation.outcome import MOVED_TOGETHER, SPLIT
-from workers.singulation.planner import Frame, FrameCluster, SingulationPlanner
+from workers.singulation.planner import Frame, FrameCluster, PlannerConfig, SingulationPlanner
 from workers.singulation.push_vectors import Region
 
 TABLE = Region(0.45, 1.14, -0.62, 0.62)
@@ -102,7 +102,8 @@ def test_a_cluster_at_the_edge_of_reach_offers_its_pushes_from_beyond_it():
 
 def test_guided_never_offers_a_push_that_would_end_something_off_the_table():
     """The pair's seam runs along y; with the table's edge 2 cm past the blocks on -y, the pushes that way (12 cm)
-    would end off it and are not offered; with both edges that close, the cluster has nothing to offer."""
+    would end off it and are not offered; with both edges that close, no boundary push is left: only pushes back
+    toward the workspace's centre (at x = 0.60 m), and without those nothing."""
     planner = SingulationPlanner(make_method("guided"), 4, seed=1)
     planner.observe(frame_of(PAIR, table=Region(0.45, 1.14, -0.07, 0.62)))
     candidates = planner.candidates(set())
@@ -110,7 +111,28 @@ def test_guided_never_offers_a_push_that_would_end_something_off_the_table():
     assert any(p.off_table for p in planner.view.pushes[0])
     planner = SingulationPlanner(make_method("guided"), 4, seed=1)
     planner.observe(frame_of(PAIR, table=Region(0.45, 1.14, -0.07, 0.07)))
+    back = planner.candidates(set())
+    assert back and all(c.boundary == -1 and math.cos(c.heading_rad) < -0.7 and not c.off_table for c in back)
+    planner = SingulationPlanner(make_method("guided", recentre_m=None), 4, seed=1)
+    planner.observe(frame_of(PAIR, table=Region(0.45, 1.14, -0.07, 0.07)))
     assert not planner.finished() and planner.candidates(set()) == []
+
+
+def test_guided_first_brings_a_cluster_back_when_every_untested_push_would_leave_the_workspace():
+    """A workspace 20 cm across y, its centre 7.5 cm beyond the pair along x: each way along the seam (y) runs out of
+    it within the least push, so the first candidates push the pair through its centroid back toward the centre
+    (+x), clear of everything; without ``recentre_m`` the boundary's pushes come first, out of reach."""
+    config = PlannerConfig(workspace=Region(0.45, 1.10, -0.10, 0.10))
+    planner = SingulationPlanner(make_method("guided"), 4, config, seed=1)
+    planner.observe(frame_of(PAIR))
+    candidates = planner.candidates(set())
+    back = [c for c in candidates if c.boundary == -1]
+    assert back and candidates[:len(back)] == back and math.cos(back[0].heading_rad) > 0.99
+    assert not any(c.avoided() for c in back)
+    assert candidates[len(back):] and all(c.leaves_workspace for c in candidates[len(back):])
+    planner = SingulationPlanner(make_method("guided", recentre_m=None), 4, config, seed=1)
+    planner.observe(frame_of(PAIR))
+    assert all(c.boundary >= 0 and c.leaves_workspace for c in planner.candidates(set()))
 
 
 def test_the_state_shows_as_foxglove_markers_replacing_the_last_steps():
