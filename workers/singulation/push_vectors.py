@@ -10,35 +10,35 @@ and 0.30 m), and cut short where the hand's end or anything the push carries wou
 of it already, go further out), while at least ``min_push_m`` remains. What a push carries is the hypothesised
 object and whatever lies before it in its lane (between its sides, ahead of its front by at most the push's length:
 the rest of its cluster, where the hypothesis is wrong, its points in the lane standing for it; and, whole, every
-other cluster with a point in the lane, where the push collides: a pulled salt shaker that brushed a bowl's rim, 7 mm
-of it in the lane, pushed the whole bowl 5 cm over the table's near edge on 6-mixed); all of it must end inside the
-workspace with its far side ``pull_margin_m`` (0.05 m) short
-of the workspace's far edge, so that a pull can bring it back (``reach_slack_m`` = 1 cm further out is let pass: a
-boundary's direction, fitted anew every frame, turns a push along the table's width by a few degrees), as the pull's
-hand comes down 3 cm beyond the far side, and the overhead hand facing away reaches x = 0.73-0.74 m at y = 0 and
-0.75-0.77 m at |y| = 0.15-0.30 m (the arms' IK, 5 to 22.5 cm above the table). With the pushed object's centre as
-the only test, 4 of 15 Guided(4) trials on the 2- and 3-object sets ended out of reach: a part pushed into the rest
-of its cluster carried that rest 7-10 cm deeper (2-low-texture/1, 2-high-texture/1), and objects whose centres ended
-at 0.73-0.76 m had their far sides where the pull's hand (0.77-0.84 m) could not reach; with other clusters not
-counted, a pull of a 5-object set's part dragged the block before it over the table's near edge (a colliding push,
-chosen as every other left the workspace). The original measured the boundary's own length; an edge is often seen
-along part of its boundary only, and a push shorter than the object leaves it touching its neighbour, while the
-whole cluster's extent (our first choice) sent the objects of a five-object cluster 27-29 cm.
+other cluster with a point in the lane, where the push collides: a pulled salt shaker that brushed a bowl's rim, 7
+mm of it in the lane, pushed the whole bowl 5 cm over the table's near edge on 6-mixed); all of it must end inside
+the workspace with its far side ``pull_margin_m`` (0.05 m) short of the workspace's far edge, so that a pull can
+bring it back (``reach_slack_m`` = 1 cm further out is let pass: a boundary's direction, fitted anew every frame,
+turns a push along the table's width by a few degrees), as the pull's hand comes down 3 cm beyond the far side, and
+the overhead hand facing away reaches x = 0.73-0.74 m at y = 0 and 0.75-0.77 m at |y| = 0.15-0.30 m (the arms' IK, 5
+to 22.5 cm above the table). With the pushed object's centre as the only test, 4 of 15 Guided(4) trials on the 2-
+and 3-object sets ended out of reach: a part pushed into the rest of its cluster carried that rest 7-10 cm deeper
+(2-low-texture/1, 2-high-texture/1), and objects whose centres ended at 0.73-0.76 m had their far sides where the
+pull's hand (0.77-0.84 m) could not reach; with other clusters not counted, a pull of a 5-object set's part dragged
+the block before it over the table's near edge (a colliding push, chosen as every other left the workspace). The
+original measured the boundary's own length; an edge is often seen along part of its boundary only, and a push
+shorter than the object leaves it touching its neighbour, while the whole cluster's extent (our first choice) sent
+the objects of a five-object cluster 27-29 cm.
 
 The ranking is lexicographic, the original's keys with reachability first (as ch. 2.2.2 lists them): first the
-pushes that do not end off the table (the hand's end, or anything the push carries ending off the table top or further
-off it: Guided never makes those, `workers.singulation.methods.feasible` keeps none for the baselines), then those that stay inside the robot's workspace (the hand's end, and all the
-push carries, carried the push's length: an object pushed out of reach cannot be pushed again) and start inside it,
-then those whose path does not come within ``path_clearance_m`` of another cluster (0.03 m), nor has one ahead of
-the pushed object in the area it sweeps (it runs ahead of the hand: a push of a block toward a neighbour 4 cm before
-it passed the hand's path test and merged the two again), whose start is not within ``start_clearance_m`` of one
-(0.05 m) nor has the other hypothesised object under the hand's way down (within ``approach_m`` behind the start and
-the pushed object's half width beside it: the hand would land on it); among equals the most even split (R_AB =
-min(|A|, |B|) / max(|A|, |B|), higher first), then the start nearer the robot (smaller x). The original ranked the
-workspace after collisions; its PR2 could still carry out a push that left its workspace, ours cannot (the overhead
-hand reaches x = 0.77 m at most): a push into a neighbour can still be made and tested, one out of reach only fails
-(on 2-high-texture, trials ended with 16 candidates out of reach while the pull the other way ran into the
-neighbour).
+pushes that do not end off the table (the hand's end, or anything the push carries ending off the table top or
+further off it: Guided never makes those, `workers.singulation.methods.feasible` keeps none for the baselines), then
+those that stay inside the robot's workspace (the hand's end, and all the push carries, carried the push's length:
+an object pushed out of reach cannot be pushed again) and start inside it, then those whose path does not come
+within ``path_clearance_m`` of another cluster (0.03 m), nor has one ahead of the pushed object in the area it
+sweeps (it runs ahead of the hand: a push of a block toward a neighbour 4 cm before it passed the hand's path test
+and merged the two again), whose start is not within ``start_clearance_m`` of one (0.05 m) nor has the other
+hypothesised object under the hand's way down (within ``approach_m`` behind the start and the pushed object's half
+width beside it: the hand would land on it); among equals the most even split (R_AB = min(|A|, |B|) / max(|A|, |B|),
+higher first), then the start nearer the robot (smaller x). The original ranked the workspace after collisions; its
+PR2 could still carry out a push that left its workspace, ours cannot (the overhead hand reaches x = 0.77 m at
+most): a push into a neighbour can still be made and tested, one out of reach only fails (on 2-high-texture, trials
+ended with 16 candidates out of reach while the pull the other way ran into the neighbour).
 """
 
 from __future__ import annotations
