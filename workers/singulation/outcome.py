@@ -15,7 +15,10 @@ so its frame, and with it the push history and the orientation of its boundaries
   other way, above ``max_rmse_m``: the original's fitness score, whose limit of 1e-4 m^2 is 1 cm; or ICP's fitness
   below ``min_fitness``: the push began to disturb
   several objects inside it without separating them, so the same push may yet do it) or **moved together**, one
-  rigid body: only then does the push's direction bin of its history count (Fig. 10).
+  rigid body: only then does the push's direction bin of its history count (Fig. 10), and only for a push that
+  tested a boundary (one of its hypothesised objects pushed along it): a push of the whole cluster through its
+  centroid (the baselines', or Guided's push back into reach) moves a touching pair as one body whatever the
+  direction, and counting it called a pair singulated after a push back (2-high-texture).
 
 The 1 cm limit, measured on rendered 640 x 480 frames with depth noise (two blocks pressed together, moved by
 set poses): the pair moved rigidly fits within 0.27-0.31 cm for moves up to 6 cm and 0.2 rad, 0.43-1.02 cm when it
@@ -112,10 +115,11 @@ def match(before: list[ClusterTrack], after: list[np.ndarray], distance_m: float
     return {int(r): int(c) for r, c in zip(rows, columns) if cost[r, c] <= distance_m}
 
 
-def explain(before: list[ClusterTrack], after: list[np.ndarray], pushed_id: int, push_heading_rad: float,
+def explain(before: list[ClusterTrack], after: list[np.ndarray], pushed_id: int, push_heading_rad: float | None,
             bins: int, next_id: int, params: OutcomeParams = OutcomeParams()) -> tuple[Outcome, list[ClusterTrack]]:
-    """The outcome of pushing the cluster ``pushed_id`` toward ``push_heading_rad`` (see the module docstring), and
-    the clusters after it with their kept or fresh state (new ids from ``next_id`` on)."""
+    """The outcome of pushing the cluster ``pushed_id`` toward ``push_heading_rad`` (None: a push that tested no
+    boundary, counted in no bin; see the module docstring), and the clusters after it with their kept or fresh state
+    (new ids from ``next_id`` on)."""
     matches = match(before, after, params.match_distance_m)
     tracks, fresh = [], next_id
     pushed_after, fit, error = None, None, None
@@ -154,6 +158,8 @@ def explain(before: list[ClusterTrack], after: list[np.ndarray], pushed_id: int,
         return Outcome(NOT_MOVED, False, moved_m=moved), tracks
     if error > params.max_rmse_m or fit.fitness < params.min_fitness:
         return Outcome(BAD_FIT, False, fit.fitness, error, moved), tracks
+    if push_heading_rad is None:
+        return Outcome(MOVED_TOGETHER, False, fit.fitness, error, moved), tracks
     track.history[orientation_bin(half_turn_angle(push_heading_rad - track.yaw_rad), bins)] += 1
     return Outcome(MOVED_TOGETHER, True, fit.fitness, error, moved), tracks
 

@@ -140,7 +140,8 @@ class SingulationPlanner:
             self._next_id = len(tracks)
         else:
             pushed = self._pending.push.cluster if self._pending is not None else -1
-            heading = self._pending.push.heading_rad if self._pending is not None else 0.0
+            tested = self._pending is not None and self._pending.push.boundary >= 0
+            heading = self._pending.push.heading_rad if tested else None
             self.outcome, tracks = explain(previous.tracks, points, pushed, heading, self.bins, self._next_id,
                                            self.config.outcome)
             self._next_id = max([self._next_id - 1, *(t.track_id for t in tracks)]) + 1

@@ -40,6 +40,14 @@ def test_two_blocks_moved_together_as_one_rigid_body_count_the_push():
     assert not singulated(tracks[0], np.array([1, 0, 1, 0])) and singulated(tracks[0], tracks[0].history)
 
 
+def test_a_push_that_tested_no_boundary_moves_the_pair_together_and_counts_in_no_bin():
+    before = [ClusterTrack(1, PAIR, history=np.zeros(4, dtype=int))]
+    after = [_turned(PAIR, 0.1, np.array([0.75, 0.0]), (0.0, 0.04))]
+    outcome, tracks = explain(before, after, pushed_id=1, push_heading_rad=None, bins=4, next_id=2, params=NOISE_FREE)
+    assert outcome.kind == MOVED_TOGETHER and not outcome.counted and tracks[0].history.sum() == 0
+    assert abs(tracks[0].yaw_rad - 0.1) < 0.02  # its frame still turns with it
+
+
 def test_two_blocks_pushed_apart_split_the_cluster_and_start_afresh():
     before = [ClusterTrack(1, PAIR, history=np.array([0, 1, 0, 0]))]
     after = [_block(0.70, 0.0), _block(0.80, 0.09, size=(0.1, 0.06))]

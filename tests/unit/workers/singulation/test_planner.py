@@ -130,6 +130,9 @@ def test_guided_first_brings_a_cluster_back_when_every_untested_push_would_leave
     assert back and candidates[:len(back)] == back and math.cos(back[0].heading_rad) > 0.99
     assert not any(c.avoided() for c in back)
     assert candidates[len(back):] and all(c.leaves_workspace for c in candidates[len(back):])
+    planner.pushed(back[0], "fingertip_push", "r")  # the pair, pushed back as one body, tested no boundary
+    outcome = planner.observe(frame_of([Box(b.x + 0.05, b.y, b.size, colour=b.colour) for b in PAIR], 1))
+    assert outcome.kind == MOVED_TOGETHER and not outcome.counted and not planner.finished()
     planner = SingulationPlanner(make_method("guided", recentre_m=None), 4, config, seed=1)
     planner.observe(frame_of(PAIR))
     assert all(c.boundary >= 0 and c.leaves_workspace for c in planner.candidates(set()))
