@@ -15,7 +15,10 @@ so its frame, and with it the push history and the orientation of its boundaries
   other way, above ``max_rmse_m``: the original's fitness score, whose limit of 1e-4 m^2 is 1 cm; or ICP's fitness
   below ``min_fitness``: the push began to disturb
   several objects inside it without separating them, so the same push may yet do it) or **moved together**, one
-  rigid body: only then does the push's direction bin of its history count (Fig. 10), and only for a push that
+  rigid body: only then does the push's direction bin of its history count (Fig. 10; the direction in the
+  cluster's frame as it was when pushed, the frame its boundaries were found in: with the frame after the push, a
+  pair pushed along its boundary at 89.7 degrees, which turned a little on the way, had the push counted in the bin
+  at the other end of the half turn, and its boundary's bin stayed untested), and only for a push that
   tested a boundary (one of its hypothesised objects pushed along it): a push of the whole cluster through its
   centroid (the baselines', or Guided's push back into reach) moves a touching pair as one body whatever the
   direction, and counting it called a pair singulated after a push back (2-high-texture).
@@ -135,7 +138,7 @@ def explain(before: list[ClusterTrack], after: list[np.ndarray], pushed_id: int,
                     fit, error = result, fit_error(old.points, points, result.transform)
             track = replace(old, points=np.asarray(points), yaw_rad=yaw, history=old.history.copy())
             if old.track_id == pushed_id:
-                pushed_after = (track, moved)
+                pushed_after = (track, moved, old.yaw_rad)
         else:
             track = ClusterTrack(fresh, np.asarray(points), history=np.zeros(bins, dtype=int))
             fresh += 1
@@ -153,14 +156,14 @@ def explain(before: list[ClusterTrack], after: list[np.ndarray], pushed_id: int,
             tracks
     if pushed_after is None:
         return Outcome(NOT_MOVED, False), tracks
-    track, moved = pushed_after
+    track, moved, yaw_pushed = pushed_after
     if moved < params.moved_m or fit is None:
         return Outcome(NOT_MOVED, False, moved_m=moved), tracks
     if error > params.max_rmse_m or fit.fitness < params.min_fitness:
         return Outcome(BAD_FIT, False, fit.fitness, error, moved), tracks
     if push_heading_rad is None:
         return Outcome(MOVED_TOGETHER, False, fit.fitness, error, moved), tracks
-    track.history[orientation_bin(half_turn_angle(push_heading_rad - track.yaw_rad), bins)] += 1
+    track.history[orientation_bin(half_turn_angle(push_heading_rad - yaw_pushed), bins)] += 1
     return Outcome(MOVED_TOGETHER, True, fit.fitness, error, moved), tracks
 
 

@@ -40,6 +40,14 @@ def test_two_blocks_moved_together_as_one_rigid_body_count_the_push():
     assert not singulated(tracks[0], np.array([1, 0, 1, 0])) and singulated(tracks[0], tracks[0].history)
 
 
+def test_the_push_counts_in_the_bin_of_its_direction_in_the_frame_the_cluster_had_when_pushed():
+    before = [ClusterTrack(1, PAIR, history=np.zeros(4, dtype=int))]
+    after = [_turned(PAIR, 0.2, np.array([0.75, 0.0]), (0.03, 0.03))]  # turned 0.2 rad while pushed
+    outcome, tracks = explain(before, after, pushed_id=1, push_heading_rad=0.9, bins=4, next_id=2, params=NOISE_FREE)
+    assert outcome.counted and list(tracks[0].history) == [0, 0, 0, 1]  # 0.9 rad: bin 3; 0.9 - 0.2: bin 2
+    assert abs(tracks[0].yaw_rad - 0.2) < 0.02
+
+
 def test_a_push_that_tested_no_boundary_moves_the_pair_together_and_counts_in_no_bin():
     before = [ClusterTrack(1, PAIR, history=np.zeros(4, dtype=int))]
     after = [_turned(PAIR, 0.1, np.array([0.75, 0.0]), (0.0, 0.04))]
