@@ -13,15 +13,14 @@ so its frame, and with it the push history and the orientation of its boundaries
 * otherwise the pushed cluster either **did not move** (its centroid moved less than ``moved_m``), moved with a
   **bad fit** (after ICP's alignment, the RMS distance of every point before to its nearest point after, or the
   other way, above ``max_rmse_m``: the original's fitness score, whose limit of 1e-4 m^2 is 1 cm; or ICP's fitness
-  below ``min_fitness``: the push began to disturb
-  several objects inside it without separating them, so the same push may yet do it) or **moved together**, one
-  rigid body: only then does the push's direction bin of its history count (Fig. 10; the direction in the
-  cluster's frame as it was when pushed, the frame its boundaries were found in: with the frame after the push, a
-  pair pushed along its boundary at 89.7 degrees, which turned a little on the way, had the push counted in the bin
-  at the other end of the half turn, and its boundary's bin stayed untested), and only for a push that
-  tested a boundary (one of its hypothesised objects pushed along it): a push of the whole cluster through its
-  centroid (the baselines', or Guided's push back into reach) moves a touching pair as one body whatever the
-  direction, and counting it called a pair singulated after a push back (2-high-texture).
+  below ``min_fitness``: the push began to disturb several objects inside it without separating them, so the same
+  push may yet do it) or **moved together**, one rigid body: only then does the push's direction bin of its history
+  count (Fig. 10; the direction in the cluster's frame as it was when pushed, the frame its boundaries were found
+  in: with the frame after the push, a pair pushed along its boundary at 89.7 degrees, which turned a little on the
+  way, had the push counted in the bin at the other end of the half turn, and its boundary's bin stayed untested),
+  and only for a push that tested a boundary (one of its hypothesised objects pushed along it): a push of the whole
+  cluster through its centroid (the baselines', or Guided's push back into reach) moves a touching pair as one body
+  whatever the direction: counted, it would mark tested a bin that no push along a boundary tested.
 
 The 1 cm limit, measured on rendered 640 x 480 frames with depth noise (two blocks pressed together, moved by
 set poses): the pair moved rigidly fits within 0.27-0.31 cm for moves up to 6 cm and 0.2 rad, 0.43-1.02 cm when it

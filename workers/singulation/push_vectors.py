@@ -204,16 +204,18 @@ def push_vectors(cluster: int, points: np.ndarray, boundaries: list[Boundary], o
 
 
 def centroid_push(cluster: int, points: np.ndarray, heading_rad: float, others: Sequence[np.ndarray], table: Region,
-                  workspace: Region, params: PushParams = PushParams()) -> PushVector | None:
+                  workspace: Region, params: PushParams = PushParams(),
+                  length_m: float | None = None) -> PushVector | None:
     """A push through the cluster's centroid toward ``heading_rad`` (the random baselines of ch. 2.3.2): it starts
     level with the cluster's rearmost point along that line and runs the cluster's extent along it plus
-    ``inflation_m`` (clamped as a boundary's push); None for fewer than 3 points."""
+    ``inflation_m``, or ``length_m`` where given (clamped as a boundary's push); None for fewer than 3 points."""
     xy = np.asarray(points, dtype=float)[:, :2]
     if len(xy) < 3:
         return None
     direction = np.array([math.cos(heading_rad), math.sin(heading_rad)])
     along = xy @ direction
-    length = float(np.clip(along.max() - along.min() + params.inflation_m, params.min_push_m, params.max_push_m))
+    wanted = along.max() - along.min() + params.inflation_m if length_m is None else length_m
+    length = float(np.clip(wanted, params.min_push_m, params.max_push_m))
     return _planned_push(cluster, -1, "", xy, direction, length, 0.0, others, table, workspace, params)
 
 

@@ -103,21 +103,23 @@ def random_centroid_pushes(view: PlannerView, track_id: int, rng: np.random.Gene
     return kept
 
 
-def recentring_pushes(view: PlannerView, track_id: int, min_offset_m: float,
+def recentring_pushes(view: PlannerView, track_id: int, min_offset_m: float, max_length_m: float = 0.10,
                       spread_rad: tuple[float, ...] = tuple(math.radians(d) for d in (0, 15, -15, 30, -30, 45, -45))
                       ) -> list[PushVector]:
     """Pushes through the cluster's centroid back toward the centre of the robot's workspace, or turned from that
     line by up to ``spread_rad``, in that order, those starting inside the workspace first: only those that end
     nothing off the table or out of the workspace, run into no other cluster and start clear of them; none when the
-    centroid lies within ``min_offset_m`` of the centre."""
+    centroid lies within ``min_offset_m`` of the centre. Each runs the centroid's distance to the centre, at most
+    ``max_length_m`` (at least the least push): a push back the cluster's extent, 19 cm for a pair, moved it beyond
+    the 15 cm within which the next frame matches it (`workers.singulation.outcome`), and it lost its push history."""
     track, others, workspace = view.track(track_id), view.others(track_id), view.workspace
     offset = (np.array([(workspace.x_min + workspace.x_max) / 2, (workspace.y_min + workspace.y_max) / 2])
               - np.asarray(track.points, dtype=float)[:, :2].mean(axis=0))
     if np.linalg.norm(offset) < min_offset_m:
         return []
-    toward = math.atan2(offset[1], offset[0])
-    pushes = [centroid_push(track_id, track.points, toward + turn, others, view.table, workspace, view.push_params)
-              for turn in spread_rad]
+    toward, length = math.atan2(offset[1], offset[0]), min(float(np.linalg.norm(offset)), max_length_m)
+    pushes = [centroid_push(track_id, track.points, toward + turn, others, view.table, workspace, view.push_params,
+                            length) for turn in spread_rad]
     clear = [p for p in pushes if p is not None
              and not (p.off_table or p.leaves_workspace or p.collides or p.starts_in_collision)]
     return sorted(clear, key=lambda p: p.starts_outside)
