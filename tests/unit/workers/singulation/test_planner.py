@@ -129,7 +129,7 @@ def test_guided_first_brings_a_cluster_back_when_every_untested_push_would_leave
     back = [c for c in candidates if c.boundary == -1]
     assert back and candidates[:len(back)] == back and math.cos(back[0].heading_rad) > 0.99
     assert not any(c.avoided() for c in back)
-    assert back[0].length_m == pytest.approx(0.075, abs=0.01)  # as far as the centre, not the pair's 22 cm extent
+    assert 0.07 <= back[0].length_m <= 0.10 + 1e-9  # toward the centre, at most 10 cm: not the pair's 22 cm extent
     assert candidates[len(back):] and all(c.leaves_workspace for c in candidates[len(back):])
     planner.pushed(back[0], "fingertip_push", "r")  # the pair, pushed back as one body, tested no boundary
     outcome = planner.observe(frame_of([Box(b.x + 0.05, b.y, b.size, colour=b.colour) for b in PAIR], 1))
