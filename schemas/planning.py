@@ -161,8 +161,8 @@ class ChosenPush(msgspec.Struct, kw_only=True):
         behaviour, arm: How it is carried out (ch. 2.2.4).
         boundary_angle_rad: The boundary it tests (None for the random methods).
         avoided: What the ranking avoids that this push still does (``off_table``, ``leaves_workspace``,
-            ``starts_outside``, ``collides``, ``starts_in_collision``, ``carries_rest``): empty for a clear push; a
-            flag here means every better-ranked candidate had one too, or could not be carried out.
+            ``starts_outside``, ``collides``, ``starts_in_collision``): empty for a clear push; a flag here means
+            every better-ranked candidate had one too, or could not be carried out.
     """
 
     track_id: int

@@ -34,16 +34,11 @@ within ``path_clearance_m`` of another cluster (0.03 m), nor has one ahead of th
 sweeps (it runs ahead of the hand: a push of a block toward a neighbour 4 cm before it passed the hand's path test
 and merged the two again), whose start is not within ``start_clearance_m`` of one (0.05 m) nor has the other
 hypothesised object under the hand's way down (within ``approach_m`` behind the start and the pushed object's half
-width beside it: the hand would land on it), then those that do not carry the other hypothesised object along
-(``carries_rest``: ``rest_share`` (10 %) or more of its points ahead of the pushed one in its lane: pushed into it,
-the two move as one whether or not the boundary is real, and the push tests nothing; on 2-high-texture a block
-pushed along its boundary into the salt shaker before it moved both as one, and the bin counted called the pair one
-object, where the same boundary's push the other way parts them if the boundary is real); among equals the most even
-split (R_AB = min(|A|, |B|) / max(|A|, |B|), higher first), then the start nearer the robot (smaller x). The
-original ranked the workspace after collisions; its PR2 could still carry out a push that left its workspace, ours
-cannot (the overhead hand reaches x = 0.77 m at most): a push into a neighbour can still be made and tested, one out
-of reach only fails (on 2-high-texture, trials ended with 16 candidates out of reach while the pull the other way
-ran into the neighbour).
+width beside it: the hand would land on it); among equals the most even split (R_AB = min(|A|, |B|) / max(|A|, |B|),
+higher first), then the start nearer the robot (smaller x). The original ranked the workspace after collisions; its
+PR2 could still carry out a push that left its workspace, ours cannot (the overhead hand reaches x = 0.77 m at
+most): a push into a neighbour can still be made and tested, one out of reach only fails (on 2-high-texture, trials
+ended with 16 candidates out of reach while the pull the other way ran into the neighbour).
 """
 
 from __future__ import annotations
@@ -69,7 +64,6 @@ class PushParams:
     approach_m: float = 0.05
     pull_margin_m: float = 0.05
     reach_slack_m: float = 0.01
-    rest_share: float = 0.10
 
 
 @dataclass(frozen=True)
@@ -86,7 +80,7 @@ class Region:
 
 
 # The flags the ranking avoids, first the most avoided (see the module docstring).
-RANKED_FLAGS = ("off_table", "leaves_workspace", "starts_outside", "collides", "starts_in_collision", "carries_rest")
+RANKED_FLAGS = ("off_table", "leaves_workspace", "starts_outside", "collides", "starts_in_collision")
 
 
 @dataclass(frozen=True)
@@ -102,8 +96,7 @@ class PushVector:
         length_m: How far.
         ratio: The boundary's R_AB.
         width_m: How wide the pushed part (the hypothesised object, or the cluster) is across the push.
-        off_table, collides, starts_in_collision, leaves_workspace, starts_outside, carries_rest: What the ranking
-            avoids.
+        off_table, collides, starts_in_collision, leaves_workspace, starts_outside: What the ranking avoids.
     """
 
     cluster: int
@@ -119,7 +112,6 @@ class PushVector:
     starts_in_collision: bool = False
     leaves_workspace: bool = False
     starts_outside: bool = False
-    carries_rest: bool = False
 
     @property
     def end_xy(self) -> np.ndarray:
@@ -254,9 +246,7 @@ def _planned_push(cluster: int, boundary: int, side: str, part_xy: np.ndarray, d
                       starts_in_collision=lands_on_rest or _near(others_xy, start, start, params.start_clearance_m),
                       leaves_workspace=(_goes_further_out(workspace, start, end, params.reach_slack_m)
                                         or _goes_further_out(pullable, carried, moved, params.reach_slack_m)),
-                      starts_outside=not workspace.contains(start),
-                      carries_rest=bool(rest_ahead) and len(rest_ahead[0]) > 0
-                      and len(rest_ahead[0]) >= params.rest_share * len(rest_xy))
+                      starts_outside=not workspace.contains(start))
 
 
 def _in_lane_ahead(points_xy: np.ndarray, part_xy: np.ndarray, direction: np.ndarray, reach_m: float) -> np.ndarray:

@@ -80,10 +80,10 @@ def test_reach_ranks_before_collision_an_out_of_reach_push_can_only_fail():
         return PushVector(0, 0, "A", np.array([0.6, 0.0]), 0.0, 0.1, 0.5, **flags)
 
     ranked = rank([push(leaves_workspace=True), push(collides=True), push(starts_outside=True), push(off_table=True),
-                   push(starts_in_collision=True), push(carries_rest=True), push()])
-    assert [next((k for k in ("off_table", "leaves_workspace", "starts_outside", "collides", "starts_in_collision",
-                              "carries_rest") if getattr(p, k)), "clear") for p in ranked] == [
-        "clear", "carries_rest", "starts_in_collision", "collides", "starts_outside", "leaves_workspace", "off_table"]
+                   push(starts_in_collision=True), push()])
+    assert [next((k for k in ("off_table", "leaves_workspace", "starts_outside", "collides", "starts_in_collision")
+                  if getattr(p, k)), "clear") for p in ranked] == [
+        "clear", "starts_in_collision", "collides", "starts_outside", "leaves_workspace", "off_table"]
     assert ranked[0].avoided() == [] and push(collides=True, off_table=True).avoided() == ["off_table", "collides"]
 
 
@@ -119,13 +119,9 @@ def test_the_rest_of_the_cluster_before_the_pushed_part_in_its_lane_is_carried_a
     # would end its own far side at 0.69 m, but carries B's to 0.755 m.
     wrong = _pushes_by_side_and_way(part, rest, [0.6125, 0.0, 0.77], reach)
     assert wrong[("A", 1)].leaves_workspace and not wrong[("A", -1)].leaves_workspace
-    # pushed into B, A carries it along whether or not the boundary is real: the push tests nothing
-    assert wrong[("A", 1)].carries_rest and wrong[("B", -1)].carries_rest
-    assert not wrong[("A", -1)].carries_rest and not wrong[("B", 1)].carries_rest
     # B beside A's lane instead: A pushed toward +x carries nothing else, and stays in reach.
     beside = _pushes_by_side_and_way(part, rest + [-0.065, 0.065, 0.0], [0.58, 0.0325, 0.77], reach)
     assert not beside[("A", 1)].leaves_workspace and beside[("A", 1)].length_m == pytest.approx(0.08, abs=0.006)
-    assert not any(p.carries_rest for p in beside.values())
 
 
 def test_a_push_that_carries_the_object_into_a_cluster_before_it_collides_though_the_hand_passes_clear():
