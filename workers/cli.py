@@ -640,7 +640,7 @@ def _run_arguments(parser):
     parser.add_argument("--sets", nargs="*", help="singulate: scene sets (default all five: 2-low-texture, "
                                                   "3-low-texture, 2-high-texture, 5-low-texture, 6-mixed)")
     parser.add_argument("--methods", nargs="*", help="singulate: methods (default guided(4) guided(8) rand_icp fixed)")
-    parser.add_argument("--scenes", type=int, default=5, help="singulate: scenes per set (the thesis's 5)")
+    parser.add_argument("--scenes", type=int, default=5, help="singulate: scenes per set (the thesis's 5); --report counts the first this many")
     parser.add_argument("--report", action="store_true",
                         help="only rebuild the tables and figures from the attempts already in --out")
     parser.add_argument("--from-logs", action="store_true",

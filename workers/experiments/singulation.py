@@ -304,7 +304,8 @@ def singulate_experiment(out: Path, sets: list[str] | None = None, methods: list
                          seed: int = 0, cells: int = 1, report_only: bool = False, results: Path | None = None
                          ) -> list[dict]:
     """Runs (or resumes) the experiment; prints the tables, writes the plots (and with ``results`` the lasting
-    tables and figures, `workers.experiments.results`); returns every trial record.
+    tables and figures, `workers.experiments.results`); returns the trial records of the first ``scenes`` scenes of
+    each set and method (a folder where some method ran more scenes reports every method on the same ones).
 
     Raises:
         ValueError: an unknown set or method.
@@ -326,7 +327,7 @@ def singulate_experiment(out: Path, sets: list[str] | None = None, methods: list
                                    1)
         units = [_unit(s, m) for s in sets for m in methods]
         failures.update(run_objects(units, functools.partial(_run_unit, out=out, seed=seed, scenes=scenes), cells))
-    rows = [r for r in read_trials(out) if r["scene_set"] in sets and r["method"] in methods]
+    rows = [r for r in read_trials(out) if r["scene_set"] in sets and r["method"] in methods and r["scene"] < scenes]
     print(format_tables(rows))
     figures = [p for p in (plot_scene_set(out, s, methods) for s in sets) if p is not None]
     if results is not None and rows:
@@ -400,7 +401,8 @@ def plot_scene_set(out: Path, scene_set: str, methods: list[str]) -> Path | None
     frames = Path(out) / "plots" / "frames"
     rows = []
     for method in methods:
-        pair = [cv2.imread(str(frames / f"{_unit(scene_set, method)}.{name}.png")) for name in ("before", "after")]
+        paths = [frames / f"{_unit(scene_set, method)}.{name}.png" for name in ("before", "after")]
+        pair = [cv2.imread(str(path)) if path.exists() else None for path in paths]
         if any(p is None for p in pair):
             continue
         pair = [_workspace_view(p) for p in pair]

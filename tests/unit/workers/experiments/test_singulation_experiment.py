@@ -101,5 +101,7 @@ def test_the_report_rebuilds_the_tables_and_the_lasting_results_from_the_trial_f
     provenance = json.loads((tmp_path / "results" / "provenance.json").read_text())
     assert "Table 1: 2-low-texture" in readme and provenance["outcomes"] == {"halted_early": 1, "success": 1}
     assert provenance["objects"] == ["2-low-texture"] and provenance["seeds"] == [1, 2]
+    first = singulate_experiment(tmp_path, sets=["2-low-texture"], methods=["guided(4)"], scenes=1, report_only=True)
+    assert len(first) == 1 and first[0]["scene"] == 0  # the first ``scenes`` scenes: every method on the same ones
     with pytest.raises(ValueError, match="unknown scene set"):
         singulate_experiment(tmp_path, sets=["7-objects"], report_only=True)
