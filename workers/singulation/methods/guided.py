@@ -16,7 +16,7 @@ centre, the first candidates bring it back toward that centre through its centro
 boundary pushes follow. The thesis's PR2 could still carry out a push that left its workspace, ours cannot (see
 `workers.singulation.push_vectors`): a pair tested along the table's width drifted to y = -0.25 m, where both ways
 along its diagonal boundary left reach (one past y = -0.30 m, the other over the near edge), and the pushes chosen
-anyway ended it out of reach (2-high-texture, 2 of 5 trials). A push back tests no boundary and counts in no bin
+anyway ended it out of reach (2-high-texture, scene 3 at `88194de`). A push back tests no boundary and counts in no bin
 (`workers.singulation.outcome`).
 """
 
