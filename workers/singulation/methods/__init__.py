@@ -120,8 +120,7 @@ def recentring_pushes(view: PlannerView, track_id: int, min_offset_m: float, max
     toward, length = math.atan2(offset[1], offset[0]), min(float(np.linalg.norm(offset)), max_length_m)
     pushes = [centroid_push(track_id, track.points, toward + turn, others, view.table, workspace, view.push_params,
                             length) for turn in spread_rad]
-    clear = [p for p in pushes if p is not None
-             and not (p.off_table or p.leaves_workspace or p.collides or p.starts_in_collision)]
+    clear = [p for p in pushes if p is not None and set(p.avoided()) <= {"starts_outside"}]
     return sorted(clear, key=lambda p: p.starts_outside)
 
 
