@@ -12,11 +12,18 @@ tick: the object at rest, the hand on its way), ``contact`` (frames of the contr
 pushing), ``after`` (frames from the last control tick to the end: the hand leaving).
 
 Per object, primitive, proxy and phase: frames, the share detected, position error against the true position
-(median, p95, max; the object's origin, by the library's convention the centre of its footprint: six objects have
-theirs up to 2.5 cm off it, `workers.sim.objects`, and a tipped object's footprint moves off it), heading error (the
+(median, p95, max and the share of frames more than 1.5 cm off; the object's origin, by the library's convention the
+centre of its footprint: six objects have theirs up to 2.5 cm off it, `workers.sim.objects`, and a tipped object's
+footprint moves off it), the same against the true footprint centre (``footprint_*``: the centre of the
+minimum-area rectangle around the object's true shape projected on the table at its true pose, the point the
+footprint-based proxies report, so that an origin off that centre or an object lying down is not counted as a
+tracking error; the experimenter's truth, never the robot's), heading error (the
 proxy's change of theta since the behaviour's first frame against the true change of yaw; for proxies with an
 orientation, on objects whose footprint has one: several parts, or a box whose sides differ by 20 % or more), and
-the largest step between consecutive detections. Written to ``out``: ``contact_eval.csv`` (one row each),
+the largest step between consecutive detections. Over every object and primitive, per proxy and phase
+(`summary`): the median of the pushes' medians, the worst push's p95 and step, and, pooled over every detected
+frame, the share more than 1.5 cm off (at most 5 % is the p95 target read over all frames at once). Written to
+``out``: ``contact_eval.csv`` (one row each),
 ``contact_eval.png`` (box plots of the position error per proxy and phase) and a table printed per proxy and phase
 over every object and primitive, with the targets of the registered model.
 """
@@ -37,7 +44,8 @@ from workers.executor.behaviour import BehaviourConfig
 from workers.experiments.cell import HALF_RESOLUTION, Cell
 from workers.experiments.progress import iterate
 from workers.experiments.results import Table, write_results
-from workers.geometry import yaw_of
+from workers.geometry import rotation_of, yaw_of
+from workers.segmenter.footprint import min_area_rectangle
 from workers.sim.objects import CHAPTER_OBJECTS, load_library
 from workers.tracker.proxies import proxy_class, proxy_names
 
@@ -47,6 +55,7 @@ START = (0.60, 0.08, 0.3)
 PUSH_M = 0.15
 TARGETS = {"median_m": 0.005, "p95_m": 0.015, "heading_median_deg": 3.0, "max_step_m": 0.02,
            "not_detected_share": 0.02}
+P95_TARGET_M = TARGETS["p95_m"]
 
 
 @dataclass
@@ -64,6 +73,11 @@ class ContactRow:
     max_m: float
     heading_median_deg: float | None
     max_step_m: float
+    over_1_5cm_share: float = math.nan
+    footprint_median_m: float = math.nan
+    footprint_p95_m: float = math.nan
+    footprint_max_m: float = math.nan
+    footprint_over_1_5cm_share: float = math.nan
 
 
 def chapter_objects() -> list[str]:
@@ -87,14 +101,14 @@ def evaluate_contact(objects: list[str] | None, out: Path, seed: int = 0, primit
     tracks, ticks, truth = [], [], {}
     cell.bus.subscribe(PERCEPTION_TRACK, tracks.append)
     cell.bus.subscribe(CONTROL_STEP, lambda record: ticks.append(record.header.stamp_ns))
-    cell.bus.subscribe(TRUTH_OBJECTS, lambda t: truth.__setitem__(
-        t.header.stamp_ns, (t.objects[0].pose.position.x, t.objects[0].pose.position.y,
-                            yaw_of(t.objects[0].pose.orientation))) if t.objects else None)
+    cell.bus.subscribe(TRUTH_OBJECTS, lambda t: truth.__setitem__(t.header.stamp_ns, t.objects[0].pose)
+                       if t.objects else None)
     rows: list[ContactRow] = []
     try:
         for name, primitive in iterate([(n, p) for n in names for p in primitives], unit="behaviour"):
             cell.place(name, *START)
             del tracks[:], ticks[:]
+            truth.clear()
             request = BehaviourRequest(goal_x_m=START[0], goal_y_m=START[1] - PUSH_M, proxy=driving_proxy,
                                        controller="centroid_alignment", primitive=primitive, arm="l", epsilon_m=0.01,
                                        episode_id=f"eval/contact/{name}/{primitive}",
@@ -104,6 +118,7 @@ def evaluate_contact(objects: list[str] | None, out: Path, seed: int = 0, primit
                 print(f"{name}, {primitive}: no control phase ({result.outcome}: {result.reason})")
                 continue
             heading = _defined_heading(library[name])
+            references = TrueReferences(library[name], truth)
             spans = {"before": (-math.inf, ticks[0]), "contact": (ticks[0], ticks[-1]), "after": (ticks[-1], math.inf)}
             for proxy in proxies:
                 mine = [t for t in tracks if t.proxy == proxy and t.header.stamp_ns in truth]
@@ -112,7 +127,7 @@ def evaluate_contact(objects: list[str] | None, out: Path, seed: int = 0, primit
                     in_phase = [t for t in mine if low <= t.header.stamp_ns < high or (phase == "after"
                                                                                        and t.header.stamp_ns == high)]
                     if in_phase:
-                        rows.append(_row(name, primitive, proxy, phase, in_phase, mine, truth,
+                        rows.append(_row(name, primitive, proxy, phase, in_phase, mine, references,
                                          heading and proxy_class(proxy).provides_theta))
     finally:
         cell.close()
@@ -125,7 +140,14 @@ def evaluate_contact(objects: list[str] | None, out: Path, seed: int = 0, primit
         write_results(results, "eval perception --contact", [
             Table("summary", "Every proxy per phase, over every object and primitive", summary(rows),
                   ["Targets for registered_model: median <= 0.005 m, p95 <= 0.015 m, heading <= 3 deg, step <= "
-                   "0.02 m, not detected < 2 %. The behaviours were driven by " + driving_proxy + "."]),
+                   "0.02 m, not detected < 2 %. The behaviours were driven by " + driving_proxy + ".",
+                   "median_m and p95_m: the median of the pushes' medians and the worst push's p95 against the "
+                   "object's origin; over_1_5cm_share: the share of all detected frames more than 0.015 m off it "
+                   "(the p95 target read over every frame at once holds when it is at most 0.05); footprint_*: "
+                   "the same against the centre of the object's true footprint (the minimum-area rectangle around "
+                   "its true shape projected on the table at its true pose), which is what the proxies estimate: "
+                   "an origin off that centre (the camcorder's 2.5 cm) or an object that tipped and lies down "
+                   "counts against the origin but not against the footprint."]),
             Table("contact_eval", "Per object, primitive, proxy and phase", [asdict(r) for r in rows])],
             [out / "contact_eval.png"], attempts)
     return rows
@@ -143,10 +165,48 @@ def _defined_heading(spec) -> bool:
     return b >= 1.2 * a
 
 
-def _row(name, primitive, proxy, phase, tracks, all_tracks, truth, heading: bool) -> ContactRow:
+class TrueReferences:
+    """The true points a proxy's estimate is measured against at each stamp of one behaviour, from the truth poses
+    (stamp -> `Pose`): the object's origin, its footprint centre (module docstring) and its yaw."""
+
+    def __init__(self, spec, poses: dict):
+        self.poses = poses
+        self._hull = spec.hull_points_m()
+        self._footprints: dict[int, np.ndarray] = {}
+
+    def __contains__(self, stamp_ns: int) -> bool:
+        return stamp_ns in self.poses
+
+    def origin(self, stamp_ns: int) -> np.ndarray:
+        position = self.poses[stamp_ns].position
+        return np.array([position.x, position.y])
+
+    def yaw(self, stamp_ns: int) -> float:
+        return yaw_of(self.poses[stamp_ns].orientation)
+
+    def footprint_centre(self, stamp_ns: int) -> np.ndarray:
+        if stamp_ns not in self._footprints:
+            pose = self.poses[stamp_ns]
+            xy = rotation_of(pose.orientation).apply(self._hull)[:, :2] + [pose.position.x, pose.position.y]
+            self._footprints[stamp_ns] = np.asarray(min_area_rectangle(xy).centre, dtype=float)
+        return self._footprints[stamp_ns]
+
+
+def _error_statistics(errors: np.ndarray) -> tuple[float, float, float, float]:
+    """Median, p95, max and the share over 1.5 cm of a push's per-frame errors (NaN each when there are none)."""
+    if not len(errors):
+        return math.nan, math.nan, math.nan, math.nan
+    return (float(np.median(errors)), float(np.percentile(errors, 95)), float(errors.max()),
+            float(np.mean(errors > P95_TARGET_M)))
+
+
+def _row(name, primitive, proxy, phase, tracks, all_tracks, truth: TrueReferences, heading: bool) -> ContactRow:
     detected = [t for t in tracks if t.detected]
-    errors = np.array([math.hypot(t.object.x_m - truth[t.header.stamp_ns][0], t.object.y_m - truth[t.header.stamp_ns][1])
-                       for t in detected])
+    estimates = np.array([(t.object.x_m, t.object.y_m) for t in detected]).reshape(-1, 2)
+    stamps = [t.header.stamp_ns for t in detected]
+    errors = np.linalg.norm(estimates - np.array([truth.origin(s) for s in stamps]).reshape(-1, 2), axis=1)
+    footprint_errors = np.linalg.norm(
+        estimates - np.array([truth.footprint_centre(s) for s in stamps]).reshape(-1, 2), axis=1)
     heading_deg = None
     first = next((t for t in all_tracks if t.detected and t.object.theta_rad is not None), None)
     if heading and first is not None:
@@ -155,15 +215,14 @@ def _row(name, primitive, proxy, phase, tracks, all_tracks, truth, heading: bool
             if t.object.theta_rad is None:
                 continue
             estimated = t.object.theta_rad - first.object.theta_rad
-            true = truth[t.header.stamp_ns][2] - truth[first.header.stamp_ns][2]
+            true = truth.yaw(t.header.stamp_ns) - truth.yaw(first.header.stamp_ns)
             changes.append(abs(math.degrees(math.remainder(estimated - true, 2 * math.pi))))
         heading_deg = float(np.median(changes)) if changes else None
-    xy = np.array([(t.object.x_m, t.object.y_m) for t in detected])
-    steps = np.hypot(*np.diff(xy, axis=0).T) if len(xy) > 1 else np.zeros(1)
-    return ContactRow(name, primitive, proxy, phase, len(tracks), len(detected) / len(tracks),
-                      float(np.median(errors)) if len(errors) else math.nan,
-                      float(np.percentile(errors, 95)) if len(errors) else math.nan,
-                      float(errors.max()) if len(errors) else math.nan, heading_deg, float(steps.max()))
+    steps = np.hypot(*np.diff(estimates, axis=0).T) if len(estimates) > 1 else np.zeros(1)
+    median, p95, largest, over = _error_statistics(errors)
+    footprint = _error_statistics(footprint_errors)
+    return ContactRow(name, primitive, proxy, phase, len(tracks), len(detected) / len(tracks), median, p95, largest,
+                      heading_deg, float(steps.max()), over, *footprint)
 
 
 def write_csv(rows: list[ContactRow], path: Path) -> None:
@@ -175,7 +234,8 @@ def write_csv(rows: list[ContactRow], path: Path) -> None:
 
 def summary(rows: list[ContactRow]) -> list[dict]:
     """Per proxy and phase over every object and primitive: the median of the rows' medians, the largest p95 and
-    step, the median heading error, the share of frames not detected."""
+    step, the share of every detected frame more than 1.5 cm off (pooled), each against the origin and against the
+    footprint centre; the median heading error, the share of frames not detected."""
     groups = defaultdict(list)
     for row in rows:
         groups[(row.proxy, row.phase)].append(row)
@@ -183,9 +243,15 @@ def summary(rows: list[ContactRow]) -> list[dict]:
     for (proxy, phase), members in sorted(groups.items(), key=lambda kv: (kv[0][0], PHASES.index(kv[0][1]))):
         frames = sum(r.frames for r in members)
         headings = [r.heading_median_deg for r in members if r.heading_median_deg is not None]
+        detected = np.array([r.detected_fraction * r.frames for r in members])
+        pooled = lambda shares: float(np.nansum(np.asarray(shares) * detected) / max(detected.sum(), 1.0))  # noqa: E731
         table.append({"proxy": proxy, "phase": phase, "pushes": len(members),
                       "median_m": float(np.nanmedian([r.median_m for r in members])),
                       "p95_m": float(np.nanmax([r.p95_m for r in members])),
+                      "over_1_5cm_share": pooled([r.over_1_5cm_share for r in members]),
+                      "footprint_median_m": float(np.nanmedian([r.footprint_median_m for r in members])),
+                      "footprint_p95_m": float(np.nanmax([r.footprint_p95_m for r in members])),
+                      "footprint_over_1_5cm_share": pooled([r.footprint_over_1_5cm_share for r in members]),
                       "max_step_m": float(max(r.max_step_m for r in members)),
                       "heading_median_deg": float(np.median(headings)) if headings else None,
                       "not_detected_share": 1.0 - sum(r.detected_fraction * r.frames for r in members) / frames})
@@ -194,15 +260,19 @@ def summary(rows: list[ContactRow]) -> list[dict]:
 
 def format_table(rows: list[ContactRow]) -> str:
     lines = ["Position error against the truth while each primitive pushes each object (per proxy and phase; "
-             "median of the pushes' medians, worst p95 and step; targets for registered_model: median <= 0.5 cm, "
-             "p95 <= 1.5 cm, heading <= 3 deg, step <= 2 cm, not detected < 2 %)",
-             f"{'proxy':18s} {'phase':8s} {'pushes':>6s} {'median cm':>10s} {'p95 cm':>8s} {'step cm':>8s} "
-             f"{'heading deg':>11s} {'missed':>7s}"]
+             "median of the pushes' medians, worst p95 and step, share of all frames over 1.5 cm; against the "
+             "object's origin, then against its true footprint centre; targets for registered_model: median <= "
+             "0.5 cm, p95 <= 1.5 cm (pooled: at most 5 % of frames over 1.5 cm), heading <= 3 deg, step <= 2 cm, "
+             "not detected < 2 %)",
+             f"{'proxy':18s} {'phase':8s} {'pushes':>6s} {'median cm':>10s} {'p95 cm':>8s} {'>1.5cm':>7s} "
+             f"{'fp median':>10s} {'fp p95':>8s} {'fp>1.5':>7s} {'step cm':>8s} {'heading deg':>11s} {'missed':>7s}"]
     for entry in summary(rows):
         heading = "-" if entry["heading_median_deg"] is None else f"{entry['heading_median_deg']:.1f}"
         lines.append(f"{entry['proxy']:18s} {entry['phase']:8s} {entry['pushes']:6d} {entry['median_m'] * 100:10.2f} "
-                     f"{entry['p95_m'] * 100:8.2f} {entry['max_step_m'] * 100:8.2f} {heading:>11s} "
-                     f"{entry['not_detected_share'] * 100:6.1f}%")
+                     f"{entry['p95_m'] * 100:8.2f} {entry['over_1_5cm_share'] * 100:6.1f}% "
+                     f"{entry['footprint_median_m'] * 100:10.2f} {entry['footprint_p95_m'] * 100:8.2f} "
+                     f"{entry['footprint_over_1_5cm_share'] * 100:6.1f}% {entry['max_step_m'] * 100:8.2f} "
+                     f"{heading:>11s} {entry['not_detected_share'] * 100:6.1f}%")
     return "\n".join(lines)
 
 

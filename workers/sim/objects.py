@@ -119,6 +119,39 @@ class ObjectSpec(msgspec.Struct, forbid_unknown_fields=True):
             radius = max(radius, reach)
         return radius
 
+    def hull_points_m(self, samples: int = 32) -> np.ndarray:
+        """Points (N, 3) on the parts' surfaces, object frame, whose convex hull is the object's to within the
+        sampling (``samples`` per circle): a box's 8 corners, a cylinder's two end circles, a sphere's or a
+        capsule's end spheres (points spread evenly over each). Their projection on the table at a true pose is the
+        object's true footprint there, upright or tipped."""
+        clouds = []
+        for part in self.parts:
+            rotation, centre = matrix_from_rpy(part.rpy_rad), np.asarray(part.xyz_m, dtype=float)
+            if part.shape == "box":
+                clouds.append(_part_corners(part))
+                continue
+            if part.shape == "cylinder":
+                radius, length = part.size_m
+                angles = np.linspace(0.0, 2 * np.pi, samples, endpoint=False)
+                ring = np.stack([radius * np.cos(angles), radius * np.sin(angles), np.zeros(samples)], axis=1)
+                local = np.vstack([ring + [0, 0, -length / 2], ring + [0, 0, length / 2]])
+            else:
+                radius = part.size_m[0]
+                ends = [0.0] if part.shape == "sphere" else [-part.size_m[1] / 2, part.size_m[1] / 2]
+                sphere = radius * _even_sphere(samples * samples // 4)
+                local = np.vstack([sphere + [0, 0, end] for end in ends])
+            clouds.append(local @ rotation.T + centre)
+        return np.vstack(clouds)
+
+
+def _even_sphere(count: int) -> np.ndarray:
+    """``count`` unit vectors spread evenly over the sphere (a Fibonacci lattice)."""
+    k = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * k / count
+    azimuth = np.pi * (1.0 + 5.0 ** 0.5) * k
+    ring = np.sqrt(1.0 - z * z)
+    return np.stack([ring * np.cos(azimuth), ring * np.sin(azimuth), z], axis=1)
+
 
 _CORNER_SIGNS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
 

@@ -4,8 +4,15 @@ written as CSV, PNG and results to keep; the registered model is nearer the trut
 from __future__ import annotations
 
 import csv
+import math
 
-from workers.experiments.contact_evaluation import PHASES, evaluate_contact, format_table
+import numpy as np
+
+from schemas.geometry import Pose, Vector3
+from workers.experiments.contact_evaluation import (PHASES, ContactRow, TrueReferences, evaluate_contact,
+                                                    format_table, summary)
+from workers.geometry import quaternion_from_rpy, quaternion_message
+from workers.sim.objects import load_library
 from workers.tracker.proxies import proxy_names
 
 
@@ -21,4 +28,33 @@ def test_one_push_gives_every_proxy_in_every_phase(tmp_path):
         assert len(list(csv.DictReader(handle))) == len(rows)
     assert (tmp_path / "out" / "contact_eval.png").stat().st_size > 10_000
     assert "registered_model   contact" in format_table(rows)
+    contact = by[("registered_model", "contact")]  # a food box's origin is its footprint's centre
+    assert abs(contact.footprint_median_m - contact.median_m) < 0.002 and 0.0 <= contact.over_1_5cm_share <= 1.0
     assert "## Every proxy per phase" in (tmp_path / "kept" / "README.md").read_text()
+
+
+def test_true_footprint_centre_follows_the_shape_not_the_origin():
+    """The camcorder's lens puts its footprint's centre 2.5 cm along its x axis from the origin; a box lying on its
+    side has its footprint centre half its height away from the origin; upright, a cylinder's is the origin."""
+    library = load_library()
+    upright_turned = Pose(Vector3(0.6, 0.1, 0.0), quaternion_message(quaternion_from_rpy([0, 0, math.pi / 2])))
+    camcorder = TrueReferences(library["camcorder"], {1: upright_turned})
+    assert np.allclose(camcorder.footprint_centre(1), [0.6, 0.125], atol=1e-3)
+    assert np.allclose(camcorder.origin(1), [0.6, 0.1]) and math.isclose(camcorder.yaw(1), math.pi / 2)
+    lying = Pose(Vector3(0.5, 0.0, 0.035), quaternion_message(quaternion_from_rpy([math.pi / 2, 0, 0])))
+    bottle = TrueReferences(library["red_bottle"], {2: lying, 3: upright_turned})  # 0.24 m tall, rolled onto -y
+    assert np.allclose(bottle.footprint_centre(2), [0.5, -0.12], atol=1e-3)
+    assert np.allclose(bottle.footprint_centre(3), [0.6, 0.1], atol=2e-3)
+
+
+def test_pooled_share_over_the_p95_target_weights_every_detected_frame():
+    """Two pushes, one of 90 frames all within 1.5 cm and one of 10 all beyond: 10 % of frames over, whatever the
+    per-push p95s say."""
+    good = ContactRow("a", "overhead_push", "registered_model", "contact", 90, 1.0, 0.003, 0.004, 0.005, None, 0.004,
+                      0.0, 0.003, 0.004, 0.005, 0.0)
+    bad = ContactRow("b", "overhead_push", "registered_model", "contact", 20, 0.5, 0.05, 0.06, 0.07, None, 0.004,
+                     1.0, 0.004, 0.005, 0.006, 0.0)
+    entry = summary([good, bad])[0]
+    assert math.isclose(entry["over_1_5cm_share"], 0.1) and entry["footprint_over_1_5cm_share"] == 0.0
+    assert entry["p95_m"] == 0.06 and entry["footprint_p95_m"] == 0.005
+    assert math.isclose(entry["not_detected_share"], 10 / 110)
