@@ -1,8 +1,12 @@
 """Candidate object boundaries in the image (ch. 2.2.1): Scharr edges of the colour and the depth image, joined.
 
-The grey image's and the depth image's x and y Scharr derivatives (OpenCV) give two gradient magnitudes; each is
-thresholded (the depth one in metres per pixel, the colour one in grey levels per pixel, scaled by the Scharr
-kernel's weight sum so thresholds read as per-pixel differences), the two binary images are joined, isolated
+The x and y Scharr derivatives (OpenCV) of each colour channel and of the depth image give gradient magnitudes:
+the colour one is the largest of the three channels' at each pixel, so that two surfaces of different hue but
+nearly equal brightness still meet at an edge (the original code took the derivatives of the grey image; the
+library's plain and low-texture blocks, brown and grey, differ by 19 grey levels and by 69 in blue, and pressed
+flush together they showed no seam in grey, 3-low-texture scene 0 at `49829e9`). Each magnitude is thresholded (the
+depth one in metres per pixel, the colour one in levels per pixel, scaled by the Scharr kernel's weight sum so
+thresholds read as per-pixel differences), the two binary images are joined, isolated
 pixels and small blobs (8-connected components of fewer than ``min_edge_pixels``) are dropped, and each remaining
 component is one edge: the pixels a boundary hypothesis is fitted to. Next to a pixel without depth no depth
 difference is measured (a missing reading is not an edge).
@@ -24,10 +28,10 @@ class EdgeError(ValueError):
 
 @dataclass(frozen=True)
 class EdgeParams:
-    """Thresholds of `find_edges`.
+    """Thresholds of `edge_image` and `edge_components`.
 
     Attributes:
-        colour_step: A grey-level difference between neighbouring pixels (0-255) that makes an edge.
+        colour_step: A difference in one colour channel between neighbouring pixels (0-255) that makes an edge.
         depth_step_m: A depth difference between neighbouring pixels that makes an edge (original 0.05 m weighted).
         min_edge_pixels: Components with fewer pixels are noise (the original's min_edge_length is in links).
     """
@@ -52,15 +56,17 @@ def gradient_magnitude(image: np.ndarray) -> np.ndarray:
 
 
 def edge_image(colour: np.ndarray | None, depth_m: np.ndarray | None, params: EdgeParams = EdgeParams()) -> np.ndarray:
-    """(H, W) bool: the joined, thresholded colour and depth edges (either image may be None)."""
+    """(H, W) bool: the joined, thresholded colour and depth edges (either image may be None; a colour image is
+    (H, W, 3) RGB, its edge strength the largest channel's, or (H, W) grey)."""
     shapes = {np.asarray(i).shape[:2] for i in (colour, depth_m) if i is not None}
     if len(shapes) != 1:
         raise EdgeError(f"the colour and depth images must have one shape, got {sorted(shapes)}")
     edges = np.zeros(next(iter(shapes)), dtype=bool)
     if colour is not None:
         colour = np.asarray(colour)
-        grey = cv2.cvtColor(colour, cv2.COLOR_RGB2GRAY) if colour.ndim == 3 else colour
-        edges |= gradient_magnitude(grey) > params.colour_step
+        channels = [colour[..., k] for k in range(colour.shape[2])] if colour.ndim == 3 else [colour]
+        for channel in channels:
+            edges |= gradient_magnitude(channel) > params.colour_step
     if depth_m is not None:
         edges |= gradient_magnitude(depth_m) > params.depth_step_m
     return edges

@@ -34,7 +34,7 @@ def test_one_push_gives_every_proxy_in_every_phase(tmp_path):
 
 
 def test_true_footprint_centre_follows_the_shape_not_the_origin():
-    """The camcorder's lens puts its footprint's centre 2.5 cm along its x axis from the origin; a box lying on its
+    """The camcorder's lens puts its footprint's centre 2.5 cm along its x axis from the origin; a bottle lying on its
     side has its footprint centre half its height away from the origin; upright, a cylinder's is the origin."""
     library = load_library()
     upright_turned = Pose(Vector3(0.6, 0.1, 0.0), quaternion_message(quaternion_from_rpy([0, 0, math.pi / 2])))

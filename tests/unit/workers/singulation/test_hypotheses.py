@@ -3,6 +3,7 @@ line, two blocks pressed together yield their seam, a plain block yields none.""
 
 import math
 
+import cv2
 import numpy as np
 import pytest
 
@@ -47,6 +48,20 @@ def test_two_blocks_pressed_together_yield_their_seam():
     seam = max(hypotheses[0], key=lambda b: b.ratio)
     assert abs(abs(seam.direction[1]) - 1) < 0.05 and seam.point[0] == pytest.approx(0.75, abs=0.01)
     assert seam.ratio > 0.5  # two blocks alike, the nearer one seen also by its front face
+
+
+def test_two_blocks_alike_in_brightness_but_not_in_hue_yield_their_seam():
+    """The library's plain and low-texture blocks, brown and grey: 19 grey levels apart, 69 in blue. Flush together
+    their seam is a colour edge of the image, not of its grey version."""
+    brown, grey = (204, 166, 115), (191, 191, 184)
+    boxes = [Box(0.70, 0.0, (0.1, 0.1, 0.06), colour=brown), Box(0.80, 0.0, (0.1, 0.1, 0.06), colour=grey)]
+    clusters, hypotheses = _hypotheses(boxes)
+    assert len(clusters) == 1 and hypotheses[0]
+    seam = max(hypotheses[0], key=lambda b: b.ratio)
+    assert abs(abs(seam.direction[1]) - 1) < 0.05 and seam.point[0] == pytest.approx(0.75, abs=0.01)
+    depth, colour = SyntheticCamera(boxes=boxes).render()
+    in_grey = edge_image(cv2.cvtColor(colour, cv2.COLOR_RGB2GRAY), depth)
+    assert in_grey.sum() < edge_image(colour, depth).sum()  # the grey image loses the seam's pixels
 
 
 def test_ransac_finds_the_line_among_outliers_and_angles_fold_into_a_half_turn():
