@@ -55,6 +55,17 @@ def gradient_magnitude(image: np.ndarray) -> np.ndarray:
     return magnitude
 
 
+def colour_gradient_magnitude(colour: np.ndarray) -> np.ndarray:
+    """The Scharr gradient magnitude of a colour image (H, W, C), the largest of its channels' at each pixel, per
+    pixel of step; a grey image (H, W) is its own one channel."""
+    colour = np.ascontiguousarray(colour)
+    largest = None
+    for channel in (cv2.split(colour) if colour.ndim == 3 else [colour]):
+        magnitude = cv2.magnitude(cv2.Scharr(channel, cv2.CV_32F, 1, 0), cv2.Scharr(channel, cv2.CV_32F, 0, 1))
+        largest = magnitude if largest is None else cv2.max(largest, magnitude)
+    return largest / SCHARR_WEIGHT
+
+
 def edge_image(colour: np.ndarray | None, depth_m: np.ndarray | None, params: EdgeParams = EdgeParams()) -> np.ndarray:
     """(H, W) bool: the joined, thresholded colour and depth edges (either image may be None; a colour image is
     (H, W, 3) RGB, its edge strength the largest channel's, or (H, W) grey)."""
@@ -63,10 +74,7 @@ def edge_image(colour: np.ndarray | None, depth_m: np.ndarray | None, params: Ed
         raise EdgeError(f"the colour and depth images must have one shape, got {sorted(shapes)}")
     edges = np.zeros(next(iter(shapes)), dtype=bool)
     if colour is not None:
-        colour = np.asarray(colour)
-        channels = [colour[..., k] for k in range(colour.shape[2])] if colour.ndim == 3 else [colour]
-        for channel in channels:
-            edges |= gradient_magnitude(channel) > params.colour_step
+        edges |= colour_gradient_magnitude(colour) > params.colour_step
     if depth_m is not None:
         edges |= gradient_magnitude(depth_m) > params.depth_step_m
     return edges
