@@ -174,9 +174,6 @@ class TrueReferences:
         self._hull = spec.hull_points_m()
         self._footprints: dict[int, np.ndarray] = {}
 
-    def __contains__(self, stamp_ns: int) -> bool:
-        return stamp_ns in self.poses
-
     def origin(self, stamp_ns: int) -> np.ndarray:
         position = self.poses[stamp_ns].position
         return np.array([position.x, position.y])
