@@ -241,7 +241,10 @@ def summary(rows: list[ContactRow]) -> list[dict]:
         frames = sum(r.frames for r in members)
         headings = [r.heading_median_deg for r in members if r.heading_median_deg is not None]
         detected = np.array([r.detected_fraction * r.frames for r in members])
-        pooled = lambda shares: float(np.nansum(np.asarray(shares) * detected) / max(detected.sum(), 1.0))  # noqa: E731
+
+        def pooled(shares: list[float]) -> float:
+            return float(np.nansum(np.asarray(shares) * detected) / max(detected.sum(), 1.0))
+
         table.append({"proxy": proxy, "phase": phase, "pushes": len(members),
                       "median_m": float(np.nanmedian([r.median_m for r in members])),
                       "p95_m": float(np.nanmax([r.p95_m for r in members])),
@@ -251,7 +254,7 @@ def summary(rows: list[ContactRow]) -> list[dict]:
                       "footprint_over_1_5cm_share": pooled([r.footprint_over_1_5cm_share for r in members]),
                       "max_step_m": float(max(r.max_step_m for r in members)),
                       "heading_median_deg": float(np.median(headings)) if headings else None,
-                      "not_detected_share": 1.0 - sum(r.detected_fraction * r.frames for r in members) / frames})
+                      "not_detected_share": 1.0 - float(detected.sum()) / frames})
     return table
 
 

@@ -126,7 +126,6 @@ class ObjectSpec(msgspec.Struct, forbid_unknown_fields=True):
         object's true footprint there, upright or tipped."""
         clouds = []
         for part in self.parts:
-            rotation, centre = matrix_from_rpy(part.rpy_rad), np.asarray(part.xyz_m, dtype=float)
             if part.shape == "box":
                 clouds.append(_part_corners(part))
                 continue
@@ -140,7 +139,7 @@ class ObjectSpec(msgspec.Struct, forbid_unknown_fields=True):
                 ends = [0.0] if part.shape == "sphere" else [-part.size_m[1] / 2, part.size_m[1] / 2]
                 sphere = radius * _even_sphere(samples * samples // 4)
                 local = np.vstack([sphere + [0, 0, end] for end in ends])
-            clouds.append(local @ rotation.T + centre)
+            clouds.append(local @ matrix_from_rpy(part.rpy_rad).T + np.asarray(part.xyz_m, dtype=float))
         return np.vstack(clouds)
 
 
