@@ -20,7 +20,9 @@ footprint-based proxies report, so that an origin off that centre or an object l
 tracking error; the experimenter's truth, never the robot's), heading error (the
 proxy's change of theta since the behaviour's first frame against the true change of yaw; for proxies with an
 orientation, on objects whose footprint has one: several parts, or a box whose sides differ by 20 % or more), and
-the largest step between consecutive detections. Over every object and primitive, per proxy and phase
+the largest step between consecutive detections, and the largest step beyond the truth's own (the step of the
+estimate less the true footprint centre's over the same frames: a bottle that falls over moves its footprint
+centre 10 cm in a frame, and an estimate that follows it is not jumping). Over every object and primitive, per proxy and phase
 (`summary`): the median of the pushes' medians, the worst push's p95 and step, and, pooled over every detected
 frame, the share more than 1.5 cm off (at most 5 % is the p95 target read over all frames at once). Written to
 ``out``: ``contact_eval.csv`` (one row each),
@@ -78,6 +80,7 @@ class ContactRow:
     footprint_p95_m: float = math.nan
     footprint_max_m: float = math.nan
     footprint_over_1_5cm_share: float = math.nan
+    step_beyond_truth_m: float = math.nan
 
 
 def chapter_objects() -> list[str]:
@@ -147,7 +150,10 @@ def evaluate_contact(objects: list[str] | None, out: Path, seed: int = 0, primit
                    "the same against the centre of the object's true footprint (the minimum-area rectangle around "
                    "its true shape projected on the table at its true pose), which is what the proxies estimate: "
                    "an origin off that centre (the camcorder's 2.5 cm) or an object that tipped and lies down "
-                   "counts against the origin but not against the footprint."]),
+                   "counts against the origin but not against the footprint.",
+                   "max_step_m: the worst push's largest step between consecutive detections; step_beyond_truth_m: "
+                   "the same less the true footprint centre's own step over those frames (an object that falls "
+                   "over moves its footprint centre in one frame)."]),
             Table("contact_eval", "Per object, primitive, proxy and phase", [asdict(r) for r in rows])],
             [out / "contact_eval.png"], attempts)
     return rows
@@ -202,8 +208,8 @@ def _row(name, primitive, proxy, phase, tracks, all_tracks, truth: TrueReference
     estimates = np.array([(t.object.x_m, t.object.y_m) for t in detected]).reshape(-1, 2)
     stamps = [t.header.stamp_ns for t in detected]
     errors = np.linalg.norm(estimates - np.array([truth.origin(s) for s in stamps]).reshape(-1, 2), axis=1)
-    footprint_errors = np.linalg.norm(
-        estimates - np.array([truth.footprint_centre(s) for s in stamps]).reshape(-1, 2), axis=1)
+    true_centres = np.array([truth.footprint_centre(s) for s in stamps]).reshape(-1, 2)
+    footprint_errors = np.linalg.norm(estimates - true_centres, axis=1)
     heading_deg = None
     first = next((t for t in all_tracks if t.detected and t.object.theta_rad is not None), None)
     if heading and first is not None:
@@ -216,10 +222,12 @@ def _row(name, primitive, proxy, phase, tracks, all_tracks, truth: TrueReference
             changes.append(abs(math.degrees(math.remainder(estimated - true, 2 * math.pi))))
         heading_deg = float(np.median(changes)) if changes else None
     steps = np.hypot(*np.diff(estimates, axis=0).T) if len(estimates) > 1 else np.zeros(1)
+    beyond_truth = (np.hypot(*(np.diff(estimates, axis=0) - np.diff(true_centres, axis=0)).T) if len(estimates) > 1
+                    else np.zeros(1))
     median, p95, largest, over = _error_statistics(errors)
     footprint = _error_statistics(footprint_errors)
     return ContactRow(name, primitive, proxy, phase, len(tracks), len(detected) / len(tracks), median, p95, largest,
-                      heading_deg, float(steps.max()), over, *footprint)
+                      heading_deg, float(steps.max()), over, *footprint, float(beyond_truth.max()))
 
 
 def write_csv(rows: list[ContactRow], path: Path) -> None:
@@ -253,6 +261,7 @@ def summary(rows: list[ContactRow]) -> list[dict]:
                       "footprint_p95_m": float(np.nanmax([r.footprint_p95_m for r in members])),
                       "footprint_over_1_5cm_share": pooled([r.footprint_over_1_5cm_share for r in members]),
                       "max_step_m": float(max(r.max_step_m for r in members)),
+                      "step_beyond_truth_m": float(np.nanmax([r.step_beyond_truth_m for r in members])),
                       "heading_median_deg": float(np.median(headings)) if headings else None,
                       "not_detected_share": 1.0 - float(detected.sum()) / frames})
     return table
@@ -262,16 +271,18 @@ def format_table(rows: list[ContactRow]) -> str:
     lines = ["Position error against the truth while each primitive pushes each object (per proxy and phase; "
              "median of the pushes' medians, worst p95 and step, share of all frames over 1.5 cm; against the "
              "object's origin, then against its true footprint centre; targets for registered_model: median <= "
-             "0.5 cm, p95 <= 1.5 cm (pooled: at most 5 % of frames over 1.5 cm), heading <= 3 deg, step <= 2 cm, "
-             "not detected < 2 %)",
+             "0.5 cm, p95 <= 1.5 cm (pooled: at most 5 % of frames over 1.5 cm), heading <= 3 deg, step <= 2 cm "
+             "(-truth: beyond the true footprint centre's own step), not detected < 2 %)",
              f"{'proxy':18s} {'phase':8s} {'pushes':>6s} {'median cm':>10s} {'p95 cm':>8s} {'>1.5cm':>7s} "
-             f"{'fp median':>10s} {'fp p95':>8s} {'fp>1.5':>7s} {'step cm':>8s} {'heading deg':>11s} {'missed':>7s}"]
+             f"{'fp median':>10s} {'fp p95':>8s} {'fp>1.5':>7s} {'step cm':>8s} {'-truth':>7s} {'heading deg':>11s} "
+             f"{'missed':>7s}"]
     for entry in summary(rows):
         heading = "-" if entry["heading_median_deg"] is None else f"{entry['heading_median_deg']:.1f}"
         lines.append(f"{entry['proxy']:18s} {entry['phase']:8s} {entry['pushes']:6d} {entry['median_m'] * 100:10.2f} "
                      f"{entry['p95_m'] * 100:8.2f} {entry['over_1_5cm_share'] * 100:6.1f}% "
                      f"{entry['footprint_median_m'] * 100:10.2f} {entry['footprint_p95_m'] * 100:8.2f} "
                      f"{entry['footprint_over_1_5cm_share'] * 100:6.1f}% {entry['max_step_m'] * 100:8.2f} "
+                     f"{entry['step_beyond_truth_m'] * 100:7.2f} "
                      f"{heading:>11s} {entry['not_detected_share'] * 100:6.1f}%")
     return "\n".join(lines)
 

@@ -14,8 +14,8 @@ detection's footprint area missing now.
 A frame without the object (no cluster, none near the last state, or the proxy could not fit) holds the last
 state, except for a proxy that follows the hand (`proxies.follows_hand`): when a hand is within
 ``follow_reach_m`` of the last state, the object is taken as hidden by it, and the proxy's model moves with that
-hand's displacement since the previous frame if the hand was within reach then too (``hidden_by_hand``; still not
-detected, so never a success).
+hand's displacement since the previous frame if the hand was within reach then too and moved toward the object (a
+hand pushes and never pulls; ``hidden_by_hand``; still not detected, so never a success).
 
 Each frame gives a `TrackedObject` without its header (the worker stamps it): the `ObjectState`, and the chosen
 cluster's footprint with its index in the frame's cluster list as ``cluster_id``.
@@ -86,8 +86,9 @@ class SingleObjectTracker:
 
     def _follow(self, hands: np.ndarray, stamp_ns: int) -> TrackedObject | None:
         """The last state carried with the nearest hand, when one is within reach: by its displacement since the
-        previous frame when it was within reach then too (pushing), else not at all (it has just come over the
-        object: a hand arriving from afar does not carry what it covers)."""
+        previous frame when it was within reach then too and moved toward the object (pushing), else not at all (it
+        has just come over the object: a hand arriving from afar does not carry what it covers; a hand that moves
+        away from it, leaving after a push, pulls nothing)."""
         last, previous = self.last, self._hands
         if not len(hands):
             return None
@@ -98,7 +99,9 @@ class SingleObjectTracker:
         displacement = np.zeros(2)
         if previous is not None and previous.shape == hands.shape and \
                 np.linalg.norm(previous[nearest] - [last.x_m, last.y_m]) <= self.config.follow_reach_m:
-            displacement = hands[nearest] - previous[nearest]
+            moved = hands[nearest] - previous[nearest]
+            if np.dot(moved, [last.x_m - previous[nearest][0], last.y_m - previous[nearest][1]]) > 0:
+                displacement = moved
         try:
             estimate = self.proxy.follow(displacement)
         except ProxyFailed:

@@ -24,14 +24,27 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   hand is at it (a small box under the overhead hand shows no cluster at all), `follow` moves the model by the
   hand's displacement since the last frame (in contact, the object goes where the hand pushes it: the naive model
   of ch. 5) and counts the frame as not a good fit; the next frame that shows the object is registered from there.
+- **Captured afresh** when the model no longer explains what is seen: an object that tips over (a bottle knocked
+  down), turns a new side up, or was still settling when first seen. A frame is stale when fewer than
+  ``stale_quality`` of the visible outline points lie within ``inlier_m`` of the model's, or, with nothing of the
+  robot bordering the object in the image (``robot_adjacent_fraction`` zero: nothing of it is hidden by the
+  robot), more than ``stale_occluded`` of the model's outline is not seen, or registration finds too few outline
+  points near the model's. After ``recapture_frames`` stale frames in a row clear of the robot, the model is the
+  outline seen now, in its rectangle's frame turned by the multiple of pi that keeps the heading continuous. Never
+  from a frame the robot borders: an outline the hand cuts is no model (the rule of the feature-point proxy). The
+  estimate then steps to where the object is (``pushlab eval perception --contact`` reports steps beyond the true
+  footprint centre's own apart).
 - **Uncertainty**, in the track: ``fit_residual_m``, the weighted RMS distance of the visible outline to the
   model's; ``occluded_fraction``, the share of the model's outline with no visible outline point within 1 cm
-  (hidden by the hand, or by the object's own turn); ``frames_since_good_fit``, frames since the residual was
-  under ``good_residual_m``; the quality, the share of visible outline points within ``inlier_m`` of the model's.
+  (hidden by the hand, or by the object's own turn); ``frames_since_good_fit``, frames since the fit was good (the
+  residual under ``good_residual_m`` and the frame not stale); the quality, the share of visible outline points
+  within ``inlier_m`` of the model's.
 
-Limits: the model is the first frame's outline and is not grown, so an object that tips over (a bottle knocked
-down) or turns a new side up is not followed; the heading of a round outline is not observable and drifts
-(`pushlab eval perception --contact` measures both).
+Limits: under the hand, a model that has gone stale is kept until the object is seen clear of the robot (its
+estimate is then as wrong as the model, and the track says so); the model is one view's outline, so the far side
+of a round object the camera cannot see is missing from it (a sitting teddy bear's footprint centre is 0.7 cm
+off); the heading of a round outline is not observable and drifts (`pushlab eval perception --contact` measures
+these).
 """
 
 from __future__ import annotations
@@ -73,9 +86,11 @@ class RegisteredModelProxy:
     follows_hand: ClassVar[bool] = True
 
     def __init__(self, spacing_m: float = 0.002, robust_m: float = 0.008, inlier_m: float = 0.004,
-                 good_residual_m: float = 0.004, iterations: int = 30, min_points: int = 10) -> None:
+                 good_residual_m: float = 0.004, iterations: int = 30, min_points: int = 10,
+                 stale_quality: float = 0.6, stale_occluded: float = 0.25, recapture_frames: int = 3) -> None:
         self.spacing_m, self.robust_m, self.inlier_m = spacing_m, robust_m, inlier_m
         self.good_residual_m, self.iterations, self.min_points = good_residual_m, iterations, min_points
+        self.stale_quality, self.stale_occluded, self.recapture_frames = stale_quality, stale_occluded, recapture_frames
         self.reset()
 
     def reset(self) -> None:
@@ -84,6 +99,20 @@ class RegisteredModelProxy:
         self._pose: tuple[np.ndarray, float] | None = None  # (translation, rotation) of the model now
         self._motion: tuple[np.ndarray, float] = (np.zeros(2), 0.0)  # the last frame's change of pose
         self._frames_since_good = 0
+        self._stale_clear_frames = 0  # consecutive frames seen clear of the robot that the model did not explain
+
+    def _capture(self, boundary: np.ndarray, rectangle, heading_near: float | None = None) -> ProxyEstimate:
+        """Makes the model the outline seen now (in the frame of its rectangle, whose long axis is turned by the
+        multiple of pi that keeps the heading nearest ``heading_near``) and returns its estimate."""
+        centre, angle = np.asarray(rectangle.centre, dtype=float), float(rectangle.angle_rad)
+        if heading_near is not None:
+            angle += np.pi * round((heading_near - angle) / np.pi)
+        points, normals = outline_samples((boundary - centre) @ _rotation(angle), self.spacing_m)
+        self._model, self._tree = (points, normals), cKDTree(points)
+        self._pose, self._motion = (centre, angle), (np.zeros(2), 0.0)
+        self._frames_since_good = self._stale_clear_frames = 0
+        return ProxyEstimate(float(centre[0]), float(centre[1]), angle, quality=1.0, fit_residual_m=0.0,
+                             occluded_fraction=0.0)
 
     def estimate(self, observation: ProxyInput) -> ProxyEstimate:
         cluster = observation.cluster
@@ -94,16 +123,43 @@ class RegisteredModelProxy:
         if len(visible) < self.min_points:
             raise ProxyFailed(f"{len(visible)} outline points; registration needs {self.min_points}")
         if self._model is None:  # the first frame: the model is what the robot sees now
-            rectangle = cluster.rectangle
-            centre, angle = np.asarray(rectangle.centre, dtype=float), float(rectangle.angle_rad)
-            points, normals = outline_samples((boundary - centre) @ _rotation(angle), self.spacing_m)
-            self._model, self._tree = (points, normals), cKDTree(points)
-            self._pose = (centre, angle)
-            return ProxyEstimate(float(centre[0]), float(centre[1]), angle, quality=1.0, fit_residual_m=0.0,
-                                 occluded_fraction=0.0)
-        model_points, model_normals = self._model
+            return self._capture(boundary, cluster.rectangle)
+        clear = cluster.robot_adjacent_fraction <= 0.0  # no pixel of the object borders the robot's in the image
         previous_t, previous_theta = self._pose
-        t, theta = previous_t + self._motion[0], previous_theta + self._motion[1]
+        registered = self._register(visible, previous_t + self._motion[0], previous_theta + self._motion[1])
+        if registered is None:  # too few outline points near the model's
+            if self._stale(clear, stale=True):
+                return self._capture(boundary, cluster.rectangle, heading_near=previous_theta)
+            raise ProxyFailed(f"fewer than {self.min_points} outline points within {self.robust_m:g} m of the "
+                              "model's")
+        t, theta = registered
+        model_points = self._model[0]
+        distances, _ = self._tree.query((visible - t) @ _rotation(theta))
+        weights = np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
+        residual = float(np.sqrt(np.sum(weights * distances ** 2) / max(np.sum(weights), 1e-12)))
+        quality = float(np.mean(distances < self.inlier_m))
+        seen, _ = cKDTree((visible - t) @ _rotation(theta)).query(model_points, distance_upper_bound=0.01)
+        occluded = float(np.mean(~np.isfinite(seen)))
+        stale = quality < self.stale_quality or (clear and occluded > self.stale_occluded)
+        if self._stale(clear, stale):
+            return self._capture(boundary, cluster.rectangle, heading_near=theta)
+        good = residual < self.good_residual_m and not stale
+        self._frames_since_good = 0 if good else self._frames_since_good + 1
+        self._motion = (t - previous_t, theta - previous_theta)
+        self._pose = (t, theta)
+        return ProxyEstimate(float(t[0]), float(t[1]), theta, quality=quality, fit_residual_m=residual,
+                             occluded_fraction=occluded, frames_since_good_fit=self._frames_since_good)
+
+    def _stale(self, clear: bool, stale: bool) -> bool:
+        """Counts a frame the model did not explain while nothing of the robot bordered the object; True when
+        ``recapture_frames`` such frames came in a row (time to capture the model afresh)."""
+        self._stale_clear_frames = self._stale_clear_frames + 1 if stale and clear else 0
+        return self._stale_clear_frames >= self.recapture_frames
+
+    def _register(self, visible: np.ndarray, t: np.ndarray, theta: float) -> tuple[np.ndarray, float] | None:
+        """The model's pose that fits the ``visible`` outline, by point-to-line ICP from (``t``, ``theta``) (module
+        docstring); None when fewer than ``min_points`` outline points lie within ``robust_m`` of the model's."""
+        model_points, model_normals = self._model
         for _ in range(self.iterations):
             rotation = _rotation(theta)
             _, nearest = self._tree.query((visible - t) @ rotation)  # R^T (v - t), row-wise
@@ -112,8 +168,7 @@ class RegisteredModelProxy:
             residuals = np.einsum("ij,ij->i", visible - world, normals)
             weights = np.clip(1.0 - (residuals / self.robust_m) ** 2, 0.0, None) ** 2  # Tukey's biweight
             if np.count_nonzero(weights) < self.min_points:
-                raise ProxyFailed(f"{int(np.count_nonzero(weights))} outline points within {self.robust_m:g} m of "
-                                  "the model's")
+                return None
             pivot = np.average(world, axis=0, weights=weights)
             arm = world - pivot
             jacobian = np.column_stack([normals, normals[:, 1] * arm[:, 0] - normals[:, 0] * arm[:, 1]])
@@ -124,17 +179,7 @@ class RegisteredModelProxy:
             theta += float(step[2])
             if np.linalg.norm(step[:2]) + 0.05 * abs(step[2]) < 5e-5:
                 break
-        distances, _ = self._tree.query((visible - t) @ _rotation(theta))
-        weights = np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
-        residual = float(np.sqrt(np.sum(weights * distances ** 2) / max(np.sum(weights), 1e-12)))
-        quality = float(np.mean(distances < self.inlier_m))
-        seen, _ = cKDTree((visible - t) @ _rotation(theta)).query(model_points, distance_upper_bound=0.01)
-        occluded = float(np.mean(~np.isfinite(seen)))
-        self._frames_since_good = 0 if residual < self.good_residual_m else self._frames_since_good + 1
-        self._motion = (t - previous_t, theta - previous_theta)
-        self._pose = (t, theta)
-        return ProxyEstimate(float(t[0]), float(t[1]), theta, quality=quality, fit_residual_m=residual,
-                             occluded_fraction=occluded, frames_since_good_fit=self._frames_since_good)
+        return t, theta
 
     def follow(self, displacement_xy: np.ndarray) -> ProxyEstimate:
         """The model moved by the hand's ``displacement_xy`` (m) since the last frame, the object being hidden.

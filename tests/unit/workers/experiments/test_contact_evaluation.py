@@ -8,8 +8,10 @@ import math
 
 import numpy as np
 
+from schemas.base import Header
 from schemas.geometry import Pose, Vector3
-from workers.experiments.contact_evaluation import (PHASES, ContactRow, TrueReferences, evaluate_contact,
+from schemas.perception import ObjectState, TrackedObject
+from workers.experiments.contact_evaluation import (PHASES, ContactRow, TrueReferences, _row, evaluate_contact,
                                                     format_table, summary)
 from workers.geometry import quaternion_from_rpy, quaternion_message
 from workers.sim.objects import load_library
@@ -58,3 +60,23 @@ def test_pooled_share_over_the_p95_target_weights_every_detected_frame():
     assert math.isclose(entry["over_1_5cm_share"], 0.1) and entry["footprint_over_1_5cm_share"] == 0.0
     assert entry["p95_m"] == 0.06 and entry["footprint_p95_m"] == 0.005
     assert math.isclose(entry["not_detected_share"], 10 / 110)
+
+
+def test_a_step_the_object_itself_makes_is_not_counted_beyond_the_truth():
+    """A bottle falls over between two frames (its footprint centre moves 12 cm): an estimate that follows it steps
+    12 cm but nothing beyond the truth; one that jumps 3 cm while the bottle stands still steps 3 cm beyond it."""
+    library = load_library()
+    upright = Pose(Vector3(0.5, 0.0, 0.0), quaternion_message(quaternion_from_rpy([0, 0, 0])))
+    lying = Pose(Vector3(0.5, 0.0, 0.035), quaternion_message(quaternion_from_rpy([math.pi / 2, 0, 0])))
+    truth = TrueReferences(library["red_bottle"], {1: upright, 2: lying, 3: lying})
+
+    def track(stamp, x, y):
+        return TrackedObject(header=Header(stamp_ns=stamp), proxy="bounding_box", detected=True,
+                             object=ObjectState(x_m=x, y_m=y))
+
+    follows = [track(1, 0.5, 0.0), track(2, 0.5, -0.12), track(3, 0.5, -0.12)]
+    row = _row("red_bottle", "overhead_push", "bounding_box", "contact", follows, follows, truth, False)
+    assert math.isclose(row.max_step_m, 0.12, abs_tol=2e-3) and row.step_beyond_truth_m < 2e-3
+    jumps = [track(1, 0.5, 0.0), track(2, 0.5, -0.12), track(3, 0.53, -0.12)]
+    row = _row("red_bottle", "overhead_push", "bounding_box", "contact", jumps, jumps, truth, False)
+    assert math.isclose(row.step_beyond_truth_m, 0.03, abs_tol=2e-3)

@@ -109,6 +109,9 @@ def test_an_object_hidden_by_the_hand_moves_with_it_for_the_registered_model_and
         assert carried.object.x_m == pytest.approx(0.70 + 0.01 * k, abs=0.003) and carried.object.occluded_fraction == 1
         assert carried.object.frames_since_good_fit == k and carried.object.x_dot_mps == pytest.approx(0.3)
         assert not held.detected and not held.hidden_by_hand and held.object.x_m == first[1].object.x_m
+    leaving = hand + [[-0.02, 0.0], [0.0, 0.0]]  # the hand draws back, still over it: a hand pushes, never pulls
+    stays = model.update(6 * FRAME_NS - FRAME_NS // 2, [], hands=leaving)
+    assert stays.hidden_by_hand and stays.object.x_m == pytest.approx(0.75, abs=0.003)
     back = model.update(6 * FRAME_NS, _clusters(Box(0.755, 0.0, box.size)), hands=hand)  # the hand lifts off
     assert back.detected and back.object.x_m == pytest.approx(0.755, abs=0.003)
     # A hand that has just come over the object hides it without carrying it.
@@ -155,3 +158,29 @@ def test_the_sphere_proxy_stays_within_the_clusters_own_extent():
     estimate = make_proxy("sphere").estimate(ProxyInput(cluster))
     low, high = points.min(axis=0), points.max(axis=0)
     assert low[0] <= estimate.x_m <= high[0] and low[1] <= estimate.y_m <= high[1]
+
+
+def test_the_registered_model_is_captured_afresh_once_a_tipped_object_is_seen_clear_of_the_robot():
+    """A standing bottle-sized box falls onto its side: the model of its 7 x 4.5 cm top no longer explains the
+    20 cm outline. While the hand borders it the model is kept (an outline the hand cuts is no model) and the fit is
+    reported poor; seen clear of the robot for three frames, the model is the new outline."""
+    standing, lying = Box(0.70, 0.0, (0.07, 0.045, 0.2)), Box(0.70, -0.10, (0.07, 0.2, 0.045))
+    hand = Box(0.70, -0.06, (0.06, 0.06, 0.04), base_z=0.72 + 0.08)
+    camera = SyntheticCamera(boxes=[lying, hand])
+    under_hand = segment(camera.depth(), camera.intrinsics, camera.pose,
+                         np.isfinite(SyntheticCamera(rects=[], boxes=[hand]).depth())).clusters[0]
+    assert under_hand.robot_adjacent_fraction > 0
+    proxy = make_proxy("registered_model")
+    assert proxy.estimate(ProxyInput(_clusters(standing)[0])).y_m == pytest.approx(0.0, abs=0.003)
+    for _ in range(5):
+        kept = proxy.estimate(ProxyInput(under_hand))
+        assert kept.y_m > -0.05 and kept.quality < 0.5
+    assert kept.frames_since_good_fit == 5
+    clear = _clusters(lying)[0]
+    assert clear.robot_adjacent_fraction == 0
+    seen = [proxy.estimate(ProxyInput(clear)) for _ in range(3)]
+    assert all(e.y_m > -0.05 for e in seen[:2])
+    assert seen[2].y_m == pytest.approx(-0.10, abs=0.003) and seen[2].x_m == pytest.approx(0.70, abs=0.003)
+    assert seen[2].frames_since_good_fit == 0
+    moved = proxy.estimate(ProxyInput(_clusters(Box(0.71, -0.10, lying.size))[0]))
+    assert moved.x_m == pytest.approx(0.71, abs=0.003) and moved.quality > 0.9
