@@ -93,7 +93,10 @@ def test_the_main_job_runs_a_recorded_push_to_goal_episode_across_processes_the_
         result = run_pushlab("demo", "--out", str(tmp_path / run), env=env, timeout_s=600)
         assert result.returncode == 0, result.stdout
         assert "episode: success with the l arm" in result.stdout, result.stdout
-        assert "in truth" in result.stdout and (tmp_path / run / "trajectory.png").stat().st_size > 10_000
+        assert (tmp_path / run / "trajectory.png").stat().st_size > 10_000
+        at_origin, at_footprint = map(float, re.search(r"([\d.]+) cm in truth \(([\d.]+) cm at the centre of its "
+                                                       r"true footprint\)", result.stdout).groups())
+        assert abs(at_origin - at_footprint) <= 0.15  # the food box's origin is its footprint's centre
         keys = summarize(tmp_path / run).keys
         assert keys[CONTROL_STEP.key("uptest")].count > 50 and keys[PERCEPTION_TRACK.key("uptest")].count > 50
         assert keys[CONTROL_BEHAVIOUR.key("uptest") + "/_reply"].count == 1

@@ -2,8 +2,10 @@
 
 `run_episode` talks to running workers over a bus: it waits for the simulator's services, resets the table and
 places the object, asks ``control/behaviour`` for the push, and collects the tracked object, the ground truth
-and the control records meanwhile. It prints the result (the final error as the proxy saw it and in truth) and
-writes ``trajectory.png``: the object's path as tracked and as it was, the hand's path, start and goal.
+and the control records meanwhile. It prints the result (the final error as the proxy saw it, and in truth: at
+the object's origin and at the centre of its true footprint, the point a footprint-based proxy reports, which an
+object file may put elsewhere than its origin) and writes ``trajectory.png``: the object's path as tracked and as
+it was, the hand's path, start and goal.
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ from bus.errors import QueryError
 from schemas.control import BehaviourRequest, BehaviourResult
 from schemas.sim import ListObjectsRequest, ResetRequest, SpawnRequest
 from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_STEP, SIM_LIST, SIM_RESET, SIM_SPAWN, TRUTH_OBJECTS
+from workers.geometry import rotation_of
+from workers.sim.objects import load_library
 
 
 class EpisodeConfig(msgspec.Struct, kw_only=True):
@@ -96,9 +100,15 @@ def _wait_for(bus: Bus, what: str, attempt, wait_s: float):
 
 def run_episode(bus: Bus, config: EpisodeConfig) -> BehaviourResult:
     """Runs the episode (see the module docstring) and returns the executor's result."""
-    tracked, truth, hand = [], [], []
-    bus.subscribe(TRUTH_OBJECTS, lambda t: truth.append((t.objects[0].pose.position.x, t.objects[0].pose.position.y))
-                  if t.objects else None)
+    tracked, truth, hand, poses = [], [], [], []
+
+    def on_truth_objects(message) -> None:
+        if message.objects:
+            pose = message.objects[0].pose
+            truth.append((pose.position.x, pose.position.y))
+            poses[:] = [pose]
+
+    bus.subscribe(TRUTH_OBJECTS, on_truth_objects)
     bus.subscribe(CONTROL_STEP, lambda r: (tracked.append((r.object.x_m, r.object.y_m)),
                                            hand.append((r.hand_x_m, r.hand_y_m))))
     _wait_for(bus, "the simulator", lambda: bus.query(SIM_LIST, ListObjectsRequest(), timeout_s=5), config.wait_s)
@@ -117,9 +127,16 @@ def run_episode(bus: Bus, config: EpisodeConfig) -> BehaviourResult:
             raise RuntimeError(f"the executor did not come up within {config.wait_s:g} s")
     result = bus.query(CONTROL_BEHAVIOUR, request, timeout_s=config.behaviour_timeout_s)
     true_error = math.hypot(truth[-1][0] - config.goal_x_m, truth[-1][1] - config.goal_y_m) if truth else math.nan
+    footprint_error = math.nan
+    if poses:
+        pose = poses[0]
+        centre = load_library()[config.object].footprint_centre_xy(
+            (pose.position.x, pose.position.y, pose.position.z), rotation_of(pose.orientation))
+        footprint_error = math.hypot(centre[0] - config.goal_x_m, centre[1] - config.goal_y_m)
     proxy_error = "-" if result.position_error_m is None else f"{100 * result.position_error_m:.1f} cm"
     print(f"episode: {result.outcome} with the {result.arm} arm after {result.duration_s:.1f} s of sim time; final "
-          f"error {proxy_error} as tracked, {100 * true_error:.1f} cm in truth", flush=True)
+          f"error {proxy_error} as tracked, {100 * true_error:.1f} cm in truth ({100 * footprint_error:.1f} cm at "
+          "the centre of its true footprint)", flush=True)
     if config.out:
         path = Path(config.out) / "trajectory.png"
         plot_trajectory(path, tracked, truth, hand, (config.x_m, config.y_m), (config.goal_x_m, config.goal_y_m),

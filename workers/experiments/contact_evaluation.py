@@ -22,8 +22,8 @@ proxy's change of theta since the behaviour's first frame against the true chang
 orientation, on objects whose footprint has one: several parts, or a box whose sides differ by 20 % or more), and
 the largest step between consecutive detections, and the largest step beyond the truth's own (the step of the
 estimate less the true footprint centre's over the same frames: a bottle that falls over moves its footprint
-centre 10 cm in a frame, and an estimate that follows it is not jumping). Over every object and primitive, per proxy and phase
-(`summary`): the median of the pushes' medians, the worst push's p95 and step, and, pooled over every detected
+centre 10 cm in a frame, and an estimate that follows it is not jumping). Over every object and primitive, per
+proxy and phase (`summary`): the median of the pushes' medians, the worst push's p95 and step, and, pooled over every detected
 frame, the share more than 1.5 cm off (at most 5 % is the p95 target read over all frames at once). Written to
 ``out``: ``contact_eval.csv`` (one row each),
 ``contact_eval.png`` (box plots of the position error per proxy and phase) and a table printed per proxy and phase
@@ -47,7 +47,6 @@ from workers.experiments.cell import HALF_RESOLUTION, Cell
 from workers.experiments.progress import iterate
 from workers.experiments.results import Table, write_results
 from workers.geometry import rotation_of, yaw_of
-from workers.segmenter.footprint import min_area_rectangle
 from workers.sim.objects import CHAPTER_OBJECTS, load_library
 from workers.tracker.proxies import proxy_class, proxy_names
 
@@ -176,8 +175,7 @@ class TrueReferences:
     (stamp -> `Pose`): the object's origin, its footprint centre (module docstring) and its yaw."""
 
     def __init__(self, spec, poses: dict):
-        self.poses = poses
-        self._hull = spec.hull_points_m()
+        self.spec, self.poses = spec, poses
         self._footprints: dict[int, np.ndarray] = {}
 
     def origin(self, stamp_ns: int) -> np.ndarray:
@@ -190,8 +188,8 @@ class TrueReferences:
     def footprint_centre(self, stamp_ns: int) -> np.ndarray:
         if stamp_ns not in self._footprints:
             pose = self.poses[stamp_ns]
-            xy = rotation_of(pose.orientation).apply(self._hull)[:, :2] + [pose.position.x, pose.position.y]
-            self._footprints[stamp_ns] = np.asarray(min_area_rectangle(xy).centre, dtype=float)
+            self._footprints[stamp_ns] = self.spec.footprint_centre_xy(
+                (pose.position.x, pose.position.y, pose.position.z), rotation_of(pose.orientation))
         return self._footprints[stamp_ns]
 
 

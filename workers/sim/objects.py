@@ -43,6 +43,7 @@ import numpy as np
 import yaml
 
 from workers.geometry import matrix_from_rpy
+from workers.segmenter.footprint import min_area_rectangle
 
 LIBRARY_DIR = Path(__file__).with_name("objects")
 OBJECT_PATH_VARIABLE = "PUSHLAB_OBJECT_PATH"
@@ -141,6 +142,13 @@ class ObjectSpec(msgspec.Struct, forbid_unknown_fields=True):
                 local = np.vstack([sphere + [0, 0, end] for end in ends])
             clouds.append(local @ matrix_from_rpy(part.rpy_rad).T + np.asarray(part.xyz_m, dtype=float))
         return np.vstack(clouds)
+
+    def footprint_centre_xy(self, position_xyz, rotation) -> np.ndarray:
+        """The centre (x, y) of the object's true footprint with its origin at ``position_xyz`` turned by
+        ``rotation`` (a scipy `Rotation`): of the minimum-area rectangle around its hull points projected on the
+        table, the point a footprint-based proxy reports, upright or tipped (the experimenter's truth)."""
+        xy = rotation.apply(self.hull_points_m())[:, :2] + np.asarray(position_xyz, dtype=float)[:2]
+        return np.asarray(min_area_rectangle(xy).centre, dtype=float)
 
 
 def _even_sphere(count: int) -> np.ndarray:

@@ -17,7 +17,9 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   Pairs are weighted by Tukey's biweight (``robust_m``): the edge the hand cuts into the visible outline lies
   inside the model and pulls little; the model's parts that the robot hides are unknown, not absent, and pull
   nothing (visible points are paired with the model, never the other way round). Gauss-Newton steps until the
-  pose moves less than 0.05 mm.
+  pose moves less than 0.05 mm. When the fit from that prediction is stale (below), registration starts again from
+  the last pose turned by 0, +-0.2 and +-0.4 rad, and from the visible outline's rectangle, and keeps the best of
+  those that fit (a box the gripper turns quickly can fall into a wrong local minimum, 2.5 cm off, and stay there).
 - **Estimate.** The model rectangle's centre and long axis, moved by the registration: a full heading, continuous
   from the first frame (period 2 pi).
 - **Hidden under the hand** (``follows_hand``): on a frame where the tracker finds nothing of the object while a
@@ -29,11 +31,12 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   ``stale_quality`` of the visible outline points lie within ``inlier_m`` of the model's, or, with nothing of the
   robot bordering the object in the image (``robot_adjacent_fraction`` zero: nothing of it is hidden by the
   robot), more than ``stale_occluded`` of the model's outline is not seen, or registration finds too few outline
-  points near the model's. After ``recapture_frames`` stale frames in a row clear of the robot, the model is the
-  outline seen now, in its rectangle's frame turned by the multiple of pi that keeps the heading continuous. Never
-  from a frame the robot borders: an outline the hand cuts is no model (the rule of the feature-point proxy). The
-  estimate then steps to where the object is (``pushlab eval perception --contact`` reports steps beyond the true
-  footprint centre's own apart).
+  points near the model's. After ``recapture_frames`` stale frames in a row clear of the robot whose outlines agree
+  in size to within ``settled_m`` (settled, not still falling), the model is the outline seen now, in its
+  rectangle's frame turned by the multiple of pi that keeps the heading continuous. Never from a frame the robot
+  borders: an outline the hand cuts is no model (the rule of the feature-point proxy). The estimate then steps to
+  where the object is (``pushlab eval perception --contact`` reports steps beyond the true footprint centre's own
+  apart).
 - **Uncertainty**, in the track: ``fit_residual_m``, the weighted RMS distance of the visible outline to the
   model's; ``occluded_fraction``, the share of the model's outline with no visible outline point within 1 cm
   (hidden by the hand, or by the object's own turn); ``frames_since_good_fit``, frames since the fit was good (the
@@ -49,6 +52,7 @@ these).
 
 from __future__ import annotations
 
+import collections
 from typing import ClassVar
 
 import numpy as np
@@ -87,10 +91,12 @@ class RegisteredModelProxy:
 
     def __init__(self, spacing_m: float = 0.002, robust_m: float = 0.008, inlier_m: float = 0.004,
                  good_residual_m: float = 0.004, iterations: int = 30, min_points: int = 10,
-                 stale_quality: float = 0.6, stale_occluded: float = 0.25, recapture_frames: int = 3) -> None:
+                 stale_quality: float = 0.6, stale_occluded: float = 0.15, recapture_frames: int = 3,
+                 settled_m: float = 0.005) -> None:
         self.spacing_m, self.robust_m, self.inlier_m = spacing_m, robust_m, inlier_m
         self.good_residual_m, self.iterations, self.min_points = good_residual_m, iterations, min_points
         self.stale_quality, self.stale_occluded, self.recapture_frames = stale_quality, stale_occluded, recapture_frames
+        self.settled_m = settled_m
         self.reset()
 
     def reset(self) -> None:
@@ -99,7 +105,8 @@ class RegisteredModelProxy:
         self._pose: tuple[np.ndarray, float] | None = None  # (translation, rotation) of the model now
         self._motion: tuple[np.ndarray, float] = (np.zeros(2), 0.0)  # the last frame's change of pose
         self._frames_since_good = 0
-        self._stale_clear_frames = 0  # consecutive frames seen clear of the robot that the model did not explain
+        # rectangle sizes of the latest consecutive frames seen clear of the robot that the model did not explain
+        self._stale_sizes: collections.deque = collections.deque(maxlen=self.recapture_frames)
 
     def _capture(self, boundary: np.ndarray, rectangle, heading_near: float | None = None) -> ProxyEstimate:
         """Makes the model the outline seen now (in the frame of its rectangle, whose long axis is turned by the
@@ -110,7 +117,8 @@ class RegisteredModelProxy:
         points, normals = outline_samples((boundary - centre) @ _rotation(angle), self.spacing_m)
         self._model, self._tree = (points, normals), cKDTree(points)
         self._pose, self._motion = (centre, angle), (np.zeros(2), 0.0)
-        self._frames_since_good = self._stale_clear_frames = 0
+        self._frames_since_good = 0
+        self._stale_sizes.clear()
         return ProxyEstimate(float(centre[0]), float(centre[1]), angle, quality=1.0, fit_residual_m=0.0,
                              occluded_fraction=0.0)
 
@@ -126,22 +134,27 @@ class RegisteredModelProxy:
             return self._capture(boundary, cluster.rectangle)
         clear = cluster.robot_adjacent_fraction <= 0.0  # no pixel of the object borders the robot's in the image
         previous_t, previous_theta = self._pose
-        registered = self._register(visible, previous_t + self._motion[0], previous_theta + self._motion[1])
-        if registered is None:  # too few outline points near the model's
-            if self._stale(clear, stale=True):
+        fit = self._fit(visible, previous_t + self._motion[0], previous_theta + self._motion[1])
+        if fit is None or fit[2] < self.stale_quality:  # lost or stale from the prediction: other starts
+            starts = [(previous_t, previous_theta + turn) for turn in (0.0, -0.2, 0.2, -0.4, 0.4)]
+            centre, angle = np.asarray(cluster.rectangle.centre, dtype=float), float(cluster.rectangle.angle_rad)
+            starts += [(centre, angle + np.pi * round((previous_theta - angle) / np.pi))]
+            rescued = None
+            for t0, theta0 in starts:
+                other = self._fit(visible, t0, theta0)
+                if other is not None and other[2] >= self.stale_quality and (rescued is None or other[2] > rescued[2]):
+                    rescued = other
+            fit = rescued or fit
+        if fit is None:  # too few outline points near the model's from any start
+            if self._stale(clear, True, cluster.rectangle):
                 return self._capture(boundary, cluster.rectangle, heading_near=previous_theta)
             raise ProxyFailed(f"fewer than {self.min_points} outline points within {self.robust_m:g} m of the "
                               "model's")
-        t, theta = registered
-        model_points = self._model[0]
-        distances, _ = self._tree.query((visible - t) @ _rotation(theta))
-        weights = np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
-        residual = float(np.sqrt(np.sum(weights * distances ** 2) / max(np.sum(weights), 1e-12)))
-        quality = float(np.mean(distances < self.inlier_m))
-        seen, _ = cKDTree((visible - t) @ _rotation(theta)).query(model_points, distance_upper_bound=0.01)
+        t, theta, quality, residual = fit
+        seen, _ = cKDTree((visible - t) @ _rotation(theta)).query(self._model[0], distance_upper_bound=0.01)
         occluded = float(np.mean(~np.isfinite(seen)))
         stale = quality < self.stale_quality or (clear and occluded > self.stale_occluded)
-        if self._stale(clear, stale):
+        if self._stale(clear, stale, cluster.rectangle):
             return self._capture(boundary, cluster.rectangle, heading_near=theta)
         good = residual < self.good_residual_m and not stale
         self._frames_since_good = 0 if good else self._frames_since_good + 1
@@ -150,11 +163,28 @@ class RegisteredModelProxy:
         return ProxyEstimate(float(t[0]), float(t[1]), theta, quality=quality, fit_residual_m=residual,
                              occluded_fraction=occluded, frames_since_good_fit=self._frames_since_good)
 
-    def _stale(self, clear: bool, stale: bool) -> bool:
+    def _stale(self, clear: bool, stale: bool, rectangle) -> bool:
         """Counts a frame the model did not explain while nothing of the robot bordered the object; True when
-        ``recapture_frames`` such frames came in a row (time to capture the model afresh)."""
-        self._stale_clear_frames = self._stale_clear_frames + 1 if stale and clear else 0
-        return self._stale_clear_frames >= self.recapture_frames
+        ``recapture_frames`` such frames came in a row whose outlines' rectangles agree in size to within
+        ``settled_m`` (the object has settled into its new shape: not captured while still falling)."""
+        if not (stale and clear):
+            self._stale_sizes.clear()
+            return False
+        self._stale_sizes.append((float(rectangle.length_m), float(rectangle.width_m)))
+        sizes = np.array(self._stale_sizes)
+        return len(sizes) == self.recapture_frames and bool(np.all(np.ptp(sizes, axis=0) <= self.settled_m))
+
+    def _fit(self, visible: np.ndarray, t: np.ndarray, theta: float) -> tuple[np.ndarray, float, float, float] | None:
+        """`_register` from (``t``, ``theta``) and how well the result fits: (t, theta, quality, residual), None
+        when registration found too few points near the model."""
+        registered = self._register(visible, t, theta)
+        if registered is None:
+            return None
+        t, theta = registered
+        distances, _ = self._tree.query((visible - t) @ _rotation(theta))
+        weights = np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
+        residual = float(np.sqrt(np.sum(weights * distances ** 2) / max(np.sum(weights), 1e-12)))
+        return t, theta, float(np.mean(distances < self.inlier_m)), residual
 
     def _register(self, visible: np.ndarray, t: np.ndarray, theta: float) -> tuple[np.ndarray, float] | None:
         """The model's pose that fits the ``visible`` outline, by point-to-line ICP from (``t``, ``theta``) (module
