@@ -47,7 +47,8 @@ PROFILE = "pushlab"
 
 @dataclass
 class RotationPolicy:
-    """When to start a new file: after ``max_bytes`` bytes or ``max_duration_s`` seconds, whichever comes first."""
+    """When to start a new file: after ``max_bytes`` bytes or ``max_duration_s`` seconds, whichever comes first (a
+    file may pass ``max_bytes`` by up to one chunk: its size is checked as chunks are written out)."""
 
     max_bytes: int | None = None
     max_duration_s: float | None = None
@@ -117,6 +118,7 @@ class McapLogWriter:
         self._writer: Writer | None = None
         self._stream = None
         self._opened_at = 0.0
+        self._unsized_bytes = 0  # payload bytes written since the file's size was last checked for rotation
         self._open_next_file()
 
     # --- files ----------------------------------------------------------------------------------------------------
@@ -159,9 +161,16 @@ class McapLogWriter:
         self._stream.close()
         self._writer = self._stream = None
 
-    def _maybe_rotate(self) -> None:
+    def _maybe_rotate(self, payload_bytes: int) -> None:
+        # The file grows only when a chunk is written out (every ``chunk_size`` bytes of messages, or at a flush),
+        # so its size is asked for only then: ``tell`` is a system call that gives up the GIL, and once per message
+        # it handed the interpreter back and forth between this writer and the cell's threads it records.
         policy = self.rotation
-        too_big = policy.max_bytes is not None and self._stream.tell() >= policy.max_bytes
+        self._unsized_bytes += payload_bytes
+        too_big = False
+        if policy.max_bytes is not None and self._unsized_bytes >= self._chunk_size:
+            self._unsized_bytes = 0
+            too_big = self._stream.tell() >= policy.max_bytes
         too_old = policy.max_duration_s is not None and time.monotonic() - self._opened_at >= policy.max_duration_s
         if too_big or too_old:
             self._close_file()
@@ -258,13 +267,14 @@ class McapLogWriter:
                                  publish_time=publish_time, sequence=sequence)
         counts.written += 1
         if self.rotation.max_bytes is not None or self.rotation.max_duration_s is not None:
-            self._maybe_rotate()
+            self._maybe_rotate(len(sample.payload))
         return decodable
 
     def flush(self) -> None:
         """Ends the open chunk and flushes it to the OS: everything written so far survives a SIGKILL."""
         if self._writer is not None:
             self._writer.flush()
+            self._unsized_bytes = self._chunk_size  # a chunk was written out: the next write checks the size
 
     def counts(self) -> list[KeyCounts]:
         """Per-key counters, sorted by key."""

@@ -1,6 +1,8 @@
 """The recorder: subscribes to every key under ``pushlab/**`` and writes each sample to MCAP, bytes unchanged.
 
-The Zenoh callback only queues the sample; one writer thread drains the queue into `McapLogWriter`, flushes at
+The Zenoh callback only queues the sample; one writer thread drains the queue into `McapLogWriter` every 50 ms,
+everything queued at once (a wake-up per sample handed the interpreter to the writer and back once per message,
+at the cost of the cell's threads it records), flushes at
 least every ``flush_interval_s`` (so SIGKILL loses at most that much), rotates files as configured, adds each
 worker's `WorkerConfig` to the run manifest, and publishes `RecorderStatus` with per-key counters. On close it
 drains the queue, publishes a final status and finalises the file.
@@ -158,7 +160,8 @@ class Recorder:
                 self._room.wait(0.1)
             self._queue.append(sample)
             self._queued_bytes += size
-            self._room.notify_all()
+            if self._queued_bytes >= self._queue_limit // 2:  # else the writer takes the batch within 50 ms
+                self._room.notify_all()
 
     # --- the writer thread --------------------------------------------------------------------------------------------
     # It never calls into the bus. A publication from this session also goes to its own `pushlab/**` subscription
@@ -167,16 +170,18 @@ class Recorder:
     def _write_loop(self) -> None:
         last_flush = time.monotonic()
         while True:
-            with self._room:
-                if not self._queue:
-                    if self._stopping:
-                        break
-                    self._room.wait(0.05)
-                sample = self._queue.popleft() if self._queue else None
-            if sample is not None:
+            with self._room:  # everything queued at once: one wake-up per batch, not per sample
+                if not self._stopping and self._queued_bytes < self._queue_limit // 2:
+                    self._room.wait(0.05)  # gathering (woken early at close, or by a queue half full)
+                if not self._queue and self._stopping:
+                    break
+                batch = list(self._queue)
+                self._queue.clear()
+            for sample in batch:
                 self._write(sample)
+            if batch:
                 with self._room:
-                    self._queued_bytes -= len(sample.payload)
+                    self._queued_bytes -= sum(len(sample.payload) for sample in batch)
                     self._room.notify_all()
             now = time.monotonic()
             if now - last_flush >= self.config.flush_interval_s:
