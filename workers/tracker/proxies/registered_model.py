@@ -19,7 +19,8 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   nothing (visible points are paired with the model, never the other way round). Gauss-Newton steps until the
   pose moves less than 0.05 mm. When the fit from that prediction is stale (below), registration starts again from
   the last pose turned by 0, +-0.2 and +-0.4 rad, and from the visible outline's rectangle, and keeps the best of
-  those that fit (a box the gripper turns quickly can fall into a wrong local minimum, 2.5 cm off, and stay there).
+  those that are not stale, if any (a box the gripper turns quickly can fall into a wrong local minimum, 2.5 cm
+  off, and stay there).
 - **Estimate.** The model rectangle's centre and long axis, moved by the registration: a full heading, continuous
   from the first frame (period 2 pi).
 - **Hidden under the hand** (``follows_hand``): on a frame where the tracker finds nothing of the object while a
@@ -53,7 +54,7 @@ these).
 from __future__ import annotations
 
 import collections
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -80,6 +81,21 @@ def outline_samples(boundary: np.ndarray, spacing_m: float) -> tuple[np.ndarray,
 def _rotation(theta: float) -> np.ndarray:
     c, s = np.cos(theta), np.sin(theta)
     return np.array([[c, -s], [s, c]])
+
+
+def _axis_nearest(axis_rad: float, heading_rad: float) -> float:
+    """The direction of the axis ``axis_rad`` (defined up to pi) nearest ``heading_rad``."""
+    return axis_rad + np.pi * round((heading_rad - axis_rad) / np.pi)
+
+
+class _Fit(NamedTuple):
+    """A registration and how well it fits: the model's pose, the share of visible outline points within
+    ``inlier_m`` of the model's, and their robust RMS distance (m)."""
+
+    t: np.ndarray
+    theta: float
+    quality: float
+    residual_m: float
 
 
 @register_proxy
@@ -113,7 +129,7 @@ class RegisteredModelProxy:
         multiple of pi that keeps the heading nearest ``heading_near``) and returns its estimate."""
         centre, angle = np.asarray(rectangle.centre, dtype=float), float(rectangle.angle_rad)
         if heading_near is not None:
-            angle += np.pi * round((heading_near - angle) / np.pi)
+            angle = _axis_nearest(angle, heading_near)
         points, normals = outline_samples((boundary - centre) @ _rotation(angle), self.spacing_m)
         self._model, self._tree = (points, normals), cKDTree(points)
         self._pose, self._motion = (centre, angle), (np.zeros(2), 0.0)
@@ -134,17 +150,7 @@ class RegisteredModelProxy:
             return self._capture(boundary, cluster.rectangle)
         clear = cluster.robot_adjacent_fraction <= 0.0  # no pixel of the object borders the robot's in the image
         previous_t, previous_theta = self._pose
-        fit = self._fit(visible, previous_t + self._motion[0], previous_theta + self._motion[1])
-        if fit is None or fit[2] < self.stale_quality:  # lost or stale from the prediction: other starts
-            starts = [(previous_t, previous_theta + turn) for turn in (0.0, -0.2, 0.2, -0.4, 0.4)]
-            centre, angle = np.asarray(cluster.rectangle.centre, dtype=float), float(cluster.rectangle.angle_rad)
-            starts += [(centre, angle + np.pi * round((previous_theta - angle) / np.pi))]
-            rescued = None
-            for t0, theta0 in starts:
-                other = self._fit(visible, t0, theta0)
-                if other is not None and other[2] >= self.stale_quality and (rescued is None or other[2] > rescued[2]):
-                    rescued = other
-            fit = rescued or fit
+        fit = self._best_fit(visible, cluster.rectangle)
         if fit is None:  # too few outline points near the model's from any start
             if self._stale(clear, True, cluster.rectangle):
                 return self._capture(boundary, cluster.rectangle, heading_near=previous_theta)
@@ -174,9 +180,24 @@ class RegisteredModelProxy:
         sizes = np.array(self._stale_sizes)
         return len(sizes) == self.recapture_frames and bool(np.all(np.ptp(sizes, axis=0) <= self.settled_m))
 
-    def _fit(self, visible: np.ndarray, t: np.ndarray, theta: float) -> tuple[np.ndarray, float, float, float] | None:
-        """`_register` from (``t``, ``theta``) and how well the result fits: (t, theta, quality, residual), None
-        when registration found too few points near the model."""
+    def _best_fit(self, visible: np.ndarray, rectangle) -> _Fit | None:
+        """The registration from the last pose moved on by the last motion; when that is stale, the best of those
+        from the other starts (module docstring) that is not, else it still; None when no start found enough
+        outline points near the model's."""
+        previous_t, previous_theta = self._pose
+        fit = self._fit(visible, previous_t + self._motion[0], previous_theta + self._motion[1])
+        if fit is not None and fit.quality >= self.stale_quality:
+            return fit
+        starts = [(previous_t, previous_theta + turn) for turn in (0.0, -0.2, 0.2, -0.4, 0.4)]
+        starts.append((np.asarray(rectangle.centre, dtype=float),
+                       _axis_nearest(float(rectangle.angle_rad), previous_theta)))
+        rescues = [other for other in (self._fit(visible, t, theta) for t, theta in starts)
+                   if other is not None and other.quality >= self.stale_quality]
+        return max(rescues, key=lambda other: other.quality) if rescues else fit
+
+    def _fit(self, visible: np.ndarray, t: np.ndarray, theta: float) -> _Fit | None:
+        """`_register` from (``t``, ``theta``) and how well the result fits; None when registration found too few
+        points near the model."""
         registered = self._register(visible, t, theta)
         if registered is None:
             return None
@@ -184,7 +205,7 @@ class RegisteredModelProxy:
         distances, _ = self._tree.query((visible - t) @ _rotation(theta))
         weights = np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
         residual = float(np.sqrt(np.sum(weights * distances ** 2) / max(np.sum(weights), 1e-12)))
-        return t, theta, float(np.mean(distances < self.inlier_m)), residual
+        return _Fit(t, theta, float(np.mean(distances < self.inlier_m)), residual)
 
     def _register(self, visible: np.ndarray, t: np.ndarray, theta: float) -> tuple[np.ndarray, float] | None:
         """The model's pose that fits the ``visible`` outline, by point-to-line ICP from (``t``, ``theta``) (module
