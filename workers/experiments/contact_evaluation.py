@@ -259,7 +259,8 @@ def summary(rows: list[ContactRow]) -> list[dict]:
                       "footprint_p95_m": float(np.nanmax([r.footprint_p95_m for r in members])),
                       "footprint_over_1_5cm_share": pooled([r.footprint_over_1_5cm_share for r in members]),
                       "max_step_m": float(max(r.max_step_m for r in members)),
-                      "step_beyond_truth_m": float(np.nanmax([r.step_beyond_truth_m for r in members])),
+                      "step_beyond_truth_m": max((r.step_beyond_truth_m for r in members
+                                                  if not math.isnan(r.step_beyond_truth_m)), default=math.nan),
                       "heading_median_deg": float(np.median(headings)) if headings else None,
                       "not_detected_share": 1.0 - float(detected.sum()) / frames})
     return table
