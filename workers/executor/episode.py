@@ -23,7 +23,7 @@ from schemas.control import BehaviourRequest, BehaviourResult
 from schemas.sim import ListObjectsRequest, ResetRequest, SpawnRequest
 from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_STEP, SIM_LIST, SIM_RESET, SIM_SPAWN, TRUTH_OBJECTS
 from workers.geometry import rotation_of
-from workers.sim.objects import load_library
+from workers.sim.objects import footprint_centre_xy, load_library
 
 
 class EpisodeConfig(msgspec.Struct, kw_only=True):
@@ -130,8 +130,8 @@ def run_episode(bus: Bus, config: EpisodeConfig) -> BehaviourResult:
     footprint_error = math.nan
     if poses:
         pose = poses[0]
-        centre = load_library()[config.object].footprint_centre_xy(
-            (pose.position.x, pose.position.y, pose.position.z), rotation_of(pose.orientation))
+        centre = footprint_centre_xy(load_library()[config.object].hull_points_m(),
+                                     (pose.position.x, pose.position.y, pose.position.z), rotation_of(pose.orientation))
         footprint_error = math.hypot(centre[0] - config.goal_x_m, centre[1] - config.goal_y_m)
     proxy_error = "-" if result.position_error_m is None else f"{100 * result.position_error_m:.1f} cm"
     print(f"episode: {result.outcome} with the {result.arm} arm after {result.duration_s:.1f} s of sim time; final "

@@ -23,11 +23,11 @@ orientation, on objects whose footprint has one: several parts, or a box whose s
 the largest step between consecutive detections, and the largest step beyond the truth's own (the step of the
 estimate less the true footprint centre's over the same frames: a bottle that falls over moves its footprint
 centre 10 cm in a frame, and an estimate that follows it is not jumping). Over every object and primitive, per
-proxy and phase (`summary`): the median of the pushes' medians, the worst push's p95 and step, and, pooled over every detected
-frame, the share more than 1.5 cm off (at most 5 % is the p95 target read over all frames at once). Written to
-``out``: ``contact_eval.csv`` (one row each),
-``contact_eval.png`` (box plots of the position error per proxy and phase) and a table printed per proxy and phase
-over every object and primitive, with the targets of the registered model.
+proxy and phase (`summary`): the median of the pushes' medians, the worst push's p95 and step, and, pooled over
+every detected frame, the share more than 1.5 cm off (at most 5 % is the p95 target read over all frames at
+once). Written to ``out``: ``contact_eval.csv`` (one row each), ``contact_eval.png`` (box plots of the position
+error per proxy and phase) and a table printed per proxy and phase over every object and primitive, with the
+targets of the registered model.
 """
 
 from __future__ import annotations
@@ -47,7 +47,7 @@ from workers.experiments.cell import HALF_RESOLUTION, Cell
 from workers.experiments.progress import iterate
 from workers.experiments.results import Table, write_results
 from workers.geometry import rotation_of, yaw_of
-from workers.sim.objects import CHAPTER_OBJECTS, load_library
+from workers.sim.objects import CHAPTER_OBJECTS, footprint_centre_xy, load_library
 from workers.tracker.proxies import proxy_class, proxy_names
 
 PRIMITIVES = ("overhead_push", "fingertip_push", "gripper_sweep")
@@ -175,7 +175,8 @@ class TrueReferences:
     (stamp -> `Pose`): the object's origin, its footprint centre (module docstring) and its yaw."""
 
     def __init__(self, spec, poses: dict):
-        self.spec, self.poses = spec, poses
+        self.poses = poses
+        self._hull = spec.hull_points_m()
         self._footprints: dict[int, np.ndarray] = {}
 
     def origin(self, stamp_ns: int) -> np.ndarray:
@@ -188,8 +189,8 @@ class TrueReferences:
     def footprint_centre(self, stamp_ns: int) -> np.ndarray:
         if stamp_ns not in self._footprints:
             pose = self.poses[stamp_ns]
-            self._footprints[stamp_ns] = self.spec.footprint_centre_xy(
-                (pose.position.x, pose.position.y, pose.position.z), rotation_of(pose.orientation))
+            self._footprints[stamp_ns] = footprint_centre_xy(
+                self._hull, (pose.position.x, pose.position.y, pose.position.z), rotation_of(pose.orientation))
         return self._footprints[stamp_ns]
 
 

@@ -143,12 +143,13 @@ class ObjectSpec(msgspec.Struct, forbid_unknown_fields=True):
             clouds.append(local @ matrix_from_rpy(part.rpy_rad).T + np.asarray(part.xyz_m, dtype=float))
         return np.vstack(clouds)
 
-    def footprint_centre_xy(self, position_xyz, rotation) -> np.ndarray:
-        """The centre (x, y) of the object's true footprint with its origin at ``position_xyz`` turned by
-        ``rotation`` (a scipy `Rotation`): of the minimum-area rectangle around its hull points projected on the
-        table, the point a footprint-based proxy reports, upright or tipped (the experimenter's truth)."""
-        xy = rotation.apply(self.hull_points_m())[:, :2] + np.asarray(position_xyz, dtype=float)[:2]
-        return np.asarray(min_area_rectangle(xy).centre, dtype=float)
+def footprint_centre_xy(hull_points_m: np.ndarray, position_xyz, rotation) -> np.ndarray:
+    """The centre (x, y) of an object's true footprint, from its ``hull_points_m`` (`ObjectSpec.hull_points_m`) with
+    its origin at ``position_xyz`` turned by ``rotation`` (a scipy `Rotation`): of the minimum-area rectangle around
+    the hull points projected on the table, the point a footprint-based proxy reports, upright or tipped (the
+    experimenter's truth)."""
+    xy = rotation.apply(hull_points_m)[:, :2] + np.asarray(position_xyz, dtype=float)[:2]
+    return np.asarray(min_area_rectangle(xy).centre, dtype=float)
 
 
 def _even_sphere(count: int) -> np.ndarray:
