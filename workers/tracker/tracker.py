@@ -6,6 +6,15 @@ sim time since then; otherwise there is no detection this frame, and the state h
 arm remnant, another object, or noise). Clusters the segmenter marked as next to the robot by more than
 ``robot_adjacent_limit`` are never chosen.
 
+Fragments, for a proxy that keeps a model of the object (`proxies.merges_fragments`): an arm across the object
+splits it into several clusters, and the nearest one alone is part of what is seen (measured in the recorded
+compare-controllers run: a fifth of the food box's frames showed it as two or more clusters). When the tracked
+cluster borders the robot, the other clusters that border it too and whose centroids lie inside the model's
+outline where the proxy last placed it, or within ``fragment_margin_m`` of it, go to the proxy with the tracked
+one (parts the arm splits border the arm; a cluster seen clear of the robot is whole). When no cluster is near the
+last detection, the largest of those inside the outline is the tracked one (a long brush whose seen end the hand
+has just covered, while its other end shows).
+
 Orientation: a proxy's theta comes with its period (pi for an axis). Each new theta is the representative
 theta + k period nearest the previous one, so theta is unwrapped over time and an axis never flips by 180 degrees.
 Velocities are differences over sim time between detections. The occluded fraction is the share of the first
@@ -25,13 +34,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from schemas.perception import ObjectState, TrackedObject
 from workers.segmenter.footprint import polygon_area
 from workers.segmenter.messages import footprint_message
 from workers.segmenter.cluster import SegmentedCluster
-from workers.tracker.proxies import Proxy, ProxyFailed, ProxyInput, follows_hand
+from workers.tracker.proxies import Proxy, ProxyFailed, ProxyInput, follows_hand, merges_fragments
 
 
 @dataclass(frozen=True)
@@ -44,12 +54,15 @@ class TrackerConfig:
         robot_adjacent_limit: Clusters this close to the self-mask (share of pixels) are never the object.
         follow_reach_m: A hand this close (tool frame to the last state, on the table) hides the object it
             cannot see, for proxies that follow the hand.
+        fragment_margin_m: A cluster whose centroid is this close outside the model's outline is still a part of
+            the object, for proxies that merge fragments.
     """
 
     max_jump_m: float = 0.05
     max_speed_mps: float = 0.5
     robot_adjacent_limit: float = 0.8
     follow_reach_m: float = 0.15
+    fragment_margin_m: float = 0.01
 
 
 class SingleObjectTracker:
@@ -118,6 +131,17 @@ class SingleObjectTracker:
         return TrackedObject(proxy=self.proxy.name, detected=False, hidden_by_hand=True, object=state,
                              reason=f"hidden by the hand {distances[nearest]:.3f} m from it: moved with it")
 
+    def _on_model(self, candidates: list[tuple[int, SegmentedCluster]]) -> list[tuple[int, SegmentedCluster]]:
+        """The candidates whose centroids lie inside the proxy's model outline, or within ``fragment_margin_m`` of
+        it (none for a proxy that does not merge fragments, or has no model yet)."""
+        outline = self.proxy.outline() if merges_fragments(self.proxy) else None
+        if outline is None or len(outline) < 3:
+            return []
+        contour = np.asarray(outline, dtype=np.float32).reshape(-1, 1, 2)
+        return [(i, c) for i, c in candidates
+                if cv2.pointPolygonTest(contour, (float(c.centroid[0]), float(c.centroid[1])), True)
+                >= -self.config.fragment_margin_m]
+
     def update(self, stamp_ns: int, clusters: list[SegmentedCluster], color: np.ndarray | None = None,
                segmentation_reason: str = "", hands: np.ndarray | None = None) -> TrackedObject:
         """The track at sim time ``stamp_ns`` from this frame's clusters (``segmentation_reason``: why the frame
@@ -137,6 +161,7 @@ class SingleObjectTracker:
                       if c.robot_adjacent_fraction < self.config.robot_adjacent_limit]
         if not candidates:
             return self._missing("no clusters", hands, stamp_ns)
+        on_model = self._on_model(candidates)
         if self._last_centroid is None:
             index, cluster = max(candidates, key=lambda ic: ic[1].point_count)
         else:
@@ -144,12 +169,17 @@ class SingleObjectTracker:
             nearest = int(np.argmin(distances))
             gap_s = (stamp_ns - self._last_stamp_ns) * 1e-9
             limit = self.config.max_jump_m + self.config.max_speed_mps * max(gap_s - 0.04, 0.0)
-            if distances[nearest] > limit:
+            if distances[nearest] <= limit:
+                index, cluster = candidates[nearest]
+            elif on_model:
+                index, cluster = max(on_model, key=lambda ic: ic[1].point_count)
+            else:
                 return self._missing(f"no cluster near the last state (nearest {distances[nearest]:.3f} m away, "
                                      f"limit {limit:.3f} m)", hands, stamp_ns)
-            index, cluster = candidates[nearest]
+        fragments = [c for i, c in on_model if i != index and c.robot_adjacent_fraction > 0.0] \
+            if cluster.robot_adjacent_fraction > 0.0 else []
         try:
-            estimate = self.proxy.estimate(ProxyInput(cluster, color))
+            estimate = self.proxy.estimate(ProxyInput(cluster, color, fragments))
         except ProxyFailed as failure:
             return self._missing(f"proxy failed: {failure}", hands, stamp_ns)
         state = ObjectState(x_m=estimate.x_m, y_m=estimate.y_m, theta_rad=estimate.theta_rad,

@@ -12,11 +12,17 @@ A proxy that keeps a model of the object may also set ``follows_hand`` and offer
 tracker calls it on a frame where the object is not seen while a hand is at it (hidden by the hand, not gone), and
 the proxy moves its model with the hand and returns that estimate. The thesis's proxies do not (they summarise
 what is visible, and keep their definitions).
+
+A proxy that keeps a model may also set ``merges_fragments`` and offer ``outline()``: the model's outline on the
+table where the proxy last placed it (None before it has one). The tracker then passes, beside the tracked cluster,
+the frame's other clusters whose centroids lie inside that outline (`ProxyInput.fragments`: the parts of one object
+that the arm across it splits into several clusters), and takes those clusters as the object when none is near
+the last detection.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
@@ -31,10 +37,12 @@ class ProxyFailed(Exception):
 
 @dataclass
 class ProxyInput:
-    """What a proxy sees of one frame: the tracked cluster (robot frame) and, on request, the colour image."""
+    """What a proxy sees of one frame: the tracked cluster (robot frame), on request the colour image, and for a
+    proxy that ``merges_fragments`` the other clusters of the same object (module docstring)."""
 
     cluster: SegmentedCluster
     color: np.ndarray | None = None
+    fragments: list[SegmentedCluster] = field(default_factory=list)
 
 
 @dataclass
@@ -78,6 +86,12 @@ class Proxy(Protocol):
 def follows_hand(proxy: Proxy) -> bool:
     """Whether ``proxy`` can carry its model with the hand that hides the object (see the module docstring)."""
     return bool(getattr(proxy, "follows_hand", False))
+
+
+def merges_fragments(proxy: Proxy) -> bool:
+    """Whether ``proxy`` takes the other clusters inside its model's outline as parts of the object (module
+    docstring)."""
+    return bool(getattr(proxy, "merges_fragments", False))
 
 
 PROXIES = Registry("proxy", __name__)

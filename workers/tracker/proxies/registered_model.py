@@ -59,6 +59,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 from scipy.spatial import cKDTree
 
+from workers.segmenter.footprint import min_area_rectangle
 from workers.tracker.proxies import ProxyEstimate, ProxyFailed, ProxyInput, register_proxy
 
 
@@ -104,6 +105,7 @@ class RegisteredModelProxy:
     provides_theta: ClassVar[bool] = True
     needs_color: ClassVar[bool] = False
     follows_hand: ClassVar[bool] = True
+    merges_fragments: ClassVar[bool] = True
 
     def __init__(self, spacing_m: float = 0.002, robust_m: float = 0.008, inlier_m: float = 0.004,
                  good_residual_m: float = 0.004, iterations: int = 30, min_points: int = 10,
@@ -148,9 +150,16 @@ class RegisteredModelProxy:
             raise ProxyFailed(f"{len(visible)} outline points; registration needs {self.min_points}")
         if self._model is None:  # the first frame: the model is what the robot sees now
             return self._capture(boundary, cluster.rectangle)
-        clear = cluster.robot_adjacent_fraction <= 0.0  # no pixel of the object borders the robot's in the image
+        # no pixel of the object borders the robot's in the image, and it is seen whole (not split by the arm)
+        clear = cluster.robot_adjacent_fraction <= 0.0 and not observation.fragments
+        rectangle = cluster.rectangle
+        parts = [np.asarray(f.boundary, dtype=float) for f in observation.fragments]
+        parts = [part for part in parts if len(part) >= 3]
+        if parts:  # every part's outline is registered; the rescue starts from the rectangle around them all
+            visible = np.vstack([visible] + [outline_samples(part, self.spacing_m)[0] for part in parts])
+            rectangle = min_area_rectangle(np.vstack([boundary] + parts))
         previous_t, previous_theta = self._pose
-        fit = self._best_fit(visible, cluster.rectangle)
+        fit = self._best_fit(visible, rectangle)
         if fit is None:  # too few outline points near the model's from any start
             if self._stale(clear, True, cluster.rectangle):
                 return self._capture(boundary, cluster.rectangle, heading_near=previous_theta)
@@ -231,6 +240,14 @@ class RegisteredModelProxy:
             if np.linalg.norm(step[:2]) + 0.05 * abs(step[2]) < 5e-5:
                 break
         return t, theta
+
+    def outline(self) -> np.ndarray | None:
+        """The model's outline points (m, 2) on the table where it was last placed, in order; None before the first
+        frame."""
+        if self._model is None:
+            return None
+        t, theta = self._pose
+        return self._model[0] @ _rotation(theta).T + t
 
     def follow(self, displacement_xy: np.ndarray) -> ProxyEstimate:
         """The model moved by the hand's ``displacement_xy`` (m) since the last frame, the object being hidden.

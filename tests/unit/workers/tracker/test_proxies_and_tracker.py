@@ -184,3 +184,47 @@ def test_the_registered_model_is_captured_afresh_once_a_tipped_object_is_seen_cl
     assert seen[2].frames_since_good_fit == 0
     moved = proxy.estimate(ProxyInput(_clusters(Box(0.71, -0.10, lying.size))[0]))
     assert moved.x_m == pytest.approx(0.71, abs=0.003) and moved.quality > 0.9
+
+
+def _under(boxes: list[Box], arm: Box):
+    """The clusters of ``boxes`` with ``arm`` above them, the arm masked as the robot."""
+    camera = SyntheticCamera(boxes=boxes + [arm])
+    mask = np.isfinite(SyntheticCamera(rects=[], boxes=[arm]).depth())
+    return segment(camera.depth(), camera.intrinsics, camera.pose, mask).clusters
+
+
+def test_the_registered_model_takes_every_part_of_an_object_the_arm_splits_and_nothing_beside_it():
+    """A 30 cm brush-like box with an arm across its middle shows as two clusters. The registered model registers
+    both parts, though neither centroid is near the whole's; when the arm then covers the part it was following,
+    it takes the far part instead of losing the object. A box beside the brush is never taken as a part of it. The
+    thesis's centroid proxy keeps its definition (the nearest cluster) and loses the brush."""
+    brush, beside = Box(0.70, 0.05, (0.07, 0.30, 0.04)), Box(0.70, -0.15, (0.06, 0.06, 0.06))
+    proxy = make_proxy("registered_model")
+    seen: list[ProxyInput] = []
+    estimate = proxy.estimate
+    proxy.estimate = lambda observation: seen.append(observation) or estimate(observation)
+    model, centroid = SingleObjectTracker(proxy), SingleObjectTracker(make_proxy("centroid"))
+    for tracker in (model, centroid):
+        assert tracker.update(0, _clusters(brush, beside)).detected
+    moved = Box(0.71, 0.05, brush.size)
+    arm = Box(0.66, 0.06, (0.35, 0.08, 0.04), base_z=0.72 + 0.08)  # across the brush's middle, reaching in
+    split = _under([moved, beside], arm)
+    on_brush = [c for c in split if abs(c.centroid[0] - 0.71) < 0.03 and c.centroid[1] > -0.1]
+    assert len(on_brush) == 2 and all(c.robot_adjacent_fraction > 0 for c in on_brush)
+    track = model.update(FRAME_NS, split)
+    assert track.detected and track.object.x_m == pytest.approx(0.71, abs=0.004)
+    assert track.object.y_m == pytest.approx(0.05, abs=0.004)
+    parts = [seen[-1].cluster] + seen[-1].fragments  # both parts, not the box beside
+    assert sorted(c.point_count for c in parts) == sorted(c.point_count for c in on_brush)
+    lost = centroid.update(FRAME_NS, split)  # each part's centroid is far from the whole's
+    assert not lost.detected and "no cluster near" in lost.reason
+    # The arm moves over the part the tracker followed (the nearest to the last detection): the far end remains.
+    followed = seen[-1].cluster
+    cover = Box(0.70, float(followed.centroid[1]), (0.35, 0.16, 0.04), base_z=0.72 + 0.08)
+    far_end = _under([moved, beside], cover)
+    remaining = [c for c in far_end if abs(c.centroid[0] - 0.71) < 0.03 and c.centroid[1] > -0.1]
+    assert len(remaining) == 1 and np.linalg.norm(remaining[0].centroid[:2] - followed.centroid[:2]) > 0.08
+    still = model.update(2 * FRAME_NS, far_end)
+    assert still.detected and still.object.x_m == pytest.approx(0.71, abs=0.006)
+    assert still.object.y_m == pytest.approx(0.05, abs=0.006)
+
