@@ -29,6 +29,11 @@ class Attempt(Message, kw_only=True):
             an orientation), else None.
         true_heading_error_rad: The same in truth (the true yaw change added to the tracked start heading), else
             None.
+        true_footprint_error_m: The final error in truth at the centre of the object's true footprint (the point a
+            footprint-based proxy reports; `workers.sim.objects.footprint_centre_xy`) rather than at its origin: the
+            two differ for an object that lies tipped over (a fallen teddy bear's origin is 10 cm from its
+            footprint's centre) or whose file puts its origin elsewhere. None in records written before it was kept
+            (`workers.experiments.runner.read_logged_attempts` computes it from the truth in the log).
         duration_s: Sim time of the control phase.
         seed: The experiment's seed.
         reason: The behaviour's reason, when it did not succeed.
@@ -60,10 +65,12 @@ class Attempt(Message, kw_only=True):
     goal_theta_rad: float | None = None
     tracked_heading_error_rad: float | None = None
     true_heading_error_rad: float | None = None
+    true_footprint_error_m: float | None = None
 
     @classmethod
     def of(cls, experiment: str, name: str, trial: int, attempt: int, start, request, result, true_error_m: float,
-           true_final, seed: int, true_heading_error_rad: float | None = None) -> "Attempt":
+           true_final, seed: int, true_heading_error_rad: float | None = None,
+           true_footprint_error_m: float | None = None) -> "Attempt":
         """The record of ``request`` (a BehaviourRequest) run on ``name`` from ``start`` with its ``result`` (a
         BehaviourResult); ``true_final`` is the object's true final (x, y) or (x, y, yaw). The goal is the one the
         behaviour pursued (`schemas.control.BehaviourResult.goal_x_m`, derived from the contact where the request
@@ -78,7 +85,8 @@ class Attempt(Message, kw_only=True):
                    true_final_y_m=float(true_final[1]), duration_s=result.duration_s, seed=seed, reason=result.reason,
                    true_final_yaw_rad=float(true_final[2]) if len(true_final) > 2 else None,
                    goal_theta_rad=result.goal_theta_rad, tracked_heading_error_rad=result.heading_error_rad,
-                   true_heading_error_rad=true_heading_error_rad)
+                   true_heading_error_rad=true_heading_error_rad,
+                   true_footprint_error_m=None if true_footprint_error_m is None else float(true_footprint_error_m))
 
     def to_json(self) -> dict:
         """The record as the JSON lines keep it (no header)."""

@@ -22,7 +22,6 @@ from bus.errors import QueryError
 from schemas.control import BehaviourRequest, BehaviourResult
 from schemas.sim import ListObjectsRequest, ResetRequest, SpawnRequest
 from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_STEP, SIM_LIST, SIM_RESET, SIM_SPAWN, TRUTH_OBJECTS
-from workers.geometry import rotation_of
 from workers.sim.objects import footprint_centre_xy, load_library
 
 
@@ -129,9 +128,7 @@ def run_episode(bus: Bus, config: EpisodeConfig) -> BehaviourResult:
     true_error = math.hypot(truth[-1][0] - config.goal_x_m, truth[-1][1] - config.goal_y_m) if truth else math.nan
     footprint_error = math.nan
     if poses:
-        pose = poses[0]
-        centre = footprint_centre_xy(load_library()[config.object].hull_points_m(),
-                                     (pose.position.x, pose.position.y, pose.position.z), rotation_of(pose.orientation))
+        centre = footprint_centre_xy(load_library()[config.object].hull_points_m(), poses[0])
         footprint_error = math.hypot(centre[0] - config.goal_x_m, centre[1] - config.goal_y_m)
     proxy_error = "-" if result.position_error_m is None else f"{100 * result.position_error_m:.1f} cm"
     print(f"episode: {result.outcome} with the {result.arm} arm after {result.duration_s:.1f} s of sim time; final "

@@ -74,7 +74,7 @@ def _run_setup(name: str, attempts: int) -> dict:
                                        primitive=primitive, arm=arm, epsilon_m=0.01,
                                        episode_id=f"bench/{name}/{index}")
             wall, cpu = time.perf_counter(), time.process_time()
-            result, true_error, _ = cell.attempt(request)
+            result, true_error, _, _ = cell.attempt(request)
             wall_s.append(time.perf_counter() - wall)
             cpu_s.append(time.process_time() - cpu)
             tracked = "-" if result.position_error_m is None else f"{result.position_error_m * 100:.1f} cm"

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -24,6 +25,7 @@ from schemas.sim import ObjectRequest, ResetRequest, SpawnRequest
 from schemas.topics import CONTROL_BEHAVIOUR, EXPERIMENT_ATTEMPT, SIM_RESET, SIM_SET_POSE, SIM_SPAWN, TRUTH_OBJECTS
 from workers.base import publish_worker_config
 from workers.geometry import tilt_of, yaw_of
+from workers.sim.objects import footprint_centre_xy, load_library
 from workers.sim.scenarios import Workspace
 from workers.worker_registry import make_worker
 
@@ -66,6 +68,23 @@ HALF_RESOLUTION = CameraSetup(320, 240, stride=1, mask_dilation_px=2, robot_ring
 # Outcomes of behaviours whose control phase never started: the hand could not be placed (out of reach, stopped on
 # the object on its way down) or the footprint gave no placement. The tables average executed attempts only.
 NOT_EXECUTED = ("unreachable", "blocked", "no_placement")
+
+
+class AttemptTruth(NamedTuple):
+    """A behaviour's result and the experimenter's truth at its end.
+
+    Attributes:
+        result: The `BehaviourResult`.
+        true_error_m: The true final distance of the object's origin from the goal it pursued.
+        true_final: The object's true final (x, y, yaw).
+        true_footprint_error_m: The same distance from its true footprint's centre
+            (`schemas.experiment.Attempt.true_footprint_error_m`).
+    """
+
+    result: object
+    true_error_m: float
+    true_final: np.ndarray
+    true_footprint_error_m: float
 
 
 class Cell:
@@ -144,18 +163,18 @@ class Cell:
         """Whether the object stands as placed inside ``workspace``."""
         return self.upright() and self.inside(workspace)
 
-    def attempt(self, request: BehaviourRequest) -> tuple[object, float, np.ndarray]:
-        """Runs one behaviour; (its result, the true final error from the goal it pursued, the true final (x, y,
-        yaw)). An arm that did not get
+    def attempt(self, request: BehaviourRequest) -> AttemptTruth:
+        """Runs one behaviour; its result and what is true at its end (`AttemptTruth`). An arm that did not get
         back to its ready pose (stuck on the table's edge or against the robot: every later behaviour of the cell
         failed from there) is put back by the experimenter, with the object left where it ended."""
         result = self.bus.query(CONTROL_BEHAVIOUR, request, timeout_s=1800)
         final = self.object_pose()
+        footprint = footprint_centre_xy(load_library()[self.name].hull_points_m(), self.truth["pose"])
         if not result.retreated:
             self.reset_arms()
         goal = (result.goal_x_m if result.goal_x_m is not None else request.goal_x_m,
                 result.goal_y_m if result.goal_y_m is not None else request.goal_y_m)
-        return result, float(np.hypot(*(final[:2] - goal))), final
+        return AttemptTruth(result, float(np.hypot(*(final[:2] - goal))), final, float(np.hypot(*(footprint - goal))))
 
     def reset_arms(self) -> None:
         """Both arms back in their ready pose (a reset, which clears the table); the object placed again, upright,

@@ -78,13 +78,13 @@ def run_push(cell: Cell, experiment: str, name: str, kind: str, contact: str, tr
                                   f"{experiment}/{name}/{kind}/{contact}/{trial}/{draw}",
                                   dict(experiment=experiment, object=name, trial=str(trial), attempt=str(draw),
                                        seed=str(seed)), start[:2])
-        result, true_error, final = cell.attempt(request)
+        result, true_error, final, footprint_error = cell.attempt(request)
         true_heading_error = None
         if result.goal_theta_rad is not None and result.start_theta_rad is not None:
             turned = wrap_angle(final[2] - start[2])
             true_heading_error = float(abs(wrap_angle(result.goal_theta_rad - (result.start_theta_rad + turned))))
         record = Attempt.of(experiment, name, trial, draw, start, request, result, true_error, final, seed,
-                            true_heading_error)
+                            true_heading_error, footprint_error)
         cell.report(record)
         log.write({**record.to_json(), "push_kind": kind, "contact": contact})
         if result.outcome not in NOT_EXECUTED:

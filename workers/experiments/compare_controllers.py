@@ -28,8 +28,8 @@ from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF
                                      Cell, random_goal)
 from workers.experiments.progress import ExperimentProgress
 from workers.experiments.results import Table, write_results
-from workers.experiments.runner import (AttemptLog, ObjectsFailed, logs_dir, read_attempts, read_logged_attempts,
-                                       run_objects)
+from workers.experiments.runner import (AttemptLog, ObjectsFailed, count_within, footprint_errors, logs_dir,
+                                       read_attempts, read_logged_attempts, run_objects)
 from workers.sim.objects import CHAPTER_OBJECTS
 from workers.tracker.proxies import proxy_class
 
@@ -72,9 +72,9 @@ def _compare_object(name: str, out: Path, seed: int, trials: int, proxy: str) ->
                         episode_id=f"compare_controllers/{name}/{controller}/{trial}/{draw}",
                         labels=dict(experiment="compare_controllers", object=name, trial=str(trial), attempt=str(draw),
                                     seed=str(seed)))
-                    result, true_error, final = cell.attempt(request)
+                    result, true_error, final, footprint_error = cell.attempt(request)
                     record = Attempt.of("compare_controllers", name, trial, draw, start, request, result, true_error,
-                                        final, seed)
+                                        final, seed, true_footprint_error_m=footprint_error)
                     cell.report(record)
                     log.write(record.to_json())
                     if result.outcome in NOT_EXECUTED:  # the same placement for every controller: draw again
@@ -109,12 +109,16 @@ def compare_controllers(objects: list[str] | None, out: Path, seed: int = 0, cel
     if results is not None:
         notes = [f"Thesis (ch. 5.2, no numbers given): {THESIS_FINDINGS}",
                  f"Every controller's input: the `{proxy}` proxy (the thesis's: `{PROXY}`).",
-                 "`median_m` as tracked, `true_median_m` in truth; `true_within_0.02`: trials ending within 2 cm "
-                 "in truth."]
-        table = [{**row, "true_within_0.02": sum(r["true_error_m"] <= 0.02 for r in rows
-                                                 if r["object"] == row["object"]
-                                                 and r["controller"] == row["controller"]),
-                  "thesis_mpc_lowest": row["object"] not in THESIS_MPC_NOT_BEST} for row in medians]
+                 "`median_m` as tracked, `true_median_m` in truth (at the object's origin), "
+                 "`true_footprint_median_m` in truth at the centre of its true footprint (they differ for an "
+                 "object that lies tipped over); `true_within_0.02`, `true_footprint_within_0.02`: trials ending "
+                 "within 2 cm in truth."]
+        table = []
+        for row in medians:
+            members = [r for r in rows if r["object"] == row["object"] and r["controller"] == row["controller"]]
+            table.append({**row, "true_footprint_within_0.02": count_within(footprint_errors(members), 0.02),
+                          "true_within_0.02": sum(r["true_error_m"] <= 0.02 for r in members),
+                          "thesis_mpc_lowest": row["object"] not in THESIS_MPC_NOT_BEST})
         write_results(results, "compare-controllers",
                       [Table("medians", "Figure 42: median final error per object and controller", table, notes)],
                       [Path(out) / "figure42.png"], rows)
@@ -132,6 +136,10 @@ def final_draws(rows: list[dict]) -> list[dict]:
     return [row for row in rows if row["attempt"] == last[(row["object"], row["trial"])]]
 
 
+def _median_or_none(values: list[float] | None) -> float | None:
+    return None if values is None else float(np.median(values))
+
+
 def _final_error(row: dict) -> float:
     return row["tracked_error_m"] if row["tracked_error_m"] is not None else row["true_error_m"]
 
@@ -145,6 +153,7 @@ def write_medians(rows: list[dict], path: Path) -> list[dict]:
         table.append({"object": name, "controller": controller, "trials": len(members),
                       "median_m": float(np.median([_final_error(r) for r in members])),
                       "true_median_m": float(np.median([r["true_error_m"] for r in members])),
+                      "true_footprint_median_m": _median_or_none(footprint_errors(members)),
                       "successes": sum(r["outcome"] == "success" for r in members)})
     if table:
         path.parent.mkdir(parents=True, exist_ok=True)

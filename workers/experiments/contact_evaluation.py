@@ -46,7 +46,7 @@ from workers.executor.behaviour import BehaviourConfig
 from workers.experiments.cell import HALF_RESOLUTION, Cell
 from workers.experiments.progress import iterate
 from workers.experiments.results import Table, write_results
-from workers.geometry import rotation_of, yaw_of
+from workers.geometry import yaw_of
 from workers.sim.objects import CHAPTER_OBJECTS, footprint_centre_xy, load_library
 from workers.tracker.proxies import proxy_class, proxy_names
 
@@ -115,7 +115,7 @@ def evaluate_contact(objects: list[str] | None, out: Path, seed: int = 0, primit
                                        controller="centroid_alignment", primitive=primitive, arm="l", epsilon_m=0.01,
                                        episode_id=f"eval/contact/{name}/{primitive}",
                                        labels=dict(experiment="eval_contact", object=name, seed=str(seed)))
-            result, _, _ = cell.attempt(request)
+            result = cell.attempt(request).result
             if not ticks:
                 print(f"{name}, {primitive}: no control phase ({result.outcome}: {result.reason})")
                 continue
@@ -188,9 +188,7 @@ class TrueReferences:
 
     def footprint_centre(self, stamp_ns: int) -> np.ndarray:
         if stamp_ns not in self._footprints:
-            pose = self.poses[stamp_ns]
-            self._footprints[stamp_ns] = footprint_centre_xy(
-                self._hull, (pose.position.x, pose.position.y, pose.position.z), rotation_of(pose.orientation))
+            self._footprints[stamp_ns] = footprint_centre_xy(self._hull, self.poses[stamp_ns])
         return self._footprints[stamp_ns]
 
 

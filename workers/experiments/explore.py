@@ -48,8 +48,8 @@ from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF
                                      Cell, random_goal)
 from workers.experiments.progress import ExperimentProgress
 from workers.experiments.results import Table, write_results
-from workers.experiments.runner import (AttemptLog, ObjectsFailed, logs_dir, read_attempts, read_logged_attempts,
-                                       run_objects)
+from workers.experiments.runner import (AttemptLog, ObjectsFailed, count_within, footprint_errors, logs_dir,
+                                       read_attempts, read_logged_attempts, run_objects)
 from workers.sim.objects import CHAPTER_OBJECTS
 from workers.sim.scenarios import Workspace
 from workers.tracker.proxies import proxy_class
@@ -175,8 +175,9 @@ def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], comb
                     episode_id=f"explore/{name}/{arm}/{proxy}/{controller}/{primitive}/{trial}/{attempt}",
                     labels=dict(experiment="explore", object=name, trial=str(trial), attempt=str(attempt),
                                 seed=str(seed)))
-                result, true_error, final = cell.attempt(request)
-                record = Attempt.of("explore", name, trial, attempt, start, request, result, true_error, final, seed)
+                result, true_error, final, footprint_error = cell.attempt(request)
+                record = Attempt.of("explore", name, trial, attempt, start, request, result, true_error, final, seed,
+                                    true_footprint_error_m=footprint_error)
                 cell.report(record)
                 log.write(record.to_json())
                 if result.success or result.outcome == "unreachable":  # out of reach: nothing moved, no retry
@@ -292,16 +293,19 @@ def write_tables(rows: list[dict], out: Path) -> None:
 
 
 def within_table(rows: list[dict]) -> list[dict]:
-    """Per controller and primitive: executed attempts ending within 1 and 2 cm, as tracked and in truth."""
+    """Per controller and primitive: executed attempts ending within 1 and 2 cm, as tracked and in truth (at the
+    object's origin, and at its true footprint's centre: `schemas.experiment.Attempt.true_footprint_error_m`)."""
     groups = defaultdict(list)
     for row in executed(rows):
         groups[(row["controller"], row["primitive"])].append(row)
     table = []
     for (controller, primitive), members in sorted(groups.items()):
         entry = {"controller": controller, "primitive": primitive, "attempts": len(members)}
+        footprint = footprint_errors(members)
         for limit in (0.01, 0.02):
             entry[f"tracked_within_{limit:g}"] = sum(_error(r) <= limit for r in members)
             entry[f"true_within_{limit:g}"] = sum(r["true_error_m"] <= limit for r in members)
+            entry[f"true_footprint_within_{limit:g}"] = count_within(footprint, limit)
         table.append(entry)
     return table
 

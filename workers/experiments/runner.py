@@ -21,6 +21,8 @@ import traceback
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+
 
 def attempts_dir(out: Path) -> Path:
     return Path(out) / "attempts"
@@ -51,17 +53,55 @@ def read_attempts(out: Path) -> list[dict]:
 
 def read_logged_attempts(out: Path) -> list[dict]:
     """Every attempt the experimenter recorded in the MCAP logs under ``out`` (``experiment/attempt``), as the JSON
-    lines hold them; cut-off files give what they hold up to the cut.
+    lines hold them; cut-off files give what they hold up to the cut. A record written before
+    `schemas.experiment.Attempt.true_footprint_error_m` was kept gets it from the truth in the same log: the
+    object's last true pose before its behaviour's episode ended (the experimenter records an attempt after its
+    behaviour, in the same cell; an attempt with no behaviour since the previous one gets none).
 
     Raises:
         replay.reader.LogError: there are no logs.
     """
     from replay.reader import LogReader
     from schemas.experiment import Attempt
-    from schemas.topics import EXPERIMENT_ATTEMPT
+    from schemas.meta import EpisodeEvent
+    from schemas.sim import ObjectPoses
+    from schemas.topics import EPISODE, EXPERIMENT_ATTEMPT, TRUTH_OBJECTS, split_key
+    from workers.sim.objects import footprint_centre_xy, load_library
 
-    reader = LogReader(logs_dir(out), keys=[f"pushlab/*/{EXPERIMENT_ATTEMPT.path}"])
-    return [message.to_json() for _, message in reader.iter_messages() if isinstance(message, Attempt)]
+    reader = LogReader(logs_dir(out), keys=[f"pushlab/*/{topic.path}" for topic in (EXPERIMENT_ATTEMPT, EPISODE,
+                                                                                     TRUTH_OBJECTS)])
+    rows, library, folder = [], None, None
+    truth: dict[str, object] = {}  # cell -> the object's latest true pose
+    ended: dict[str, object] = {}  # cell -> its pose when the cell's latest behaviour ended, until an attempt takes it
+    for logged, message in reader.iter_messages():
+        if reader.reports[-1].path.parent != folder:  # another object's folder: another cell's history
+            folder, truth, ended = reader.reports[-1].path.parent, {}, {}
+        cell = split_key(logged.key)[0]
+        if isinstance(message, ObjectPoses) and message.objects:
+            truth[cell] = message.objects[0].pose
+        elif isinstance(message, EpisodeEvent) and message.event == "end" and cell in truth:
+            ended[cell] = truth[cell]
+        elif isinstance(message, Attempt):
+            pose = ended.pop(cell, None)
+            library = library or load_library()
+            if message.true_footprint_error_m is None and pose is not None and message.object in library:
+                centre = footprint_centre_xy(library[message.object].hull_points_m(), pose)
+                message.true_footprint_error_m = float(np.hypot(centre[0] - message.goal_x_m,
+                                                                centre[1] - message.goal_y_m))
+            rows.append(message.to_json())
+    return rows
+
+
+def footprint_errors(rows: list[dict]) -> list[float] | None:
+    """The attempts' true final errors at the footprint's centre (`schemas.experiment.Attempt.true_footprint_error_m`),
+    or None when a record lacks it (a JSON line written before it was kept: ``--from-logs`` fills it in)."""
+    errors = [row.get("true_footprint_error_m") for row in rows]
+    return None if any(error is None for error in errors) else errors
+
+
+def count_within(errors: list[float] | None, limit_m: float) -> int | None:
+    """How many of ``errors`` are within ``limit_m`` (None for None)."""
+    return None if errors is None else sum(error <= limit_m for error in errors)
 
 
 class AttemptLog:

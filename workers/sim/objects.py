@@ -42,7 +42,7 @@ import msgspec
 import numpy as np
 import yaml
 
-from workers.geometry import matrix_from_rpy
+from workers.geometry import matrix_from_rpy, rotation_of
 from workers.segmenter.footprint import min_area_rectangle
 
 LIBRARY_DIR = Path(__file__).with_name("objects")
@@ -143,12 +143,13 @@ class ObjectSpec(msgspec.Struct, forbid_unknown_fields=True):
             clouds.append(local @ matrix_from_rpy(part.rpy_rad).T + np.asarray(part.xyz_m, dtype=float))
         return np.vstack(clouds)
 
-def footprint_centre_xy(hull_points_m: np.ndarray, position_xyz, rotation) -> np.ndarray:
+def footprint_centre_xy(hull_points_m: np.ndarray, pose) -> np.ndarray:
     """The centre (x, y) of an object's true footprint, from its ``hull_points_m`` (`ObjectSpec.hull_points_m`) with
-    its origin at ``position_xyz`` turned by ``rotation`` (a scipy `Rotation`): of the minimum-area rectangle around
-    the hull points projected on the table, the point a footprint-based proxy reports, upright or tipped (the
-    experimenter's truth)."""
-    xy = rotation.apply(hull_points_m)[:, :2] + np.asarray(position_xyz, dtype=float)[:2]
+    the object at ``pose`` (a `schemas.geometry.Pose`): of the minimum-area rectangle around the hull points
+    projected on the table, the point a footprint-based proxy reports, upright or tipped (the experimenter's
+    truth)."""
+    position = pose.position
+    xy = rotation_of(pose.orientation).apply(hull_points_m)[:, :2] + [position.x, position.y]
     return np.asarray(min_area_rectangle(xy).centre, dtype=float)
 
 

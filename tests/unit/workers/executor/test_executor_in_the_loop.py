@@ -89,9 +89,9 @@ def test_a_small_bottle_under_the_reaching_arm_is_met_by_both_fingers_and_tracke
     try:
         x, y = 0.593, -0.017
         cell.place("medicine_bottle", x, y, 0.1)
-        result, _, final = cell.attempt(BehaviourRequest(goal_x_m=0.62, goal_y_m=0.2, proxy="bounding_box",
-                                                         controller="centroid_alignment", primitive="overhead_push",
-                                                         arm="l"))
+        result, _, final, _ = cell.attempt(BehaviourRequest(goal_x_m=0.62, goal_y_m=0.2, proxy="bounding_box",
+                                                            controller="centroid_alignment", primitive="overhead_push",
+                                                            arm="l"))
     finally:
         cell.close()
     assert result.duration_s > 2.0, result

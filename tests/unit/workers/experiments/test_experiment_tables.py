@@ -97,7 +97,8 @@ def test_an_attempt_row_carries_the_request_the_result_and_its_reason():
     assert row["proxy"] == "ellipse" and row["primitive"] == "gripper_sweep" and row["arm"] == "r"
     assert row["goal_y_m"] == 0.2 and row["tracked_error_m"] is None and row["reason"].startswith("pose out")
     assert set(row) == set(_row("mug", "", "", "", 0.0)) | {"reason", "true_final_yaw_rad", "goal_theta_rad",
-                                                          "tracked_heading_error_rad", "true_heading_error_rad"}
+                                                          "tracked_heading_error_rad", "true_heading_error_rad",
+                                                          "true_footprint_error_m"}
     assert row["true_final_yaw_rad"] is None
     row = Attempt.of("explore", "mug", 3, 1, (0.55, -0.1), request, result, 0.3, (0.55, -0.1, 0.25), 7).to_json()
     assert row["true_final_yaw_rad"] == 0.25
@@ -165,3 +166,47 @@ def test_a_resumed_trial_goes_on_from_where_its_last_attempt_left_the_object_tow
     last.update(true_final_x_m=0.375, true_final_y_m=-0.144)  # pulled off the table's edge: a fresh pose
     goal = _resume(cell, last, arm_workspace, np.random.default_rng(0))
     assert arm_workspace.contains(*cell.placed[:2]) and goal.tolist() == [0.55, -0.12]
+
+
+def test_records_logged_before_the_footprint_error_was_kept_get_it_from_the_truth_in_the_log(tmp_path):
+    """The food box (22 x 16 x 6 cm, its origin under its centre) lies tipped onto its long side when its behaviour
+    ends: its origin is 5 cm from the goal, its footprint's centre 2 cm. The experimenter then stands it up again;
+    the attempt, recorded after that, gets the error of the pose at the behaviour's end. An attempt with no
+    behaviour since the last gets none; a record that has one keeps it."""
+    from bus import InMemoryBus
+    from replay.writer import McapLogWriter
+    from schemas.base import Header
+    from schemas.geometry import Pose, Quaternion, Vector3
+    from schemas.meta import EpisodeEvent
+    from schemas.sim import ObjectPose, ObjectPoses
+    from schemas.topics import EPISODE, EXPERIMENT_ATTEMPT, TRUTH_OBJECTS
+    from workers.experiments.runner import logs_dir, read_logged_attempts
+
+    writer = McapLogWriter(logs_dir(tmp_path) / "food_box" / "rec_0000.mcap")
+    bus = InMemoryBus("cell", "experimenter")
+    bus.subscribe_raw("pushlab/**", writer.write)
+    tipped = Quaternion(x=float(np.sin(np.pi / 4)), w=float(np.cos(np.pi / 4)))  # 90 degrees about x: z to -y
+
+    def truth(stamp_ns: int, orientation: Quaternion) -> None:
+        pose = Pose(position=Vector3(0.7, 0.05, 0.88), orientation=orientation)
+        bus.publish(TRUTH_OBJECTS, ObjectPoses(header=Header(stamp_ns=stamp_ns), tick=stamp_ns,
+                                               objects=[ObjectPose(object_id="o", name="food_box", pose=pose)]))
+
+    def attempt(stamp_ns: int, **fields) -> None:
+        row = {key: value for key, value in _row("food_box", "overhead_push", "centroid", "centroid_alignment",
+                                                  0.02).items() if key not in ("duration_s", "seed")}
+        bus.publish(EXPERIMENT_ATTEMPT, Attempt(header=Header(stamp_ns=stamp_ns), **{
+            **row, "goal_x_m": 0.7, "goal_y_m": 0.0, "true_error_m": 0.05, "duration_s": 5.0, "seed": 0, **fields}))
+
+    truth(1, tipped)
+    bus.publish(EPISODE, EpisodeEvent(header=Header(stamp_ns=2), episode_id="b0", event="end"))
+    truth(3, Quaternion())  # stood up again by the experimenter
+    attempt(4)
+    attempt(5)  # no behaviour ran since the last attempt
+    bus.publish(EPISODE, EpisodeEvent(header=Header(stamp_ns=6), episode_id="b1", event="end"))
+    attempt(7, true_footprint_error_m=0.123)
+    writer.close()
+    rows = read_logged_attempts(tmp_path)
+    assert rows[0]["true_footprint_error_m"] == pytest.approx(0.02, abs=1e-3) and rows[0]["true_error_m"] == 0.05
+    assert rows[1]["true_footprint_error_m"] is None
+    assert rows[2]["true_footprint_error_m"] == 0.123
