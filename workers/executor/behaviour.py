@@ -26,7 +26,8 @@ A behaviour:
    oriented the hand once, at placement; in the simulator a hand that keeps its first heading while the
    goal-centroid line turns lets a box slide along the fingers (measured with the true state: the food box stalled
    2.1 cm from the goal with a 6.6 cm sideways drift; facing the goal, 2.0 cm and 0.9 cm);
-4. raises the hand straight up, returns it to its ready pose in joint space, and gives the `BehaviourResult`.
+4. raises the hand straight up, by ``approach_clearance_m`` and at least ``retreat_above_top_m`` above the top of
+   the object it planned from, returns it to its ready pose in joint space, and gives the `BehaviourResult`.
 
 The other arm holds still throughout. A placement out of reach (every contact tried) ends the behaviour with outcome
 ``unreachable``, no contact to choose (no learner to ask, no boundary) with ``no_placement``, a
@@ -111,6 +112,11 @@ class BehaviourConfig(msgspec.Struct, kw_only=True, frozen=True):
             comparison of proxies on the same pushes) rather than only the behaviour's own.
         contact_tries: Contacts of the request's rule tried, best first, while the hand cannot reach them (the
             thesis's robot took the next best ranked location when inverse kinematics failed).
+        retreat_above_top_m: When it leaves, the hand's tool frame rises at least this far above the top of the
+            object it planned from (the fingertips reach about 4 cm below it; 5 cm clear of the top), so that the
+            arm's joint-space swing to the ready pose passes over what it pushed. Measured in the recorded
+            compare-controllers run: raised only ``approach_clearance_m``, the arm swinging back knocked the teddy
+            bear 17 cm after MPC had pushed it to 1.6 cm of its goal.
     """
 
     table_height_m: float = 0.72
@@ -121,6 +127,7 @@ class BehaviourConfig(msgspec.Struct, kw_only=True, frozen=True):
     detect_ticks: int = 30
     track_every_proxy: bool = False
     contact_tries: int = 5
+    retreat_above_top_m: float = 0.09
 
 
 class BehaviourRejected(Exception):
@@ -210,6 +217,7 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
     except ContactUnavailable as error:
         return BehaviourResult(success=False, outcome="no_placement", arm=side, reason=str(error))
     height = config.table_height_m + primitive.hand_height_m(track.footprint.height_m)
+    clear_z = config.table_height_m + track.footprint.height_m + config.retreat_above_top_m
     failure = None
     for rank, candidate in enumerate(candidates[:config.contact_tries]):
         try:
@@ -242,7 +250,7 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
         break
     if failure is not None:
         return BehaviourResult(success=False, outcome="unreachable" if failure.kind == "rejected" else "blocked",
-                               arm=side, reason=str(failure), retreated=retreat(arm, side, config),
+                               arm=side, reason=str(failure), retreated=retreat(arm, side, config, clear_z),
                                goal_x_m=goal.x_m, goal_y_m=goal.y_m, goal_theta_rad=goal.theta_rad)
 
     which = "right" if side == "r" else "left"
@@ -293,7 +301,7 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
     final, first = state.object, initial
     duration = state.time_s - start_time
     primitive.after_control(arm, side)
-    retreated = retreat(arm, side, config)
+    retreated = retreat(arm, side, config, clear_z)
     error = math.hypot(final.x_m - goal.x_m, final.y_m - goal.y_m)
     heading_error = None
     if goal.theta_rad is not None and final.theta_rad is not None:

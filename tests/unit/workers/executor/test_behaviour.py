@@ -96,8 +96,9 @@ class FakePerception:
     as the tracker does, the track repeats the last estimate, not detected)."""
 
     def __init__(self, world: World, hidden: set[int] = frozenset(), present: bool = True,
-                 every_ticks: int = 1) -> None:
+                 every_ticks: int = 1, height_m: float = 0.06) -> None:
         self.world, self.hidden, self.present, self.every_ticks = world, hidden, present, every_ticks
+        self.height_m = height_m
         self.resets: list[list[str] | None] = []
         self.last = ObjectState()
 
@@ -115,7 +116,7 @@ class FakePerception:
         boundary = [Point2(float(x + RADIUS_M * math.cos(a)), float(y + RADIUS_M * math.sin(a))) for a in angles]
         footprint = Footprint(boundary=boundary, rectangle=Rectangle2(centre=Point2(float(x), float(y)),
                                                                       length_m=0.08, width_m=0.08, angle_rad=0.0),
-                              height_m=0.06)
+                              height_m=self.height_m)
         self.last = ObjectState(x_m=float(x), y_m=float(y))
         return TrackedObject(header=Header(stamp_ns=stamp_ns), proxy=proxy, detected=True, object=self.last,
                              footprint=footprint)
@@ -145,6 +146,17 @@ def test_a_push_reaches_the_goal_from_a_start_behind_the_object_and_records_ever
     assert len(records) == result.ticks and all(r.behaviour_id == 7 and r.arm == "l" for r in records)
     assert records[0].object.y_m == pytest.approx(0.1) and records[-1].object.y_m < records[0].object.y_m
     assert all(fields is None for side, fields in arm.commands if side == "r")  # the other arm holds still
+
+
+def test_the_hand_leaves_over_the_top_of_a_tall_object_before_it_swings_back_to_its_ready_pose():
+    world = World(0.65, 0.1)
+    request = BehaviourRequest(goal_x_m=0.65, goal_y_m=-0.1, proxy="centroid", controller="centroid_alignment",
+                               primitive="overhead_push", arm="l", epsilon_m=0.01)
+    result, arm, _, _ = _run(request, world, FakePerception(world, height_m=0.22))  # a sitting teddy bear
+    assert result.success and arm.moves[-1][1] == dict(ready=True, joint_space=True)
+    pushed_at, raised = arm.moves[1][1]["pose"].position, arm.moves[-2][1]["pose"].position
+    assert raised.z == pytest.approx(0.72 + 0.22 + BehaviourConfig().retreat_above_top_m)
+    assert raised.z > pushed_at.z + BehaviourConfig().approach_clearance_m  # higher than the usual clearance
 
 
 def test_through_a_detection_gap_the_law_goes_on_and_only_detected_ticks_are_recorded():
