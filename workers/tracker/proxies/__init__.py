@@ -14,10 +14,10 @@ the proxy moves its model with the hand and returns that estimate. The thesis's 
 what is visible, and keep their definitions).
 
 A proxy that keeps a model may also set ``merges_fragments`` and offer ``outline()``: the model's outline on the
-table where the proxy last placed it (None before it has one). The tracker then passes, beside the tracked cluster,
-the frame's other clusters whose centroids lie inside that outline (`ProxyInput.fragments`: the parts of one object
-that the arm across it splits into several clusters), and takes those clusters as the object when none is near
-the last detection.
+table where the proxy last placed it (None before it has one). The tracker then passes, beside a tracked cluster
+that borders the robot, the frame's other clusters that border it too and whose centroids lie inside that outline
+(`ProxyInput.fragments`: the parts of one object that the arm across it splits into several clusters), and takes
+those inside the outline as the object when none is near the last detection (`workers.tracker.tracker`).
 """
 
 from __future__ import annotations

@@ -21,6 +21,9 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   the last pose turned by 0, +-0.2 and +-0.4 rad, and from the visible outline's rectangle, and keeps the best of
   those that are not stale, if any (a box the gripper turns quickly can fall into a wrong local minimum, 2.5 cm
   off, and stay there).
+- **Parts.** When the arm across the object splits it into several clusters, the tracker passes the others with the
+  tracked one (``merges_fragments``, `outline`): every part's outline is registered together, and the rescue starts
+  from the rectangle around them all. A frame seen in parts is never clear of the robot (no re-capture from it).
 - **Estimate.** The model rectangle's centre and long axis, moved by the registration: a full heading, continuous
   from the first frame (period 2 pi).
 - **Hidden under the hand** (``follows_hand``): on a frame where the tracker finds nothing of the object while a
