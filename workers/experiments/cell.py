@@ -124,6 +124,7 @@ class Cell:
             publish_worker_config(self.bus, worker)
         self.name: str | None = None
         self.object_id: str | None = None
+        self._hull: np.ndarray | None = None
 
     def _on_truth(self, truth) -> None:
         self.truth["objects"] = {o.object_id: o for o in truth.objects}
@@ -135,6 +136,7 @@ class Cell:
         self.bus.query(SIM_RESET, ResetRequest(), timeout_s=120)
         reply = self.bus.query(SIM_SPAWN, SpawnRequest(name=name, x_m=x, y_m=y, yaw_rad=yaw), timeout_s=120)
         self.name, self.object_id = name, reply.object_ids[0]
+        self._hull = load_library()[name].hull_points_m()  # for the true footprint's centre at each attempt's end
         self.truth["pose"] = reply.placed[0].pose  # until the next tick's truth/objects
 
     def replace(self, x: float, y: float, yaw: float) -> None:
@@ -169,7 +171,7 @@ class Cell:
         failed from there) is put back by the experimenter, with the object left where it ended."""
         result = self.bus.query(CONTROL_BEHAVIOUR, request, timeout_s=1800)
         final = self.object_pose()
-        footprint = footprint_centre_xy(load_library()[self.name].hull_points_m(), self.truth["pose"])
+        footprint = footprint_centre_xy(self._hull, self.truth["pose"])
         if not result.retreated:
             self.reset_arms()
         goal = (result.goal_x_m if result.goal_x_m is not None else request.goal_x_m,
