@@ -575,6 +575,7 @@ def _eval_arguments(parser):
     parser.add_argument("--contact", action="store_true",
                         help="every proxy while each push primitive pushes each object of ch. 3 and 4, per phase "
                              "(before contact, in contact, after); --out defaults to datasets/eval/contact")
+    parser.add_argument("--record", help="--contact: record every message of the pushes to MCAP in this folder")
 
 
 def _eval(args) -> int:
@@ -593,7 +594,8 @@ def _eval(args) -> int:
         from workers.experiments.results import results_dir
 
         out = Path(args.out or "datasets/eval/contact")
-        run = lambda: evaluate(args.objects, out, seed=args.seed, results=results_dir("eval-contact"))  # noqa: E731
+        run = lambda: evaluate(args.objects, out, seed=args.seed, results=results_dir("eval-contact"),  # noqa: E731
+                               record=Path(args.record) if args.record else None)
         written = [out / "contact_eval.csv", out / "contact_eval.png"]
     else:
         from workers.experiments.perception_evaluation import evaluate, format_table

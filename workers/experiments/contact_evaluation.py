@@ -88,16 +88,19 @@ def chapter_objects() -> list[str]:
 
 
 def evaluate_contact(objects: list[str] | None, out: Path, seed: int = 0, primitives=PRIMITIVES,
-                     driving_proxy: str = "registered_model", results: Path | None = None) -> list[ContactRow]:
+                     driving_proxy: str = "registered_model", results: Path | None = None,
+                     record: Path | None = None) -> list[ContactRow]:
     """Runs the evaluation (see the module docstring), writes its CSV and PNG to ``out`` (and, with ``results``,
-    the summary, the rows and the figure there to keep: `workers.experiments.results`) and returns its rows."""
+    the summary, the rows and the figure there to keep: `workers.experiments.results`) and returns its rows. With
+    ``record``, every message of the cell is recorded to MCAP there, as experiments record theirs (each push an
+    episode), so that a push can be traced and the tracker replayed on its frames."""
     library = load_library()
     names = objects or chapter_objects()
     unknown = [n for n in names if n not in library]
     if unknown:
         raise ValueError(f"unknown object(s) {', '.join(unknown)}; known: {', '.join(sorted(library))}")
     proxies = proxy_names()
-    cell = Cell(proxies, seed, camera=HALF_RESOLUTION,
+    cell = Cell(proxies, seed, camera=HALF_RESOLUTION, record=record,
                 options={"executor": {"behaviour": BehaviourConfig(track_every_proxy=True)},
                          "sim": {"camera_during_moves": True}})
     tracks, ticks, truth = [], [], {}

@@ -13,13 +13,16 @@ from schemas.geometry import Pose, Vector3
 from schemas.perception import ObjectState, TrackedObject
 from workers.experiments.contact_evaluation import (PHASES, ContactRow, TrueReferences, _row, evaluate_contact,
                                                     format_table, summary)
+from replay.extract import list_episodes
+from replay.reader import LogReader
 from workers.geometry import quaternion_from_rpy, quaternion_message
 from workers.sim.objects import load_library
 from workers.tracker.proxies import proxy_names
 
 
 def test_one_push_gives_every_proxy_in_every_phase(tmp_path):
-    rows = evaluate_contact(["food_box"], tmp_path / "out", primitives=("overhead_push",), results=tmp_path / "kept")
+    rows = evaluate_contact(["food_box"], tmp_path / "out", primitives=("overhead_push",), results=tmp_path / "kept",
+                            record=tmp_path / "logs")
     assert {(r.proxy, r.phase) for r in rows} == {(p, phase) for p in proxy_names() for phase in PHASES}
     by = {(r.proxy, r.phase): r for r in rows}
     assert all(r.frames > 0 and r.detected_fraction > 0.9 for r in rows)
@@ -33,6 +36,10 @@ def test_one_push_gives_every_proxy_in_every_phase(tmp_path):
     contact = by[("registered_model", "contact")]  # a food box's origin is its footprint's centre
     assert abs(contact.footprint_median_m - contact.median_m) < 0.002 and 0.0 <= contact.over_1_5cm_share <= 1.0
     assert "## Every proxy per phase" in (tmp_path / "kept" / "README.md").read_text()
+    episodes = list_episodes(tmp_path / "logs")  # recorded: the push is a complete episode, with its frames
+    assert [(e.episode_id, e.complete) for e in episodes] == [("eval/contact/food_box/overhead_push", True)]
+    tracked = sum(1 for _ in LogReader(tmp_path / "logs", keys=["pushlab/*/perception/track"]).iter_messages())
+    assert tracked >= sum(r.frames for r in rows if r.proxy == "registered_model")
 
 
 def test_true_footprint_centre_follows_the_shape_not_the_origin():
