@@ -21,6 +21,15 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   the last pose turned by 0, +-0.2 and +-0.4 rad, and from the visible outline's rectangle, and keeps the best of
   those that are not stale, if any (a box the gripper turns quickly can fall into a wrong local minimum, 2.5 cm
   off, and stay there).
+- **Trust region.** A fit that moves the model's centre more than ``max_motion_m`` from the last frame's is
+  believed only when it is good (``jump_quality`` of the visible outline points on the model's) and sees at least
+  ``jump_seen`` of the model's outline; otherwise the frame fails (the tracker then carries the model with the hand
+  that hides the object, `follow`). A small piece of a long object fits at many places along it: measured in a
+  recorded compare-controllers run, with only the tip of a 30 cm brush in view (18 % of its outline) the model slid
+  17.6 cm along its axis in one frame and stayed there; a correction the trust region must let through (the same
+  brush's model 5 cm off, found again 7 cm away) saw 36 % of the outline with 90 % of its points on it. The region
+  is centred on the last pose, not on the prediction: a wrong step would otherwise carry the region on with it
+  (measured: a camcorder's model stayed 3 cm off for 800 frames).
 - **Parts.** When the arm across the object splits it into several clusters, the tracker passes the others with the
   tracked one (``merges_fragments``, `outline`): every part's outline is registered together, and the rescue starts
   from the rectangle around them all. A frame seen in parts is never clear of the robot (no re-capture from it).
@@ -113,11 +122,13 @@ class RegisteredModelProxy:
     def __init__(self, spacing_m: float = 0.002, robust_m: float = 0.008, inlier_m: float = 0.004,
                  good_residual_m: float = 0.004, iterations: int = 30, min_points: int = 10,
                  stale_quality: float = 0.6, stale_occluded: float = 0.15, recapture_frames: int = 3,
-                 settled_m: float = 0.005) -> None:
+                 settled_m: float = 0.005, max_motion_m: float = 0.02, jump_quality: float = 0.8,
+                 jump_seen: float = 0.25) -> None:
         self.spacing_m, self.robust_m, self.inlier_m = spacing_m, robust_m, inlier_m
         self.good_residual_m, self.iterations, self.min_points = good_residual_m, iterations, min_points
         self.stale_quality, self.stale_occluded, self.recapture_frames = stale_quality, stale_occluded, recapture_frames
-        self.settled_m = settled_m
+        self.settled_m, self.max_motion_m = settled_m, max_motion_m
+        self.jump_quality, self.jump_seen = jump_quality, jump_seen
         self.reset()
 
     def reset(self) -> None:
@@ -162,15 +173,13 @@ class RegisteredModelProxy:
             visible = np.vstack([visible] + [outline_samples(part, self.spacing_m)[0] for part in parts])
             rectangle = min_area_rectangle(np.vstack([boundary] + parts))
         previous_t, previous_theta = self._pose
-        fit = self._best_fit(visible, rectangle)
-        if fit is None:  # too few outline points near the model's from any start
+        fit, failure = self._best_fit(visible, rectangle)
+        if fit is None:  # no start found enough outline points near the model's, or a fit near the prediction
             if self._stale(clear, True, cluster.rectangle):
                 return self._capture(boundary, cluster.rectangle, heading_near=previous_theta)
-            raise ProxyFailed(f"fewer than {self.min_points} outline points within {self.robust_m:g} m of the "
-                              "model's")
+            raise ProxyFailed(failure)
         t, theta, quality, residual = fit
-        seen, _ = cKDTree((visible - t) @ _rotation(theta)).query(self._model[0], distance_upper_bound=0.01)
-        occluded = float(np.mean(~np.isfinite(seen)))
+        occluded = self._occluded(visible, fit)
         stale = quality < self.stale_quality or (clear and occluded > self.stale_occluded)
         if self._stale(clear, stale, cluster.rectangle):
             return self._capture(boundary, cluster.rectangle, heading_near=theta)
@@ -192,20 +201,44 @@ class RegisteredModelProxy:
         sizes = np.array(self._stale_sizes)
         return len(sizes) == self.recapture_frames and bool(np.all(np.ptp(sizes, axis=0) <= self.settled_m))
 
-    def _best_fit(self, visible: np.ndarray, rectangle) -> _Fit | None:
+    def _best_fit(self, visible: np.ndarray, rectangle) -> tuple[_Fit | None, str]:
         """The registration from the last pose moved on by the last motion; when that is stale, the best of those
-        from the other starts (module docstring) that is not, else it still; None when no start found enough
-        outline points near the model's."""
+        from the other starts (module docstring) that is not, else it still. A fit whose centre lies more than
+        ``max_motion_m`` from the last one (outside the trust region) counts only when it is good (quality at least
+        ``jump_quality``) and sees at least ``jump_seen`` of the model's outline. None, with the reason, when no start
+        found enough outline points near the model's or no fit counts."""
         previous_t, previous_theta = self._pose
-        fit = self._fit(visible, previous_t + self._motion[0], previous_theta + self._motion[1])
-        if fit is not None and fit.quality >= self.stale_quality:
-            return fit
-        starts = [(previous_t, previous_theta + turn) for turn in (0.0, -0.2, 0.2, -0.4, 0.4)]
-        starts.append((np.asarray(rectangle.centre, dtype=float),
-                       _axis_nearest(float(rectangle.angle_rad), previous_theta)))
-        rescues = [other for other in (self._fit(visible, t, theta) for t, theta in starts)
-                   if other is not None and other.quality >= self.stale_quality]
-        return max(rescues, key=lambda other: other.quality) if rescues else fit
+        found: list[_Fit] = []
+
+        def trusted(fit: _Fit | None) -> _Fit | None:
+            if fit is None:
+                return None
+            found.append(fit)
+            if np.linalg.norm(fit.t - previous_t) <= self.max_motion_m:
+                return fit
+            believed = fit.quality >= self.jump_quality and 1.0 - self._occluded(visible, fit) >= self.jump_seen
+            return fit if believed else None
+
+        fit = trusted(self._fit(visible, previous_t + self._motion[0], previous_theta + self._motion[1]))
+        if fit is None or fit.quality < self.stale_quality:
+            starts = [(previous_t, previous_theta + turn) for turn in (0.0, -0.2, 0.2, -0.4, 0.4)]
+            starts.append((np.asarray(rectangle.centre, dtype=float),
+                           _axis_nearest(float(rectangle.angle_rad), previous_theta)))
+            rescues = [other for other in (trusted(self._fit(visible, t, theta)) for t, theta in starts)
+                       if other is not None and other.quality >= self.stale_quality]
+            fit = max(rescues, key=lambda other: other.quality) if rescues else fit
+        if fit is not None:
+            return fit, ""
+        moved = [float(np.linalg.norm(other.t - previous_t)) for other in found]
+        if not any(distance > self.max_motion_m for distance in moved):
+            return None, f"fewer than {self.min_points} outline points within {self.robust_m:g} m of the model's"
+        return None, (f"no good fit within {self.max_motion_m:g} m of the model's last pose (the nearest moved it "
+                      f"{min(moved):.3f} m), and none farther explains enough of the model to be believed")
+
+    def _occluded(self, visible: np.ndarray, fit: _Fit) -> float:
+        """The share of the model's outline, placed by ``fit``, with no ``visible`` outline point within 1 cm."""
+        seen, _ = cKDTree((visible - fit.t) @ _rotation(fit.theta)).query(self._model[0], distance_upper_bound=0.01)
+        return float(np.mean(~np.isfinite(seen)))
 
     def _fit(self, visible: np.ndarray, t: np.ndarray, theta: float) -> _Fit | None:
         """`_register` from (``t``, ``theta``) and how well the result fits; None when registration found too few

@@ -228,3 +228,30 @@ def test_the_registered_model_takes_every_part_of_an_object_the_arm_splits_and_n
     assert still.detected and still.object.x_m == pytest.approx(0.71, abs=0.006)
     assert still.object.y_m == pytest.approx(0.05, abs=0.006)
 
+
+
+def test_the_registered_model_believes_a_far_registration_only_when_it_explains_enough_of_the_object():
+    """A registration that moves the model farther than ``max_motion_m`` from its last pose (out of the trust
+    region) is believed only when it fits well and sees a good share of the model's outline: a small
+    piece of a long object fits at many places along it (in a recorded run the model of a 30 cm brush slid 17.6 cm
+    along its axis on a frame that showed only its tip). The whole object seen there is believed."""
+    from workers.tracker.proxies.registered_model import _Fit
+
+    brush = Box(0.70, 0.05, (0.07, 0.30, 0.04))
+    moved = Box(0.70, -0.07, brush.size)  # 12 cm along its axis in one frame
+    arm = Box(0.70, -0.02, (0.30, 0.30, 0.04), base_z=0.72 + 0.08)  # covers all but the moved brush's far end
+    stub = [c for c in _under([moved], arm) if c.robot_adjacent_fraction > 0]
+    assert len(stub) == 1 and stub[0].centroid[1] < -0.17
+    proxy = make_proxy("registered_model")
+    start = proxy.estimate(ProxyInput(_clusters(brush)[0]))
+    # every start registers the stub where the moved brush truly is, and well: only the share seen is against it
+    register = proxy._fit
+    proxy._fit = lambda visible, t, theta: _Fit(np.array([0.70, -0.07]), start.theta_rad, 0.95, 0.001)
+    with pytest.raises(ProxyFailed, match=r"no good fit within 0.02 m .* moved it 0.1[12]\d m"):
+        proxy.estimate(ProxyInput(stub[0]))
+    assert np.allclose(proxy.outline().mean(axis=0), [0.70, 0.05], atol=0.003)  # the model stays where it was
+    proxy._fit = register
+    whole = proxy.estimate(ProxyInput(_clusters(moved)[0]))  # the whole brush seen there: believed
+    assert whole.y_m == pytest.approx(-0.07, abs=0.004) and whole.x_m == pytest.approx(0.70, abs=0.004)
+    near = proxy.estimate(ProxyInput(_clusters(Box(0.70, -0.085, brush.size))[0]))  # 1.5 cm on: inside the region
+    assert near.y_m == pytest.approx(-0.085, abs=0.004)
