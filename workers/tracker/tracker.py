@@ -24,7 +24,8 @@ A frame without the object (no cluster, none near the last state, or the proxy c
 state, except for a proxy that follows the hand (`proxies.follows_hand`): when a hand is within
 ``follow_reach_m`` of the last state, the object is taken as hidden by it, and the proxy's model moves with that
 hand's displacement since the previous frame if the hand was within reach then too and moved toward the object (a
-hand pushes and never pulls; ``hidden_by_hand``; still not detected, so never a success).
+hand pushes and never pulls; ``hidden_by_hand``; still not detected, so never a success). A proxy that sees the
+object but cannot tell where it went (`proxies.ProxyUnsure`) is held, never carried.
 
 Each frame gives a `TrackedObject` without its header (the worker stamps it): the `ObjectState`, and the chosen
 cluster's footprint with its index in the frame's cluster list as ``cluster_id``.
@@ -41,7 +42,7 @@ from schemas.perception import ObjectState, TrackedObject
 from workers.segmenter.footprint import polygon_area
 from workers.segmenter.messages import footprint_message
 from workers.segmenter.cluster import SegmentedCluster
-from workers.tracker.proxies import Proxy, ProxyFailed, ProxyInput, follows_hand, merges_fragments
+from workers.tracker.proxies import Proxy, ProxyFailed, ProxyInput, ProxyUnsure, follows_hand, merges_fragments
 
 
 @dataclass(frozen=True)
@@ -180,8 +181,9 @@ class SingleObjectTracker:
             if cluster.robot_adjacent_fraction > 0.0 else []
         try:
             estimate = self.proxy.estimate(ProxyInput(cluster, color, fragments))
-        except ProxyFailed as failure:
-            return self._missing(f"proxy failed: {failure}", hands, stamp_ns)
+        except ProxyFailed as failure:  # a proxy unsure of a seen object is not followed with a hand: it is held
+            return self._missing(f"proxy failed: {failure}", None if isinstance(failure, ProxyUnsure) else hands,
+                                 stamp_ns)
         state = ObjectState(x_m=estimate.x_m, y_m=estimate.y_m, theta_rad=estimate.theta_rad,
                             fit_quality=estimate.quality, fit_residual_m=estimate.fit_residual_m,
                             frames_since_good_fit=estimate.frames_since_good_fit)

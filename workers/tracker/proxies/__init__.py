@@ -35,6 +35,11 @@ class ProxyFailed(Exception):
     """The proxy cannot estimate the object from this frame; the message says why."""
 
 
+class ProxyUnsure(ProxyFailed):
+    """The object is in view but the proxy cannot tell where it went (its fits disagree with its last estimate and
+    none explains enough of it): the tracker holds the last state rather than carrying it with a hand."""
+
+
 @dataclass
 class ProxyInput:
     """What a proxy sees of one frame: the tracked cluster (robot frame), on request the colour image, and for a

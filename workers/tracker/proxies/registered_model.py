@@ -23,13 +23,14 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   off, and stay there).
 - **Trust region.** A fit that moves the model's centre more than ``max_motion_m`` from the last frame's is
   believed only when it is good (``jump_quality`` of the visible outline points on the model's) and sees at least
-  ``jump_seen`` of the model's outline; otherwise the frame fails (the tracker then carries the model with the hand
-  that hides the object, `follow`). A small piece of a long object fits at many places along it: measured in a
-  recorded compare-controllers run, with only the tip of a 30 cm brush in view (18 % of its outline) the model slid
-  17.6 cm along its axis in one frame and stayed there; a correction the trust region must let through (the same
-  brush's model 5 cm off, found again 7 cm away) saw 36 % of the outline with 90 % of its points on it. The region
-  is centred on the last pose, not on the prediction: a wrong step would otherwise carry the region on with it
-  (measured: a camcorder's model stayed 3 cm off for 800 frames).
+  ``jump_seen`` of the model's outline; otherwise the frame fails as `ProxyUnsure`: the object is in view, so the
+  tracker holds the last estimate rather than carrying it with the hand (measured: carried, a hand sliding along a
+  brush's handle took the model 11 cm off the brush, which stayed). A small piece of a long object fits at many
+  places along it: measured in a recorded compare-controllers run, with only the tip of a 30 cm brush in view (18 %
+  of its outline) the model slid 17.6 cm along its axis in one frame and stayed there; a correction the trust region
+  must let through (the same brush's model 5 cm off, found again 7 cm away) saw 36 % of the outline with 90 % of
+  its points on it. The region is centred on the last pose, not on the prediction: a wrong step would otherwise
+  carry the region on with it (measured: a camcorder's model stayed 3 cm off for 800 frames).
 - **Parts.** When the arm across the object splits it into several clusters, the tracker passes the others with the
   tracked one (``merges_fragments``, `outline`): every part's outline is registered together, and the rescue starts
   from the rectangle around them all. A frame seen in parts is never clear of the robot (no re-capture from it).
@@ -72,7 +73,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from workers.segmenter.footprint import min_area_rectangle
-from workers.tracker.proxies import ProxyEstimate, ProxyFailed, ProxyInput, register_proxy
+from workers.tracker.proxies import ProxyEstimate, ProxyFailed, ProxyInput, ProxyUnsure, register_proxy
 
 
 def outline_samples(boundary: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
@@ -174,10 +175,10 @@ class RegisteredModelProxy:
             rectangle = min_area_rectangle(np.vstack([boundary] + parts))
         previous_t, previous_theta = self._pose
         fit, failure = self._best_fit(visible, rectangle)
-        if fit is None:  # no start found enough outline points near the model's, or a fit near the prediction
+        if fit is None:  # no start found enough outline points near the model's, or none counts (the trust region)
             if self._stale(clear, True, cluster.rectangle):
                 return self._capture(boundary, cluster.rectangle, heading_near=previous_theta)
-            raise ProxyFailed(failure)
+            raise failure
         t, theta, quality, residual = fit
         occluded = self._occluded(visible, fit)
         stale = quality < self.stale_quality or (clear and occluded > self.stale_occluded)
@@ -201,12 +202,12 @@ class RegisteredModelProxy:
         sizes = np.array(self._stale_sizes)
         return len(sizes) == self.recapture_frames and bool(np.all(np.ptp(sizes, axis=0) <= self.settled_m))
 
-    def _best_fit(self, visible: np.ndarray, rectangle) -> tuple[_Fit | None, str]:
+    def _best_fit(self, visible: np.ndarray, rectangle) -> tuple[_Fit | None, ProxyFailed | None]:
         """The registration from the last pose moved on by the last motion; when that is stale, the best of those
         from the other starts (module docstring) that is not, else it still. A fit whose centre lies more than
         ``max_motion_m`` from the last one (outside the trust region) counts only when it is good (quality at least
         ``jump_quality``) and sees at least ``jump_seen`` of the model's outline. None, with the reason, when no start
-        found enough outline points near the model's or no fit counts."""
+        found enough outline points near the model's or, `ProxyUnsure`, no fit counts."""
         previous_t, previous_theta = self._pose
         found: list[_Fit] = []
 
@@ -228,12 +229,14 @@ class RegisteredModelProxy:
                        if other is not None and other.quality >= self.stale_quality]
             fit = max(rescues, key=lambda other: other.quality) if rescues else fit
         if fit is not None:
-            return fit, ""
+            return fit, None
         moved = [float(np.linalg.norm(other.t - previous_t)) for other in found]
         if not any(distance > self.max_motion_m for distance in moved):
-            return None, f"fewer than {self.min_points} outline points within {self.robust_m:g} m of the model's"
-        return None, (f"no good fit within {self.max_motion_m:g} m of the model's last pose (the nearest moved it "
-                      f"{min(moved):.3f} m), and none farther explains enough of the model to be believed")
+            return None, ProxyFailed(f"fewer than {self.min_points} outline points within {self.robust_m:g} m of the "
+                                     "model's")
+        return None, ProxyUnsure(f"no good fit within {self.max_motion_m:g} m of the model's last pose (the nearest "
+                                 f"moved it {min(moved):.3f} m), and none farther explains enough of the model to be "
+                                 "believed")
 
     def _occluded(self, visible: np.ndarray, fit: _Fit) -> float:
         """The share of the model's outline, placed by ``fit``, with no ``visible`` outline point within 1 cm."""

@@ -255,3 +255,13 @@ def test_the_registered_model_believes_a_far_registration_only_when_it_explains_
     assert whole.y_m == pytest.approx(-0.07, abs=0.004) and whole.x_m == pytest.approx(0.70, abs=0.004)
     near = proxy.estimate(ProxyInput(_clusters(Box(0.70, -0.085, brush.size))[0]))  # 1.5 cm on: inside the region
     assert near.y_m == pytest.approx(-0.085, abs=0.004)
+    # The tracker holds an object its proxy is unsure of (in view, placed nowhere believable), though a hand that
+    # pushes is at it: carried with the hand, a model the hand slides along moves off the object.
+    proxy = make_proxy("registered_model")
+    tracker = SingleObjectTracker(proxy)
+    hand = np.array([[0.70, -0.06], [0.40, 0.4]])  # over the brush, 11 cm from its centre
+    assert tracker.update(0, _clusters(brush), hands=hand).detected
+    proxy._fit = lambda visible, t, theta: _Fit(np.array([0.70, -0.20]), start.theta_rad, 0.95, 0.001)
+    held = tracker.update(FRAME_NS, _clusters(brush), hands=hand + [[0.0, 0.01], [0.0, 0.0]])
+    assert not held.detected and not held.hidden_by_hand and "proxy failed: no good fit" in held.reason
+    assert (held.object.x_m, held.object.y_m) == pytest.approx((0.70, 0.05), abs=0.004)
