@@ -6,7 +6,9 @@ proxy says whether it gives an orientation (``provides_theta``) and whether it n
 
 Contract (`Proxy`): ``estimate`` takes a `ProxyInput` (the tracked cluster, and the colour image for proxies that
 set ``needs_color``) and returns a `ProxyEstimate` (x, y, theta or None, a fit quality), or raises `ProxyFailed`
-with the reason when it cannot fit this frame. ``reset`` forgets any model built from earlier frames.
+with the reason when it cannot fit this frame (`ProxyUnsure` when it sees the object but cannot tell where it went:
+the tracker then holds the last state, never carries it with a hand). ``reset`` forgets any model built from
+earlier frames.
 
 A proxy that keeps a model of the object may also set ``follows_hand`` and offer ``follow(displacement_xy)``: the
 tracker calls it on a frame where the object is not seen while a hand is at it (hidden by the hand, not gone), and
