@@ -209,16 +209,17 @@ class RegisteredModelProxy:
         ``jump_quality``) and sees at least ``jump_seen`` of the model's outline. None, with the reason, when no start
         found enough outline points near the model's or, `ProxyUnsure`, no fit counts."""
         previous_t, previous_theta = self._pose
-        found: list[_Fit] = []
+        refused: list[float] = []  # how far the fits the trust region refused moved the model
 
         def trusted(fit: _Fit | None) -> _Fit | None:
             if fit is None:
                 return None
-            found.append(fit)
-            if np.linalg.norm(fit.t - previous_t) <= self.max_motion_m:
+            moved = float(np.linalg.norm(fit.t - previous_t))
+            if moved <= self.max_motion_m or (fit.quality >= self.jump_quality
+                                               and 1.0 - self._occluded(visible, fit) >= self.jump_seen):
                 return fit
-            believed = fit.quality >= self.jump_quality and 1.0 - self._occluded(visible, fit) >= self.jump_seen
-            return fit if believed else None
+            refused.append(moved)
+            return None
 
         fit = trusted(self._fit(visible, previous_t + self._motion[0], previous_theta + self._motion[1]))
         if fit is None or fit.quality < self.stale_quality:
@@ -230,13 +231,12 @@ class RegisteredModelProxy:
             fit = max(rescues, key=lambda other: other.quality) if rescues else fit
         if fit is not None:
             return fit, None
-        moved = [float(np.linalg.norm(other.t - previous_t)) for other in found]
-        if not any(distance > self.max_motion_m for distance in moved):
+        if not refused:
             return None, ProxyFailed(f"fewer than {self.min_points} outline points within {self.robust_m:g} m of the "
                                      "model's")
         return None, ProxyUnsure(f"no good fit within {self.max_motion_m:g} m of the model's last pose (the nearest "
-                                 f"moved it {min(moved):.3f} m), and none farther explains enough of the model to be "
-                                 "believed")
+                                 f"moved it {min(refused):.3f} m), and none farther explains enough of the model to "
+                                 "be believed")
 
     def _occluded(self, visible: np.ndarray, fit: _Fit) -> float:
         """The share of the model's outline, placed by ``fit``, with no ``visible`` outline point within 1 cm."""

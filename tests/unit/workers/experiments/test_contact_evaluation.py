@@ -8,13 +8,13 @@ import math
 
 import numpy as np
 
+from replay.extract import list_episodes
+from replay.reader import LogReader
 from schemas.base import Header
 from schemas.geometry import Pose, Vector3
 from schemas.perception import ObjectState, TrackedObject
 from workers.experiments.contact_evaluation import (PHASES, ContactRow, TrueReferences, _row, evaluate_contact,
                                                     format_table, summary)
-from replay.extract import list_episodes
-from replay.reader import LogReader
 from workers.geometry import quaternion_from_rpy, quaternion_message
 from workers.sim.objects import load_library
 from workers.tracker.proxies import proxy_names

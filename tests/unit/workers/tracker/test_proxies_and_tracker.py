@@ -229,7 +229,6 @@ def test_the_registered_model_takes_every_part_of_an_object_the_arm_splits_and_n
     assert still.object.y_m == pytest.approx(0.05, abs=0.006)
 
 
-
 def test_the_registered_model_believes_a_far_registration_only_when_it_explains_enough_of_the_object():
     """A registration that moves the model farther than ``max_motion_m`` from its last pose (out of the trust
     region) is believed only when it fits well and sees a good share of the model's outline: a small
