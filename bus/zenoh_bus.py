@@ -35,6 +35,7 @@ CLOSE_WAIT_S = 5.0  # how long closing waits for puts in progress
 
 _log_initialised = False
 _log_lock = threading.Lock()
+_sessions_opened = 0  # in this process, closed or not: Zenoh's runtime threads outlive every session
 
 
 def _init_zenoh_logging() -> None:
@@ -81,11 +82,20 @@ def zenoh_config(mode: str, connect: list[str], listen: list[str], shared_memory
 
 def open_session(mode: str, connect: list[str], listen: list[str], shared_memory: bool = True) -> zenoh.Session:
     """Opens a Zenoh session; raises `BusError` naming the endpoints when it cannot."""
+    global _sessions_opened
     _init_zenoh_logging()
     try:
-        return zenoh.open(zenoh_config(mode, connect, listen, shared_memory))
+        session = zenoh.open(zenoh_config(mode, connect, listen, shared_memory))
     except zenoh.ZError as error:
         raise BusError(f"cannot open a zenoh {mode} session (connect={connect}, listen={listen}): {error}") from None
+    _sessions_opened += 1
+    return session
+
+
+def sessions_opened() -> int:
+    """How many Zenoh sessions this process has opened. Once one has, Zenoh's native runtime threads live until the
+    process ends, and the interpreter's finalization races them (see `workers.cli.console_main`)."""
+    return _sessions_opened
 
 
 def routers_reachable(session: zenoh.Session) -> int:

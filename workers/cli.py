@@ -779,5 +779,29 @@ def main(argv: list[str] | None = None) -> int:
         return 1
 
 
+def console_main() -> None:
+    """The ``pushlab`` executable (and ``python -m workers.cli``): `main`, then the end of the process.
+
+    A process that opened a Zenoh session ends without the interpreter's finalization, once its command has closed
+    what it opened, its non-daemon threads are joined and its output is flushed. Zenoh's native runtime threads
+    outlive every session, and Python 3.11 ends any thread that takes the GIL during finalization with
+    ``pthread_exit``: unwound through Rust frames, that aborts the process ("FATAL: exception not rethrown",
+    signal 6) after its work is done. The main job's episode client died so once in CI, exit status -6 after a
+    successful episode (CPython gh-87135; from 3.14 such threads are parked instead).
+    """
+    code = main()
+    zenoh_bus = sys.modules.get("bus.zenoh_bus")
+    if zenoh_bus is None or zenoh_bus.sessions_opened() == 0:
+        sys.exit(code)
+    current = threading.current_thread()
+    for thread in threading.enumerate():
+        if thread is not current and not thread.daemon:
+            thread.join()  # as the interpreter would before finalizing
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console_main()

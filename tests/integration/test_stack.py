@@ -107,6 +107,18 @@ def test_the_main_job_runs_a_recorded_push_to_goal_episode_across_processes_the_
     assert runs[0] == runs[1]
 
 
+def test_a_worker_that_opened_a_zenoh_session_exits_with_its_own_code_and_output(router, tmp_path):
+    """`console_main` ends such a process without the interpreter's finalization: the episode client, with its
+    subscriptions' callback threads, finds no simulator and must still exit 1 with its reason printed, every time."""
+    config = tmp_path / "episode.yaml"
+    config.write_text("wait_s: 0.5\n")
+    for _ in range(3):
+        result = run_pushlab("episode", "--config", str(config), "--connect", router.endpoint, "--cell", "exittest",
+                             timeout_s=60)
+        assert result.returncode == 1, result.stdout
+        assert "episode failed: the simulator did not answer within 0.5 s" in result.stdout, result.stdout
+
+
 @pytest.mark.parametrize("argv, message", [
     ([], "usage"),
     (["frobnicate"], "invalid choice"),
