@@ -33,6 +33,8 @@ TRACKING = "tracking"
 AT_LIMIT = "at_limit"
 SATURATED = "saturated"
 REJECTED = "rejected"
+_EYE6 = np.eye(6)
+_EYE6.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -175,11 +177,13 @@ class CartesianVelocityController:
         if lag_m > config.max_tracking_error_m:
             self.desired_position = hand_position + lag * (config.max_tracking_error_m / lag_m)
         self.desired_rotation = _rotation(twist[3:] * dt) @ self.desired_rotation
-        rotation_error = 0.5 * np.cross(hand_rotation.T, self.desired_rotation.T).sum(axis=0)  # sum_i a_i x b_i
+        # 1/2 sum_i r_i x r*_i over the columns of R and R* is the axial vector of the skew part of R* R^T
+        turn = self.desired_rotation @ hand_rotation.T
+        rotation_error = 0.5 * np.array([turn[2, 1] - turn[1, 2], turn[0, 2] - turn[2, 0], turn[1, 0] - turn[0, 1]])
         task = np.concatenate([twist[:3] + config.position_gain * (self.desired_position - hand_position),
                                twist[3:] + config.orientation_gain * rotation_error])
-        damped = jacobian @ jacobian.T + config.damping ** 2 * np.eye(6)
-        pseudo_inverse = jacobian.T @ np.linalg.solve(damped, np.eye(6))
+        damped = jacobian @ jacobian.T + config.damping ** 2 * _EYE6
+        pseudo_inverse = np.linalg.solve(damped, jacobian).T  # J^T (J J^T + lambda^2 I)^-1, the matrix symmetric
         qdot = pseudo_inverse @ task
         qdot += (np.eye(n) - pseudo_inverse @ jacobian) @ (config.posture_gain * (self.posture - q))
 

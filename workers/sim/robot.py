@@ -101,6 +101,7 @@ class PR2:
         self.articulation = loader.load(str(write_pr2_urdf(options, model_dir)))
         self.joints = {joint.get_name(): joint for joint in self.articulation.get_active_joints()}
         self.joint_index = {name: i for i, name in enumerate(self.joints)}
+        self._arm_indices: dict[str, list[int]] = {}
         self._joint_list = list(self.joints.values())
         self.links = {link.get_name(): link for link in self.articulation.get_links()}
         for link in self.articulation.get_links():
@@ -125,11 +126,14 @@ class PR2:
 
     def arm_joint_indices(self, side: str) -> list[int]:
         """Indices into qpos of the seven arm joints of ``side`` (``l`` or ``r``)."""
-        names = arm_joint_names(side)
-        missing = [n for n in names if n not in self.joint_index]
-        if missing:
-            raise ModelError(f"the loaded model lacks arm joints {missing}")
-        return [self.joint_index[n] for n in names]
+        indices = self._arm_indices.get(side)
+        if indices is None:
+            names = arm_joint_names(side)
+            missing = [n for n in names if n not in self.joint_index]
+            if missing:
+                raise ModelError(f"the loaded model lacks arm joints {missing}")
+            indices = self._arm_indices[side] = [self.joint_index[n] for n in names]
+        return list(indices)  # a copy: the cache is asked every physics substep and must not be changed by a caller
 
     def gripper_joint_indices(self, side: str) -> list[int]:
         """Indices into qpos of the two finger joints of ``side``."""
@@ -171,13 +175,14 @@ class PR2:
         arm_joint_names(side)  # validates the side
         return f"{side}_gripper_tool_frame"
 
-    def hand_jacobian(self, side: str) -> np.ndarray:
-        """The 6 x 7 Jacobian of the hand point (linear rows first) in the root frame, for the arm's joints.
+    def hand_jacobian(self, side: str, qpos: np.ndarray | None = None) -> np.ndarray:
+        """The 6 x 7 Jacobian of the hand point (linear rows first) in the root frame, for the arm's joints, at the
+        articulation's joint positions ``qpos`` (the current ones when not given).
 
         SAPIEN 3.0's linear rows (``get_link_jacobian(i, local=False)``) give the velocity of the point at the root
         origin; the hand point's is v - p x w, so the rows are corrected by -[p]x times the angular rows.
         """
-        q = self.articulation.get_qpos()
+        q = self.articulation.get_qpos() if qpos is None else qpos
         index = self._link_index[self.hand_link(side)]
         self._kinematics.compute_full_jacobian(q)
         jacobian = np.array(self._kinematics.get_link_jacobian(index, local=False), dtype=float)
@@ -252,13 +257,15 @@ class PR2:
         A target never leads its joint by more than ``max_lead_rad``: a joint held back by contact or by its effort
         limit must not wind its target up (an unbounded target later swings the arm with the full drive torque).
         """
-        actual = self.articulation.get_qpos()
-        for index, qdot in zip(self.arm_joint_indices(side), joint_velocities):
-            self.targets[index] = float(np.clip(self.targets[index] + qdot * dt, actual[index] - max_lead_rad,
-                                                actual[index] + max_lead_rad))
+        indices = self.arm_joint_indices(side)
+        qdot = np.asarray(joint_velocities, dtype=float)
+        actual = self.articulation.get_qpos()[indices]
+        targets = np.clip(self.targets[indices] + qdot * dt, actual - max_lead_rad, actual + max_lead_rad)
+        self.targets[indices] = targets
+        for index, target, velocity in zip(indices, targets.tolist(), qdot.tolist()):
             joint = self._joint_list[index]
-            joint.set_drive_target(float(self.targets[index]))
-            joint.set_drive_velocity_target(float(qdot))
+            joint.set_drive_target(target)
+            joint.set_drive_velocity_target(velocity)
 
     def tuck_arms(self, sides: str = "lr") -> None:
         """Folds the arms of ``sides`` to the sides (`TUCKED_ARMS`), clearing the camera's view of the table."""

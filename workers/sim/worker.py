@@ -226,13 +226,14 @@ class Simulator:
                     if motion is None:
                         continue
                     pose = robot.link_pose(robot.hand_link(side)).to_transformation_matrix()
-                    q = robot.articulation.get_qpos()[robot.arm_joint_indices(side)]
+                    qpos = robot.articulation.get_qpos()
+                    q = qpos[robot.arm_joint_indices(side)]
                     if motion.kind == "joint":
                         step = self._joint_step(side, motion, q)
                         self.status[side] = (step.status, step.reason)
                         robot.apply_arm_velocities(side, step.joint_velocities, dt)
                         continue
-                    controller, jacobian = self.controllers[side], robot.hand_jacobian(side)
+                    controller, jacobian = self.controllers[side], robot.hand_jacobian(side, qpos)
                     if motion.kind == "twist":
                         step = controller.step(motion.twist, jacobian, pose[:3, 3], pose[:3, :3], q, dt)
                     else:
