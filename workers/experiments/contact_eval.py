@@ -36,11 +36,11 @@ METHODS = ("learned", "random")
 MODELS = Path("datasets") / "models" / "contact"
 OUTSIDE_OBJECTS = ("hair_brush", "tv_remote", "telephone")  # library objects outside the thesis's six
 THESIS_FINDINGS = {
-    "straight": "Fig. 38: the learned contact's median final position error is below random's on every object; "
-                "consistently lower on the small brush and toothpaste, marginally on the food box and large brush, "
-                "about equal on the camcorder and soap box.",
-    "rotate": "Fig. 39: learned beats random on the toothpaste, food box, small brush and soap box; about equal on "
-              "the large brush and camcorder; the food box never ends within 2 rad.",
+    "straight": "The thesis, Fig. 38 (on the PR2): the learned contact's median final position error is below "
+                "random's on every object; consistently lower on the small brush and toothpaste, marginally on the "
+                "food box and large brush, about equal on the camcorder and soap box.",
+    "rotate": "The thesis, Fig. 39: learned beats random on the toothpaste, food box, small brush and soap box; about "
+              "equal on the large brush and camcorder; the food box never ends within 2 rad.",
 }
 
 
