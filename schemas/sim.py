@@ -58,7 +58,8 @@ class ArmState(Message, kw_only=True):
         gripper_width_m: The gap between the finger pads, m.
         motion: What the arm did this tick: ``twist``, ``pose``, ``ready`` or ``hold``.
         arrived: A pose move is done (the hand is on its target).
-        status: ``tracking``, ``at_limit``, ``saturated``, ``rejected`` or ``idle`` (no command yet).
+        status: ``tracking``, ``at_limit``, ``held`` (a joint held back, solved around), ``saturated``, ``rejected``
+            or ``idle`` (no command yet).
         reason: Why, for anything but tracking and idle.
     """
 

@@ -17,9 +17,16 @@ Output: joint velocities for the seven arm joints. Per tick (pure numpy, no simu
    axes r_i.
 3. Damped least squares: q' = J^T (J J^T + lambda^2 I)^-1 twist; the posture task (pull toward a comfortable pose)
    acts in the null space: q' += (I - J# J) k_n (q_posture - q).
-4. Joint limits: a joint within ``limit_margin_rad`` of a limit that would move further out is stopped (status
-   ``at_limit``). Joint speed limits: when any |q'_i| exceeds its limit, the whole vector is scaled down, keeping its
-   direction (status ``saturated``).
+4. Joint limits: a joint within ``limit_margin_rad`` of a limit that would move further out is stopped and step 3
+   is solved again on the other joints, until none moves out (status ``at_limit``), the position's rows first
+   (fewer joints may not meet all six). In a hand twist (a push), a joint something holds back (the simulator
+   says which: its drive target as far ahead as it may lead, the joint still) is taken out the same way, for
+   motion that way (status ``held``); a pose move that meets something stops, and its caller is told. Solving as
+   if it moved, or zeroing it alone, leaves the rest of the solution unbalanced: pushing a toothpaste carton
+   toward the robot with the upper arm on the table, the shoulder held, the hand climbed 19 cm in 5 s, v_z = 0
+   commanded, and passed over the carton.
+   Joint speed limits: when any |q'_i| exceeds its limit, the whole vector is scaled down, keeping its direction
+   (status ``saturated``).
 5. A twist that is not finite, or of the wrong size, is rejected: zero joint velocity and status ``rejected``.
 """
 
@@ -33,8 +40,12 @@ TRACKING = "tracking"
 AT_LIMIT = "at_limit"
 SATURATED = "saturated"
 REJECTED = "rejected"
+HELD = "held"
 _EYE6 = np.eye(6)
 _EYE6.flags.writeable = False
+# The rows' weights when joints are taken out (step 4): 1 rad of the hand's turn counts as 5 cm of its position.
+_ROW_WEIGHTS = np.array([1.0, 1.0, 1.0, 0.05, 0.05, 0.05])
+_ROW_WEIGHTS.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -125,18 +136,20 @@ class CartesianVelocityController:
         self.desired_rotation = np.asarray(hand_rotation, dtype=float).copy()
 
     def step(self, twist: np.ndarray, jacobian: np.ndarray, hand_position: np.ndarray, hand_rotation: np.ndarray,
-             q: np.ndarray, dt: float) -> ControlStep:
+             q: np.ndarray, dt: float, held: np.ndarray | None = None) -> ControlStep:
         """Joint velocities for ``twist`` = (v_x, v_y, v_z, w_z) given the hand's 6 x n Jacobian (linear rows first,
-        for the hand point, in the torso frame), its pose and the joint positions ``q``."""
+        for the hand point, in the torso frame), its pose and the joint positions ``q``; ``held`` says which joints
+        something holds back, and which way (+1: it cannot go further up, -1: down, 0: free; step 4)."""
         twist = np.asarray(twist, dtype=float)
         if twist.shape != (4,) or not np.all(np.isfinite(twist)):
             return ControlStep(np.zeros(len(q)), REJECTED,
                                f"a hand twist is 4 finite numbers (v_x, v_y, v_z, w_z), got {twist!r}")
-        return self._track(np.array([*twist[:3], 0.0, 0.0, twist[3]]), jacobian, hand_position, hand_rotation, q, dt)
+        return self._track(np.array([*twist[:3], 0.0, 0.0, twist[3]]), jacobian, hand_position, hand_rotation, q, dt,
+                           held)
 
     def step_toward(self, target_position: np.ndarray, target_rotation: np.ndarray, speed_mps: float,
                     angular_speed_radps: float, jacobian: np.ndarray, hand_position: np.ndarray,
-                    hand_rotation: np.ndarray, q: np.ndarray, dt: float) -> ControlStep:
+                    hand_rotation: np.ndarray, q: np.ndarray, dt: float, held: np.ndarray | None = None) -> ControlStep:
         """Joint velocities that move the desired hand pose toward the target pose, along the straight line at
         ``speed_mps`` and the shortest rotation at ``angular_speed_radps``; the last tick's step is cut so it ends
         exactly on the target. `arrived` tells when the hand is there."""
@@ -152,7 +165,7 @@ class CartesianVelocityController:
         turn = _rotation_vector(target_rotation @ self.desired_rotation.T)
         angle = float(np.linalg.norm(turn))
         angular = turn / dt if angle <= angular_speed_radps * dt else turn / angle * angular_speed_radps
-        return self._track(np.concatenate([linear[:3], angular]), jacobian, hand_position, hand_rotation, q, dt)
+        return self._track(np.concatenate([linear[:3], angular]), jacobian, hand_position, hand_rotation, q, dt, held)
 
     def arrived(self, target_position: np.ndarray, target_rotation: np.ndarray, hand_position: np.ndarray,
                 hand_rotation: np.ndarray, tolerance_m: float = 0.005, tolerance_rad: float = 0.05) -> bool:
@@ -165,7 +178,7 @@ class CartesianVelocityController:
                 <= tolerance_rad)
 
     def _track(self, twist: np.ndarray, jacobian: np.ndarray, hand_position: np.ndarray, hand_rotation: np.ndarray,
-               q: np.ndarray, dt: float) -> ControlStep:
+               q: np.ndarray, dt: float, held: np.ndarray | None = None) -> ControlStep:
         """Steps 1-4 of the module docstring for a full twist (v_x, v_y, v_z, w_x, w_y, w_z)."""
         n = len(q)
         if self.desired_position is None:
@@ -182,24 +195,46 @@ class CartesianVelocityController:
         rotation_error = 0.5 * np.array([turn[2, 1] - turn[1, 2], turn[0, 2] - turn[2, 0], turn[1, 0] - turn[0, 1]])
         task = np.concatenate([twist[:3] + config.position_gain * (self.desired_position - hand_position),
                                twist[3:] + config.orientation_gain * rotation_error])
-        damped = jacobian @ jacobian.T + config.damping ** 2 * _EYE6
-        pseudo_inverse = np.linalg.solve(damped, jacobian).T  # J^T (J J^T + lambda^2 I)^-1, the matrix symmetric
-        qdot = pseudo_inverse @ task
-        qdot += (np.eye(n) - pseudo_inverse @ jacobian) @ (config.posture_gain * (self.posture - q))
+        posture = config.posture_gain * (self.posture - q)
+        free = np.ones(n, dtype=bool)
+        qdot = self._solve(jacobian, task, posture, free)
+        held = np.zeros(n) if held is None else np.asarray(held)
+        at_limit = (q <= self.lower + config.limit_margin_rad, q >= self.upper - config.limit_margin_rad)
+        stops_down, stops_up = at_limit[0] | (held < 0), at_limit[1] | (held > 0)
+        while True:  # each pass takes out at least one joint, so at most n passes
+            blocked = free & ((stops_down & (qdot < 0)) | (stops_up & (qdot > 0)))
+            if not blocked.any():
+                break
+            free &= ~blocked
+            qdot = self._solve(jacobian, task, posture, free) if free.any() else np.zeros(n)
 
         status, reason = TRACKING, ""
-        blocked = ((q <= self.lower + config.limit_margin_rad) & (qdot < 0)) | (
-            (q >= self.upper - config.limit_margin_rad) & (qdot > 0))
-        if blocked.any():
-            qdot[blocked] = 0.0
-            status = AT_LIMIT
-            reason = "at a joint limit: " + ", ".join(np.asarray(self.joint_names)[blocked])
+        out = ~free
+        if out.any():
+            names = np.asarray(self.joint_names)
+            limited, held_back = out & (at_limit[0] | at_limit[1]), out & ~(at_limit[0] | at_limit[1])
+            status = AT_LIMIT if limited.any() else HELD
+            reason = "; ".join(part for part in (
+                "at a joint limit: " + ", ".join(names[limited]) if limited.any() else "",
+                "held back: " + ", ".join(names[held_back]) if held_back.any() else "") if part)
         ratio = np.max(np.abs(qdot) / self.speed_limits)
         if ratio > 1.0:
             qdot /= ratio
             if status == TRACKING:
                 status, reason = SATURATED, f"joint speeds scaled by 1/{ratio:.2f} to their limits"
         return ControlStep(qdot, status, reason)
+
+    def _solve(self, jacobian: np.ndarray, task: np.ndarray, posture: np.ndarray, free: np.ndarray) -> np.ndarray:
+        """Step 3 on the ``free`` joints only (the others held at zero): the damped least-squares twist and the
+        posture in the null space of the free joints' Jacobian."""
+        columns = jacobian[:, free]
+        if not free.all():  # fewer joints may not meet all six rows: the position's first
+            columns, task = columns * _ROW_WEIGHTS[:, None], task * _ROW_WEIGHTS
+        damped = columns @ columns.T + self.config.damping ** 2 * _EYE6
+        pseudo_inverse = np.linalg.solve(damped, columns).T  # J^T (J J^T + lambda^2 I)^-1, the matrix symmetric
+        qdot = np.zeros(len(free))
+        qdot[free] = pseudo_inverse @ task + (np.eye(len(columns.T)) - pseudo_inverse @ columns) @ posture[free]
+        return qdot
 
 
 def straight_line_twist(desired_position: np.ndarray, target: np.ndarray, speed_mps: float,

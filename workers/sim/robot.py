@@ -59,6 +59,11 @@ _SEEDS_R = ((-0.88, 0.552, -1.573, -2.036, 2.967, -1.17, -1.922), (-0.3, 0.4, 0.
 _MIRROR = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
 
 
+MAX_LEAD_RAD = 0.05  # how far an arm joint's drive target may run ahead of the joint (`PR2.apply_arm_velocities`)
+HELD_LEAD_SHARE = 0.8  # a still joint whose target leads it by this share of MAX_LEAD_RAD is held back
+HELD_SPEED_RADPS = 0.05  # "still": slower than this
+
+
 def table_clearance(table_height_m: float) -> dict[str, float]:
     """`PR2.arm_ik`'s height limits for a pose reached over a table: the elbow's, forearm's and wrist's frames 2 cm
     above it (beside a level hand the wrist comes that low) and the bulky upper arm's and elbow's collision boxes
@@ -250,8 +255,18 @@ class PR2:
                 return False
         return True
 
+    def held_back(self, side: str, qpos: np.ndarray | None = None) -> np.ndarray:
+        """Which of ``side``'s arm joints something holds back (the table under the upper arm, an object, the
+        effort limit), and which way: +1 where the drive target leads the joint upward by nearly `MAX_LEAD_RAD`
+        and the joint is still, -1 the same downward, 0 elsewhere (`CartesianVelocityController.step`'s ``held``).
+        A joint that lags its target while moving, as the heavy shoulder does in a fast move, is not held."""
+        indices = self.arm_joint_indices(side)
+        lead = self.targets[indices] - (self.articulation.get_qpos() if qpos is None else qpos)[indices]
+        still = np.abs(self.articulation.get_qvel()[indices]) < HELD_SPEED_RADPS
+        return np.where(still & (np.abs(lead) >= HELD_LEAD_SHARE * MAX_LEAD_RAD), np.sign(lead), 0.0)
+
     def apply_arm_velocities(self, side: str, joint_velocities: np.ndarray, dt: float,
-                             max_lead_rad: float = 0.05) -> None:
+                             max_lead_rad: float = MAX_LEAD_RAD) -> None:
         """Moves the arm's drive targets by ``joint_velocities * dt`` (velocity feed-forward included).
 
         A target never leads its joint by more than ``max_lead_rad``: a joint held back by contact or by its effort

@@ -234,8 +234,9 @@ class Simulator:
                         robot.apply_arm_velocities(side, step.joint_velocities, dt)
                         continue
                     controller, jacobian = self.controllers[side], robot.hand_jacobian(side, qpos)
-                    if motion.kind == "twist":
-                        step = controller.step(motion.twist, jacobian, pose[:3, 3], pose[:3, :3], q, dt)
+                    if motion.kind == "twist":  # a push: joints held back are solved around (a pose move stops)
+                        step = controller.step(motion.twist, jacobian, pose[:3, 3], pose[:3, :3], q, dt,
+                                               robot.held_back(side, qpos))
                     else:
                         step = controller.step_toward(motion.target[:3, 3], motion.target[:3, :3], motion.speed_mps,
                                                       motion.angular_speed_radps, jacobian, pose[:3, 3], pose[:3, :3],

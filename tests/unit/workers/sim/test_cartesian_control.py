@@ -53,6 +53,31 @@ def test_joint_limits_stop_outward_motion_and_speed_limits_scale_the_whole_vecto
     assert np.isclose(step.joint_velocities[0] / step.joint_velocities[1], 2.0, atol=1e-3)  # direction kept
 
 
+@pytest.mark.parametrize("at_limit", [True, False])
+def test_a_joint_at_its_limit_or_held_back_is_taken_out_and_the_others_still_move_the_hand_as_asked(at_limit):
+    jacobian = np.random.default_rng(2).normal(size=(6, 7))
+    controller = _controller(damping=1e-4, position_gain=0.0, orientation_gain=0.0, posture_gain=0.0)
+    controller.speed_limits = np.full(7, 1e3)
+    twist = np.array([0.05, -0.02, 0.01, 0.2])
+    task = np.array([0.05, -0.02, 0.01, 0.0, 0.0, 0.2])
+    free = controller.step(twist, jacobian, np.zeros(3), np.eye(3), np.zeros(7), 0.01).joint_velocities
+    joint = int(np.argmax(np.abs(free)))  # the joint the unconstrained solution moves most
+    q, held = np.zeros(7), np.zeros(7)
+    if at_limit:
+        q[joint] = 2.0 if free[joint] > 0 else -2.0
+    else:
+        held[joint] = np.sign(free[joint])
+    step = controller.step(twist, jacobian, np.zeros(3), np.eye(3), q, 0.01, held)
+    assert step.status == ("at_limit" if at_limit else "held") and f"j{joint}" in step.reason
+    assert step.joint_velocities[joint] == 0.0
+    # Six joints are left for the six rows: solved again, they still give the twist (zeroing the joint did not).
+    assert np.allclose(jacobian @ step.joint_velocities, task, atol=1e-4)
+    # Held the other way, the joint is free to move as the solution asks.
+    held[joint] = -held[joint] if not at_limit else 0.0
+    if not at_limit:
+        assert controller.step(twist, jacobian, np.zeros(3), np.eye(3), q, 0.01, held).status == TRACKING
+
+
 @pytest.fixture
 def arm():
     scene = sapien.Scene([sapien.physx.PhysxCpuSystem()])

@@ -158,3 +158,26 @@ def test_without_frames_during_moves_the_camera_skips_pose_moves_and_renders_rig
     wait_until(lambda: len(frames) >= 5, 10)
     # every other tick, none during the move, the first tick after it (an odd one) at once, then every other again
     assert [ticks[stamp] for stamp in frames] == [2, 4, 9, 10, 12]
+
+
+def test_a_hand_pushing_toward_the_robot_with_the_upper_arm_on_the_table_keeps_its_height(client):
+    """A contact-eval push of the toothpaste (at 497457f): the right upper arm and elbow came down on the table, the
+    shoulder's joints held still though their targets ran ahead, and the hand, v_z = 0 commanded, climbed 19 cm
+    and passed over the carton. The held joints are taken out of the solution and the others keep the hand low."""
+    sim = client(objects=[])
+    robot = sim.sim.world.robot
+    qpos = robot.articulation.get_qpos().copy()
+    qpos[robot.arm_joint_indices("r")] = [0.08, 0.4, -0.32, -0.68, 3.45, -1.82, 0.62]  # the logged arm at the push
+    with sim.sim._lock:
+        robot.set_qpos(qpos)
+        sim.sim.controllers["r"].desired_position = None
+    for tick in range(1, 6):
+        start = sim.send(tick, right=dict(v_x_mps=0.0))
+    heights, statuses = [], set()
+    for tick in range(6, 81):  # 2.5 s toward the robot, as the push commanded
+        state = sim.send(tick, right=dict(v_x_mps=-0.047, v_y_mps=0.017))
+        heights.append(state.hand.position.z)
+        statuses.add(state.status)
+    assert "held" in statuses
+    assert max(heights) - start.hand.position.z < 0.015, f"the hand rose {max(heights) - start.hand.position.z:.3f} m"
+    assert start.hand.position.x - state.hand.position.x > 0.08  # and it still went most of the 11.7 cm asked
