@@ -149,7 +149,7 @@ class CartesianVelocityController:
 
     def step_toward(self, target_position: np.ndarray, target_rotation: np.ndarray, speed_mps: float,
                     angular_speed_radps: float, jacobian: np.ndarray, hand_position: np.ndarray,
-                    hand_rotation: np.ndarray, q: np.ndarray, dt: float, held: np.ndarray | None = None) -> ControlStep:
+                    hand_rotation: np.ndarray, q: np.ndarray, dt: float) -> ControlStep:
         """Joint velocities that move the desired hand pose toward the target pose, along the straight line at
         ``speed_mps`` and the shortest rotation at ``angular_speed_radps``; the last tick's step is cut so it ends
         exactly on the target. `arrived` tells when the hand is there."""
@@ -165,7 +165,7 @@ class CartesianVelocityController:
         turn = _rotation_vector(target_rotation @ self.desired_rotation.T)
         angle = float(np.linalg.norm(turn))
         angular = turn / dt if angle <= angular_speed_radps * dt else turn / angle * angular_speed_radps
-        return self._track(np.concatenate([linear[:3], angular]), jacobian, hand_position, hand_rotation, q, dt, held)
+        return self._track(np.concatenate([linear[:3], angular]), jacobian, hand_position, hand_rotation, q, dt)
 
     def arrived(self, target_position: np.ndarray, target_rotation: np.ndarray, hand_position: np.ndarray,
                 hand_rotation: np.ndarray, tolerance_m: float = 0.005, tolerance_rad: float = 0.05) -> bool:

@@ -72,9 +72,8 @@ def test_a_joint_at_its_limit_or_held_back_is_taken_out_and_the_others_still_mov
     assert step.joint_velocities[joint] == 0.0
     # Six joints are left for the six rows: solved again, they still give the twist (zeroing the joint did not).
     assert np.allclose(jacobian @ step.joint_velocities, task, atol=1e-4)
-    # Held the other way, the joint is free to move as the solution asks.
-    held[joint] = -held[joint] if not at_limit else 0.0
-    if not at_limit:
+    if not at_limit:  # held the other way, the joint is free to move as the solution asks
+        held[joint] = -held[joint]
         assert controller.step(twist, jacobian, np.zeros(3), np.eye(3), q, 0.01, held).status == TRACKING
 
 
