@@ -199,8 +199,8 @@ class CartesianVelocityController:
         free = np.ones(n, dtype=bool)
         qdot = self._solve(jacobian, task, posture, free)
         held = np.zeros(n) if held is None else np.asarray(held)
-        at_limit = (q <= self.lower + config.limit_margin_rad, q >= self.upper - config.limit_margin_rad)
-        stops_down, stops_up = at_limit[0] | (held < 0), at_limit[1] | (held > 0)
+        at_lower, at_upper = q <= self.lower + config.limit_margin_rad, q >= self.upper - config.limit_margin_rad
+        stops_down, stops_up = at_lower | (held < 0), at_upper | (held > 0)
         while True:  # each pass takes out at least one joint, so at most n passes
             blocked = free & ((stops_down & (qdot < 0)) | (stops_up & (qdot > 0)))
             if not blocked.any():
@@ -212,7 +212,8 @@ class CartesianVelocityController:
         out = ~free
         if out.any():
             names = np.asarray(self.joint_names)
-            limited, held_back = out & (at_limit[0] | at_limit[1]), out & ~(at_limit[0] | at_limit[1])
+            limited = out & (at_lower | at_upper)
+            held_back = out & ~limited
             status = AT_LIMIT if limited.any() else HELD
             reason = "; ".join(part for part in (
                 "at a joint limit: " + ", ".join(names[limited]) if limited.any() else "",
