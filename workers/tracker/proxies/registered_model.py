@@ -47,10 +47,17 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   robot), more than ``stale_occluded`` of the model's outline is not seen, or registration finds too few outline
   points near the model's. After ``recapture_frames`` stale frames in a row clear of the robot whose outlines agree
   in size to within ``settled_m`` (settled, not still falling), the model is the outline seen now, in its
-  rectangle's frame turned by the multiple of pi that keeps the heading continuous. Never from a frame the robot
-  borders: an outline the hand cuts is no model (the rule of the feature-point proxy). The estimate then steps to
-  where the object is (``pushlab eval perception --contact`` reports steps beyond the true footprint centre's own
-  apart).
+  rectangle's frame turned by the multiple of pi that keeps the heading continuous. Not from a frame the robot
+  borders (an outline the hand cuts is no model: the rule of the feature-point proxy), unless the object is seen
+  outside its model: what the robot hides only removes outline from view, so when ``contradicted_share`` of the
+  visible outline lies more than ``outside_m`` outside the registered model, seen whole (not in parts), the object
+  has changed its shape under the hand (measured at `fa64a88`: a red bottle and a shampoo bottle that fell under
+  the hand were tracked by their standing models, 2-8 cm off for 2-6 s, until the hand left). Such frames count
+  too; until they settle the proxy is unsure (`ProxyUnsure`: the tracker holds the object where it was last
+  placed, rather than report a model known not to fit while the object falls), and a model captured from one is
+  provisional: it is captured again from the first settled frames clear of the robot. The estimate steps to where
+  the object is at each capture (``pushlab eval perception --contact`` reports steps beyond the true footprint
+  centre's own apart).
 - **Uncertainty**, in the track: ``fit_residual_m``, the weighted RMS distance of the visible outline to the
   model's; ``occluded_fraction``, the share of the model's outline with no visible outline point within 1 cm
   (hidden by the hand, or by the object's own turn); ``frames_since_good_fit``, frames since the fit was good (the
@@ -104,12 +111,15 @@ def _axis_nearest(axis_rad: float, heading_rad: float) -> float:
 
 class _Fit(NamedTuple):
     """A registration and how well it fits: the model's pose, the share of visible outline points within
-    ``inlier_m`` of the model's, and their robust RMS distance (m)."""
+    ``inlier_m`` of the model's, their robust RMS distance (m), and the share of them more than ``outside_m``
+    outside the model's outline (what the robot hides only removes outline from view: an object seen outside its
+    model has changed its shape on the table)."""
 
     t: np.ndarray
     theta: float
     quality: float
     residual_m: float
+    outside: float = 0.0
 
 
 @register_proxy
@@ -124,12 +134,13 @@ class RegisteredModelProxy:
                  good_residual_m: float = 0.004, iterations: int = 30, min_points: int = 10,
                  stale_quality: float = 0.6, stale_occluded: float = 0.15, recapture_frames: int = 3,
                  settled_m: float = 0.005, max_motion_m: float = 0.02, jump_quality: float = 0.8,
-                 jump_seen: float = 0.25) -> None:
+                 jump_seen: float = 0.25, outside_m: float = 0.01, contradicted_share: float = 0.25) -> None:
         self.spacing_m, self.robust_m, self.inlier_m = spacing_m, robust_m, inlier_m
         self.good_residual_m, self.iterations, self.min_points = good_residual_m, iterations, min_points
         self.stale_quality, self.stale_occluded, self.recapture_frames = stale_quality, stale_occluded, recapture_frames
         self.settled_m, self.max_motion_m = settled_m, max_motion_m
         self.jump_quality, self.jump_seen = jump_quality, jump_seen
+        self.outside_m, self.contradicted_share = outside_m, contradicted_share
         self.reset()
 
     def reset(self) -> None:
@@ -138,12 +149,16 @@ class RegisteredModelProxy:
         self._pose: tuple[np.ndarray, float] | None = None  # (translation, rotation) of the model now
         self._motion: tuple[np.ndarray, float] = (np.zeros(2), 0.0)  # the last frame's change of pose
         self._frames_since_good = 0
+        self._provisional = False  # captured while the robot bordered the object: replaced once it is seen clear
         # rectangle sizes of the latest consecutive frames seen clear of the robot that the model did not explain
         self._stale_sizes: collections.deque = collections.deque(maxlen=self.recapture_frames)
 
-    def _capture(self, boundary: np.ndarray, rectangle, heading_near: float | None = None) -> ProxyEstimate:
+    def _capture(self, boundary: np.ndarray, rectangle, heading_near: float | None = None,
+                 provisional: bool = False) -> ProxyEstimate:
         """Makes the model the outline seen now (in the frame of its rectangle, whose long axis is turned by the
-        multiple of pi that keeps the heading nearest ``heading_near``) and returns its estimate."""
+        multiple of pi that keeps the heading nearest ``heading_near``) and returns its estimate; ``provisional``:
+        the robot bordered the object (the outline may be cut), so the model is captured again once the object is
+        seen clear of it."""
         centre, angle = np.asarray(rectangle.centre, dtype=float), float(rectangle.angle_rad)
         if heading_near is not None:
             angle = _axis_nearest(angle, heading_near)
@@ -151,6 +166,7 @@ class RegisteredModelProxy:
         self._model, self._tree = (points, normals), cKDTree(points)
         self._pose, self._motion = (centre, angle), (np.zeros(2), 0.0)
         self._frames_since_good = 0
+        self._provisional = provisional
         self._stale_sizes.clear()
         return ProxyEstimate(float(centre[0]), float(centre[1]), angle, quality=1.0, fit_residual_m=0.0,
                              occluded_fraction=0.0)
@@ -179,11 +195,17 @@ class RegisteredModelProxy:
             if self._stale(clear, True, cluster.rectangle):
                 return self._capture(boundary, cluster.rectangle, heading_near=previous_theta)
             raise failure
-        t, theta, quality, residual = fit
+        t, theta, quality, residual, outside = fit
         occluded = self._occluded(visible, fit)
-        stale = quality < self.stale_quality or (clear and occluded > self.stale_occluded)
-        if self._stale(clear, stale, cluster.rectangle):
-            return self._capture(boundary, cluster.rectangle, heading_near=theta)
+        # seen outside the model, whole: the object changed its shape (fell over) under the hand
+        contradicted = outside >= self.contradicted_share and not observation.fragments
+        stale = (quality < self.stale_quality or contradicted
+                 or (clear and (occluded > self.stale_occluded or self._provisional)))
+        if self._stale(clear or contradicted, stale, cluster.rectangle):
+            return self._capture(boundary, cluster.rectangle, heading_near=theta, provisional=not clear)
+        if contradicted:
+            raise ProxyUnsure(f"{outside:.0%} of the visible outline lies outside the model: the object is changing "
+                              "its shape on the table (falling over?); the model is captured again once it settles")
         good = residual < self.good_residual_m and not stale
         self._frames_since_good = 0 if good else self._frames_since_good + 1
         self._motion = (t - previous_t, theta - previous_theta)
@@ -191,11 +213,12 @@ class RegisteredModelProxy:
         return ProxyEstimate(float(t[0]), float(t[1]), theta, quality=quality, fit_residual_m=residual,
                              occluded_fraction=occluded, frames_since_good_fit=self._frames_since_good)
 
-    def _stale(self, clear: bool, stale: bool, rectangle) -> bool:
-        """Counts a frame the model did not explain while nothing of the robot bordered the object; True when
-        ``recapture_frames`` such frames came in a row whose outlines' rectangles agree in size to within
-        ``settled_m`` (the object has settled into its new shape: not captured while still falling)."""
-        if not (stale and clear):
+    def _stale(self, capturable: bool, stale: bool, rectangle) -> bool:
+        """Counts a frame the model did not explain and whose outline may be captured (nothing of the robot
+        bordered the object, or the object was seen outside its model); True when ``recapture_frames`` such frames
+        came in a row whose outlines' rectangles agree in size to within ``settled_m`` (the object has settled into
+        its new shape: not captured while still falling)."""
+        if not (stale and capturable):
             self._stale_sizes.clear()
             return False
         self._stale_sizes.append((float(rectangle.length_m), float(rectangle.width_m)))
@@ -250,10 +273,14 @@ class RegisteredModelProxy:
         if registered is None:
             return None
         t, theta = registered
-        distances, _ = self._tree.query((visible - t) @ _rotation(theta))
+        local = (visible - t) @ _rotation(theta)
+        distances, nearest = self._tree.query(local)
         weights = np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
         residual = float(np.sqrt(np.sum(weights * distances ** 2) / max(np.sum(weights), 1e-12)))
-        return _Fit(t, theta, float(np.mean(distances < self.inlier_m)), residual)
+        model_points, model_normals = self._model
+        beyond = np.einsum("ij,ij->i", local - model_points[nearest], model_normals[nearest])
+        return _Fit(t, theta, float(np.mean(distances < self.inlier_m)), residual,
+                    float(np.mean(beyond > self.outside_m)))
 
     def _register(self, visible: np.ndarray, t: np.ndarray, theta: float) -> tuple[np.ndarray, float] | None:
         """The model's pose that fits the ``visible`` outline, by point-to-line ICP from (``t``, ``theta``) (module

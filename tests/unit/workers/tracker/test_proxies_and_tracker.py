@@ -7,7 +7,7 @@ import pytest
 
 from tests.support.synthetic_depth import Box, SyntheticCamera
 from workers.segmenter.segmentation import segment
-from workers.tracker.proxies import ProxyFailed, ProxyInput, make_proxy, proxy_names, register_proxy
+from workers.tracker.proxies import ProxyFailed, ProxyInput, ProxyUnsure, make_proxy, proxy_names, register_proxy
 from workers.tracker.proxies.ellipse import fit_ellipse
 from workers.tracker.proxies.sphere import fit_sphere
 from workers.tracker.tracker import SingleObjectTracker
@@ -160,28 +160,35 @@ def test_the_sphere_proxy_stays_within_the_clusters_own_extent():
     assert low[0] <= estimate.x_m <= high[0] and low[1] <= estimate.y_m <= high[1]
 
 
-def test_the_registered_model_is_captured_afresh_once_a_tipped_object_is_seen_clear_of_the_robot():
-    """A standing bottle-sized box falls onto its side: the model of its 7 x 4.5 cm top no longer explains the
-    20 cm outline. While the hand borders it the model is kept (an outline the hand cuts is no model) and the fit is
-    reported poor; seen clear of the robot for three frames, the model is the new outline."""
+def test_the_registered_model_is_captured_afresh_once_a_tipped_object_is_seen_outside_it_and_again_clear():
+    """A standing bottle-sized box falls onto its side under the hand: the model of its 7 x 4.5 cm top no longer
+    explains the 20 cm outline, most of which lies outside it (what the hand hides only removes outline: an object
+    seen outside its model changed its shape): unsure of it (the tracker holds it) until three such frames of one
+    size came in a row, when the model is the outline seen, provisionally (the hand may cut it); seen clear of the
+    robot for three frames, the model is the whole new outline. A hand that only hides part of the standing box is
+    no reason: its cut outline never becomes the model."""
     standing, lying = Box(0.70, 0.0, (0.07, 0.045, 0.2)), Box(0.70, -0.10, (0.07, 0.2, 0.045))
-    hand = Box(0.70, -0.06, (0.06, 0.06, 0.04), base_z=0.72 + 0.08)
-    camera = SyntheticCamera(boxes=[lying, hand])
-    under_hand = segment(camera.depth(), camera.intrinsics, camera.pose,
-                         np.isfinite(SyntheticCamera(rects=[], boxes=[hand]).depth())).clusters[0]
-    assert under_hand.robot_adjacent_fraction > 0
     proxy = make_proxy("registered_model")
     assert proxy.estimate(ProxyInput(_clusters(standing)[0])).y_m == pytest.approx(0.0, abs=0.003)
+    over_standing = Box(0.68, -0.01, (0.06, 0.05, 0.04), base_z=0.72 + 0.24)  # hides 57 % of its outline
+    (cut,) = [c for c in _under([standing], over_standing) if c.robot_adjacent_fraction > 0]
     for _ in range(5):
-        kept = proxy.estimate(ProxyInput(under_hand))
-        assert kept.y_m > -0.05 and kept.quality < 0.5
-    assert kept.frames_since_good_fit == 5
+        kept = proxy.estimate(ProxyInput(cut))
+        assert kept.y_m == pytest.approx(0.0, abs=0.004) and kept.x_m == pytest.approx(0.70, abs=0.004)
+    hand = Box(0.70, -0.06, (0.06, 0.06, 0.04), base_z=0.72 + 0.08)
+    under_hand = _under([lying], hand)[0]
+    assert under_hand.robot_adjacent_fraction > 0
+    for _ in range(2):  # the model does not explain it, and the new shape is not yet known to have settled
+        with pytest.raises(ProxyUnsure, match="outside the model: the object is changing its shape"):
+            proxy.estimate(ProxyInput(under_hand))
+    captured = proxy.estimate(ProxyInput(under_hand))
+    assert captured.y_m == pytest.approx(-0.10, abs=0.02) and captured.x_m == pytest.approx(0.70, abs=0.01)
+    assert captured.frames_since_good_fit == 0 and proxy._provisional  # captured, provisionally
     clear = _clusters(lying)[0]
     assert clear.robot_adjacent_fraction == 0
     seen = [proxy.estimate(ProxyInput(clear)) for _ in range(3)]
-    assert all(e.y_m > -0.05 for e in seen[:2])
     assert seen[2].y_m == pytest.approx(-0.10, abs=0.003) and seen[2].x_m == pytest.approx(0.70, abs=0.003)
-    assert seen[2].frames_since_good_fit == 0
+    assert seen[2].frames_since_good_fit == 0 and not proxy._provisional
     moved = proxy.estimate(ProxyInput(_clusters(Box(0.71, -0.10, lying.size))[0]))
     assert moved.x_m == pytest.approx(0.71, abs=0.003) and moved.quality > 0.9
 
