@@ -15,6 +15,9 @@ cell of each setup below, each setup in a fresh process so that its peak memory 
 
 Per setup: wall and CPU seconds per attempt (CPU time of every thread of the process: a core-hour is 3600 CPU
 seconds), attempts per core-hour, and the process's peak resident memory (a cell is one process in experiments).
+``after`` and ``after_recorded`` run twice, in both orders (``after``, ``after_recorded``, ``after_recorded``,
+``after``), and their rows are the means of the two runs: the machine drifts over a bench (measured: of the two,
+whichever ran second was 1-16 % slower), and in one order the drift would count as the recording's cost.
 Then the ratios: attempts per core-hour after/before (target >= 3), and the recording's share of an attempt's wall
 time (target <= 10 %). The attempts' outcomes and true errors are printed with each setup: the setups must do the
 same work.
@@ -49,6 +52,26 @@ SETUPS = {
     "after": dict(resolution="half", options={}, record=False),
     "after_recorded": dict(resolution="half", options={}, record=True),
 }
+
+
+# the recorded and the unrecorded setup in both orders (module docstring)
+ORDER = ("before", "after", "after_recorded", "after_recorded", "after")
+
+
+def _mean_row(runs: list[dict]) -> dict:
+    """One setup's row from its runs (the same attempts each): per-attempt seconds and the log's size averaged, the
+    rates from those means, the peak memory the largest, every run's outcomes."""
+    import numpy as np
+
+    if len(runs) == 1:
+        return runs[0]
+    row = dict(runs[0], runs=len(runs), outcomes=[o for run in runs for o in run["outcomes"]])
+    for key in ("wall_s_per_attempt", "cpu_s_per_attempt", "log_mb"):
+        row[key] = round(float(np.mean([run[key] for run in runs])), 2)
+    row["attempts_per_core_hour"] = round(3600.0 / row["cpu_s_per_attempt"], 1)
+    row["attempts_per_hour_one_cell"] = round(3600.0 / row["wall_s_per_attempt"], 1)
+    row["peak_memory_mb"] = max(run["peak_memory_mb"] for run in runs)
+    return row
 
 
 def _run_setup(name: str, attempts: int) -> dict:
@@ -95,13 +118,14 @@ def run(quick: bool = False) -> list[dict]:
     """Every setup's row, then the ratios (see the module docstring)."""
     attempts = 1 if quick else len(ATTEMPTS)
     context = multiprocessing.get_context("spawn")
-    rows = {}
-    for name in SETUPS:
-        # a fresh process per setup: its own peak memory and renderer, on one render thread as experiment cells
+    runs: dict[str, list[dict]] = {name: [] for name in SETUPS}
+    for name in ORDER:
+        # a fresh process per run: its own peak memory and renderer, on one render thread as experiment cells
         # are now (`runner`), on lavapipe's default before
         initializer = None if name == "before" else one_render_thread
         with context.Pool(1, initializer=initializer) as pool:
-            rows[name] = pool.apply(_run_setup, (name, attempts))
+            runs[name].append(pool.apply(_run_setup, (name, attempts)))
+    rows = {name: _mean_row(name_runs) for name, name_runs in runs.items()}
     before, after, recorded = rows["before"], rows["after"], rows["after_recorded"]
     speedup = after["attempts_per_core_hour"] / before["attempts_per_core_hour"]
     recording = recorded["wall_s_per_attempt"] / after["wall_s_per_attempt"] - 1.0
