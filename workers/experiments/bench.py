@@ -11,16 +11,25 @@ cell of each setup below, each setup in a fresh process so that its peak memory 
 - ``after``: today's experiment cell (`workers.experiments.cell`: 320 x 240, only the behaviour's proxy tracked, the
   table kept while it holds, no frames during the hand's pose moves, one render thread as experiment cells), not
   recorded;
-- ``after_recorded``: the same, recording every message to MCAP as every experiment does.
+- ``after_recorded``: the same cell and attempts, recording every message to MCAP with the recorder every
+  experiment cell has (`cell_recorder`).
+
+Each process first runs one attempt it does not count: a cell's first attempt also compiles the renderer's shaders
+and fills caches (measured: 18-20 s against 10-11 s for the same attempt next), once per cell in an experiment of
+hundreds of attempts. Its time is reported as ``first_attempt_wall_s``.
+
+``after`` and ``after_recorded`` share one process and alternate in it, round by round in both orders (without,
+with, with, without, ...; a recorder is attached to the cell for each recorded attempt and closed after it, its
+start and its close counted in the attempt). The machine drifts: run in separate processes, whichever of the two
+setups ran second was 1-16 % slower, and the same attempt in one warm cell ranged over 9.6-12.2 s across 16
+repeats, so a comparison of two processes measured the drift as much as the recording. Interleaved, both setups
+see the same drift.
 
 Per setup: wall and CPU seconds per attempt (CPU time of every thread of the process: a core-hour is 3600 CPU
-seconds), attempts per core-hour, and the process's peak resident memory (a cell is one process in experiments).
-``after`` and ``after_recorded`` run twice, in both orders (``after``, ``after_recorded``, ``after_recorded``,
-``after``), and their rows are the means of the two runs: the machine drifts over a bench (measured: of the two,
-whichever ran second was 1-16 % slower), and in one order the drift would count as the recording's cost.
-Then the ratios: attempts per core-hour after/before (target >= 3), and the recording's share of an attempt's wall
-time (target <= 10 %). The attempts' outcomes and true errors are printed with each setup: the setups must do the
-same work.
+seconds), attempts per core-hour, and the process's peak resident memory (a cell is one process in experiments;
+the shared process's peak is the recorded cell's). Then the ratios: attempts per core-hour after/before (target
+>= 3), and the recording's share of an attempt's wall time (target <= 10 %). The attempts' outcomes and true errors
+are printed with each setup: the setups must do the same work.
 """
 
 from __future__ import annotations
@@ -54,78 +63,90 @@ SETUPS = {
 }
 
 
-# the recorded and the unrecorded setup in both orders (module docstring)
-ORDER = ("before", "after", "after_recorded", "after_recorded", "after")
+ROUNDS = 2  # of the unrecorded and the recorded setup, in alternating order (module docstring)
 
 
-def _mean_row(runs: list[dict]) -> dict:
-    """One setup's row from its runs (the same attempts each): per-attempt seconds and the log's size averaged, the
-    rates from those means, the peak memory the largest, every run's outcomes."""
+def _row(name: str, camera, wall_s: list[float], cpu_s: list[float], outcomes: list[str], first_wall_s: float,
+         log_mb_per_attempt: float = 0.0) -> dict:
     import numpy as np
 
-    if len(runs) == 1:
-        return runs[0]
-    row = dict(runs[0], runs=len(runs), outcomes=[o for run in runs for o in run["outcomes"]])
-    for key in ("wall_s_per_attempt", "cpu_s_per_attempt", "log_mb"):
-        row[key] = round(float(np.mean([run[key] for run in runs])), 2)
-    row["attempts_per_core_hour"] = round(3600.0 / row["cpu_s_per_attempt"], 1)
-    row["attempts_per_hour_one_cell"] = round(3600.0 / row["wall_s_per_attempt"], 1)
-    row["peak_memory_mb"] = max(run["peak_memory_mb"] for run in runs)
-    return row
+    return {"bench": "experiment.attempt", "setup": name, "camera": f"{camera.width}x{camera.height}",
+            "attempts": len(wall_s), "first_attempt_wall_s": round(first_wall_s, 2),
+            "wall_s_per_attempt": round(float(np.mean(wall_s)), 2),
+            "cpu_s_per_attempt": round(float(np.mean(cpu_s)), 2),
+            "attempts_per_core_hour": round(3600.0 * len(cpu_s) / float(np.sum(cpu_s)), 1),
+            "attempts_per_hour_one_cell": round(3600.0 * len(wall_s) / float(np.sum(wall_s)), 1),
+            "peak_memory_mb": round(peak_rss_mb(), 1), "log_mb_per_attempt": round(log_mb_per_attempt, 1),
+            "outcomes": outcomes}
 
 
-def _run_setup(name: str, attempts: int) -> dict:
-    """One setup's attempts in this (fresh) process; its row."""
-    import numpy as np
-
+def _run_setups(names: tuple[str, ...], attempts: int, rounds: int) -> list[dict]:
+    """The setups ``names`` (one cell configuration; they differ only in recording) in this fresh process: one
+    uncounted attempt, then ``rounds`` rounds of each setup's ``attempts`` attempts, the setups' order reversed
+    every round; a row per setup."""
+    from bus import InMemoryBus
     from schemas.control import BehaviourRequest
-    from workers.experiments.cell import FULL_RESOLUTION, HALF_RESOLUTION, Cell
+    from workers.experiments.cell import FULL_RESOLUTION, HALF_RESOLUTION, Cell, cell_recorder
 
-    setup = SETUPS[name]
-    options = setup["options"]
+    setup = SETUPS[names[0]]
+    assert all(SETUPS[n]["resolution"] == setup["resolution"] and SETUPS[n]["options"] == setup["options"]
+               for n in names), "setups sharing a process differ in recording only"
     camera = FULL_RESOLUTION if setup["resolution"] == "full" else HALF_RESOLUTION
     folder = Path(tempfile.mkdtemp(prefix="pushlab-bench-experiment-"))
-    cell = Cell(["bounding_box", "centroid", "ellipse", "sphere"], SEED, camera=camera,
-                record=folder / "logs" if setup["record"] else None, options=options)
-    outcomes, wall_s, cpu_s = [], [], []
+    cell = Cell(["bounding_box", "centroid", "ellipse", "sphere"], SEED, camera=camera, options=setup["options"])
+    measured = {name: ([], [], []) for name in names}  # wall s, CPU s, outcomes
+
+    def attempt(index: int, label: str, recorded: bool) -> tuple[float, float, str]:
+        proxy, controller, primitive, arm, start, goal = ATTEMPTS[index % len(ATTEMPTS)]
+        cell.replace(*start)
+        request = BehaviourRequest(goal_x_m=goal[0], goal_y_m=goal[1], proxy=proxy, controller=controller,
+                                   primitive=primitive, arm=arm, epsilon_m=0.01, episode_id=f"bench/{label}")
+        wall, cpu = time.perf_counter(), time.process_time()
+        recorder = bus = None
+        if recorded:
+            recorder, bus = cell_recorder(folder / label.replace("/", "-")), InMemoryBus("cell", "recorder",
+                                                                                         cell.bus.network)
+            recorder.attach(bus)
+        try:
+            result, true_error, _, _ = cell.attempt(request)
+        finally:
+            if recorder is not None:
+                recorder.close()
+                bus.close()
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+        tracked = "-" if result.position_error_m is None else f"{result.position_error_m * 100:.1f} cm"
+        return wall, cpu, f"{primitive}: {result.outcome}, tracked {tracked}, true {true_error * 100:.1f} cm"
+
     try:
         cell.place(OBJECT, *ATTEMPTS[0][4])
-        for index in range(attempts):
-            proxy, controller, primitive, arm, start, goal = ATTEMPTS[index % len(ATTEMPTS)]
-            cell.replace(*start)
-            request = BehaviourRequest(goal_x_m=goal[0], goal_y_m=goal[1], proxy=proxy, controller=controller,
-                                       primitive=primitive, arm=arm, epsilon_m=0.01,
-                                       episode_id=f"bench/{name}/{index}")
-            wall, cpu = time.perf_counter(), time.process_time()
-            result, true_error, _, _ = cell.attempt(request)
-            wall_s.append(time.perf_counter() - wall)
-            cpu_s.append(time.process_time() - cpu)
-            tracked = "-" if result.position_error_m is None else f"{result.position_error_m * 100:.1f} cm"
-            outcomes.append(f"{primitive}: {result.outcome}, tracked {tracked}, true {true_error * 100:.1f} cm")
+        first_wall_s = attempt(0, f"{names[0]}/warm-up", SETUPS[names[0]]["record"])[0]
+        for round_index in range(rounds):
+            for name in (names if round_index % 2 == 0 else names[::-1]):
+                for index in range(attempts):
+                    for store, value in zip(measured[name], attempt(index, f"{name}/{round_index}/{index}",
+                                                                    SETUPS[name]["record"])):
+                        store.append(value)
     finally:
         cell.close()
         log_mb = sum(f.stat().st_size for f in folder.rglob("*.mcap")) / 1e6
         shutil.rmtree(folder, ignore_errors=True)
-    return {"bench": "experiment.attempt", "setup": name, "camera": f"{camera.width}x{camera.height}",
-            "attempts": attempts, "wall_s_per_attempt": round(float(np.mean(wall_s)), 2),
-            "cpu_s_per_attempt": round(float(np.mean(cpu_s)), 2),
-            "attempts_per_core_hour": round(3600.0 * attempts / float(np.sum(cpu_s)), 1),
-            "attempts_per_hour_one_cell": round(3600.0 * attempts / float(np.sum(wall_s)), 1),
-            "peak_memory_mb": round(peak_rss_mb(), 1), "log_mb": round(log_mb, 1), "outcomes": outcomes}
+    recorded = [name for name in names if SETUPS[name]["record"]]
+    assert len(recorded) <= 1, "one recorded setup per process: its log is the process's"
+    return [_row(name, camera, *measured[name], first_wall_s,
+                 log_mb / len(measured[name][0]) if name in recorded else 0.0) for name in names]
 
 
 def run(quick: bool = False) -> list[dict]:
     """Every setup's row, then the ratios (see the module docstring)."""
-    attempts = 1 if quick else len(ATTEMPTS)
+    attempts, rounds = (1, 1) if quick else (len(ATTEMPTS), ROUNDS)
     context = multiprocessing.get_context("spawn")
-    runs: dict[str, list[dict]] = {name: [] for name in SETUPS}
-    for name in ORDER:
-        # a fresh process per run: its own peak memory and renderer, on one render thread as experiment cells
+    rows: dict[str, dict] = {}
+    for names, initializer in ((("before",), None), (("after", "after_recorded"), one_render_thread)):
+        # a fresh process per cell: its own peak memory and renderer, on one render thread as experiment cells
         # are now (`runner`), on lavapipe's default before
-        initializer = None if name == "before" else one_render_thread
         with context.Pool(1, initializer=initializer) as pool:
-            runs[name].append(pool.apply(_run_setup, (name, attempts)))
-    rows = {name: _mean_row(name_runs) for name, name_runs in runs.items()}
+            for row in pool.apply(_run_setups, (names, attempts, 1 if names == ("before",) else rounds)):
+                rows[row["setup"]] = row
     before, after, recorded = rows["before"], rows["after"], rows["after_recorded"]
     speedup = after["attempts_per_core_hour"] / before["attempts_per_core_hour"]
     recording = recorded["wall_s_per_attempt"] / after["wall_s_per_attempt"] - 1.0

@@ -70,6 +70,12 @@ HALF_RESOLUTION = CameraSetup(320, 240, stride=1, mask_dilation_px=2, robot_ring
 NOT_EXECUTED = ("unreachable", "blocked", "no_placement")
 
 
+def cell_recorder(out: Path, rotate_mb: float = 512.0):
+    """The recorder of an experiment cell, not yet attached: every message of the cell into files under ``out``,
+    rotated at ``rotate_mb``; without schema validation (the cell's own workers published every payload)."""
+    return make_worker("recorder", out=str(out), rotate_mb=rotate_mb, validate=False)
+
+
 class AttemptTruth(NamedTuple):
     """A behaviour's result and the experimenter's truth at its end.
 
@@ -101,7 +107,7 @@ class Cell:
         network = InMemoryNetwork()
         self.recorder = None
         if record is not None:  # first, so that it records everything, the workers' configs included
-            self.recorder = make_worker("recorder", out=str(record), rotate_mb=record_rotate_mb, validate=False)
+            self.recorder = cell_recorder(record, record_rotate_mb)
             self.recorder.attach(InMemoryBus("cell", "recorder", network))
         # no frames while the hand approaches or retreats: no behaviour reads them
         self.sim = make_worker("sim", **{**dict(render=True, camera_every_ticks=camera_every_ticks, seed=seed,
