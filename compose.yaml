@@ -206,6 +206,7 @@ services:
       PUSHLAB_EPISODE_PROXY: ${PUSHLAB_EPISODE_PROXY:-registered_model}
       PUSHLAB_EPISODE_PRIMITIVE: ${PUSHLAB_EPISODE_PRIMITIVE:-overhead_push}
       PUSHLAB_EPISODE_EPSILON_M: ${PUSHLAB_EPISODE_EPSILON_M:-0.01}
+      PUSHLAB_EPISODE_PUSHES: ${PUSHLAB_EPISODE_PUSHES:-3}
     depends_on:
       sim:
         condition: service_healthy

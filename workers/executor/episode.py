@@ -1,11 +1,15 @@
-"""One push-to-goal episode (the main job): set the scene, ask the executor for one behaviour, report and plot it.
+"""One push-to-goal episode (the main job): set the scene, ask the executor for the push, report and plot it.
 
 `run_episode` talks to running workers over a bus: it waits for the simulator's services, resets the table and
 places the object, asks ``control/behaviour`` for the push, and collects the tracked object, the ground truth
-and the control records meanwhile. It prints the result (the final error as the proxy saw it, and in truth: at
-the object's origin and at the centre of its true footprint, the point a footprint-based proxy reports, which an
-object file may put elsewhere than its origin) and writes ``trajectory.png``: the object's path as tracked and as
-it was, the hand's path, start and goal.
+and the control records meanwhile. A push that ran and ended short of the goal (the monitor stopped it: it
+overshot, slipped past, stalled, lost the object or ran out of time) is followed by another from where the object
+is now, up to ``pushes`` behaviours, as an operator would ask the robot again; each is its own episode in the log.
+A behaviour that never ran (out of reach, blocked, no placement) would only fail again from the same place. It
+prints each push's result (the final error as the proxy saw it, and in truth: at the object's origin and at the
+centre of its true footprint, the point a footprint-based proxy reports, which an object file may put elsewhere
+than its origin) and writes ``trajectory.png``: the object's path as tracked and as it was, the hand's path,
+start and goal.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from bus.errors import QueryError
 from schemas.control import BehaviourRequest, BehaviourResult
 from schemas.sim import ListObjectsRequest, ResetRequest, SpawnRequest
 from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_STEP, SIM_LIST, SIM_RESET, SIM_SPAWN, TRUTH_OBJECTS
+from workers.executor.monitoring import ABORT_REASONS
 from workers.sim.objects import footprint_centre_xy, load_library
 
 
@@ -36,6 +41,7 @@ class EpisodeConfig(msgspec.Struct, kw_only=True):
         goal_x_m, goal_y_m: Where it should go.
         proxy, controller, primitive, arm: The behaviour.
         epsilon_m: Its goal tolerance (the exploration's, ch. 3.6).
+        pushes: Most behaviours, each from where the last left the object, until one succeeds (module docstring).
         out: Folder for ``trajectory.png`` (empty: no plot).
         wait_s: How long to wait for the simulator and the executor to come up (wall seconds).
         behaviour_timeout_s: How long the behaviour may take (wall seconds).
@@ -52,6 +58,7 @@ class EpisodeConfig(msgspec.Struct, kw_only=True):
     primitive: str = "overhead_push"
     arm: str = "auto"
     epsilon_m: float = 0.01
+    pushes: int = 3
     out: str = ""
     wait_s: float = 120.0
     behaviour_timeout_s: float = 900.0
@@ -98,7 +105,9 @@ def _wait_for(bus: Bus, what: str, attempt, wait_s: float):
 
 
 def run_episode(bus: Bus, config: EpisodeConfig) -> BehaviourResult:
-    """Runs the episode (see the module docstring) and returns the executor's result."""
+    """Runs the episode (see the module docstring) and returns the executor's result for its last push."""
+    if config.pushes < 1:
+        raise ValueError(f"pushes must be at least 1, got {config.pushes}")
     tracked, truth, hand, poses = [], [], [], []
 
     def on_truth_objects(message) -> None:
@@ -114,33 +123,45 @@ def run_episode(bus: Bus, config: EpisodeConfig) -> BehaviourResult:
     bus.query(SIM_RESET, ResetRequest(), timeout_s=60)
     bus.query(SIM_SPAWN, SpawnRequest(name=config.object, x_m=config.x_m, y_m=config.y_m, yaw_rad=config.yaw_rad),
               timeout_s=60)
-    request = BehaviourRequest(goal_x_m=config.goal_x_m, goal_y_m=config.goal_y_m, proxy=config.proxy,
-                               controller=config.controller, primitive=config.primitive, arm=config.arm,
-                               epsilon_m=config.epsilon_m,
-                               episode_id=f"episode/{config.object}", labels=dict(object=config.object))
     print(f"episode: {config.object} from ({config.x_m:.2f}, {config.y_m:.2f}) to ({config.goal_x_m:.2f}, "
           f"{config.goal_y_m:.2f}) with {config.proxy} x {config.controller} x {config.primitive}", flush=True)
     deadline = time.monotonic() + config.wait_s
     while "executor" not in bus.alive(timeout_s=1.0):
         if time.monotonic() > deadline:
             raise RuntimeError(f"the executor did not come up within {config.wait_s:g} s")
-    result = bus.query(CONTROL_BEHAVIOUR, request, timeout_s=config.behaviour_timeout_s)
+    for push in range(config.pushes):
+        request = BehaviourRequest(goal_x_m=config.goal_x_m, goal_y_m=config.goal_y_m, proxy=config.proxy,
+                                   controller=config.controller, primitive=config.primitive, arm=config.arm,
+                                   epsilon_m=config.epsilon_m,
+                                   episode_id=f"episode/{config.object}" + (f"/push-{push + 1}" if push else ""),
+                                   labels=dict(object=config.object, push=str(push + 1)))
+        result = bus.query(CONTROL_BEHAVIOUR, request, timeout_s=config.behaviour_timeout_s)
+        _print_result(config, result, truth, poses, push)
+        if result.outcome not in ABORT_REASONS:  # a success, or a behaviour that never ran
+            break
+    if config.out:
+        path = Path(config.out) / "trajectory.png"
+        title = f"{config.object}: {config.proxy} x {config.controller} x {config.primitive} -> {result.outcome}"
+        if push:
+            title += f"\non push {push + 1} of {config.pushes}"
+        plot_trajectory(path, tracked, truth, hand, (config.x_m, config.y_m), (config.goal_x_m, config.goal_y_m),
+                        title, config.epsilon_m)
+        print(f"episode: wrote {path}", flush=True)
+    return result
+
+
+def _print_result(config: EpisodeConfig, result: BehaviourResult, truth: list, poses: list, push: int) -> None:
+    """One push's result: its final error as tracked, in truth at the origin and at the true footprint's centre."""
     true_error = math.hypot(truth[-1][0] - config.goal_x_m, truth[-1][1] - config.goal_y_m) if truth else math.nan
     footprint_error = math.nan
     if poses:
         centre = footprint_centre_xy(load_library()[config.object].hull_points_m(), poses[0])
         footprint_error = math.hypot(centre[0] - config.goal_x_m, centre[1] - config.goal_y_m)
     proxy_error = "-" if result.position_error_m is None else f"{100 * result.position_error_m:.1f} cm"
-    print(f"episode: {result.outcome} with the {result.arm} arm after {result.duration_s:.1f} s of sim time; final "
-          f"error {proxy_error} as tracked, {100 * true_error:.1f} cm in truth ({100 * footprint_error:.1f} cm at "
-          "the centre of its true footprint)", flush=True)
-    if config.out:
-        path = Path(config.out) / "trajectory.png"
-        plot_trajectory(path, tracked, truth, hand, (config.x_m, config.y_m), (config.goal_x_m, config.goal_y_m),
-                        f"{config.object}: {config.proxy} x {config.controller} x {config.primitive} -> "
-                        f"{result.outcome}", config.epsilon_m)
-        print(f"episode: wrote {path}", flush=True)
-    return result
+    which = f" (push {push + 1} of {config.pushes})" if push else ""
+    print(f"episode: {result.outcome} with the {result.arm} arm after {result.duration_s:.1f} s of sim time{which}; "
+          f"final error {proxy_error} as tracked, {100 * true_error:.1f} cm in truth ({100 * footprint_error:.1f} cm "
+          "at the centre of its true footprint)", flush=True)
 
 
 def plot_trajectory(path: Path, tracked, truth, hand, start, goal, title: str, epsilon_m: float = 0.01) -> None:
