@@ -636,7 +636,8 @@ def _run_arguments(parser):
     parser.add_argument("--trials", type=int, default=10, help="compare-controllers: trials per object")
     parser.add_argument("--straight", type=int, default=30, help="collect-contacts: straight pushes per object")
     parser.add_argument("--rotate", type=int, default=57, help="collect-contacts: rotate pushes per object")
-    parser.add_argument("--pushes", type=int, default=10, help="contact-eval: pushes per object, kind and method")
+    parser.add_argument("--pushes", type=int, default=15,
+                        help="contact-eval: pushes per object, kind and method (default 15, the thesis's)")
     parser.add_argument("--models", default="datasets/models/contact",
                         help="contact-eval: the contact models (with hold_out/<object>/ for the collection's objects)")
     parser.add_argument("--sets", nargs="*", help="singulate: scene sets (default all five: 2-low-texture, "

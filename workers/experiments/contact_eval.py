@@ -1,6 +1,6 @@
 """`pushlab run contact-eval`: learned vs random contacts on objects the learner has not seen (ch. 4.4).
 
-On each object, for each push kind, ``pushes`` pushes with the contact the learner ranks best (``learned``: the
+On each object, for each push kind, ``pushes`` pushes (15, as the thesis's test trials) with the contact the learner ranks best (``learned``: the
 robot asks the learner of its cell over the bus, and takes the next best where its hand cannot reach) and as many
 with a random contact, the same procedure as the collection's (`collect_contacts`): a fresh random pose per push,
 drawn alike for the two methods (push k of either starts from the same pose), straight pushes toward a goal 0.3 m
@@ -33,6 +33,9 @@ from workers.sim.objects import CHAPTER_OBJECTS
 
 EXPERIMENT = "contact_eval"
 METHODS = ("learned", "random")
+# per object, kind and method: "15 new straight-line pushing trials as well as 15 new orienting pushes" with the
+# learned contact, and "15 trials on each object for both pushing tasks" with random ones (ch. 4.4)
+PUSHES = 15
 MODELS = Path("datasets") / "models" / "contact"
 OUTSIDE_OBJECTS = ("hair_brush", "tv_remote", "telephone")  # library objects outside the thesis's six
 THESIS_FINDINGS = {
@@ -81,7 +84,7 @@ def _evaluate_object(name: str, out: Path, seed: int, pushes: int, models: Path)
         cell.close()
 
 
-def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1, pushes: int = 10,
+def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1, pushes: int = PUSHES,
                  models: Path = MODELS, report_only: bool = False, results: Path | None = None) -> list[dict]:
     """Runs (or resumes) the evaluation and writes Figures 38-39 and the medians; returns every executed push."""
     names = objects or [*CHAPTER_OBJECTS[4], *OUTSIDE_OBJECTS]
