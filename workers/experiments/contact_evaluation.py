@@ -50,7 +50,9 @@ from workers.geometry import yaw_of
 from workers.sim.objects import CHAPTER_OBJECTS, footprint_centre_xy, load_library
 from workers.tracker.proxies import proxy_class, proxy_names
 
-PRIMITIVES = ("overhead_push", "fingertip_push", "gripper_sweep")
+# every push primitive: ch. 3's three and ch. 4's (the contact experiments' fingertips-down push); the gripper
+# pull (ch. 3.4) drags the object toward the robot, not along this push
+PRIMITIVES = ("overhead_push", "fingertip_push", "gripper_sweep", "fingertips_down_push")
 PHASES = ("before", "contact", "after")
 START = (0.60, 0.08, 0.3)
 PUSH_M = 0.15
