@@ -1,10 +1,11 @@
 """`pushlab run contact-eval`: learned vs random contacts on objects the learner has not seen (ch. 4.4).
 
-On each object, for each push kind, ``pushes`` pushes (15, as the thesis's test trials) with the contact the learner ranks best (``learned``: the
-robot asks the learner of its cell over the bus, and takes the next best where its hand cannot reach) and as many
-with a random contact, the same procedure as the collection's (`collect_contacts`): a fresh random pose per push,
-drawn alike for the two methods (push k of either starts from the same pose), straight pushes toward a goal 0.3 m
-past the centre, rotate pushes toward the heading 180 degrees away, 5 s each.
+On each object, for each push kind, ``pushes`` pushes (15, as the thesis's test trials) with the contact the
+learner ranks best (``learned``: the robot asks the learner of its cell over the bus, and takes the next best where
+its hand cannot reach) and as many with a random contact, the same procedure as the collection's
+(`collect_contacts`): a fresh random pose per push, drawn alike for the two methods (push k of either starts from
+the same pose), straight pushes toward a goal 0.3 m past the centre, rotate pushes toward the heading 180 degrees
+away, 5 s each.
 
 The learner of an object of the collection is the one trained without it (``<models>/hold_out/<object>/``, leave
 one object out, as the thesis did); any other object, a library object outside the thesis's six or a user's own,
