@@ -14,9 +14,9 @@ cell of each setup below, each setup in a fresh process so that its peak memory 
 - ``after_recorded``: the same cell and attempts, recording every message to MCAP with the recorder every
   experiment cell has (`cell_recorder`).
 
-Each process first runs one attempt it does not count: a cell's first attempt also compiles the renderer's shaders
-and fills caches (measured: 18-20 s against 10-11 s for the same attempt next), once per cell in an experiment of
-hundreds of attempts. Its time is reported as ``first_attempt_wall_s``.
+Each process first runs one attempt it does not count: a cell's first attempt carries one-off start-up costs
+(measured: 18-20 s against 10-11 s for the same attempt next), paid once per cell in an experiment of hundreds of
+attempts. Its time is reported as ``first_attempt_wall_s``.
 
 ``after`` and ``after_recorded`` share one process and alternate in it, round by round in both orders (without,
 with, with, without, ...; a recorder is attached to the cell for each recorded attempt and closed after it, its
@@ -104,8 +104,8 @@ def _run_setups(names: tuple[str, ...], attempts: int, rounds: int) -> list[dict
         wall, cpu = time.perf_counter(), time.process_time()
         recorder = bus = None
         if recorded:
-            recorder, bus = cell_recorder(folder / label.replace("/", "-")), InMemoryBus("cell", "recorder",
-                                                                                         cell.bus.network)
+            recorder = cell_recorder(folder / label.replace("/", "-"))
+            bus = InMemoryBus("cell", "recorder", cell.bus.network)
             recorder.attach(bus)
         try:
             result, true_error, _, _ = cell.attempt(request)
