@@ -21,6 +21,17 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   the last pose turned by 0, +-0.2 and +-0.4 rad, and from the visible outline's rectangle, and keeps the best of
   those that are not stale, if any (a box the gripper turns quickly can fall into a wrong local minimum, 2.5 cm
   off, and stay there).
+- **What the visible outline does not constrain** stays where it was. Each step's information (`_information`:
+  J^T W J of the pairs, over normals smoothed over ``shape_smoothing_m``, so the raster's staircase along a slanted
+  edge counts as the straight edge it is) says along which directions of (x, y, r theta) anything seen tells the
+  model where to stop; along those under ``min_information`` the step goes to the last pose instead of on with
+  the prediction (solution remapping, Zhang et al. 2016, "On degeneracy of optimization-based state estimation
+  problems"). Measured at `96ac5c8` in a recorded push: a small brush at rest, the arm over all but a 5 cm strip
+  of one side, whose staircase fits again 1.8 cm along; the model slid on with that motion 4.5 cm along its axis,
+  then 10 cm back (the eval's worst step); a 2 cm piece of its handle end turned the model about it, 3.7 cm
+  off. Such a fit is held; another start's fit replaces it only when constrained throughout and better by
+  ``rescue_margin`` of quality, and a fit out of the trust region (below) must be constrained along its jump by
+  ``jump_information``.
 - **Trust region.** A fit that moves the model's centre more than ``max_motion_m`` from the last frame's is
   believed only when it is good (``jump_quality`` of the visible outline points on the model's) and sees at least
   ``jump_seen`` of the model's outline; otherwise the frame fails as `ProxyUnsure`: the object is in view, so the
@@ -83,15 +94,15 @@ from workers.segmenter.footprint import min_area_rectangle
 from workers.tracker.proxies import ProxyEstimate, ProxyFailed, ProxyInput, ProxyUnsure, register_proxy
 
 
-def outline_samples(boundary: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndarray]:
+def outline_samples(boundary: np.ndarray, spacing_m: float, smoothing_m: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
     """Points every ``spacing_m`` along the closed counter-clockwise polygon ``boundary`` (m, 2), and the outward
-    unit normal at each (from the polygon smoothed over a few centimetres: a boundary on a raster is a staircase)."""
+    unit normal at each, from the chord ``smoothing_m`` either side of it (a boundary on a raster is a staircase)."""
     closed = np.vstack([boundary, boundary[:1]])
     lengths = np.linalg.norm(np.diff(closed, axis=0), axis=1)
     along = np.concatenate([[0.0], np.cumsum(lengths)])
     at = np.arange(0.0, along[-1], spacing_m)
     points = np.column_stack([np.interp(at, along, closed[:, 0]), np.interp(at, along, closed[:, 1])])
-    half = max(1, int(round(0.01 / spacing_m)))
+    half = max(1, int(round(smoothing_m / spacing_m)))
     ahead, behind = np.roll(points, -half, axis=0), np.roll(points, half, axis=0)
     tangent = ahead - behind
     normals = np.column_stack([tangent[:, 1], -tangent[:, 0]])  # outward for a counter-clockwise outline
@@ -120,6 +131,8 @@ class _Fit(NamedTuple):
     quality: float
     residual_m: float
     outside: float = 0.0
+    information: np.ndarray = np.zeros((3, 3))  # `RegisteredModelProxy._information` at this pose
+    held: bool = False  # held at the anchor along what the visible outline does not constrain (`_register`)
 
 
 @register_proxy
@@ -134,17 +147,23 @@ class RegisteredModelProxy:
                  good_residual_m: float = 0.004, iterations: int = 30, min_points: int = 10,
                  stale_quality: float = 0.6, stale_occluded: float = 0.15, recapture_frames: int = 3,
                  settled_m: float = 0.005, max_motion_m: float = 0.02, jump_quality: float = 0.8,
-                 jump_seen: float = 0.25, outside_m: float = 0.01, contradicted_share: float = 0.25) -> None:
+                 jump_seen: float = 0.25, outside_m: float = 0.01, contradicted_share: float = 0.25,
+                 shape_smoothing_m: float = 0.03, min_information: float = 0.05,
+                 jump_information: float = 0.1, rescue_margin: float = 0.1) -> None:
         self.spacing_m, self.robust_m, self.inlier_m = spacing_m, robust_m, inlier_m
         self.good_residual_m, self.iterations, self.min_points = good_residual_m, iterations, min_points
         self.stale_quality, self.stale_occluded, self.recapture_frames = stale_quality, stale_occluded, recapture_frames
         self.settled_m, self.max_motion_m = settled_m, max_motion_m
         self.jump_quality, self.jump_seen = jump_quality, jump_seen
         self.outside_m, self.contradicted_share = outside_m, contradicted_share
+        self.shape_smoothing_m, self.min_information = shape_smoothing_m, min_information
+        self.jump_information, self.rescue_margin = jump_information, rescue_margin
         self.reset()
 
     def reset(self) -> None:
         self._model: tuple[np.ndarray, np.ndarray] | None = None  # outline points and normals, rectangle frame
+        self._shape_normals: np.ndarray | None = None  # the same points' normals over ``shape_smoothing_m``
+        self._radius_m = 0.0  # the model outline's RMS distance from its centre
         self._tree: cKDTree | None = None
         self._pose: tuple[np.ndarray, float] | None = None  # (translation, rotation) of the model now
         self._motion: tuple[np.ndarray, float] = (np.zeros(2), 0.0)  # the last frame's change of pose
@@ -162,8 +181,11 @@ class RegisteredModelProxy:
         centre, angle = np.asarray(rectangle.centre, dtype=float), float(rectangle.angle_rad)
         if heading_near is not None:
             angle = _axis_nearest(angle, heading_near)
-        points, normals = outline_samples((boundary - centre) @ _rotation(angle), self.spacing_m)
+        local = (boundary - centre) @ _rotation(angle)
+        points, normals = outline_samples(local, self.spacing_m)
         self._model, self._tree = (points, normals), cKDTree(points)
+        self._shape_normals = outline_samples(local, self.spacing_m, self.shape_smoothing_m)[1]
+        self._radius_m = float(np.sqrt(np.mean(np.sum(points ** 2, axis=1))))
         self._pose, self._motion = (centre, angle), (np.zeros(2), 0.0)
         self._frames_since_good = 0
         self._provisional = provisional
@@ -195,7 +217,7 @@ class RegisteredModelProxy:
             if self._stale(clear, True, cluster.rectangle):
                 return self._capture(boundary, cluster.rectangle, heading_near=previous_theta)
             raise failure
-        t, theta, quality, residual, outside = fit
+        t, theta, quality, residual, outside = fit[:5]
         occluded = self._occluded(visible, fit)
         # seen outside the model, whole: the object changed its shape (fell over) under the hand
         contradicted = outside >= self.contradicted_share and not observation.fragments
@@ -237,21 +259,28 @@ class RegisteredModelProxy:
         def trusted(fit: _Fit | None) -> _Fit | None:
             if fit is None:
                 return None
-            moved = float(np.linalg.norm(fit.t - previous_t))
+            motion = fit.t - previous_t
+            moved = float(np.linalg.norm(motion))
             if moved <= self.max_motion_m or (fit.quality >= self.jump_quality
-                                               and 1.0 - self._occluded(visible, fit) >= self.jump_seen):
+                                               and 1.0 - self._occluded(visible, fit) >= self.jump_seen
+                                               and motion @ fit.information[:2, :2] @ motion
+                                               >= self.jump_information * moved ** 2):
                 return fit
             refused.append(moved)
             return None
 
-        fit = trusted(self._fit(visible, previous_t + self._motion[0], previous_theta + self._motion[1]))
-        if fit is None or fit.quality < self.stale_quality:
+        fit = trusted(self._fit(visible, previous_t + self._motion[0], previous_theta + self._motion[1],
+                                anchor=self._pose))
+        if fit is None or fit.quality < self.stale_quality or fit.held:
             starts = [(previous_t, previous_theta + turn) for turn in (0.0, -0.2, 0.2, -0.4, 0.4)]
             starts.append((np.asarray(rectangle.centre, dtype=float),
                            _axis_nearest(float(rectangle.angle_rad), previous_theta)))
             rescues = [other for other in (trusted(self._fit(visible, t, theta)) for t, theta in starts)
                        if other is not None and other.quality >= self.stale_quality]
-            fit = max(rescues, key=lambda other: other.quality) if rescues else fit
+            if fit is not None and fit.quality >= self.stale_quality:  # held: only a fit constrained throughout,
+                rescues = [other for other in rescues  # and clearly better, is believed over it
+                           if not other.held and other.quality >= fit.quality + self.rescue_margin]
+            fit = max(rescues, key=lambda other: (not other.held, other.quality)) if rescues else fit
         if fit is not None:
             return fit, None
         if not refused:
@@ -266,26 +295,61 @@ class RegisteredModelProxy:
         seen, _ = cKDTree((visible - fit.t) @ _rotation(fit.theta)).query(self._model[0], distance_upper_bound=0.01)
         return float(np.mean(~np.isfinite(seen)))
 
-    def _fit(self, visible: np.ndarray, t: np.ndarray, theta: float) -> _Fit | None:
+    def _fit(self, visible: np.ndarray, t: np.ndarray, theta: float,
+             anchor: tuple[np.ndarray, float] | None = None) -> _Fit | None:
         """`_register` from (``t``, ``theta``) and how well the result fits; None when registration found too few
         points near the model."""
-        registered = self._register(visible, t, theta)
+        registered = self._register(visible, t, theta, anchor)
         if registered is None:
             return None
-        t, theta = registered
+        t, theta, held = registered
         local = (visible - t) @ _rotation(theta)
         distances, nearest = self._tree.query(local)
         weights = np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
         residual = float(np.sqrt(np.sum(weights * distances ** 2) / max(np.sum(weights), 1e-12)))
         model_points, model_normals = self._model
         beyond = np.einsum("ij,ij->i", local - model_points[nearest], model_normals[nearest])
+        rotation = _rotation(theta)
+        world = model_points[nearest] @ rotation.T + t
+        information = self._information(world, nearest, distances, rotation)
         return _Fit(t, theta, float(np.mean(distances < self.inlier_m)), residual,
-                    float(np.mean(beyond > self.outside_m)))
+                    float(np.mean(beyond > self.outside_m)), information, held)
 
-    def _register(self, visible: np.ndarray, t: np.ndarray, theta: float) -> tuple[np.ndarray, float] | None:
+    def _information(self, world: np.ndarray, nearest: np.ndarray, distances: np.ndarray,
+                     rotation: np.ndarray) -> np.ndarray:
+        """How well pairs with the model's outline points ``nearest`` (at ``world`` on the table, the model turned
+        by ``rotation``, ``distances`` from the visible points) fix the model's pose: J^T W J / sum W, rows J = (n,
+        (a x n') / r) for the pair's shape normal n (`_shape_normals`: the raster's staircase smoothed away), its
+        normal n', the arm a from the pairs' weighted centre and the model's RMS radius r (rad to m at the model's
+        size), weights W Tukey's biweight of the distances at ``robust_m``. Along a unit direction u of (x, y, r theta)
+        the value u^T I u is near 0 when nothing seen says where the model stops moving along u: a translation
+        along the sides of a long object seen without its ends, a turn about a small piece of outline; a whole
+        rectangle gives its short sides' share of the outline along its long axis."""
+        weights = np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
+        total = float(np.sum(weights))
+        if total <= 0.0:
+            return np.zeros((3, 3))
+        normals = self._shape_normals[nearest] @ rotation.T
+        fine = self._model[1][nearest] @ rotation.T
+        arm = world - np.average(world, axis=0, weights=weights)
+        rows = np.column_stack([normals, (arm[:, 0] * fine[:, 1] - arm[:, 1] * fine[:, 0])
+                                / max(self._radius_m, 1e-6)])
+        return (rows * weights[:, None]).T @ rows / total
+
+    def _register(self, visible: np.ndarray, t: np.ndarray, theta: float,
+                  anchor: tuple[np.ndarray, float] | None = None) -> tuple[np.ndarray, float, bool] | None:
         """The model's pose that fits the ``visible`` outline, by point-to-line ICP from (``t``, ``theta``) (module
-        docstring); None when fewer than ``min_points`` outline points lie within ``robust_m`` of the model's."""
+        docstring), and whether it was held (below) at the last step; None when fewer than ``min_points`` outline
+        points lie within ``robust_m`` of the model's.
+
+        Gauss-Newton steps until the pose moves less than 0.05 mm. Along what the visible outline does not
+        constrain (`_information` under ``min_information``), each step goes to ``anchor`` instead (default the
+        start; the last pose when starting from a prediction: an object moves only where something seen says it
+        did): solution remapping (Zhang et al. 2016)."""
+        anchor = (np.asarray(t, dtype=float), theta) if anchor is None else anchor
+        scale = np.array([1.0, 1.0, max(self._radius_m, 1e-6)])
         model_points, model_normals = self._model
+        held = False
         for _ in range(self.iterations):
             rotation = _rotation(theta)
             _, nearest = self._tree.query((visible - t) @ rotation)  # R^T (v - t), row-wise
@@ -300,12 +364,19 @@ class RegisteredModelProxy:
             jacobian = np.column_stack([normals, normals[:, 1] * arm[:, 0] - normals[:, 0] * arm[:, 1]])
             weighted = jacobian * weights[:, None]
             step = np.linalg.solve(weighted.T @ jacobian + 1e-9 * np.eye(3), weighted.T @ residuals)
-            turn = _rotation(step[2])
-            t = turn @ (t - pivot) + pivot + step[:2]
+            values, directions = np.linalg.eigh(self._information(world, nearest, np.abs(residuals), rotation))
+            unconstrained = directions[:, values < self.min_information]
+            held = bool(unconstrained.size) and self.min_information > 0.0  # 0: the test is off
+            if held:
+                back = float(anchor[1] - theta)
+                to_anchor = np.append(anchor[0] - pivot - _rotation(back) @ (t - pivot), back) * scale
+                scaled = step * scale
+                step = (scaled + unconstrained @ (unconstrained.T @ (to_anchor - scaled))) / scale
+            t = _rotation(step[2]) @ (t - pivot) + pivot + step[:2]
             theta += float(step[2])
             if np.linalg.norm(step[:2]) + 0.05 * abs(step[2]) < 5e-5:
                 break
-        return t, theta
+        return t, theta, held
 
     def outline(self) -> np.ndarray | None:
         """The model's outline points (m, 2) on the table where it was last placed, in order; None before the first

@@ -193,10 +193,10 @@ def test_the_registered_model_is_captured_afresh_once_a_tipped_object_is_seen_ou
     assert moved.x_m == pytest.approx(0.71, abs=0.003) and moved.quality > 0.9
 
 
-def _under(boxes: list[Box], arm: Box):
-    """The clusters of ``boxes`` with ``arm`` above them, the arm masked as the robot."""
-    camera = SyntheticCamera(boxes=boxes + [arm])
-    mask = np.isfinite(SyntheticCamera(rects=[], boxes=[arm]).depth())
+def _under(boxes: list[Box], *arms: Box):
+    """The clusters of ``boxes`` with ``arms`` above them, the arms masked as the robot."""
+    camera = SyntheticCamera(boxes=boxes + list(arms))
+    mask = np.isfinite(SyntheticCamera(rects=[], boxes=list(arms)).depth())
     return segment(camera.depth(), camera.intrinsics, camera.pose, mask).clusters
 
 
@@ -252,7 +252,7 @@ def test_the_registered_model_believes_a_far_registration_only_when_it_explains_
     start = proxy.estimate(ProxyInput(_clusters(brush)[0]))
     # every start registers the stub where the moved brush truly is, and well: only the share seen is against it
     register = proxy._fit
-    proxy._fit = lambda visible, t, theta: _Fit(np.array([0.70, -0.07]), start.theta_rad, 0.95, 0.001)
+    proxy._fit = lambda visible, t, theta, anchor=None: _Fit(np.array([0.70, -0.07]), start.theta_rad, 0.95, 0.001)
     with pytest.raises(ProxyFailed, match=r"no good fit within 0.02 m .* moved it 0.1[12]\d m"):
         proxy.estimate(ProxyInput(stub[0]))
     assert np.allclose(proxy.outline().mean(axis=0), [0.70, 0.05], atol=0.003)  # the model stays where it was
@@ -267,7 +267,32 @@ def test_the_registered_model_believes_a_far_registration_only_when_it_explains_
     tracker = SingleObjectTracker(proxy)
     hand = np.array([[0.70, -0.06], [0.40, 0.4]])  # over the brush, 11 cm from its centre
     assert tracker.update(0, _clusters(brush), hands=hand).detected
-    proxy._fit = lambda visible, t, theta: _Fit(np.array([0.70, -0.20]), start.theta_rad, 0.95, 0.001)
+    proxy._fit = lambda visible, t, theta, anchor=None: _Fit(np.array([0.70, -0.20]), start.theta_rad, 0.95, 0.001)
     held = tracker.update(FRAME_NS, _clusters(brush), hands=hand + [[0.0, 0.01], [0.0, 0.0]])
     assert not held.detected and not held.hidden_by_hand and "proxy failed: no good fit" in held.reason
     assert (held.object.x_m, held.object.y_m) == pytest.approx((0.70, 0.05), abs=0.004)
+
+
+@pytest.mark.parametrize("min_information", [0.0, None])
+def test_the_registered_model_stays_put_along_what_the_visible_outline_does_not_constrain(min_information):
+    """With both ends of a long box hidden by the robot only its sides show, and nothing seen says where along its
+    axis it is: registration keeps the model where it was last placed along the axis, rather than carrying it on
+    with the last frame's motion (measured: a small brush at rest, seen as a strip of one side, slid 4.5 cm along
+    its axis and then 10 cm back), while across the axis it still follows what is seen. Without the test
+    (``min_information`` 0) the model drifts on along the axis, as the measurement found."""
+    options = {} if min_information is None else {"min_information": min_information}
+    tracker = SingleObjectTracker(make_proxy("registered_model", **options))
+    size = (0.07, 0.30, 0.04)
+    assert tracker.update(0, _clusters(Box(0.70, 0.05, size))).detected
+    assert tracker.update(FRAME_NS, _clusters(Box(0.70, 0.06, size))).object.y_m == pytest.approx(0.06, abs=0.003)
+    ends = [Box(0.70, y, (0.20, 0.08, 0.04), base_z=0.72 + 0.08) for y in (0.06 + 0.15, 0.06 - 0.15)]
+    for k in range(1, 5):  # at rest along the axis, sliding across it; the ends hidden
+        x = 0.70 + 0.004 * k
+        sides = [c for c in _under([Box(x, 0.06, size)], *ends) if c.robot_adjacent_fraction > 0]
+        assert len(sides) == 1
+        track = tracker.update((k + 1) * FRAME_NS, sides)
+        assert track.detected and track.object.x_m == pytest.approx(x, abs=0.003)
+    if min_information is None:
+        assert track.object.y_m == pytest.approx(0.06, abs=0.004)
+    else:
+        assert track.object.y_m > 0.06 + 0.02
