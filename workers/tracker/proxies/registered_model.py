@@ -303,13 +303,13 @@ class RegisteredModelProxy:
         if registered is None:
             return None
         t, theta, held = registered
-        local = (visible - t) @ _rotation(theta)
+        rotation = _rotation(theta)
+        local = (visible - t) @ rotation
         distances, nearest = self._tree.query(local)
         weights = np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
         residual = float(np.sqrt(np.sum(weights * distances ** 2) / max(np.sum(weights), 1e-12)))
         model_points, model_normals = self._model
         beyond = np.einsum("ij,ij->i", local - model_points[nearest], model_normals[nearest])
-        rotation = _rotation(theta)
         world = model_points[nearest] @ rotation.T + t
         information = self._information(world, nearest, distances, rotation)
         return _Fit(t, theta, float(np.mean(distances < self.inlier_m)), residual,
