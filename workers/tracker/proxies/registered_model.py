@@ -24,9 +24,9 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
 - **What the visible outline does not constrain** stays where it was. Each step's information (`_information`:
   J^T W J of the pairs, over normals smoothed over ``shape_smoothing_m``, so the raster's staircase along a slanted
   edge counts as the straight edge it is) says along which directions of (x, y, r theta) anything seen tells the
-  model where to stop; along those under ``min_information`` the step goes to the last pose instead of on with
-  the prediction (solution remapping, Zhang et al. 2016, "On degeneracy of optimization-based state estimation
-  problems"). Measured at `96ac5c8` in a recorded push: a small brush at rest, the arm over all but a 5 cm strip
+  model where to stop; along translations under ``min_information``, and the turn under ``min_turn_information``,
+  the step goes to the last pose instead of on with the prediction (solution remapping, Zhang et al. 2016, "On
+  degeneracy of optimization-based state estimation problems"). Measured at `96ac5c8` in a recorded push: a small brush at rest, the arm over all but a 5 cm strip
   of one side, whose staircase fits again 1.8 cm along; the model slid on with that motion 4.5 cm along its axis,
   then 10 cm back (the eval's worst step); a 2 cm piece of its handle end turned the model about it, 3.7 cm
   off. Such a fit is held; another start's fit replaces it only when constrained throughout and better by
@@ -149,6 +149,7 @@ class RegisteredModelProxy:
                  settled_m: float = 0.005, max_motion_m: float = 0.02, jump_quality: float = 0.8,
                  jump_seen: float = 0.25, outside_m: float = 0.01, contradicted_share: float = 0.25,
                  shape_smoothing_m: float = 0.03, min_information: float = 0.05,
+                 min_turn_information: float = 0.015,
                  jump_information: float = 0.1, rescue_margin: float = 0.1) -> None:
         self.spacing_m, self.robust_m, self.inlier_m = spacing_m, robust_m, inlier_m
         self.good_residual_m, self.iterations, self.min_points = good_residual_m, iterations, min_points
@@ -157,6 +158,7 @@ class RegisteredModelProxy:
         self.jump_quality, self.jump_seen = jump_quality, jump_seen
         self.outside_m, self.contradicted_share = outside_m, contradicted_share
         self.shape_smoothing_m, self.min_information = shape_smoothing_m, min_information
+        self.min_turn_information = min_turn_information
         self.jump_information, self.rescue_margin = jump_information, rescue_margin
         self.reset()
 
@@ -343,7 +345,7 @@ class RegisteredModelProxy:
         points lie within ``robust_m`` of the model's.
 
         Gauss-Newton steps until the pose moves less than 0.05 mm. Along what the visible outline does not
-        constrain (`_information` under ``min_information``), each step goes to ``anchor`` instead (default the
+        constrain (`_unconstrained`), each step goes to ``anchor`` instead (default the
         start; the last pose when starting from a prediction: an object moves only where something seen says it
         did): solution remapping (Zhang et al. 2016)."""
         anchor = (np.asarray(t, dtype=float), theta) if anchor is None else anchor
@@ -364,9 +366,8 @@ class RegisteredModelProxy:
             jacobian = np.column_stack([normals, normals[:, 1] * arm[:, 0] - normals[:, 0] * arm[:, 1]])
             weighted = jacobian * weights[:, None]
             step = np.linalg.solve(weighted.T @ jacobian + 1e-9 * np.eye(3), weighted.T @ residuals)
-            values, directions = np.linalg.eigh(self._information(world, nearest, np.abs(residuals), rotation))
-            unconstrained = directions[:, values < self.min_information]
-            held = bool(unconstrained.size) and self.min_information > 0.0  # 0: the test is off
+            unconstrained = self._unconstrained(self._information(world, nearest, np.abs(residuals), rotation))
+            held = bool(unconstrained.size)
             if held:
                 back = float(anchor[1] - theta)
                 to_anchor = np.append(anchor[0] - pivot - _rotation(back) @ (t - pivot), back) * scale
@@ -377,6 +378,18 @@ class RegisteredModelProxy:
             if np.linalg.norm(step[:2]) + 0.05 * abs(step[2]) < 5e-5:
                 break
         return t, theta, held
+
+    def _unconstrained(self, information: np.ndarray) -> np.ndarray:
+        """Unit directions of (x, y, r theta), as columns, along which ``information`` (`_information`) says nothing
+        seen fixes the pose: the translations under ``min_information`` and the turn under ``min_turn_information``
+        (apart: a round object's lumpy outline fixes its turn less than its position, yet enough to follow it).
+        None of either when its threshold is 0."""
+        values, directions = np.linalg.eigh(information[:2, :2])
+        columns = [np.append(direction, 0.0) for value, direction in zip(values, directions.T)
+                   if self.min_information > 0.0 and value < self.min_information]
+        if self.min_turn_information > 0.0 and information[2, 2] < self.min_turn_information:
+            columns.append(np.array([0.0, 0.0, 1.0]))
+        return np.array(columns).reshape(-1, 3).T
 
     def outline(self) -> np.ndarray | None:
         """The model's outline points (m, 2) on the table where it was last placed, in order; None before the first

@@ -280,7 +280,7 @@ def test_the_registered_model_stays_put_along_what_the_visible_outline_does_not_
     with the last frame's motion (measured: a small brush at rest, seen as a strip of one side, slid 4.5 cm along
     its axis and then 10 cm back), while across the axis it still follows what is seen. Without the test
     (``min_information`` 0) the model drifts on along the axis, as the measurement found."""
-    options = {} if min_information is None else {"min_information": min_information}
+    options = {} if min_information is None else {"min_information": min_information, "min_turn_information": 0.0}
     tracker = SingleObjectTracker(make_proxy("registered_model", **options))
     size = (0.07, 0.30, 0.04)
     assert tracker.update(0, _clusters(Box(0.70, 0.05, size))).detected
