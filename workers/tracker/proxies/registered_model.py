@@ -26,12 +26,12 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   edge counts as the straight edge it is) says along which directions of (x, y, r theta) anything seen tells the
   model where to stop; along translations under ``min_information``, and the turn under ``min_turn_information``,
   the step goes to the last pose instead of on with the prediction (solution remapping, Zhang et al. 2016, "On
-  degeneracy of optimization-based state estimation problems"). Measured at `96ac5c8` in a recorded push: a small brush at rest, the arm over all but a 5 cm strip
-  of one side, whose staircase fits again 1.8 cm along; the model slid on with that motion 4.5 cm along its axis,
-  then 10 cm back (the eval's worst step); a 2 cm piece of its handle end turned the model about it, 3.7 cm
-  off. Such a fit is held; another start's fit replaces it only when constrained throughout and better by
-  ``rescue_margin`` of quality, and a fit out of the trust region (below) must be constrained along its jump by
-  ``jump_information``.
+  degeneracy of optimization-based state estimation problems"). Measured at `96ac5c8` in a recorded push: a
+  small brush at rest, the arm over all but a 5 cm strip of one side, whose staircase fits again 1.8 cm along;
+  the model slid on with that motion 4.5 cm along its axis, then 10 cm back (the eval's worst step); a 2 cm
+  piece of its handle end turned the model about it, 3.7 cm off. Such a fit is held; another start's fit
+  replaces it only when constrained throughout and better by ``rescue_margin`` of quality, and a fit out of the
+  trust region (below) must be constrained along its jump by ``jump_information``.
 - **Trust region.** A fit that moves the model's centre more than ``max_motion_m`` from the last frame's is
   believed only when it is good (``jump_quality`` of the visible outline points on the model's) and sees at least
   ``jump_seen`` of the model's outline; otherwise the frame fails as `ProxyUnsure`: the object is in view, so the
