@@ -66,10 +66,12 @@ class BehaviourResult(Message, kw_only=True):
     Attributes:
         success: The object ended within epsilon of the goal.
         outcome: ``success`` or the abort reason (``no_object``, ``not_moving``, ``too_far``, ``not_between``,
-            ``timeout``) or why it could not start (``no_placement``, ``unreachable``, ``blocked``).
+            ``timeout``), ``off_goal_at_rest`` (the monitor's success, the object outside epsilon once the hand
+            had left), or why it could not start (``no_placement``, ``unreachable``, ``blocked``).
         reason: Details.
         arm: The arm used.
-        position_error_m: Final distance of the object from the goal (as the proxy saw it); None if it never ran.
+        position_error_m: Final distance of the object from the goal as the proxy saw it: at rest, with the hand
+            gone, when ``at_rest``, else on the control phase's last frame; None if it never ran.
         heading_error_rad: Final heading error (goal heading given and proxy with orientation), else None.
         start_x_m, start_y_m: The object where the control phase began.
         final_x_m, final_y_m: And where it ended.
@@ -79,8 +81,10 @@ class BehaviourResult(Message, kw_only=True):
             behaviour starts from there unless somebody puts it back).
         goal_x_m, goal_y_m, goal_theta_rad: The goal the behaviour pursued (the request's, or the one it derived
             from the contact: `BehaviourRequest.goal_past_contact_m`, ``goal_turn_rad``); None if it never placed.
-        start_theta_rad, final_theta_rad: The object's tracked heading at the start and end of the control phase
-            (proxies with an orientation).
+        start_theta_rad, final_theta_rad: The object's tracked heading at the start of the control phase and at
+            the end (at rest when ``at_rest``; proxies with an orientation).
+        stopped_error_m: The distance from the goal, as tracked, on the frame the control phase stopped on.
+        at_rest: The final state is from a frame taken after the hand got back to its ready pose.
     """
 
     schema_name = "pushlab.control.BehaviourResult"
@@ -103,6 +107,8 @@ class BehaviourResult(Message, kw_only=True):
     goal_theta_rad: float | None = None
     start_theta_rad: float | None = None
     final_theta_rad: float | None = None
+    stopped_error_m: float | None = None
+    at_rest: bool = False
 
 
 class BehaviourPlan(Message, kw_only=True):

@@ -92,17 +92,21 @@ def test_the_main_job_runs_a_recorded_push_to_goal_episode_across_processes_the_
         env.pop("PUSHLAB_RECORD_OUT")
         result = run_pushlab("demo", "--out", str(tmp_path / run), env=env, timeout_s=600)
         assert result.returncode == 0, result.stdout
-        assert "episode: success with the l arm" in result.stdout, result.stdout
+        assert re.search(r"episode: success with the [lr] arm", result.stdout), result.stdout
         assert (tmp_path / run / "trajectory.png").stat().st_size > 10_000
-        at_origin, at_footprint = map(float, re.search(r"([\d.]+) cm in truth \(([\d.]+) cm at the centre of its "
-                                                       r"true footprint\)", result.stdout).groups())
-        assert abs(at_origin - at_footprint) <= 0.15  # the food box's origin is its footprint's centre
+        errors = re.findall(r"([\d.]+) cm in truth \(([\d.]+) cm at the centre of its true footprint\)",
+                            result.stdout)
+        assert errors and all(abs(float(origin) - float(footprint)) <= 0.15  # the food box's origin is its
+                              for origin, footprint in errors)  # footprint's centre
+        # one episode per push, the last a success (a push the object at rest did not confirm is asked again)
+        episodes = list_episodes(tmp_path / run)
+        assert len(episodes) == len(errors) and all(e.complete and e.labels["object"] == "food_box" for e in episodes)
+        assert episodes[-1].labels["outcome"] == "success"
+        assert all(e.labels["outcome"] != "success" for e in episodes[:-1])
         keys = summarize(tmp_path / run).keys
         assert keys[CONTROL_STEP.key("uptest")].count > 50 and keys[PERCEPTION_TRACK.key("uptest")].count > 50
-        assert keys[CONTROL_BEHAVIOUR.key("uptest") + "/_reply"].count == 1
-        assert keys[CONTROL_PLAN.key("uptest")].count == 1
-        (episode,) = list_episodes(tmp_path / run)
-        assert episode.complete and episode.labels["object"] == "food_box" and episode.labels["outcome"] == "success"
+        assert keys[CONTROL_BEHAVIOUR.key("uptest") + "/_reply"].count == len(episodes)
+        assert keys[CONTROL_PLAN.key("uptest")].count == len(episodes)
         runs.append(records(tmp_path / run))
     assert runs[0] == runs[1]
 

@@ -27,11 +27,20 @@ A behaviour:
    goal-centroid line turns lets a box slide along the fingers (measured with the true state: the food box stalled
    2.1 cm from the goal with a 6.6 cm sideways drift; facing the goal, 2.0 cm and 0.9 cm);
 4. raises the hand straight up, by ``approach_clearance_m`` and at least ``retreat_above_top_m`` above the top of
-   the object it planned from, returns it to its ready pose in joint space, and gives the `BehaviourResult`.
+   the object it planned from, returns it to its ready pose in joint space, and gives the `BehaviourResult`;
+5. judges it on the object at rest: with the hand back at its ready pose, the first detected frame after it got
+   there (holding still up to ``rest_ticks`` ticks) is the final state, and a success the monitor saw while the
+   hand covered part of the object whose object lies ``epsilon_m`` or more from the goal at rest ends
+   ``off_goal_at_rest`` (``stopped_error_m`` keeps the error the monitor stopped on). Measured in the main job on
+   an L-bracket outside the library: the registered model turned 5 degrees off for six frames under the hand,
+   0.5 cm off, the monitor's two frames fell inside them, and "success at 1.0 cm" lay 1.5 cm from the goal in
+   truth; at rest, seen whole, the same proxy was 0.14 cm off (1.4 cm from the goal).
 
 The other arm holds still throughout. A placement out of reach (every contact tried) ends the behaviour with outcome
 ``unreachable``, no contact to choose (no learner to ask, no boundary) with ``no_placement``, a
 hand stopped on its way down more than ``contact_tolerance_m`` short of its start (on the object) with ``blocked``.
+A hand that did not get back to its ready pose may still cover the object: that behaviour is judged on its control
+phase's last frame, as the thesis judged every one.
 """
 
 from __future__ import annotations
@@ -55,7 +64,7 @@ from workers.executor.controllers import (ControlState, Controller, Goal, HandTw
                                           make_controller)
 from workers.executor.contacts import (ROTATE, STRAIGHT, Candidate, ContactRule, ContactScorer, ContactUnavailable,
                                        PushSpec, make_contact_rule, push_from_contact)
-from workers.executor.monitoring import SUCCESS, Monitor, MonitorConfig
+from workers.executor.monitoring import OFF_GOAL_AT_REST, SUCCESS, Monitor, MonitorConfig
 from workers.executor.primitives import PRIMITIVES, Placement, Primitive, make_primitive
 from workers.geometry import heading_of_axis, wrap_angle
 from workers.tracker.proxies import proxy_class
@@ -117,6 +126,8 @@ class BehaviourConfig(msgspec.Struct, kw_only=True, frozen=True):
             arm's joint-space swing to the ready pose passes over what it pushed. Measured in the recorded
             compare-controllers run: raised only ``approach_clearance_m``, the arm swinging back knocked the teddy
             bear 17 cm after MPC had pushed it to 1.6 cm of its goal.
+        rest_ticks: Ticks the hand, back at its ready pose, holds still for a frame of the object at rest, on which
+            the behaviour is judged (0: on the control phase's last frame, as the thesis did).
     """
 
     table_height_m: float = 0.72
@@ -128,6 +139,7 @@ class BehaviourConfig(msgspec.Struct, kw_only=True, frozen=True):
     track_every_proxy: bool = False
     contact_tries: int = 5
     retreat_above_top_m: float = 0.09
+    rest_ticks: int = 10
 
 
 class BehaviourRejected(Exception):
@@ -302,7 +314,15 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
     duration = state.time_s - start_time
     primitive.after_control(arm, side)
     retreated = retreat(arm, side, config, clear_z)
-    error = math.hypot(final.x_m - goal.x_m, final.y_m - goal.y_m)
+    stopped_error = error = math.hypot(final.x_m - goal.x_m, final.y_m - goal.y_m)
+    rest = track_at_rest(arm, perception, request.proxy, side, config.rest_ticks) if retreated else None
+    if rest is not None:
+        final = rest.object
+        error = math.hypot(final.x_m - goal.x_m, final.y_m - goal.y_m)
+        if outcome == SUCCESS and error >= request.epsilon_m:
+            outcome = OFF_GOAL_AT_REST
+            reason = (f"within {request.epsilon_m:g} m of the goal under the hand ({stopped_error:.3f} m), "
+                      f"{error:.3f} m from it at rest")
     heading_error = None
     if goal.theta_rad is not None and final.theta_rad is not None:
         heading_error = abs(goal.theta_rad - final.theta_rad)
@@ -310,7 +330,8 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
                            heading_error_rad=heading_error, start_x_m=float(start_xy[0]), start_y_m=float(start_xy[1]),
                            final_x_m=final.x_m, final_y_m=final.y_m, duration_s=duration, ticks=ticks, reason=reason,
                            retreated=retreated, goal_x_m=goal.x_m, goal_y_m=goal.y_m, goal_theta_rad=goal.theta_rad,
-                           start_theta_rad=first.theta_rad, final_theta_rad=final.theta_rad)
+                           start_theta_rad=first.theta_rad, final_theta_rad=final.theta_rad,
+                           stopped_error_m=stopped_error, at_rest=rest is not None)
 
 
 def seed_of(labels: dict[str, str]) -> int:
@@ -364,6 +385,19 @@ def retreat(arm: ArmPort, side: str, config: BehaviourConfig, up_to_z_m: float |
         log.warning("executor: the retreat to the ready pose failed: %s", failure)
         return False
     return True
+
+
+def track_at_rest(arm: ArmPort, perception: PerceptionPort, proxy: str, side: str,
+                  ticks: int) -> TrackedObject | None:
+    """The first detected track of ``proxy`` from a frame taken after now (the hand back at its ready pose), the
+    arms held still up to ``ticks`` ticks; None when none came."""
+    since_ns = arm.states[side].header.stamp_ns
+    for _ in range(ticks):
+        states = arm.step()
+        track = perception.track(proxy, states[side].header.stamp_ns)
+        if track is not None and track.detected and track.header.stamp_ns > since_ns:
+            return track
+    return None
 
 
 def push_spec(request: BehaviourRequest) -> PushSpec:

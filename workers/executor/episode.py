@@ -3,8 +3,9 @@
 `run_episode` talks to running workers over a bus: it waits for the simulator's services, resets the table and
 places the object, asks ``control/behaviour`` for the push, and collects the tracked object, the ground truth
 and the control records meanwhile. A push that ran and ended short of the goal (the monitor stopped it: it
-overshot, slipped past, stalled, lost the object or ran out of time) is followed by another from where the object
-is now, up to ``pushes`` behaviours, as an operator would ask the robot again; each is its own episode in the log.
+overshot, slipped past, stalled, lost the object or ran out of time), or whose success under the hand the object
+at rest did not confirm (``off_goal_at_rest``), is followed by another from where the object is now, up to
+``pushes`` behaviours, as an operator would ask the robot again; each is its own episode in the log.
 A behaviour that never ran (out of reach, blocked, no placement) would only fail again from the same place. It
 prints each push's result (the final error as the proxy saw it, and in truth: at the object's origin and at the
 centre of its true footprint, the point a footprint-based proxy reports, which an object file may put elsewhere
@@ -26,7 +27,7 @@ from bus.errors import QueryError
 from schemas.control import BehaviourRequest, BehaviourResult
 from schemas.sim import ListObjectsRequest, ResetRequest, SpawnRequest
 from schemas.topics import CONTROL_BEHAVIOUR, CONTROL_STEP, SIM_LIST, SIM_RESET, SIM_SPAWN, TRUTH_OBJECTS
-from workers.executor.monitoring import ABORT_REASONS
+from workers.executor.monitoring import ABORT_REASONS, OFF_GOAL_AT_REST
 from workers.sim.objects import footprint_centre_xy, load_library
 
 
@@ -137,7 +138,7 @@ def run_episode(bus: Bus, config: EpisodeConfig) -> BehaviourResult:
                                    labels=dict(object=config.object, push=str(push + 1)))
         result = bus.query(CONTROL_BEHAVIOUR, request, timeout_s=config.behaviour_timeout_s)
         _print_result(config, result, truth, poses, push)
-        if result.outcome not in ABORT_REASONS:  # a success, or a behaviour that never ran
+        if result.outcome not in (*ABORT_REASONS, OFF_GOAL_AT_REST):  # a success, or a behaviour that never ran
             break
     if config.out:
         path = Path(config.out) / "trajectory.png"

@@ -33,6 +33,7 @@ NOT_BETWEEN = "not_between"
 TIMEOUT = "timeout"
 ABORT_REASONS = (NO_OBJECT, NOT_MOVING, TOO_FAR, NOT_BETWEEN, TIMEOUT)
 HIDDEN = "hidden"  # (a condition the monitor times, ending as NO_OBJECT)
+OFF_GOAL_AT_REST = "off_goal_at_rest"  # (the behaviour's, after the monitor: its success not seen at rest)
 
 
 @dataclass(frozen=True)

@@ -31,9 +31,11 @@ class World:
 
     def __init__(self, x: float, y: float) -> None:
         self.xy = np.array([x, y])
+        self.hand_down = False  # a hand at the object's height (the last hand that moved)
 
     def touch(self, hand: np.ndarray) -> None:
-        if hand[2] > 0.72 + 0.1:  # above the object
+        self.hand_down = hand[2] <= 0.72 + 0.1
+        if not self.hand_down:  # above the object
             return
         offset = self.xy - hand[:2]
         distance = float(np.linalg.norm(offset))
@@ -93,12 +95,13 @@ class FakeArm:
 
 class FakePerception:
     """The object as a proxy sees it: exact, with its footprint, except on the ticks listed in ``hidden`` (where,
-    as the tracker does, the track repeats the last estimate, not detected)."""
+    as the tracker does, the track repeats the last estimate, not detected), and off by ``bias_under_hand`` (x, y)
+    while a hand is down at the object."""
 
     def __init__(self, world: World, hidden: set[int] = frozenset(), present: bool = True,
-                 every_ticks: int = 1, height_m: float = 0.06) -> None:
+                 every_ticks: int = 1, height_m: float = 0.06, bias_under_hand=(0.0, 0.0)) -> None:
         self.world, self.hidden, self.present, self.every_ticks = world, hidden, present, every_ticks
-        self.height_m = height_m
+        self.height_m, self.bias_under_hand = height_m, np.asarray(bias_under_hand, dtype=float)
         self.resets: list[list[str] | None] = []
         self.last = ObjectState()
 
@@ -111,7 +114,7 @@ class FakePerception:
         if not self.present or tick in self.hidden:
             return TrackedObject(header=Header(stamp_ns=stamp_ns), proxy=proxy, detected=False, reason="hidden",
                                  object=self.last)
-        x, y = self.world.xy
+        x, y = self.world.xy + (self.bias_under_hand if self.world.hand_down else 0.0)
         angles = np.linspace(0, 2 * math.pi, 16, endpoint=False)
         boundary = [Point2(float(x + RADIUS_M * math.cos(a)), float(y + RADIUS_M * math.sin(a))) for a in angles]
         footprint = Footprint(boundary=boundary, rectangle=Rectangle2(centre=Point2(float(x), float(y)),
@@ -122,10 +125,11 @@ class FakePerception:
                              footprint=footprint)
 
 
-def _run(request: BehaviourRequest, world: World, perception: FakePerception | None = None, plans: list | None = None):
+def _run(request: BehaviourRequest, world: World, perception: FakePerception | None = None, plans: list | None = None,
+         config: BehaviourConfig = BehaviourConfig()):
     arm, records = FakeArm(world), []
     perception = perception or FakePerception(world)
-    result = run_behaviour(check_request(request), arm, perception, behaviour_id=7, episode_id="e/1",
+    result = run_behaviour(check_request(request), arm, perception, config, behaviour_id=7, episode_id="e/1",
                            on_plan=None if plans is None else plans.append, on_tick=records.append)
     return result, arm, perception, records
 
@@ -146,6 +150,29 @@ def test_a_push_reaches_the_goal_from_a_start_behind_the_object_and_records_ever
     assert len(records) == result.ticks and all(r.behaviour_id == 7 and r.arm == "l" for r in records)
     assert records[0].object.y_m == pytest.approx(0.1) and records[-1].object.y_m < records[0].object.y_m
     assert all(fields is None for side, fields in arm.commands if side == "r")  # the other arm holds still
+
+
+def test_a_success_seen_under_the_hand_is_judged_again_with_the_object_at_rest():
+    # Under the hand the proxy says the object is 1.5 cm farther along toward the goal than it is.
+    request = BehaviourRequest(goal_x_m=0.65, goal_y_m=-0.1, proxy="centroid", controller="centroid_alignment",
+                               primitive="overhead_push", arm="l", epsilon_m=0.01)
+    world = World(0.65, 0.1)
+    result, arm, _, _ = _run(request, world, FakePerception(world, bias_under_hand=(0.0, -0.015)))
+    true_error = float(np.linalg.norm(world.xy - (0.65, -0.1)))
+    assert result.outcome == "off_goal_at_rest" and not result.success and result.at_rest, result
+    assert result.stopped_error_m < 0.01 < true_error  # the monitor stopped on a success that was not there
+    assert result.position_error_m == pytest.approx(true_error, abs=1e-6)  # at rest, seen as it is
+    assert (result.final_x_m, result.final_y_m) == pytest.approx(tuple(world.xy))
+    assert arm.moves[-1][1] == dict(ready=True, joint_space=True)  # judged after the hand had left
+    # judged on the control phase's last frame, as the thesis did: a success
+    world = World(0.65, 0.1)
+    result, _, _, _ = _run(request, world, FakePerception(world, bias_under_hand=(0.0, -0.015)),
+                           config=BehaviourConfig(rest_ticks=0))
+    assert result.outcome == "success" and not result.at_rest and result.position_error_m < 0.01, result
+    # an unbiased proxy's success stands at rest
+    world = World(0.65, 0.1)
+    result, _, _, _ = _run(request, world)
+    assert result.outcome == "success" and result.at_rest and result.position_error_m < 0.01, result
 
 
 def test_the_hand_leaves_over_the_top_of_a_tall_object_before_it_swings_back_to_its_ready_pose():

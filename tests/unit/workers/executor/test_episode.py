@@ -32,8 +32,9 @@ def _stack(outcomes: list[str]) -> tuple[InMemoryBus, list]:
     return InMemoryBus("c", "episode", network), requests
 
 
-def test_a_push_that_ends_short_is_followed_by_another_each_its_own_episode():
-    bus, requests = _stack(["too_far", "success"])
+@pytest.mark.parametrize("short", ["too_far", "off_goal_at_rest"])
+def test_a_push_that_ends_short_is_followed_by_another_each_its_own_episode(short):
+    bus, requests = _stack([short, "success"])
     result = run_episode(bus, EpisodeConfig(wait_s=5.0, pushes=3))
     assert result.outcome == "success"
     assert [r.episode_id for r in requests] == ["episode/food_box", "episode/food_box/push-2"]

@@ -2,11 +2,13 @@
 the food box pushed 0.2 m, a pull, bad requests.
 
 Success is what the executor saw through its proxy (epsilon 0.02 m), as in the thesis, whose robot had no other
-measure; the tests also check the ground truth. The centroid proxy sits 1.5 to 2 cm from the food box's true centre
-(its visible side faces pull it toward the camera; `pushlab eval perception`), and the overhead hand hides the
-box's near side while it pushes, which pulls the centroid further (measured: the box ends 4.8 cm from the goal in
-truth with centroid alignment, 3.5 cm with MPC, while the proxy reports 1.9 cm). With the bounding-box proxy
-(0.1 cm off when unoccluded) the true error is within epsilon (measured 1.7 cm).
+measure, and then saw again with the object at rest once the hand had left (``off_goal_at_rest`` when it was not
+within epsilon then); the tests also check the ground truth. The centroid proxy sits 1.5 to 2 cm from the food
+box's true centre (its visible side faces pull it toward the camera; `pushlab eval perception`), and the overhead
+hand hides the box's near side while it pushes, which pulls the centroid further (measured: the box ends 4.8 cm
+from the goal in truth with centroid alignment, 3.5 cm with MPC, while the proxy reports 1.9 cm under the hand,
+and over 2 cm at rest). With the bounding-box proxy (0.1 cm off when unoccluded) the true error is within epsilon
+(measured 1.7 cm).
 """
 
 from __future__ import annotations
@@ -54,12 +56,13 @@ def rig():
 def test_the_food_box_pushed_0_2_m_ends_within_epsilon_of_the_goal(rig, controller):
     result, truth = rig.run("food_box", 0.7, 0.1, goal_x_m=0.7, goal_y_m=-0.1, proxy="centroid",
                             controller=controller, primitive="overhead_push")
-    assert result.success and result.outcome == "success", result
-    assert result.arm == "l" and result.position_error_m < 0.02 and result.retreated
+    assert result.stopped_error_m < 0.02 and result.at_rest, result  # the monitor's success, under the hand
+    assert result.outcome == ("success" if result.position_error_m < 0.02 else "off_goal_at_rest"), result
+    assert result.arm == "l" and result.retreated
     assert math.hypot(truth.x - 0.7, truth.y + 0.1) < 0.02 + CENTROID_BIAS_M, truth
     assert rig.records and rig.records[0].controller == controller and rig.records[-1].behaviour_id >= 1
     # the behaviour is an episode in the log, with its plan, and every tick says how old its state is
-    assert [e.event for e in rig.episodes] == ["start", "end"] and rig.episodes[1].labels["outcome"] == "success"
+    assert [e.event for e in rig.episodes] == ["start", "end"] and rig.episodes[1].labels["outcome"] == result.outcome
     assert rig.episodes[1].labels["arm"] == "l" and rig.episodes[0].labels["controller"] == controller
     assert len(rig.plans) == 1 and rig.plans[0].behaviour_id == rig.records[0].behaviour_id
     assert rig.plans[0].contact.y > rig.plans[0].object.y_m  # the far side from the goal, which lies toward -y
@@ -77,7 +80,7 @@ def test_with_an_unbiased_proxy_the_true_error_is_within_epsilon(rig):
 def test_a_pull_moves_an_object_toward_the_robot(rig):
     result, truth = rig.run("tv_remote", 0.68, -0.15, goal_x_m=0.5, goal_y_m=-0.15, proxy="centroid",
                             controller="direct_goal_pull", primitive="gripper_pull")
-    assert result.outcome in ("success", "not_moving", "timeout"), result
+    assert result.outcome in ("success", "off_goal_at_rest", "not_moving", "timeout"), result
     assert truth.x < 0.68 - 0.05, truth  # it came at least 5 cm toward the robot
 
 
