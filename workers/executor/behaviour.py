@@ -29,9 +29,9 @@ A behaviour:
 4. raises the hand straight up, by ``approach_clearance_m`` and at least ``retreat_above_top_m`` above the top of
    the object it planned from, returns it to its ready pose in joint space, and gives the `BehaviourResult`;
 5. judges it on the object at rest: with the hand back at its ready pose, the first detected frame after it got
-   there (holding still up to ``rest_ticks`` ticks) is the final state, and a success the monitor saw while the
-   hand covered part of the object whose object lies ``epsilon_m`` or more from the goal at rest ends
-   ``off_goal_at_rest`` (``stopped_error_m`` keeps the error the monitor stopped on). Measured in the main job on
+   there (holding still up to ``rest_ticks`` ticks) is the final state, and a success the monitor saw under the
+   hand ends ``off_goal_at_rest`` when the object at rest lies ``epsilon_m`` or more from the goal
+   (``stopped_error_m`` keeps the error the monitor stopped on). Measured in the main job on
    an L-bracket outside the library: the registered model turned 5 degrees off for six frames under the hand,
    0.5 cm off, the monitor's two frames fell inside them, and "success at 1.0 cm" lay 1.5 cm from the goal in
    truth; at rest, seen whole, the same proxy was 0.14 cm off (1.4 cm from the goal).
