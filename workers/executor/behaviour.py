@@ -314,15 +314,14 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
     duration = state.time_s - start_time
     primitive.after_control(arm, side)
     retreated = retreat(arm, side, config, clear_z)
-    stopped_error = error = math.hypot(final.x_m - goal.x_m, final.y_m - goal.y_m)
+    stopped_error = math.hypot(final.x_m - goal.x_m, final.y_m - goal.y_m)
     rest = track_at_rest(arm, perception, request.proxy, side, config.rest_ticks) if retreated else None
-    if rest is not None:
-        final = rest.object
-        error = math.hypot(final.x_m - goal.x_m, final.y_m - goal.y_m)
-        if outcome == SUCCESS and error >= request.epsilon_m:
-            outcome = OFF_GOAL_AT_REST
-            reason = (f"within {request.epsilon_m:g} m of the goal under the hand ({stopped_error:.3f} m), "
-                      f"{error:.3f} m from it at rest")
+    final = final if rest is None else rest.object
+    error = math.hypot(final.x_m - goal.x_m, final.y_m - goal.y_m)
+    if rest is not None and outcome == SUCCESS and error >= request.epsilon_m:
+        outcome = OFF_GOAL_AT_REST
+        reason = (f"within {request.epsilon_m:g} m of the goal under the hand ({stopped_error:.3f} m), "
+                  f"{error:.3f} m from it at rest")
     heading_error = None
     if goal.theta_rad is not None and final.theta_rad is not None:
         heading_error = abs(goal.theta_rad - final.theta_rad)
