@@ -92,6 +92,10 @@ class RawQuery(Protocol):
 
     def reply_error(self, payload: bytes) -> None: ...
 
+    def finish(self) -> None:
+        """Sends the final reply: the client's query returns now. Called once, after `reply` or `reply_error`, and
+        before the bus's own bookkeeping (the reply's mirror), which the client must not wait for."""
+
 
 class Subscription(Protocol):
     """A handle on a subscription or a served service; `close` is idempotent."""
@@ -334,6 +338,7 @@ class BusBase(abc.ABC):
             self._stamp(key, reply)
             payload = codec.encode(reply)
             query.reply(payload, codec.encode_attachment(codec.attachment_for(reply)))
+            query.finish()
             self._mirror(key, REPLY_MIRROR, "reply", request, payload)
 
         return self._keep(self._serve_raw(key, on_query))
@@ -342,6 +347,7 @@ class BusBase(abc.ABC):
         self._stamp(key, error)
         payload = codec.encode(error)
         query.reply_error(payload)
+        query.finish()
         self._mirror(key, REPLY_MIRROR, "error", request, payload)
 
     def _mirror(self, key: str, suffix: str, kind: str, request: Message | None, payload: bytes) -> None:

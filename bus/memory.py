@@ -77,6 +77,9 @@ class _Query:
     def reply_error(self, payload: bytes) -> None:
         self.replies.append(RawReply(bytes(payload), True))
 
+    def finish(self) -> None:
+        """Nothing to send: the query returns when the server's callback does."""
+
 
 class InMemoryBus(BusBase):
     """A `Bus` whose transport is a list of callbacks.

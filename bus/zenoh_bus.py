@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import logging
+import queue
 import threading
 import time
 from dataclasses import dataclass
@@ -103,6 +104,43 @@ def routers_reachable(session: zenoh.Session) -> int:
     return len(session.info.routers_zid())
 
 
+class _QueryThreads:
+    """Runs every query's handler on a thread of its own, as many at once as queries are in flight (a behaviour's
+    handler runs for a minute and holds no other query back), reusing the threads that are idle: starting a thread
+    cost 0.7 ms of a 2-core machine's score query (measured), handing work to a waiting one a fraction of that.
+
+    One per process, shared by its buses. Its daemon threads stay, idle, for the process's life: as many as queries
+    were ever in flight at once.
+    """
+
+    def __init__(self) -> None:
+        self._tasks: queue.SimpleQueue = queue.SimpleQueue()
+        self._lock = threading.Lock()
+        self._idle = 0  # threads waiting for a task (or about to), no task promised to them yet
+
+    def submit(self, task: Callable[[], None]) -> None:
+        with self._lock:
+            start = self._idle == 0
+            if not start:
+                self._idle -= 1
+        self._tasks.put(task)
+        if start:
+            threading.Thread(target=self._serve, name="zenoh query handler", daemon=True).start()
+
+    def _serve(self) -> None:
+        while True:
+            task = self._tasks.get()
+            try:
+                task()
+            except Exception:  # noqa: BLE001 - a handler's error is the bus's to report; the thread serves on
+                log.exception("a query's handler raised")
+            with self._lock:
+                self._idle += 1
+
+
+_query_threads = _QueryThreads()
+
+
 @dataclass
 class _ZenohQuery:
     key: str
@@ -115,6 +153,10 @@ class _ZenohQuery:
 
     def reply_error(self, payload: bytes) -> None:
         self.query.reply_err(payload, encoding=ENCODING_JSON)
+
+    def finish(self) -> None:
+        """Drops the query, which sends Zenoh's final reply (dropping it again is a no-op)."""
+        self.query.drop()
 
 
 class _Undeclarable:
@@ -189,16 +231,16 @@ class ZenohBus(BusBase):
 
     def _serve_raw(self, key: str, callback: Callable[[RawQuery], None]) -> _Undeclarable:
         def answer(query: zenoh.Query) -> None:
-            with query:  # the final reply is sent when the query is dropped
+            with query:  # the final reply is sent when the query is dropped: by `finish`, or here if the bus did not
                 payload = query.payload
                 attachment = query.attachment
                 callback(_ZenohQuery(key, payload.to_bytes() if payload is not None else b"",
                                      attachment.to_bytes() if attachment is not None else None, query))
 
         def on_query(query: zenoh.Query) -> None:
-            # Each query is answered on its own thread: a long handler (a behaviour runs for a minute) must not
-            # hold Zenoh's callback thread, which also delivers the samples that handler waits for.
-            threading.Thread(target=answer, args=(query,), name=f"query {key}", daemon=True).start()
+            # Each query is answered on a thread of its own: a long handler (a behaviour runs for a minute) must
+            # not hold Zenoh's callback thread, which also delivers the samples that handler waits for.
+            _query_threads.submit(lambda: answer(query))
 
         return _Undeclarable(self.session.declare_queryable(key, on_query, complete=True))
 
