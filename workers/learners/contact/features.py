@@ -133,17 +133,21 @@ def _band_walk(local: np.ndarray, half_width_m: float) -> np.ndarray:
     in-band flags in walking order, the length of the leading run each way, then every point by its steps from
     the start."""
     m, n = local.shape[:2]
-    nearest = np.argmin(local[:, :, 0] ** 2 + local[:, :, 1] ** 2, axis=1)
-    in_band = np.abs(local[:, :, 1]) <= half_width_m
-    steps = np.arange(n)[None, :]
-    walked = np.take_along_axis(in_band, (nearest[:, None] + steps) % n, axis=1)
+    x, y = local[:, :, 0], local[:, :, 1]
+    nearest = np.argmin(x * x + y * y, axis=1)
+    in_band = np.abs(y) <= half_width_m
+    # each row in walking order (from its nearest point on), read from the row laid twice end to end: a gather on
+    # flat indices, several times quicker than `take_along_axis` with a modulo on arrays of this size
+    twice = np.concatenate([in_band, in_band], axis=1).ravel()
+    walked = twice[(nearest + 2 * n * np.arange(m))[:, None] + np.arange(n)[None, :]]
 
     def leading_run(flags: np.ndarray) -> np.ndarray:
         out = ~flags
         return np.where(out.any(axis=1), np.argmax(out, axis=1), flags.shape[1])
 
     forward, backward = leading_run(walked[:, 1:]), leading_run(walked[:, :0:-1])
-    offset = (steps - nearest[:, None]) % n  # each point's steps from the start, walking forward
+    offset = np.arange(n)[None, :] - nearest[:, None]  # each point's steps from the start, walking forward
+    offset += n * (offset < 0)
     return (offset <= forward[:, None]) | (offset >= n - backward[:, None])
 
 
@@ -162,9 +166,10 @@ def local_histograms(points: np.ndarray, contacts: np.ndarray, frames: np.ndarra
     local = _local_coordinates(points, contacts, frames) if local is None else local
     selected = _band_walk(local, params.local_half_width_m)
     half, bins = params.local_half_width_m, params.local_bins
-    cell = np.floor((local + half) / (2 * half) * bins).astype(int)
-    cell[local == half] = bins - 1  # the square's far edges belong to its last cells, as in numpy's histogram2d
-    inside = selected & np.all((local >= -half) & (local <= half), axis=2)
+    # the square's far edges belong to its last cells, as in numpy's histogram2d (points past them are not kept)
+    cell = np.minimum(np.floor((local + half) / (2 * half) * bins).astype(int), bins - 1)
+    x, y = local[:, :, 0], local[:, :, 1]
+    inside = selected & (np.abs(x) <= half) & (np.abs(y) <= half)
     counts = _histograms(cell[:, :, 0] * bins + cell[:, :, 1], inside, bins * bins)
     return _normalised_binary(counts)
 
@@ -174,12 +179,17 @@ def global_histograms(points: np.ndarray, contacts: np.ndarray, frames: np.ndarr
     """(m, ``global_angle_bins`` x ``global_radius_bins``): the shape context of the outline ``points`` about each
     contact, its first angle bin starting at the contact-to-centre direction."""
     local = _local_coordinates(points, contacts, frames) if local is None else local
-    radius = np.hypot(local[:, :, 0], local[:, :, 1])
-    angle = np.mod(np.arctan2(local[:, :, 1], local[:, :, 0]), 2 * math.pi)
+    x, y = local[:, :, 0], local[:, :, 1]
+    radius = np.sqrt(x * x + y * y)
+    angle = np.arctan2(y, x)
+    angle += 2 * math.pi * (angle < 0)  # into [0, 2 pi)
     edges = np.geomspace(params.global_min_radius_m, params.global_max_radius_m, params.global_radius_bins + 1)
     # the contact's own point (radius 0) has no angle: left out, as shape context leaves out its reference point
     keep = (radius < params.global_max_radius_m) & (radius > 0)
-    radial = np.clip(np.searchsorted(edges, radius, side="right") - 1, 0, params.global_radius_bins - 1)
+    # each radius's bin, the nearer ones in the first and the farther in the last: the inner edges it reaches
+    radial = np.zeros(radius.shape, dtype=int)
+    for edge in edges[1:-1]:
+        radial += radius >= edge
     angular = np.minimum((angle / (2 * math.pi) * params.global_angle_bins).astype(int), params.global_angle_bins - 1)
     length = params.global_angle_bins * params.global_radius_bins
     counts = _histograms(angular * params.global_radius_bins + radial, keep, length)

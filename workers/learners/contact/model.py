@@ -83,13 +83,28 @@ class Histograms:
         rows: (n, k) the histograms.
         counts: (n,) each row's non-empty cells when every row is binarised and normalised, else None.
         occupied: (n, k) 1.0 where a cell is non-empty (with ``counts`` only).
+        bits: (n,) the non-empty cells as the bits of one integer (with ``counts``, and k of at most 64), else None:
+            the cells two rows share are then the bits their AND sets, counted at once (`shared_cells`).
     """
 
     def __init__(self, rows: np.ndarray) -> None:
         self.rows = np.asarray(rows, dtype=float)
         self.counts = _binary_counts(self.rows)
         self.occupied = (self.rows > 0).astype(float) if self.counts is not None else None
+        self.bits = None
+        if self.counts is not None and self.rows.shape[1] <= 64:
+            packed = np.zeros((len(self.rows), 8), dtype=np.uint8)
+            packed[:, :(self.rows.shape[1] + 7) // 8] = np.packbits(self.rows > 0, axis=1, bitorder="little")
+            self.bits = packed.view(np.uint64).ravel()
         self._tables: tuple[np.ndarray, np.ndarray] | None = None
+
+    def shared_cells(self, other: "Histograms") -> np.ndarray:
+        """(n, len(other)) how many non-empty cells each row shares with each of ``other``'s (both with ``counts``):
+        a popcount of the rows' bits where both have them, else a matrix product of the occupancies (the same
+        integers, exactly)."""
+        if self.bits is not None and other.bits is not None:
+            return np.bitwise_count(self.bits[:, None] & other.bits[None, :]).astype(float)
+        return self.occupied @ other.occupied.T
 
     def tables(self) -> tuple[np.ndarray, np.ndarray]:
         """(constant, slope), each (k + 1, n): chi2 between a row with p non-empty cells and row j of these is
@@ -123,7 +138,7 @@ def chi2_exp_kernel(a: np.ndarray | Histograms, b: np.ndarray | Histograms, gamm
         return chi2_kernel(a.rows, b.rows, gamma=gamma)
     constant, slope = b.tables()
     p = a.counts.astype(int)
-    chi2 = constant[p] - (a.occupied @ b.occupied.T) * slope[p]
+    chi2 = constant[p] - a.shared_cells(b) * slope[p]
     return np.exp(-gamma * chi2)
 
 

@@ -114,3 +114,32 @@ def test_the_counted_band_walk_selects_what_stepping_the_outline_selects():
         local = rng.normal(0.0, 0.03, (int(rng.integers(1, 12)), int(rng.integers(3, 40)), 2))
         half_width = float(rng.uniform(0.002, 0.06))
         assert np.array_equal(_band_walk(local, half_width), stepped(local, half_width))
+
+
+def test_the_global_histogram_puts_each_outline_point_in_its_log_polar_cell():
+    """Against a point-by-point shape context: angle from the contact-to-centre direction, log-spaced radius (the
+    local coordinates rounded as the features round them, so a point on the contact's own side has angle 90 or 270
+    degrees exactly)."""
+    import bisect
+
+    from workers.learners.contact.features import ROUND_DIGITS, global_histogram
+
+    edges = list(np.geomspace(PARAMS.global_min_radius_m, PARAMS.global_max_radius_m, PARAMS.global_radius_bins + 1))
+    rng = np.random.default_rng(8)
+    for shape in (SQUARE, L_SHAPE, _rotated(L_SHAPE, 0.7) * 2.2):
+        points = outline(shape, PARAMS)
+        centre = area_centroid(shape)
+        for contact in points[rng.choice(len(points), 6, replace=False)]:
+            frame = contact_frame(contact, centre)
+            counts = np.zeros(PARAMS.global_angle_bins * PARAMS.global_radius_bins)
+            for point in points:
+                x, y = np.round(frame @ (point - contact), ROUND_DIGITS) + 0.0
+                radius = math.hypot(x, y)
+                if not 0 < radius < PARAMS.global_max_radius_m:
+                    continue
+                angle = math.atan2(y, x) % (2 * math.pi)
+                ring = min(max(bisect.bisect_right(edges, radius) - 1, 0), PARAMS.global_radius_bins - 1)
+                sector = min(int(angle / (2 * math.pi) * PARAMS.global_angle_bins), PARAMS.global_angle_bins - 1)
+                counts[sector * PARAMS.global_radius_bins + ring] += 1
+            expected = (counts > 0) / np.count_nonzero(counts)
+            assert np.allclose(global_histogram(points, contact, frame, PARAMS), expected)

@@ -124,3 +124,19 @@ def test_the_closed_form_for_binarised_histograms_is_scikit_learns_chi2_kernel()
         assert np.allclose(chi2_exp_kernel(a[:, part], b[:, part], 2.0), chi2_kernel(a[:, part], b[:, part], gamma=2.0))
     general = rng.random((5, 10))  # not binarised: scikit-learn's kernel
     assert np.allclose(chi2_exp_kernel(general, general, 0.5), chi2_kernel(general, general, gamma=0.5))
+
+
+def test_shared_cells_counted_on_bits_are_the_occupancies_product():
+    """Up to 64 cells, the shared cells are a popcount of the rows' bits; past 64 a matrix product; both exact."""
+    from workers.learners.contact.model import Histograms
+
+    rng = np.random.default_rng(7)
+    for cells in (1, 36, 60, 64, 65):
+        rows = [(rng.random((n, cells)) < 0.3).astype(float) for n in (25, 18)]
+        for part in rows:
+            part[2] = 0.0  # an empty histogram
+            part /= np.maximum(part.sum(axis=1, keepdims=True), 1.0)
+        a, b = Histograms(rows[0]), Histograms(rows[1])
+        assert (a.bits is not None) == (cells <= 64)
+        expected = (rows[0] > 0).astype(int) @ (rows[1] > 0).astype(int).T
+        assert np.array_equal(a.shared_cells(b), expected)
