@@ -2,9 +2,15 @@
 
 * **training**: the pushes of ``datasets/experiments/collect-contacts/logs`` (when that run is here) read into
   examples, then both kinds' SVRs fitted on all of them; without the logs, on synthetic pushes (and it says so);
-* **score query, 200 boundary points**: in the process (features + prediction, the baseline), over the in-memory
-  bus, and over Zenoh from this process to a ``pushlab learner contact`` process through a router (the target:
-  a median of at most 5 ms end to end).
+* **score query, 200 boundary points**, on the models a fresh clone serves (``datasets/models/contact``; the ones
+  just trained when those are not here, and it says which): in the process (features + prediction, the baseline),
+  over the in-memory bus, and over Zenoh from this process to a ``pushlab learner contact`` process (the target: a
+  median of at most 5 ms end to end), in both of Zenoh's topologies on one router:
+
+  - **via the router**: the learner and its client are the router's clients (the default deployment); every query
+    and reply crosses the router's process;
+  - **peer to peer**: both are peers that listen on loopback and connect to the same router, which introduces
+    them (gossip); the query then goes straight from one to the other.
 """
 
 from __future__ import annotations
@@ -18,16 +24,19 @@ from pathlib import Path
 import numpy as np
 
 from bus import InMemoryBus, InMemoryNetwork
-from bus.measurement import stats_ms
+from bus.measurement import free_port, stats_ms
+from bus.zenoh_bus import ZenohBus
 from schemas.learning import ContactScoreRequest
 from schemas.perception import Point2
 from schemas.topics import LEARN_CONTACT_SCORE
 from workers.bench.bus import CELL, BenchStack, _wait_for
 from workers.geometry import resample_closed_polyline
 from workers.learners.contact.learner import train
+from workers.learners.contact.model import ContactModel
 from workers.worker_registry import make_worker
 
 COLLECTED = Path("datasets") / "experiments" / "collect-contacts" / "logs"
+SHIPPED = Path("datasets") / "models" / "contact"
 POINTS = 200
 
 
@@ -81,19 +90,47 @@ def run(quick: bool = False) -> list[dict]:
     request = ContactScoreRequest(kind="straight", boundary=[Point2(float(x), float(y)) for x, y in outline],
                                   centroid=Point2(0.6, 0.0))
     with tempfile.TemporaryDirectory() as folder:
-        files = [str(models[k].save(Path(folder) / f"{k}.npz")) for k in models]
+        shipped = [SHIPPED / f"{kind}.npz" for kind in models]
+        if all(path.is_file() for path in shipped):
+            files, served = [str(path) for path in shipped], str(SHIPPED)
+        else:
+            files, served = [str(models[k].save(Path(folder) / f"{k}.npz")) for k in models], "just trained"
         local = make_worker("learner", models=files)
         in_process = _timed(lambda: local.learner.score("straight", outline, (0.6, 0.0)), rounds)
         network = InMemoryNetwork()
         local.attach(InMemoryBus(CELL, "learner", network))
         client = InMemoryBus(CELL, "bench-client", network)
         in_memory = _timed(lambda: client.query(LEARN_CONTACT_SCORE, request, timeout_s=10), rounds)
-        with BenchStack() as stack:
-            stack.start([sys.executable, "-m", "workers.cli", "learner", "contact", *sum((["--model", f] for f in files),
-                                                                                        []),
-                         "--connect", stack.endpoint, "--cell", CELL])
-            bus = stack.bus("bench-learner")
+        over_zenoh = {topology: _over_zenoh(files, request, rounds, topology) for topology in TOPOLOGIES}
+    row = {"bench": "learner.score_query", "points": POINTS, "rounds": rounds, "models": served,
+           "support_vectors": {k: len(ContactModel.load(f).support) for k, f in zip(models, files)},
+           "in_process_ms": stats_ms(in_process), "in_memory_bus_ms": stats_ms(in_memory)}
+    for topology, times in over_zenoh.items():
+        row[f"zenoh_{topology}_ms"] = stats_ms(times)
+        row[f"zenoh_{topology}_over_in_process"] = round(float(np.median(times)) / float(np.median(in_process)), 2) \
+            if np.median(in_process) > 0 else math.nan
+    row["target_median_ms"] = 5.0
+    rows.append(row)
+    return rows
 
+
+TOPOLOGIES = ("via_router", "peer_to_peer")
+
+
+def _over_zenoh(files: list[str], request: ContactScoreRequest, rounds: int, topology: str) -> list[float]:
+    """Score-query round trips from this process to a learner process in ``topology`` (see the module docstring)."""
+    with BenchStack() as stack:
+        if topology == "via_router":
+            learner_flags: list[str] = []
+            bus = stack.bus("bench-learner")
+        else:
+            learner_flags = ["--mode", "peer", "--listen", f"tcp/127.0.0.1:{free_port()}"]
+            bus = ZenohBus(CELL, "bench-learner", mode="peer", connect=[stack.endpoint],
+                           listen=[f"tcp/127.0.0.1:{free_port()}"])
+        stack.start([sys.executable, "-m", "workers.cli", "learner", "contact",
+                     *sum((["--model", f] for f in files), []), "--connect", stack.endpoint, "--cell", CELL,
+                     *learner_flags])
+        try:
             def answers() -> bool:
                 try:
                     return bool(bus.query(LEARN_CONTACT_SCORE, request, timeout_s=1).scores)
@@ -101,15 +138,9 @@ def run(quick: bool = False) -> list[dict]:
                     return False
 
             if not _wait_for(answers, 60):
-                raise RuntimeError("the learner process did not answer")
-            for _ in range(20):  # warm the route
+                raise RuntimeError(f"the learner process did not answer ({topology})")
+            for _ in range(20):  # warm the route (peer to peer: until the direct link carries it)
                 bus.query(LEARN_CONTACT_SCORE, request, timeout_s=10)
-            over_zenoh = _timed(lambda: bus.query(LEARN_CONTACT_SCORE, request, timeout_s=10), rounds)
+            return _timed(lambda: bus.query(LEARN_CONTACT_SCORE, request, timeout_s=10), rounds)
+        finally:
             bus.close()
-    zenoh_stats = stats_ms(over_zenoh)
-    rows.append({"bench": "learner.score_query", "points": POINTS, "rounds": rounds,
-                 "in_process_ms": stats_ms(in_process), "in_memory_bus_ms": stats_ms(in_memory),
-                 "zenoh_end_to_end_ms": zenoh_stats, "target_median_ms": 5.0,
-                 "zenoh_over_in_process": round(float(np.median(over_zenoh)) / float(np.median(in_process)), 2)
-                 if np.median(in_process) > 0 else math.nan})
-    return rows
