@@ -199,6 +199,10 @@ class BusBase(abc.ABC):
         self._clock_ns = 0
         self._closed = False
         self._handles: list[Subscription] = []
+        # A served query's reply is sent, then mirrored: the client's next query may already be in another
+        # thread's hands by then. Each reply and its mirror, and each request's mirror, go under this lock, so the
+        # mirrors keep the order of the conversation (a request's after the reply that came before it).
+        self._mirror_order = threading.RLock()
 
     # --- life cycle -------------------------------------------------------------------------------------------
     def _start(self) -> None:
@@ -321,7 +325,8 @@ class BusBase(abc.ABC):
                 self._count_decode_error(key, error)
                 self._reply_error(query, key, None, ErrorReply(code="bad_request", reason=str(error)))
                 return
-            self._mirror(key, REQUEST_MIRROR, "request", request, query.payload)
+            with self._mirror_order:
+                self._mirror(key, REQUEST_MIRROR, "request", request, query.payload)
             try:
                 reply = handler(request)
                 if not isinstance(reply, service.reply):
@@ -337,18 +342,20 @@ class BusBase(abc.ABC):
                 return
             self._stamp(key, reply)
             payload = codec.encode(reply)
-            query.reply(payload, codec.encode_attachment(codec.attachment_for(reply)))
-            query.finish()
-            self._mirror(key, REPLY_MIRROR, "reply", request, payload)
+            with self._mirror_order:
+                query.reply(payload, codec.encode_attachment(codec.attachment_for(reply)))
+                query.finish()
+                self._mirror(key, REPLY_MIRROR, "reply", request, payload)
 
         return self._keep(self._serve_raw(key, on_query))
 
     def _reply_error(self, query: RawQuery, key: str, request: Message | None, error: ErrorReply) -> None:
         self._stamp(key, error)
         payload = codec.encode(error)
-        query.reply_error(payload)
-        query.finish()
-        self._mirror(key, REPLY_MIRROR, "error", request, payload)
+        with self._mirror_order:
+            query.reply_error(payload)
+            query.finish()
+            self._mirror(key, REPLY_MIRROR, "error", request, payload)
 
     def _mirror(self, key: str, suffix: str, kind: str, request: Message | None, payload: bytes) -> None:
         """Publishes a `ServiceEvent` embedding ``payload`` verbatim on the service's mirror key.

@@ -1,15 +1,20 @@
 """How `ZenohBus` answers queries, through a `pushlab router` process on loopback: the client has its reply before
-the server publishes the reply's mirror, queries in flight each have a thread, and idle threads are reused."""
+the server publishes the reply's mirror, the mirrors still keep the conversation's order, queries in flight each
+have a thread, and idle threads are reused."""
 
 from __future__ import annotations
 
 import threading
+import time
 
+import msgspec
 import pytest
 
+from bus import codec
 from bus.errors import QueryTimeout
 from bus.zenoh_bus import ZenohBus
 from schemas.demo import EchoReply, EchoRequest
+from schemas.meta import ServiceEvent
 from schemas.topics import TOPICS, Service
 from tests.support.processes import RouterProcess, wait_until
 
@@ -60,7 +65,7 @@ def test_the_client_has_its_reply_before_the_server_publishes_the_replys_mirror(
     publish_mirror = server._publish_mirror
 
     def mirror_after_the_client(key, suffix, kind, request, payload):
-        if kind == "reply":
+        if kind == "reply" and request.text == "first":  # (an earlier query's mirror may still be on its way)
             # Were the final reply sent only after the mirror, the client would get nothing before this gives up.
             order.append("published" if client_has_reply.wait(15) else "gave up waiting for the client")
         publish_mirror(key, suffix, kind, request, payload)
@@ -88,3 +93,36 @@ def test_queries_in_flight_each_have_a_thread_and_idle_threads_are_reused(buses)
     for index in range(30):
         assert client.query(HELD, EchoRequest(text=f"again {index}"), timeout_s=10).text == f"again {index}"
     assert _handler_threads() == threads, "sequential queries started new threads instead of reusing idle ones"
+
+
+def test_the_mirrors_keep_the_conversations_order_when_a_replys_mirror_is_slow(buses, monkeypatch):
+    """The next query reaches another handler thread while the reply before it is still being mirrored: its
+    request's mirror waits, so the recorded conversation reads request, reply, request, reply."""
+    server, client, _, _ = buses
+    events: list = []
+    subscription = client.subscribe_raw("pushlab/queries/test/held/*", events.append)
+    try:
+        wait_until(lambda: (client.query(HELD, EchoRequest(text="warm"), timeout_s=5), len(events) >= 2)[1], 15,
+                   what="the first mirrors")
+        publish_mirror = server._publish_mirror
+
+        def slow_reply_mirror(key, suffix, kind, request, payload):
+            if kind == "reply" and request.text.startswith("in order"):
+                time.sleep(0.05)  # far longer than the client takes to send its next query
+            publish_mirror(key, suffix, kind, request, payload)
+
+        monkeypatch.setattr(server, "_publish_mirror", slow_reply_mirror)
+        events.clear()
+        texts = [f"in order {index}" for index in range(8)]
+        for text in texts:
+            assert client.query(HELD, EchoRequest(text=text), timeout_s=10).text == text
+        wait_until(lambda: sum(texts[-1].encode() in event.payload for event in events) >= 2, 15,
+                   what="the last query's mirrors")
+    finally:
+        subscription.close()
+    decoded = [codec.decode(event.payload, ServiceEvent, event.key) for event in events]
+    conversation = [(event.kind, msgspec.json.decode(event.payload, type=EchoRequest if event.kind == "request"
+                                                     else EchoReply).text) for event in decoded]
+    # the warm-up's last mirrors may arrive after the clear
+    assert [turn for turn in conversation if turn[1] in texts] == [
+        (kind, text) for text in texts for kind in ("request", "reply")]
