@@ -5,7 +5,6 @@ have a thread, and idle threads are reused."""
 from __future__ import annotations
 
 import threading
-import time
 
 import msgspec
 import pytest
@@ -98,7 +97,11 @@ def test_queries_in_flight_each_have_a_thread_and_idle_threads_are_reused(buses)
 def test_the_mirrors_keep_the_conversations_order_when_a_replys_mirror_is_slow(buses, monkeypatch):
     """The next query reaches another handler thread while the reply before it is still being mirrored: its
     request's mirror waits, so the recorded conversation reads request, reply, request, reply."""
+    from bus import zenoh_bus
+
     server, client, _, _ = buses
+    arrived = threading.Condition()
+    arrivals = [0]  # queries handed to a handler thread since the patch below (the server's: the client serves none)
     events: list = []
     subscription = client.subscribe_raw("pushlab/queries/test/held/*", events.append)
     try:
@@ -106,14 +109,26 @@ def test_the_mirrors_keep_the_conversations_order_when_a_replys_mirror_is_slow(b
                    what="the first mirrors")
         publish_mirror = server._publish_mirror
 
-        def slow_reply_mirror(key, suffix, kind, request, payload):
-            if kind == "reply" and request.text.startswith("in order"):
-                time.sleep(0.05)  # far longer than the client takes to send its next query
+        submit = zenoh_bus._query_threads.submit
+
+        def counted_submit(task):
+            with arrived:
+                arrivals[0] += 1
+                arrived.notify_all()
+            submit(task)
+
+        def reply_mirror_after_the_next_query(key, suffix, kind, request, payload):
+            if kind == "reply" and request.text in texts[:-1]:
+                # held until the next query has reached the server (before its request's mirror is published)
+                following = texts.index(request.text) + 2
+                with arrived:
+                    assert arrived.wait_for(lambda: arrivals[0] >= following, 10), "the next query never arrived"
             publish_mirror(key, suffix, kind, request, payload)
 
-        monkeypatch.setattr(server, "_publish_mirror", slow_reply_mirror)
-        events.clear()
         texts = [f"in order {index}" for index in range(8)]
+        monkeypatch.setattr(zenoh_bus._query_threads, "submit", counted_submit)
+        monkeypatch.setattr(server, "_publish_mirror", reply_mirror_after_the_next_query)
+        events.clear()
         for text in texts:
             assert client.query(HELD, EchoRequest(text=text), timeout_s=10).text == text
         wait_until(lambda: sum(texts[-1].encode() in event.payload for event in events) >= 2, 15,

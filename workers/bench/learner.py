@@ -32,7 +32,6 @@ from schemas.topics import LEARN_CONTACT_SCORE
 from workers.bench.bus import CELL, BenchStack, _wait_for
 from workers.geometry import resample_closed_polyline
 from workers.learners.contact.learner import train
-from workers.learners.contact.model import ContactModel
 from workers.worker_registry import make_worker
 
 COLLECTED = Path("datasets") / "experiments" / "collect-contacts" / "logs"
@@ -103,7 +102,7 @@ def run(quick: bool = False) -> list[dict]:
         in_memory = _timed(lambda: client.query(LEARN_CONTACT_SCORE, request, timeout_s=10), rounds)
         over_zenoh = {topology: _over_zenoh(files, request, rounds, topology) for topology in TOPOLOGIES}
     row = {"bench": "learner.score_query", "points": POINTS, "rounds": rounds, "models": served,
-           "support_vectors": {k: len(ContactModel.load(f).support) for k, f in zip(models, files)},
+           "support_vectors": {k: len(m.support) for k, m in local.learner.models.items()},
            "in_process_ms": stats_ms(in_process), "in_memory_bus_ms": stats_ms(in_memory)}
     for topology, times in over_zenoh.items():
         row[f"zenoh_{topology}_ms"] = stats_ms(times)
