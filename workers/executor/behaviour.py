@@ -362,6 +362,26 @@ def episode_end(start: EpisodeEvent, result: BehaviourResult | None) -> EpisodeE
                         description=start.description)
 
 
+RETREAT_POSITION_TOLERANCE_M = 0.005  # the simulator's own arrival tolerance for a pose move
+
+
+def _move_clear(arm: ArmPort, side: str, fields: dict) -> None:
+    """A retreat's pose move, done once the hand is at the target's position.
+
+    The move holds the hand's orientation, which it cannot always keep: after a push with the wrist flexed to its
+    limit (after 67 of the 418 attempts of the explore run at `e6647af`), the hand rises to within 0-3 mm of its target, a joint stays at its
+    limit, the orientation stays off and the arm reports itself ``blocked``. What a retreat needs is the height (and
+    the position off the scene), so a move blocked within `RETREAT_POSITION_TOLERANCE_M` of its target counts as
+    done; the move aside that follows is not skipped.
+    """
+    try:
+        arm.move(side, fields)
+    except MotionFailed as failure:
+        if failure.kind != "blocked" or failure.distance_m is None or failure.distance_m > RETREAT_POSITION_TOLERANCE_M:
+            raise
+        log.debug("executor: retreat move taken as done: %s", failure)
+
+
 def retreat(arm: ArmPort, side: str, config: BehaviourConfig, up_to_z_m: float | None = None,
             aside_xy: tuple[float, float] | None = None) -> bool:
     """Raises the hand of ``side`` straight up (``approach_clearance_m``, and at least to ``up_to_z_m``), moves it
@@ -372,10 +392,10 @@ def retreat(arm: ArmPort, side: str, config: BehaviourConfig, up_to_z_m: float |
         hand = arm.states[side].hand  # straight up, the hand's orientation kept
         z = max(hand.position.z + config.approach_clearance_m, up_to_z_m if up_to_z_m is not None else -math.inf)
         above = Pose(position=Vector3(hand.position.x, hand.position.y, z), orientation=hand.orientation)
-        arm.move(side, dict(pose=above, speed_mps=config.move_speed_mps))
+        _move_clear(arm, side, dict(pose=above, speed_mps=config.move_speed_mps))
         if aside_xy is not None:
-            arm.move(side, dict(pose=Pose(position=Vector3(float(aside_xy[0]), float(aside_xy[1]), z),
-                                          orientation=hand.orientation), speed_mps=config.move_speed_mps))
+            _move_clear(arm, side, dict(pose=Pose(position=Vector3(float(aside_xy[0]), float(aside_xy[1]), z),
+                                                  orientation=hand.orientation), speed_mps=config.move_speed_mps))
     except MotionFailed as failure:
         log.warning("executor: raising the hand failed: %s", failure)
     try:

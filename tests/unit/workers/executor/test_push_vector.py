@@ -10,6 +10,7 @@ import pytest
 
 from schemas.planning import PushRequest
 from tests.unit.workers.executor.test_behaviour import FakeArm, World
+from workers.arm.motion import MotionFailed
 from workers.executor.behaviour import BehaviourConfig
 from workers.executor.push_vector import ASIDE_XY, PushRejected, check_push, run_push
 from workers.geometry import rotation_of
@@ -74,3 +75,31 @@ def test_bad_push_requests_are_rejected(fields, message):
     request = PushRequest(**{**dict(start_x_m=0.6, start_y_m=0.0, heading_rad=0.0, length_m=0.1), **fields})
     with pytest.raises(PushRejected, match=message):
         check_push(request)
+
+
+
+class WristAtItsLimitArm(FakeArm):
+    """The raise after the push (the fifth pose move: corner, above, down, end, up) ends ``distance_m`` short of
+    its target and reports itself ``blocked``, as the arm does when the wrist, flexed to its limit, keeps the
+    hand's orientation off."""
+
+    def __init__(self, world: World, distance_m: float) -> None:
+        super().__init__(world)
+        self.distance_m = distance_m
+
+    def move(self, side: str, fields: dict):
+        state = super().move(side, fields)
+        if len(self.moves) == 5:
+            raise MotionFailed(f"arm {side} blocked, {self.distance_m:.3f} m from its target", "blocked",
+                               self.distance_m)
+        return state
+
+
+@pytest.mark.parametrize("distance_m, goes_aside", [(0.001, True), (0.03, False)])
+def test_a_raise_blocked_at_its_height_still_moves_the_hand_aside(distance_m, goes_aside):
+    arm = WristAtItsLimitArm(World(0.64, 0.0), distance_m)
+    result = run_push(PushRequest(start_x_m=0.6, start_y_m=0.0, heading_rad=0.0, length_m=0.1, arm="l",
+                                  behaviour="fingertip_push"), arm)
+    assert result.outcome == "pushed" and result.retreated and arm.moves[-1][1].get("ready")
+    after_the_raise = _positions(arm)[5:]
+    assert any(np.allclose(p[:2], ASIDE_XY["l"]) for p in after_the_raise) == goes_aside
