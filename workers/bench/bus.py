@@ -6,7 +6,9 @@ messages through the real codec (`RawImage` of 64 B and of 1.5 MiB), so encode a
 
 * latency: ping-pong through an echo process; one-way latency is half the round trip (both ends on one clock).
 * throughput: publish N messages as fast as RELIABLE/BLOCK allows to a counting subscriber, with the recorder
-  attached; loss is what the subscriber and the recorder did not receive.
+  attached; loss is what the subscriber and the recorder did not receive. Beside the recorder's rate: the rate
+  at which plain writes put the same payloads into a new file on the same file system (the ceiling for any
+  recorder).
 """
 
 from __future__ import annotations
@@ -104,8 +106,12 @@ def bench_latency(stack: BenchStack, size: int, rounds: int) -> dict:
 
 def bench_throughput(stack: BenchStack, size: int, count: int, with_recorder: bool) -> dict:
     """``count`` typed messages published as fast as BLOCK allows; received by a subscriber process (and the
-    recorder when asked)."""
-    out_dir = Path(tempfile.mkdtemp(prefix="pushlab-bench-"))
+    recorder when asked). The recording (3 GB for 1500 frames) is deleted afterwards."""
+    with tempfile.TemporaryDirectory(prefix="pushlab-bench-") as out_dir:
+        return _throughput(stack, size, count, with_recorder, Path(out_dir))
+
+
+def _throughput(stack: BenchStack, size: int, count: int, with_recorder: bool, out_dir: Path) -> dict:
     result_file = out_dir / "received.txt"
     stack.helper("count", "--expect", str(count), "--result", str(result_file))
     recorder = None
@@ -155,7 +161,21 @@ def bench_throughput(stack: BenchStack, size: int, count: int, with_recorder: bo
         recorded = sum(1 for m in LogReader(out_dir / "log.mcap", keys=[FLOOD]).iter_raw())
         result["recorded"] = recorded
         result["recorder_lost"] = count - recorded
+        result["plain_file_write_msg_per_s"] = _plain_file_write_rate(out_dir / "plain.bin", payloads[0], count)
     return result
+
+
+def _plain_file_write_rate(path: Path, payload: bytes, count: int) -> float:
+    """Messages per second that plain ``write`` calls put into a new file beside the recording (no MCAP, no bus):
+    the ceiling the machine's file system sets for any recorder of these payloads. On a VM it depends on whether
+    the page cache's memory was touched before (seen here: 118 msg/s for the first 3 GB, 1243 msg/s again)."""
+    started = time.perf_counter()
+    with open(path, "wb") as stream:
+        for _ in range(count):
+            stream.write(payload)
+    rate = count / (time.perf_counter() - started)
+    path.unlink()
+    return round(rate, 1)
 
 
 def run(quick: bool = False) -> list[dict]:
