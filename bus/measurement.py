@@ -4,6 +4,7 @@ whole-system ones, which start workers, under `workers.bench`)."""
 
 from __future__ import annotations
 
+import os
 import socket
 
 import numpy as np
@@ -42,6 +43,17 @@ def peak_rss_mb(pid: int | str = "self") -> float | None:
     except OSError:
         return None
     return None
+
+
+def cpu_seconds(pid: int | str = "self") -> float | None:
+    """The CPU time (user + system, all threads) a process has used so far, seconds; None where the kernel does not
+    say (the process is gone, or no /proc)."""
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            fields = stat.read().rsplit(")", 1)[1].split()  # after the command name, which may hold spaces
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")  # utime, stime: fields 14 and 15
 
 
 def stats_ms(samples_s: list[float], digits: int = 4) -> dict[str, float]:

@@ -150,6 +150,36 @@ def run_worker(worker: Worker, bus_config: BusConfig, *, status_interval_s: floa
                 signal.signal(signum, handler)
 
 
+# glibc's mallopt parameters (malloc.h)
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+_HEAP_SERVED_UP_TO_BYTES = 32 * 2**20  # glibc's largest allowed mmap threshold on 64-bit
+_FREE_KEPT_BYTES = 128 * 2**20
+
+
+def reuse_freed_memory() -> None:
+    """Has glibc's allocator keep the multi-megabyte buffers a frame passes through for reuse.
+
+    By default glibc serves a buffer over its mmap threshold (128 KiB, raised as such buffers are freed) with a
+    fresh mapping, and gives freed memory at the heap's top back to the OS beyond a trim threshold: every 2 MB
+    frame payload (its bytes, its MCAP chunk, its compressed copy) is then page-faulted in anew, 4 KiB at a
+    time. Measured on this project's 2-core VM, `McapLogWriter` writing 1.5 MiB frames with lz4 took 2016 page
+    faults a frame and wrote 131 frames/s; with buffers up to 32 MiB served from the heap and up to 128 MiB of
+    freed memory kept, 5 faults and 372 frames/s (uncompressed: 235 -> 488), peak memory unchanged (79 MB).
+    Either setting alone gained little (144 and 108 frames/s). Every pushlab process calls this at start
+    (`workers.cli.console_main`, the experiments' cell processes); elsewhere than glibc it does nothing.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL("libc.so.6").mallopt
+    except (OSError, AttributeError):  # not glibc (musl has no mallopt)
+        return
+    mallopt(_M_MMAP_THRESHOLD, _HEAP_SERVED_UP_TO_BYTES)
+    mallopt(_M_TRIM_THRESHOLD, _FREE_KEPT_BYTES)
+
+
 def configure_logging(verbose: bool = False) -> None:
     """One log format for every pushlab process (stderr, level INFO or DEBUG)."""
     logging.basicConfig(level=logging.DEBUG if verbose else logging.INFO, stream=sys.stderr,

@@ -790,6 +790,9 @@ def console_main() -> None:
     signal 6) after its work is done. The main job's episode client died so once in CI, exit status -6 after a
     successful episode (CPython gh-87135; from 3.14 such threads are parked instead).
     """
+    from workers.base import reuse_freed_memory
+
+    reuse_freed_memory()
     code = main()
     zenoh_bus = sys.modules.get("bus.zenoh_bus")
     if zenoh_bus is None or zenoh_bus.sessions_opened() == 0:

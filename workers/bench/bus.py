@@ -7,13 +7,15 @@ messages through the real codec (`RawImage` of 64 B and of 1.5 MiB), so encode a
 * latency: ping-pong through an echo process; one-way latency is half the round trip (both ends on one clock).
 * throughput: publish N messages as fast as RELIABLE/BLOCK allows to a counting subscriber, with the recorder
   attached; loss is what the subscriber and the recorder did not receive. Beside the recorder's rate: the rate
-  at which plain writes put the same payloads into a new file on the same file system (the ceiling for any
-  recorder).
+  at which plain writes put the same payloads into a new file on the same file system right after it. Every
+  throughput run reports the CPU time each process spent per message (publisher, router, subscriber, recorder)
+  and how many cores they kept busy together.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import subprocess
 import sys
@@ -23,11 +25,12 @@ import time
 from pathlib import Path
 
 from bus import codec
-from bus.measurement import FRAME_BYTES, frame_message, free_port, stats_ms
+from bus.measurement import FRAME_BYTES, cpu_seconds, frame_message, free_port, stats_ms
 from bus.zenoh_bus import ZenohBus, probe_router
 from replay.reader import LogReader
 from schemas.sensors import RawImage
 from schemas.topics import RECORDER_STATUS
+from workers.base import reuse_freed_memory
 
 CELL = "bench"
 PING = f"pushlab/{CELL}/bench/ping"
@@ -132,6 +135,8 @@ def _throughput(stack: BenchStack, size: int, count: int, with_recorder: bool, o
         time.sleep(0.5)  # let the recorder's subscription route settle before timing starts
     payloads = [frame_message(size, seq=i + 1) for i in range(min(count, 8))]
     ready.clear()
+    others = {"router": stack.processes[0].pid, **({"recorder": recorder.pid} if recorder is not None else {})}
+    cpu_before = {role: cpu_seconds(pid) for role, pid in {"publisher": os.getpid(), **others}.items()}
     started = time.perf_counter()
     attachments = [codec.encode_attachment(codec.Attachment(RawImage.schema_name, RawImage.schema_version, i, i + 1,
                                                             "bench")) for i in range(count)]
@@ -140,8 +145,12 @@ def _throughput(stack: BenchStack, size: int, count: int, with_recorder: bool, o
     publish_s = time.perf_counter() - started
     finished = ready.wait(120)
     elapsed = time.perf_counter() - started
+    cpu_after = {"publisher": cpu_seconds()}
+    if recorder is None:
+        cpu_after["router"], window_s = cpu_seconds(others["router"]), elapsed
     bus.close()
-    received = int(result_file.read_text()) if result_file.exists() else 0
+    received, counter_cpu_s = map(float, result_file.read_text().split()) if result_file.exists() else (0, None)
+    received = int(received)
     result = {"bench": "bus.throughput", "pixel_bytes": size, "payload_bytes": len(payloads[0]), "sent": count, "received": received,
               "lost": count - received, "completed": finished, "with_recorder": with_recorder,
               "msg_per_s": round(received / elapsed, 1), "MB_per_s": round(received * len(payloads[0]) / elapsed / 1e6, 1),
@@ -152,7 +161,9 @@ def _throughput(stack: BenchStack, size: int, count: int, with_recorder: bool, o
         recorded_counts: dict[str, int] = {}
         watch.subscribe(RECORDER_STATUS, lambda s: recorded_counts.update({k.key: k.received for k in s.keys}))
         caught_up = _wait_for(lambda: recorded_counts.get(FLOOD, 0) >= count, 120)
-        result["recorder_msg_per_s"] = round(count / (time.perf_counter() - started), 1)
+        cpu_after["recorder"], cpu_after["router"] = cpu_seconds(recorder.pid), cpu_seconds(others["router"])
+        window_s = time.perf_counter() - started
+        result["recorder_msg_per_s"] = round(count / window_s, 1)
         result["recorder_caught_up"] = caught_up
         watch.close()
         recorder.terminate()
@@ -162,13 +173,22 @@ def _throughput(stack: BenchStack, size: int, count: int, with_recorder: bool, o
         result["recorded"] = recorded
         result["recorder_lost"] = count - recorded
         result["plain_file_write_msg_per_s"] = _plain_file_write_rate(out_dir / "plain.bin", payloads[0], count)
+    used = {role: cpu_after[role] - cpu_before[role] for role in cpu_after
+            if cpu_after[role] is not None and cpu_before.get(role) is not None}
+    if counter_cpu_s is not None and math.isfinite(counter_cpu_s):
+        used["subscriber"] = counter_cpu_s
+    # What each process spent per message, and how many of the machine's cores they kept busy together: where
+    # the publisher, the router and the subscriber already fill every core, nothing added (a recorder) comes free.
+    result["cpu_ms_per_msg"] = {role: round(1e3 * cpu_s / count, 3) for role, cpu_s in sorted(used.items())}
+    result["cores_busy"] = round(sum(used.values()) / window_s, 2)
+    result["cores"] = os.cpu_count()
     return result
 
 
 def _plain_file_write_rate(path: Path, payload: bytes, count: int) -> float:
-    """Messages per second that plain ``write`` calls put into a new file beside the recording (no MCAP, no bus):
-    the ceiling the machine's file system sets for any recorder of these payloads. On a VM it depends on whether
-    the page cache's memory was touched before (seen here: 118 msg/s for the first 3 GB, 1243 msg/s again)."""
+    """Messages per second that plain ``write`` calls put into a new file beside the recording (no MCAP, no bus),
+    right after it: what the file system takes while the recording's pages are still being written back (seen on
+    this VM: 88-93 msg/s after a 3 GB recording, 600-1243 msg/s with no recording before it)."""
     started = time.perf_counter()
     with open(path, "wb") as stream:
         for _ in range(count):
@@ -204,9 +224,12 @@ def _echo(connect: list[str]) -> None:
 def _count(connect: list[str], expect: int, result: Path) -> None:
     bus = ZenohBus(CELL, "bench-count", connect=connect)
     received = [0]
+    cpu_at_warmup: list[float | None] = []
     done = threading.Event()
 
     def on_warmup(sample) -> None:
+        if not cpu_at_warmup:
+            cpu_at_warmup.append(cpu_seconds())
         bus.publish_raw(DONE, b"{}")
 
     def on_flood(sample) -> None:
@@ -218,7 +241,8 @@ def _count(connect: list[str], expect: int, result: Path) -> None:
     bus.subscribe_raw(FLOOD + "_warmup", on_warmup)
     bus.subscribe_raw(FLOOD, on_flood)
     done.wait(300)
-    result.write_text(str(received[0]))
+    now, before = cpu_seconds(), cpu_at_warmup[0] if cpu_at_warmup else None
+    result.write_text(f"{received[0]} {now - before if now is not None and before is not None else 'nan'}")
     bus.publish_raw(DONE, b"{}")
     time.sleep(0.2)
     bus.close()
@@ -233,6 +257,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--result", type=Path)
     args = parser.parse_args(argv)
     os.environ.setdefault("PYTHONUNBUFFERED", "1")
+    reuse_freed_memory()  # set up as a worker process is (`workers.cli.console_main`)
     if args.role == "echo":
         _echo(args.connect)
     else:

@@ -9,8 +9,8 @@ cell of each setup below, each setup in a fresh process so that its peak memory 
   session's other speed-ups are not switches, so this baseline is faster than the cell was: the issue measured
   about 30 s of wall time per attempt then.)
 - ``after``: today's experiment cell (`workers.experiments.cell`: 320 x 240, only the behaviour's proxy tracked, the
-  table kept while it holds, no frames during the hand's pose moves, one render thread as experiment cells), not
-  recorded;
+  table kept while it holds, no frames during the hand's pose moves, one render thread and freed frame buffers kept
+  for reuse as experiment cells), not recorded;
 - ``after_recorded``: the same cell and attempts, recording every message to MCAP with the recorder every
   experiment cell has (`cell_recorder`).
 
@@ -42,7 +42,7 @@ from pathlib import Path
 
 from bus.measurement import peak_rss_mb
 from workers.executor.behaviour import BehaviourConfig
-from workers.experiments.runner import one_render_thread
+from workers.experiments.runner import prepare_cell_process
 
 # (proxy, controller, primitive, arm, start (x, y, yaw), goal (x, y)): attempts whose control phase runs (a
 # placement out of reach would cost nothing), with both laws and both arms.
@@ -141,9 +141,9 @@ def run(quick: bool = False) -> list[dict]:
     attempts, rounds = (1, 1) if quick else (len(ATTEMPTS), ROUNDS)
     context = multiprocessing.get_context("spawn")
     rows: dict[str, dict] = {}
-    for names, initializer in ((("before",), None), (("after", "after_recorded"), one_render_thread)):
-        # a fresh process per cell: its own peak memory and renderer, on one render thread as experiment cells
-        # are now (`runner`), on lavapipe's default before
+    for names, initializer in ((("before",), None), (("after", "after_recorded"), prepare_cell_process)):
+        # a fresh process per cell: its own peak memory and renderer; set up as experiment cells are now
+        # (`runner.prepare_cell_process`: one render thread, freed frame buffers kept), with the defaults before
         with context.Pool(1, initializer=initializer) as pool:
             for row in pool.apply(_run_setups, (names, attempts, 1 if names == ("before",) else rounds)):
                 rows[row["setup"]] = row

@@ -23,6 +23,8 @@ from typing import Callable
 
 import numpy as np
 
+from workers.base import reuse_freed_memory
+
 
 def attempts_dir(out: Path) -> Path:
     return Path(out) / "attempts"
@@ -162,9 +164,15 @@ def die_with_parent() -> None:
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
 
 
+def prepare_cell_process() -> None:
+    """What a process that runs a cell sets first: one render thread, and freed frame buffers kept for reuse."""
+    one_render_thread()
+    reuse_freed_memory()
+
+
 def _start_cell_process() -> None:
     die_with_parent()
-    one_render_thread()
+    prepare_cell_process()
 
 
 def run_objects(objects: list[str], run_one: Callable[[str], None], cells: int,
@@ -175,7 +183,7 @@ def run_objects(objects: list[str], run_one: Callable[[str], None], cells: int,
     guarded = functools.partial(_guarded, run_one)
     with progress or contextlib.nullcontext():
         if cells <= 1:
-            one_render_thread()
+            prepare_cell_process()
             outcomes = [guarded(name) for name in objects]
         else:
             context = multiprocessing.get_context("spawn")  # a fresh process: its own renderer and physics
