@@ -188,7 +188,7 @@ def _throughput(stack: BenchStack, size: int, count: int, with_recorder: bool, o
 def _plain_file_write_rate(path: Path, payload: bytes, count: int) -> float:
     """Messages per second that plain ``write`` calls put into a new file beside the recording (no MCAP, no bus),
     right after it: what the file system takes while the recording's pages are still being written back (seen on
-    this VM: 88-93 msg/s after a 3 GB recording, 600-1243 msg/s with no recording before it)."""
+    this VM: 88-151 msg/s after a 3 GB recording, 600-1243 msg/s with no recording before it)."""
     started = time.perf_counter()
     with open(path, "wb") as stream:
         for _ in range(count):

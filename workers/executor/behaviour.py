@@ -369,10 +369,10 @@ def _move_clear(arm: ArmPort, side: str, fields: dict) -> None:
     """A retreat's pose move, done once the hand is at the target's position.
 
     The move holds the hand's orientation, which it cannot always keep: after a push with the wrist flexed to its
-    limit (after 67 of the 418 attempts of the explore run at `e6647af`), the hand rises to within 0-3 mm of its target, a joint stays at its
-    limit, the orientation stays off and the arm reports itself ``blocked``. What a retreat needs is the height (and
-    the position off the scene), so a move blocked within `RETREAT_POSITION_TOLERANCE_M` of its target counts as
-    done; the move aside that follows is not skipped.
+    limit (after 67 of the 418 attempts of the explore run at `e6647af`), the hand rises to within 0-3 mm of its
+    target, a joint stays at its limit, the orientation stays off and the arm reports itself ``blocked``. What a
+    retreat needs is the height (and the position off the scene), so a move blocked within
+    `RETREAT_POSITION_TOLERANCE_M` of its target counts as done; the move aside that follows is not skipped.
     """
     try:
         arm.move(side, fields)

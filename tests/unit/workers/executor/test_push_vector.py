@@ -77,7 +77,6 @@ def test_bad_push_requests_are_rejected(fields, message):
         check_push(request)
 
 
-
 class WristAtItsLimitArm(FakeArm):
     """The raise after the push (the fifth pose move: corner, above, down, end, up) ends ``distance_m`` short of
     its target and reports itself ``blocked``, as the arm does when the wrist, flexed to its limit, keeps the
