@@ -15,7 +15,7 @@ messages through the real codec (`RawImage` of 64 B and of 1.5 MiB), so encode a
 from __future__ import annotations
 
 import argparse
-import math
+import json
 import os
 import subprocess
 import sys
@@ -115,7 +115,7 @@ def bench_throughput(stack: BenchStack, size: int, count: int, with_recorder: bo
 
 
 def _throughput(stack: BenchStack, size: int, count: int, with_recorder: bool, out_dir: Path) -> dict:
-    result_file = out_dir / "received.txt"
+    result_file = out_dir / "received.json"
     stack.helper("count", "--expect", str(count), "--result", str(result_file))
     recorder = None
     if with_recorder:
@@ -149,8 +149,8 @@ def _throughput(stack: BenchStack, size: int, count: int, with_recorder: bool, o
     if recorder is None:
         cpu_after["router"], window_s = cpu_seconds(others["router"]), elapsed
     bus.close()
-    received, counter_cpu_s = map(float, result_file.read_text().split()) if result_file.exists() else (0, None)
-    received = int(received)
+    counted = json.loads(result_file.read_text()) if result_file.exists() else {"received": 0, "cpu_s": None}
+    received = counted["received"]
     result = {"bench": "bus.throughput", "pixel_bytes": size, "payload_bytes": len(payloads[0]), "sent": count, "received": received,
               "lost": count - received, "completed": finished, "with_recorder": with_recorder,
               "msg_per_s": round(received / elapsed, 1), "MB_per_s": round(received * len(payloads[0]) / elapsed / 1e6, 1),
@@ -175,8 +175,8 @@ def _throughput(stack: BenchStack, size: int, count: int, with_recorder: bool, o
         result["plain_file_write_msg_per_s"] = _plain_file_write_rate(out_dir / "plain.bin", payloads[0], count)
     used = {role: cpu_after[role] - cpu_before[role] for role in cpu_after
             if cpu_after[role] is not None and cpu_before.get(role) is not None}
-    if counter_cpu_s is not None and math.isfinite(counter_cpu_s):
-        used["subscriber"] = counter_cpu_s
+    if counted["cpu_s"] is not None:
+        used["subscriber"] = counted["cpu_s"]
     # What each process spent per message, and how many of the machine's cores they kept busy together: where
     # the publisher, the router and the subscriber already fill every core, nothing added (a recorder) comes free.
     result["cpu_ms_per_msg"] = {role: round(1e3 * cpu_s / count, 3) for role, cpu_s in sorted(used.items())}
@@ -242,7 +242,8 @@ def _count(connect: list[str], expect: int, result: Path) -> None:
     bus.subscribe_raw(FLOOD, on_flood)
     done.wait(300)
     now, before = cpu_seconds(), cpu_at_warmup[0] if cpu_at_warmup else None
-    result.write_text(f"{received[0]} {now - before if now is not None and before is not None else 'nan'}")
+    cpu_s = now - before if now is not None and before is not None else None
+    result.write_text(json.dumps({"received": received[0], "cpu_s": cpu_s}))
     bus.publish_raw(DONE, b"{}")
     time.sleep(0.2)
     bus.close()
