@@ -23,6 +23,7 @@ with other ones.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import msgspec
@@ -116,24 +117,29 @@ def _frames(contacts: np.ndarray, centre: np.ndarray) -> np.ndarray:
     return np.stack([x_axis, np.column_stack([-x_axis[:, 1], x_axis[:, 0]])], axis=1)
 
 
-def _local_coordinates(points: np.ndarray, contacts: np.ndarray, frames: np.ndarray) -> np.ndarray:
-    """(m, n, 2): every outline point in every contact's frame, rounded to `ROUND_DIGITS` decimals of a metre (a point on a cell's edge, such
-    as the contact's own side at local x = 0, must not fall either side of it by the rounding of the rotation)."""
+def _local_coordinates(points: np.ndarray, contacts: np.ndarray, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(x, y), each (m, n): every outline point in every contact's frame, rounded to `ROUND_DIGITS` decimals of a
+    metre (a point on a cell's edge, such as the contact's own side at local x = 0, must not fall either side of it
+    by the rounding of the rotation). Two contiguous arrays rather than one (m, n, 2): every later pass reads one
+    coordinate, and strided reads made each pass up to 1.5 times slower."""
     dx = points[None, :, 0] - contacts[:, 0, None]
     dy = points[None, :, 1] - contacts[:, 1, None]
-    local = np.stack([dx * frames[:, 0, 0, None] + dy * frames[:, 0, 1, None],
-                      dx * frames[:, 1, 0, None] + dy * frames[:, 1, 1, None]], axis=2)
-    return np.round(local, ROUND_DIGITS) + 0.0  # + 0.0: no negative zero
+    coordinates = []
+    for row in frames[:, 0], frames[:, 1]:
+        value = dx * row[:, 0, None] + dy * row[:, 1, None]
+        np.round(value, ROUND_DIGITS, out=value)
+        value += 0.0  # no negative zero
+        coordinates.append(value)
+    return coordinates[0], coordinates[1]
 
 
-def _band_walk(local: np.ndarray, half_width_m: float) -> np.ndarray:
+def _band_walk(x: np.ndarray, y: np.ndarray, half_width_m: float) -> np.ndarray:
     """(m, n) which outline points each contact's walk selects: from the point nearest the contact, along the outline
-    both ways while the points stay within ``half_width_m`` of it in local y (Fig. 31). ``local``: (m, n, 2) the
+    both ways while the points stay within ``half_width_m`` of it in local y (Fig. 31). ``x``, ``y``: (m, n) the
     outline in each contact's frame (whose origin is the contact). The walks are counted, not stepped: each row's
     in-band flags in walking order, the length of the leading run each way, then every point by its steps from
     the start."""
-    m, n = local.shape[:2]
-    x, y = local[:, :, 0], local[:, :, 1]
+    m, n = x.shape
     nearest = np.argmin(x * x + y * y, axis=1)
     in_band = np.abs(y) <= half_width_m
     # each row in walking order (from its nearest point on), read from the row laid twice end to end: a gather on
@@ -152,47 +158,72 @@ def _band_walk(local: np.ndarray, half_width_m: float) -> np.ndarray:
 
 
 def _histograms(cells: np.ndarray, keep: np.ndarray, length: int) -> np.ndarray:
-    """(m, length): per row of ``cells`` ((m, n) cell indices), how many of the entries ``keep`` selects fall in
-    each cell (the others are counted in a spare cell, then dropped: no gather of the kept entries)."""
+    """(m, length): per row of ``cells`` ((m, n) cell indices, overwritten), how many of the entries ``keep``
+    selects fall in each cell (the others are counted in a spare cell, then dropped: no gather of the kept
+    entries)."""
     m = len(cells)
-    flat = np.where(keep, cells, length) + (length + 1) * np.arange(m)[:, None]
-    return np.bincount(flat.ravel(), minlength=m * (length + 1)).reshape(m, length + 1)[:, :length].astype(float)
+    cells[~keep] = length
+    cells += (length + 1) * np.arange(m)[:, None]
+    return np.bincount(cells.ravel(), minlength=m * (length + 1)).reshape(m, length + 1)[:, :length].astype(float)
 
 
 def local_histograms(points: np.ndarray, contacts: np.ndarray, frames: np.ndarray,
-                     params: FeatureParams = FeatureParams(), local: np.ndarray | None = None) -> np.ndarray:
+                     params: FeatureParams = FeatureParams(),
+                     local: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """(m, ``local_bins`` squared): the local descriptor of the resampled outline ``points`` at each contact
-    (``local``: the points in the contacts' frames, when already computed)."""
-    local = _local_coordinates(points, contacts, frames) if local is None else local
-    selected = _band_walk(local, params.local_half_width_m)
+    (``local``: the points in the contacts' frames, (x, y) as `_local_coordinates` gives them, when already
+    computed)."""
+    x, y = _local_coordinates(points, contacts, frames) if local is None else local
+    selected = _band_walk(x, y, params.local_half_width_m)
     half, bins = params.local_half_width_m, params.local_bins
-    # the square's far edges belong to its last cells, as in numpy's histogram2d (points past them are not kept)
-    cell = np.minimum(np.floor((local + half) / (2 * half) * bins).astype(int), bins - 1)
-    x, y = local[:, :, 0], local[:, :, 1]
-    inside = selected & (np.abs(x) <= half) & (np.abs(y) <= half)
-    counts = _histograms(cell[:, :, 0] * bins + cell[:, :, 1], inside, bins * bins)
+
+    def cell(value: np.ndarray) -> np.ndarray:
+        # the square's far edges belong to its last cells, as in numpy's histogram2d (points past them are not kept)
+        scaled = value + half
+        scaled /= 2 * half
+        scaled *= bins
+        np.floor(scaled, out=scaled)
+        return np.minimum(scaled.astype(int), bins - 1)
+
+    inside = selected
+    inside &= np.abs(x) <= half
+    inside &= np.abs(y) <= half
+    cells = cell(x)
+    cells *= bins
+    cells += cell(y)
+    counts = _histograms(cells, inside, bins * bins)
     return _normalised_binary(counts)
 
 
+@functools.lru_cache(maxsize=8)
+def _radius_edges(params: FeatureParams) -> np.ndarray:
+    """The global histogram's radius bin edges, log-spaced (computed once per parameters)."""
+    edges = np.geomspace(params.global_min_radius_m, params.global_max_radius_m, params.global_radius_bins + 1)
+    edges.flags.writeable = False
+    return edges
+
+
 def global_histograms(points: np.ndarray, contacts: np.ndarray, frames: np.ndarray,
-                      params: FeatureParams = FeatureParams(), local: np.ndarray | None = None) -> np.ndarray:
+                      params: FeatureParams = FeatureParams(),
+                      local: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """(m, ``global_angle_bins`` x ``global_radius_bins``): the shape context of the outline ``points`` about each
     contact, its first angle bin starting at the contact-to-centre direction."""
-    local = _local_coordinates(points, contacts, frames) if local is None else local
-    x, y = local[:, :, 0], local[:, :, 1]
-    radius = np.sqrt(x * x + y * y)
+    x, y = _local_coordinates(points, contacts, frames) if local is None else local
+    radius = x * x
+    radius += y * y
+    np.sqrt(radius, out=radius)
     angle = np.arctan2(y, x)
-    angle += 2 * math.pi * (angle < 0)  # into [0, 2 pi)
-    edges = np.geomspace(params.global_min_radius_m, params.global_max_radius_m, params.global_radius_bins + 1)
+    np.add(angle, 2 * math.pi, out=angle, where=angle < 0)  # into [0, 2 pi)
+    angle /= 2 * math.pi
+    angle *= params.global_angle_bins
     # the contact's own point (radius 0) has no angle: left out, as shape context leaves out its reference point
-    keep = (radius < params.global_max_radius_m) & (radius > 0)
-    # each radius's bin, the nearer ones in the first and the farther in the last: the inner edges it reaches
-    radial = np.zeros(radius.shape, dtype=int)
-    for edge in edges[1:-1]:
-        radial += radius >= edge
-    angular = np.minimum((angle / (2 * math.pi) * params.global_angle_bins).astype(int), params.global_angle_bins - 1)
-    length = params.global_angle_bins * params.global_radius_bins
-    counts = _histograms(angular * params.global_radius_bins + radial, keep, length)
+    keep = radius < params.global_max_radius_m
+    keep &= radius > 0
+    # each radius's bin, the nearer ones in the first and the farther in the last: how many inner edges it reaches
+    cells = np.minimum(angle.astype(int), params.global_angle_bins - 1)
+    cells *= params.global_radius_bins
+    cells += np.searchsorted(_radius_edges(params)[1:-1], radius, side="right")
+    counts = _histograms(cells, keep, params.global_angle_bins * params.global_radius_bins)
     return _normalised_binary(counts)
 
 

@@ -15,6 +15,7 @@ parameters a caller expects, one built with others, naming each difference (`Mod
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import zipfile
@@ -98,6 +99,15 @@ class Histograms:
             self.bits = packed.view(np.uint64).ravel()
         self._tables: tuple[np.ndarray, np.ndarray] | None = None
 
+    def take(self, index: np.ndarray) -> "Histograms":
+        """These rows at ``index``, with what was computed of them (no second check of the rows)."""
+        taken = Histograms.__new__(Histograms)
+        taken.rows = self.rows[index]
+        taken.counts, taken.occupied, taken.bits = (None if value is None else value[index]
+                                                    for value in (self.counts, self.occupied, self.bits))
+        taken._tables = None
+        return taken
+
     def shared_cells(self, other: "Histograms") -> np.ndarray:
         """(n, len(other)) how many non-empty cells each row shares with each of ``other``'s (both with ``counts``):
         a popcount of the rows' bits where both have them, else a matrix product of the occupancies (the same
@@ -142,6 +152,17 @@ def chi2_exp_kernel(a: np.ndarray | Histograms, b: np.ndarray | Histograms, gamm
     return np.exp(-gamma * chi2)
 
 
+def _kernel_times(a: Histograms, b: Histograms, gamma: float, weights: np.ndarray) -> np.ndarray:
+    """`chi2_exp_kernel` (a, b) @ ``weights``, computed once per distinct row of ``a`` where its rows are binarised
+    histograms (rows with the same bits have the same kernel row: the closed form reads only the bits)."""
+    if a.bits is None or b.counts is None:
+        return chi2_exp_kernel(a, b, gamma) @ weights
+    distinct, first, back = np.unique(a.bits, return_index=True, return_inverse=True)
+    if len(distinct) == len(a.bits):
+        return chi2_exp_kernel(a, b, gamma) @ weights
+    return (chi2_exp_kernel(a.take(first), b, gamma) @ weights)[back.ravel()]
+
+
 def split_histograms(features: np.ndarray, params: FeatureParams) -> tuple[Histograms, Histograms]:
     """The local and the global histograms of feature rows, prepared for `chi2_exp_kernel`."""
     features = np.asarray(features, dtype=float)
@@ -177,8 +198,10 @@ class ContactModel:
         if kind not in PUSH_KINDS:
             raise ModelError(f"unknown push kind {kind!r}; known: {', '.join(PUSH_KINDS)}")
         self.kind, self.kernel, self.features = kind, kernel, features
-        self.support = np.asarray(support, dtype=float).reshape(-1, features.length)
-        self.coefficients = np.asarray(coefficients, dtype=float).ravel()
+        self.support = np.array(support, dtype=float).reshape(-1, features.length)
+        self.coefficients = np.array(coefficients, dtype=float).ravel()
+        for array in (self.support, self.coefficients):
+            array.flags.writeable = False  # a model does not change once made: its `version` is computed once
         self.intercept = float(intercept)
         self.metadata = dict(metadata or {})
         self._support = split_histograms(self.support, features)
@@ -205,15 +228,24 @@ class ContactModel:
                    {"examples": int(len(features)), **(metadata or {})})
 
     def predict_log(self, features: np.ndarray) -> np.ndarray:
-        """f(z) (eq. 15): the predicted log score of each row of ``features``."""
+        """f(z) (eq. 15): the predicted log score of each row of ``features``.
+
+        As w (K_global alpha) + (1 - w) (K_local alpha) + b, each half on the distinct histograms only: neighbouring
+        contacts often share a binarised histogram (of a box's 200 outline points, 68 distinct local and 46 distinct
+        global ones), and the (rows x support vectors) kernel is the query's costliest array."""
         features = np.asarray(features, dtype=float).reshape(-1, self.features.length)
-        return kernel_matrix(features, self._support, self.kernel, self.features) @ self.coefficients + self.intercept
+        local, global_ = split_histograms(features, self.features)
+        support_local, support_global = self._support
+        w = self.kernel.global_weight
+        return (w * _kernel_times(global_, support_global, self.kernel.gamma_global, self.coefficients)
+                + (1 - w) * _kernel_times(local, support_local, self.kernel.gamma_local, self.coefficients)
+                + self.intercept)
 
     def predict(self, features: np.ndarray) -> np.ndarray:
         """The predicted score (exp of the log score) of each row of ``features``."""
         return np.exp(self.predict_log(features))
 
-    @property
+    @functools.cached_property
     def version(self) -> str:
         """``<kind>-<12 hex digits>``: a digest of the arrays and parameters (the same model, the same version)."""
         digest = hashlib.sha256()

@@ -113,7 +113,7 @@ def test_the_counted_band_walk_selects_what_stepping_the_outline_selects():
     for _ in range(200):
         local = rng.normal(0.0, 0.03, (int(rng.integers(1, 12)), int(rng.integers(3, 40)), 2))
         half_width = float(rng.uniform(0.002, 0.06))
-        assert np.array_equal(_band_walk(local, half_width), stepped(local, half_width))
+        assert np.array_equal(_band_walk(local[..., 0], local[..., 1], half_width), stepped(local, half_width))
 
 
 def test_the_global_histogram_puts_each_outline_point_in_its_log_polar_cell():

@@ -52,6 +52,32 @@ def test_predictions_from_the_support_vectors_are_scikit_learns():
     assert 0 < len(model.support) <= 60
 
 
+def test_rows_sharing_a_histogram_are_predicted_as_scikit_learn_predicts_them():
+    """The prediction computes each half's kernel once per distinct histogram; rows that share one half (as
+    neighbouring contacts do) and rows repeated whole get scikit-learn's predictions all the same, in their order."""
+    rng = np.random.default_rng(9)
+    x, y = _histograms(rng, 60), rng.normal(size=60)
+    model = ContactModel.fit("rotate", x, y)
+    reference = SVR(kernel="precomputed", C=1.0, epsilon=0.2).fit(kernel_matrix(x, x, THESIS_PARAMS["rotate"],
+                                                                               FEATURES), y)
+    distinct = _histograms(rng, 6)
+    test = distinct[[0, 3, 0, 5, 3, 1, 0]].copy()
+    test[1, :36] = distinct[2, :36]  # row 1: row 2's local half with row 3's global half
+    expected = reference.predict(kernel_matrix(test, x, THESIS_PARAMS["rotate"], FEATURES))
+    assert np.allclose(model.predict_log(test), expected, rtol=0, atol=1e-12)
+    assert model.predict_log(test)[0] == model.predict_log(test)[2] == model.predict_log(test)[6]
+
+
+def test_a_model_is_not_changed_under_its_version():
+    rng = np.random.default_rng(10)
+    model = ContactModel.fit("straight", _histograms(rng, 20), rng.normal(size=20))
+    version = model.version
+    for array in (model.support, model.coefficients):
+        with pytest.raises(ValueError, match="read-only"):
+            array[0] = 0.5
+    assert model.version == version
+
+
 def test_a_model_file_round_trips_without_pickle(tmp_path):
     rng = np.random.default_rng(3)
     model = ContactModel.fit("rotate", _histograms(rng, 30), rng.normal(size=30), metadata={"objects": ["a"]})
