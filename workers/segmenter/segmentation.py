@@ -38,7 +38,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from workers.segmenter.cloud import Intrinsics, backproject, transform
+from workers.segmenter.cloud import Intrinsics, backproject, transform, valid_pixels
 from workers.segmenter.cluster import SegmentedCluster
 from workers.segmenter.footprint import concave_boundary, min_area_rectangle
 from workers.segmenter.table import NO_DEPTH, OK, TableConfig, TableFit, find_table
@@ -114,18 +114,18 @@ def segment(depth_m: np.ndarray, intrinsics: Intrinsics, camera_to_robot: np.nda
         known_table: A table found before, kept while it still holds (`table.find_table`).
     """
     depth_m = np.asarray(depth_m, dtype=np.float32)
-    points_cam, pixels = backproject(depth_m, intrinsics, config.stride)
-    if len(points_cam) == 0:
-        fit = TableFit(NO_DEPTH, "the depth image has no valid pixel")
-        return Segmentation(fit.status, fit.reason, fit, [])
-    points = transform(points_cam, camera_to_robot)
     grown = ring = None
     if self_mask is not None and np.any(self_mask):
         mask = np.asarray(self_mask, dtype=np.uint8)
         grown = cv2.dilate(mask, np.ones((2 * config.mask_dilation_px + 1,) * 2, np.uint8)).astype(bool)
         ring = cv2.dilate(mask, np.ones((2 * config.robot_ring_px + 1,) * 2, np.uint8)).astype(bool)
-        keep = ~grown[pixels[:, 1], pixels[:, 0]]
-        points, pixels, points_cam = points[keep], pixels[keep], points_cam[keep]
+    # the robot's pixels are left out as they are back-projected (selecting rows of the cloud afterwards cost
+    # several times what the whole back-projection costs)
+    points_cam, pixels = backproject(depth_m, intrinsics, config.stride, exclude=grown)
+    if len(points_cam) == 0 and (grown is None or not valid_pixels(depth_m, config.stride).any()):
+        fit = TableFit(NO_DEPTH, "the depth image has no valid pixel")
+        return Segmentation(fit.status, fit.reason, fit, [])
+    points = transform(points_cam, camera_to_robot)
     table = find_table(points, config.table, config.seed, known_table)
     if not table.ok:
         return Segmentation(table.status, table.reason, table, [])
@@ -133,8 +133,9 @@ def segment(depth_m: np.ndarray, intrinsics: Intrinsics, camera_to_robot: np.nda
     sigma_z = 0.0012 + 0.0019 * (points_cam[:, 2] - 0.4) ** 2
     floor = np.maximum(config.min_height_m, config.noise_sigmas * sigma_z)
     above = (heights > floor) & (heights < config.max_height_m)
-    above[above] = table.contains_xy(points[above, :2], config.table_margin_m)
-    points, pixels, heights = points[above], pixels[above], heights[above]
+    above[above] = table.contains_xy(np.compress(above, points[:, :2], axis=0), config.table_margin_m)
+    # np.compress: several times quicker than a boolean index on the rows of a narrow (n, k) array
+    points, pixels, heights = (np.compress(above, a, axis=0) for a in (points, pixels, heights))
     if len(points) == 0:
         return Segmentation(OK, "", table, [])
     first, _, counts = _voxel_representatives(points, config.voxel_m)

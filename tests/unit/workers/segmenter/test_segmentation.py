@@ -122,3 +122,33 @@ def test_a_depth_image_of_the_wrong_shape_is_refused_with_a_reason():
     camera = SyntheticCamera()
     with pytest.raises(ValueError, match=r"\(H, W\)"):
         segment(np.zeros((480, 640, 3), np.float32), camera.intrinsics, camera.pose)
+
+
+@pytest.mark.parametrize("stride", [1, 2])
+def test_pixels_under_the_grown_mask_are_left_out_as_selecting_the_cloud_afterwards_leaves_them_out(stride):
+    """`backproject` with ``exclude`` gives the rows the full back-projection would give where exclude is False, in
+    the same order, and exactly the same numbers."""
+    from workers.segmenter.cloud import backproject
+
+    camera = SyntheticCamera(boxes=[Box(0.7, 0.0, (0.1, 0.1, 0.06))])
+    depth = camera.depth()
+    depth[::7, ::5] = np.nan
+    exclude = np.zeros(depth.shape, dtype=bool)
+    exclude[100:300, 200:420] = True
+    points, pixels = backproject(depth, camera.intrinsics, stride)
+    kept = ~exclude[pixels[:, 1], pixels[:, 0]]
+    left_points, left_pixels = backproject(depth, camera.intrinsics, stride, exclude=exclude)
+    assert 0 < len(left_points) < len(points)
+    assert np.array_equal(left_points, points[kept]) and np.array_equal(left_pixels, pixels[kept])
+
+
+def test_depth_all_under_the_robot_says_so_and_a_frame_without_depth_says_that():
+    """A frame whose every depth pixel lies under the robot's mask has no point left for a table; a frame with no
+    depth at all has no valid pixel: two reasons, whatever the mask."""
+    camera = SyntheticCamera()
+    everywhere = np.ones((480, 640), dtype=bool)
+    hidden = segment(camera.depth(), camera.intrinsics, camera.pose, everywhere)
+    assert hidden.status == "no_depth" and hidden.clusters == [] and hidden.reason.startswith("0 valid depth points")
+    for mask in (None, everywhere):
+        empty = segment(np.full((480, 640), np.nan, np.float32), camera.intrinsics, camera.pose, mask)
+        assert empty.status == "no_depth" and empty.reason == "the depth image has no valid pixel"
