@@ -119,7 +119,9 @@ def collect_contacts(objects: list[str] | None, out: Path, seed: int = 0, cells:
     names = objects or list(CHAPTER_OBJECTS[4])
     counts = dict(counts or DEFAULT_COUNTS)
     progress = ExperimentProgress(Path(out), len(names) * sum(counts.values()),
-                                  trial_of=lambda r: (r["object"], r["push_kind"], r["trial"]), trial_finished=_finished,
+                                  trial_of=lambda r: (r["object"], r["push_kind"], r["trial"])
+                                  if r["object"] in names and r["trial"] < counts.get(r["push_kind"], 0) else None,
+                                  trial_finished=_finished,
                                   epsilon_m=0.01)
     failures = {} if report_only else run_objects(
         names, functools.partial(_collect_object, out=Path(out), seed=seed, counts=counts), cells, progress)

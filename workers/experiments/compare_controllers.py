@@ -95,7 +95,8 @@ def compare_controllers(objects: list[str] | None, out: Path, seed: int = 0, cel
     names = objects or list(CHAPTER_OBJECTS[5])
     proxy_class(proxy)  # an unknown name fails here, before any cell starts
     progress = ExperimentProgress(
-        Path(out), len(names) * len(CONTROLLERS) * trials, trial_of=lambda r: (r["object"], r["controller"], r["trial"]),
+        Path(out), len(names) * len(CONTROLLERS) * trials, trial_of=lambda r: (r["object"], r["controller"], r["trial"])
+        if r["object"] in names and r["controller"] in CONTROLLERS and r["trial"] < trials else None,
         trial_finished=lambda rows: rows[-1]["outcome"] not in NOT_EXECUTED, epsilon_m=EPSILON_M)
     failures = {} if report_only else run_objects(
         names, functools.partial(_compare_object, out=Path(out), seed=seed, trials=trials, proxy=proxy), cells,

@@ -90,7 +90,8 @@ def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int
     """Runs (or resumes) the evaluation and writes Figures 38-39 and the medians; returns every executed push."""
     names = objects or [*CHAPTER_OBJECTS[4], *OUTSIDE_OBJECTS]
     progress = ExperimentProgress(Path(out), len(names) * len(KINDS) * len(METHODS) * pushes,
-                                  trial_of=lambda r: (r["object"], r["push_kind"], r["contact"], r["trial"]),
+                                  trial_of=lambda r: (r["object"], r["push_kind"], r["contact"], r["trial"])
+                                  if r["object"] in names and r["trial"] < pushes else None,
                                   trial_finished=lambda rows: rows[-1]["outcome"] not in NOT_EXECUTED, epsilon_m=0.01)
     failures = {} if report_only else run_objects(
         names, functools.partial(_evaluate_object, out=Path(out), seed=seed, pushes=pushes, models=Path(models)),

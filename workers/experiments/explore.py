@@ -210,7 +210,8 @@ def explore(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1,
     combos = combinations(proxies, controllers, primitives)
     progress = ExperimentProgress(
         Path(out), len(names) * len(arms) * len(combos),
-        trial_of=_trial_key,
+        trial_of=lambda r: _trial_key(r) if r["object"] in names and r["arm"] in arms
+        and (r["proxy"], r["controller"], r["primitive"]) in combos else None,
         trial_finished=lambda rows: _trial_finished(rows, attempts), epsilon_m=EPSILON_M)
     failures = {} if report_only else run_objects(
         names, functools.partial(_explore_object, out=Path(out), seed=seed, arms=tuple(arms), combos=combos,

@@ -27,7 +27,8 @@ class ExperimentProgress:
     Args:
         out: The experiment's folder.
         total_trials: Trials the run will have done when it ends.
-        trial_of: The trial an attempt row belongs to (a hashable key).
+        trial_of: The trial an attempt row belongs to (a hashable key), or None for a row the folder holds from
+            another run (another object, a trial past this run's count): such rows are not counted.
         trial_finished: Whether a trial's attempt rows (in order) are all it will get.
         epsilon_m: The success tolerance, for successes in truth.
         stream: Where the bar or the lines go.
@@ -50,9 +51,12 @@ class ExperimentProgress:
     def counts(self) -> dict:
         """Trials finished, attempts, successes as tracked and in truth, from the files now."""
         trials = defaultdict(list)
-        rows = read_attempts(self.out)
-        for row in rows:
-            trials[self.trial_of(row)].append(row)
+        rows = []
+        for row in read_attempts(self.out):
+            trial = self.trial_of(row)
+            if trial is not None:
+                trials[trial].append(row)
+                rows.append(row)
         return {"trials": sum(self.trial_finished(members) for members in trials.values()), "attempts": len(rows),
                 "tracked_successes": sum(row["outcome"] == "success" for row in rows),
                 "true_successes": sum(row["true_error_m"] <= self.epsilon_m for row in rows

@@ -31,6 +31,20 @@ def test_the_counts_follow_the_attempt_files_and_tell_tracked_from_true_successe
     assert progress.counts()["trials"] == 2
 
 
+def test_rows_of_another_run_in_the_same_folder_are_not_counted(tmp_path):
+    """A run resumed on fewer objects, or with more trials, in a folder an earlier run filled: only its own
+    trials count (the total was its own; before, a resumed subset read 587 of 480 trials and an ETA below 0)."""
+    AttemptLog(tmp_path, "bowl").write({**_row(0, "success", 0.008, 0.004), "object": "bowl"})  # not in this run
+    log = AttemptLog(tmp_path, "mug")
+    log.write(_row(0, "success", 0.008, 0.004))
+    log.write(_row(7, "success", 0.008, 0.004))  # past this run's 3 trials
+    progress = ExperimentProgress(tmp_path, total_trials=3,
+                                  trial_of=lambda r: (r["object"], r["trial"])
+                                  if r["object"] == "mug" and r["trial"] < 3 else None,
+                                  trial_finished=lambda rows: True, epsilon_m=0.01)
+    assert progress.counts() == {"trials": 1, "attempts": 1, "tracked_successes": 1, "true_successes": 1}
+
+
 def test_without_a_terminal_it_writes_lines_with_the_figures(tmp_path):
     stream = io.StringIO()
     with _progress(tmp_path, stream):
