@@ -39,14 +39,21 @@ def test_the_kernel_is_eq_18_mixed():
     assert np.allclose(kernel_matrix(a, b, kernel, FEATURES), by_hand)
 
 
+def _scikit_learns(kind: str, x: np.ndarray, y: np.ndarray, test: np.ndarray) -> np.ndarray:
+    """scikit-learn's SVR with the thesis's ``kind`` parameters, fitted to ``x``, ``y`` on the kernel: its
+    predictions for ``test``."""
+    params = THESIS_PARAMS[kind]
+    reference = SVR(kernel="precomputed", C=params.C, epsilon=params.epsilon).fit(
+        kernel_matrix(x, x, params, FEATURES), y)
+    return reference.predict(kernel_matrix(test, x, params, FEATURES))
+
+
 def test_predictions_from_the_support_vectors_are_scikit_learns():
     rng = np.random.default_rng(2)
     x, y = _histograms(rng, 60), rng.normal(size=60)
     model = ContactModel.fit("straight", x, y)
-    reference = SVR(kernel="precomputed", C=2.0, epsilon=0.3).fit(kernel_matrix(x, x, THESIS_PARAMS["straight"],
-                                                                                FEATURES), y)
     test = _histograms(rng, 10)
-    expected = reference.predict(kernel_matrix(test, x, THESIS_PARAMS["straight"], FEATURES))
+    expected = _scikit_learns("straight", x, y, test)
     assert np.allclose(model.predict_log(test), expected)
     assert np.allclose(model.predict(test), np.exp(expected))
     assert 0 < len(model.support) <= 60
@@ -58,12 +65,10 @@ def test_rows_sharing_a_histogram_are_predicted_as_scikit_learn_predicts_them():
     rng = np.random.default_rng(9)
     x, y = _histograms(rng, 60), rng.normal(size=60)
     model = ContactModel.fit("rotate", x, y)
-    reference = SVR(kernel="precomputed", C=1.0, epsilon=0.2).fit(kernel_matrix(x, x, THESIS_PARAMS["rotate"],
-                                                                               FEATURES), y)
     distinct = _histograms(rng, 6)
     test = distinct[[0, 3, 0, 5, 3, 1, 0]].copy()
     test[1, :36] = distinct[2, :36]  # row 1: row 2's local half with row 3's global half
-    expected = reference.predict(kernel_matrix(test, x, THESIS_PARAMS["rotate"], FEATURES))
+    expected = _scikit_learns("rotate", x, y, test)
     assert np.allclose(model.predict_log(test), expected, rtol=0, atol=1e-12)
     assert model.predict_log(test)[0] == model.predict_log(test)[2] == model.predict_log(test)[6]
 
