@@ -14,16 +14,23 @@ cell of each setup below, each setup in a fresh process so that its peak memory 
 - ``after_recorded``: the same cell and attempts, recording every message to MCAP with the recorder every
   experiment cell has (`cell_recorder`).
 
-Each process first runs one attempt it does not count: a cell's first attempt carries one-off start-up costs
-(measured: 18-20 s against 10-11 s for the same attempt next), paid once per cell in an experiment of hundreds of
-attempts. Its time is reported as ``first_attempt_wall_s``.
+Each attempt runs in a fresh cell of its setup, seeded alike (``SEED``), with the object placed at the attempt's
+start: the same attempt is then the same episode in every cell of a setup, recorded or not (measured: three fresh
+cells in one process gave the same outcome, tracked and true error; a second attempt in one warm cell did
+not, since the cell carries the last attempt's end state, the arm's and the object's; the bench alternated the
+setups in one warm cell until `52f5520`, and the recorded attempts ended otherwise than the unrecorded ones, so the
+two did not do the same work). Creating and closing a cell (0.4 s) is not counted: experiments reuse theirs.
+Each process first runs one attempt it does not count: a process's first attempt carries one-off start-up costs
+(measured: 18-20 s against 10-11 s for the same attempt next), paid once per cell process in an experiment of
+hundreds of attempts. Its time is reported as ``first_attempt_wall_s``.
 
 ``after`` and ``after_recorded`` share one process and alternate in it, round by round in both orders (without,
 with, with, without, ...; a recorder is attached to the cell for each recorded attempt and closed after it, its
 start and its close counted in the attempt). The machine drifts: run in separate processes, whichever of the two
-setups ran second was 1-16 % slower, and the same attempt in one warm cell ranged over 9.6-12.2 s across 16
-repeats, so a comparison of two processes measured the drift as much as the recording. Interleaved, both setups
-see the same drift.
+setups ran second was 1-16 % slower, so a comparison of two processes measured the drift as much as the recording.
+Interleaved, both setups see the same drift. ``same_work`` in the summary says whether every recorded attempt
+ended as the same attempt unrecorded did (outcome, tracked and true error): the recording's share is a
+measurement of the recording only when it is true.
 
 Per setup: wall and CPU seconds per attempt (CPU time of every thread of the process: a core-hour is 3600 CPU
 seconds), attempts per core-hour, and the process's peak resident memory (a cell is one process in experiments;
@@ -93,32 +100,35 @@ def _run_setups(names: tuple[str, ...], attempts: int, rounds: int) -> list[dict
                for n in names), "setups sharing a process differ in recording only"
     camera = FULL_RESOLUTION if setup["resolution"] == "full" else HALF_RESOLUTION
     folder = Path(tempfile.mkdtemp(prefix="pushlab-bench-experiment-"))
-    cell = Cell(["bounding_box", "centroid", "ellipse", "sphere"], SEED, camera=camera, options=setup["options"])
     measured = {name: ([], [], []) for name in names}  # wall s, CPU s, outcomes
 
     def attempt(index: int, label: str, recorded: bool) -> tuple[float, float, str]:
+        """Attempt ``index`` in a fresh cell (module docstring); its wall and CPU seconds, and how it ended."""
         proxy, controller, primitive, arm, start, goal = ATTEMPTS[index % len(ATTEMPTS)]
-        cell.replace(*start)
-        request = BehaviourRequest(goal_x_m=goal[0], goal_y_m=goal[1], proxy=proxy, controller=controller,
-                                   primitive=primitive, arm=arm, epsilon_m=0.01, episode_id=f"bench/{label}")
-        wall, cpu = time.perf_counter(), time.process_time()
-        recorder = bus = None
-        if recorded:
-            recorder = cell_recorder(folder / label.replace("/", "-"))
-            bus = InMemoryBus("cell", "recorder", cell.bus.network)
-            recorder.attach(bus)
+        cell = Cell(["bounding_box", "centroid", "ellipse", "sphere"], SEED, camera=camera, options=setup["options"])
         try:
-            result, true_error, _, _ = cell.attempt(request)
+            cell.place(OBJECT, *start)
+            request = BehaviourRequest(goal_x_m=goal[0], goal_y_m=goal[1], proxy=proxy, controller=controller,
+                                       primitive=primitive, arm=arm, epsilon_m=0.01, episode_id=f"bench/{label}")
+            wall, cpu = time.perf_counter(), time.process_time()
+            recorder = bus = None
+            if recorded:
+                recorder = cell_recorder(folder / label.replace("/", "-"))
+                bus = InMemoryBus("cell", "recorder", cell.bus.network)
+                recorder.attach(bus)
+            try:
+                result, true_error, _, _ = cell.attempt(request)
+            finally:
+                if recorder is not None:
+                    recorder.close()
+                    bus.close()
+            wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
         finally:
-            if recorder is not None:
-                recorder.close()
-                bus.close()
-        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-        tracked = "-" if result.position_error_m is None else f"{result.position_error_m * 100:.1f} cm"
-        return wall, cpu, f"{primitive}: {result.outcome}, tracked {tracked}, true {true_error * 100:.1f} cm"
+            cell.close()
+        tracked = "-" if result.position_error_m is None else f"{result.position_error_m * 100:.2f} cm"
+        return wall, cpu, f"{primitive}: {result.outcome}, tracked {tracked}, true {true_error * 100:.2f} cm"
 
     try:
-        cell.place(OBJECT, *ATTEMPTS[0][4])
         first_wall_s = attempt(0, f"{names[0]}/warm-up", SETUPS[names[0]]["record"])[0]
         for round_index in range(rounds):
             for name in (names if round_index % 2 == 0 else names[::-1]):
@@ -127,7 +137,6 @@ def _run_setups(names: tuple[str, ...], attempts: int, rounds: int) -> list[dict
                                                                     SETUPS[name]["record"])):
                         store.append(value)
     finally:
-        cell.close()
         log_mb = sum(f.stat().st_size for f in folder.rglob("*.mcap")) / 1e6
         shutil.rmtree(folder, ignore_errors=True)
     recorded = [name for name in names if SETUPS[name]["record"]]
@@ -150,10 +159,11 @@ def run(quick: bool = False) -> list[dict]:
     before, after, recorded = rows["before"], rows["after"], rows["after_recorded"]
     speedup = after["attempts_per_core_hour"] / before["attempts_per_core_hour"]
     recording = recorded["wall_s_per_attempt"] / after["wall_s_per_attempt"] - 1.0
+    same_work = recorded["outcomes"] == after["outcomes"]  # a share of the same attempts' time, or of nothing
     summary = {"bench": "experiment.summary", "core_hour_ratio_after_over_before": round(speedup, 2),
                "target_core_hour_ratio": 3.0, "meets_core_hour_target": speedup >= 3.0,
                "recording_share_of_wall_time": round(recording, 3), "target_recording_share": 0.10,
-               "meets_recording_target": recording <= 0.10,
+               "same_work": same_work, "meets_recording_target": same_work and recording <= 0.10,
                "cell_peak_memory_mb": max(r["peak_memory_mb"] for r in (after, recorded)),
                "target_cell_memory_mb": 1500}
     return [before, after, recorded, summary]
