@@ -20,7 +20,8 @@
                                  singulation,
                                  mpc)
     pushlab eval perception      every proxy on every object against the ground truth: table, CSV, PNG
-                                 (--contact: while each primitive pushes it, before, in and after contact)
+                                 (--contact: while each primitive pushes it, before, in and after contact;
+                                 --contact --from-logs: one proxy run again on a recorded run's frames)
     pushlab eval contact-learning  ch. 4.3's leave-one-object-out validation of the contact learner: Table 8
     pushlab run EXPERIMENT       explore (ch. 3.6), compare-controllers (ch. 5.2), collect-contacts (ch. 4.2),
                                  contact-eval (ch. 4.4), singulate (ch. 2.3.2), resumable, --cells N
@@ -576,6 +577,11 @@ def _eval_arguments(parser):
                         help="every proxy while each push primitive pushes each object of ch. 3 and 4, per phase "
                              "(before contact, in contact, after); --out defaults to datasets/eval/contact")
     parser.add_argument("--record", help="--contact: record every message of the pushes to MCAP in this folder")
+    parser.add_argument("--from-logs", help="--contact: no rendering; the tracker run again on the frames of a run "
+                                            "recorded with --record, one proxy (--proxy) with --proxy-option's")
+    parser.add_argument("--proxy", default="registered_model", help="--from-logs: the proxy to run again")
+    parser.add_argument("--proxy-option", action="append", default=[], metavar="NAME=VALUE",
+                        help="--from-logs: a keyword of the proxy's constructor, e.g. max_motion_m=0.03 (repeatable)")
 
 
 def _eval(args) -> int:
@@ -594,8 +600,12 @@ def _eval(args) -> int:
         from workers.experiments.results import results_dir
 
         out = Path(args.out or "datasets/eval/contact")
-        run = lambda: evaluate(args.objects, out, seed=args.seed, results=results_dir("eval-contact"),  # noqa: E731
-                               record=Path(args.record) if args.record else None)
+        if args.from_logs:
+            run = lambda: replayed_contact(Path(args.from_logs), out, args.proxy, args.proxy_option)  # noqa: E731
+        else:
+            run = lambda: evaluate(args.objects, out, seed=args.seed,  # noqa: E731
+                                   results=results_dir("eval-contact"),
+                                   record=Path(args.record) if args.record else None)
         written = [out / "contact_eval.csv", out / "contact_eval.png"]
     else:
         from workers.experiments.perception_evaluation import evaluate, format_table
@@ -612,6 +622,24 @@ def _eval(args) -> int:
     print(format_table(rows))
     print("written: " + ", ".join(map(str, written)))
     return 0
+
+
+def replayed_contact(logs: Path, out: Path, proxy: str, options: list[str]):
+    """`replay_contact` with the ``NAME=VALUE`` ``options`` (each value read as JSON, else kept as text)."""
+    from workers.experiments.contact_evaluation import replay_contact
+
+    parsed = {}
+    for option in options:
+        name, equals, value = option.partition("=")
+        if not equals or not name:
+            raise ValueError(f"--proxy-option {option!r}: give NAME=VALUE")
+        try:
+            parsed[name] = json.loads(value)
+        except json.JSONDecodeError:
+            parsed[name] = value
+    if not Path(logs).exists():
+        raise ValueError(f"no log at {logs}")
+    return replay_contact(logs, out, proxy, parsed)
 
 
 register_command("eval", "evaluate against the simulator's ground truth (perception) or offline (contact-learning)",

@@ -28,6 +28,10 @@ every detected frame, the share more than 1.5 cm off (at most 5 % is the p95 tar
 once). Written to ``out``: ``contact_eval.csv`` (one row each), ``contact_eval.png`` (box plots of the position
 error per proxy and phase) and a table printed per proxy and phase over every object and primitive, with the
 targets of the registered model.
+
+`replay_contact` (``pushlab eval perception --contact --from-logs LOGS [--proxy-option NAME=VALUE]``) computes the
+same rows for one proxy from a run recorded with ``--record``, the tracker run again on the recorded frames: a
+change to a proxy is measured on the same frames in minutes (the 66 pushes of a full run: 6 min), with no rendering.
 """
 
 from __future__ import annotations
@@ -124,18 +128,7 @@ def evaluate_contact(objects: list[str] | None, out: Path, seed: int = 0, primit
             if not ticks:
                 print(f"{name}, {primitive}: no control phase ({result.outcome}: {result.reason})")
                 continue
-            heading = _defined_heading(library[name])
-            references = TrueReferences(library[name], truth)
-            spans = {"before": (-math.inf, ticks[0]), "contact": (ticks[0], ticks[-1]), "after": (ticks[-1], math.inf)}
-            for proxy in proxies:
-                mine = [t for t in tracks if t.proxy == proxy and t.header.stamp_ns in truth]
-                for phase in PHASES:
-                    low, high = spans[phase]
-                    in_phase = [t for t in mine if low <= t.header.stamp_ns < high or (phase == "after"
-                                                                                       and t.header.stamp_ns == high)]
-                    if in_phase:
-                        rows.append(_row(name, primitive, proxy, phase, in_phase, mine, references,
-                                         heading and proxy_class(proxy).provides_theta))
+            rows += _push_rows(name, primitive, proxies, tracks, ticks, truth, library[name])
     finally:
         cell.close()
     out.mkdir(parents=True, exist_ok=True)
@@ -160,6 +153,111 @@ def evaluate_contact(objects: list[str] | None, out: Path, seed: int = 0, primit
                    "over moves its footprint centre in one frame)."]),
             Table("contact_eval", "Per object, primitive, proxy and phase", [asdict(r) for r in rows])],
             [out / "contact_eval.png"], attempts)
+    return rows
+
+
+def _push_rows(name: str, primitive: str, proxies, tracks, ticks: list[int], truth: dict, spec) -> list[ContactRow]:
+    """One push's rows: per proxy of ``proxies`` and phase, its ``tracks`` against the ``truth`` poses (stamp ->
+    `Pose`), the phases split at the first and the last of the control ticks' stamps ``ticks``."""
+    heading = _defined_heading(spec)
+    references = TrueReferences(spec, truth)
+    spans = {"before": (-math.inf, ticks[0]), "contact": (ticks[0], ticks[-1]), "after": (ticks[-1], math.inf)}
+    rows = []
+    for proxy in proxies:
+        mine = [t for t in tracks if t.proxy == proxy and t.header.stamp_ns in truth]
+        for phase in PHASES:
+            low, high = spans[phase]
+            in_phase = [t for t in mine if low <= t.header.stamp_ns < high or (phase == "after"
+                                                                               and t.header.stamp_ns == high)]
+            if in_phase:
+                rows.append(_row(name, primitive, proxy, phase, in_phase, mine, references,
+                                 heading and proxy_class(proxy).provides_theta))
+    return rows
+
+
+def replay_contact(logs: Path, out: Path | None = None, proxy: str = "registered_model",
+                   options: dict | None = None) -> list[ContactRow]:
+    """The evaluation's rows of ``proxy`` on a run recorded with ``record`` (`evaluate_contact`), the tracker run
+    again on the recorded frames: each push's clusters, the hands' states and the executor's resets, in the order
+    they were published (the tracker worker's order), with the proxy made with ``options`` (its constructor's keyword
+    arguments). With none, the rows are the recorded run's (the tracker is deterministic). A change to a proxy is
+    measured on the same frames in minutes rather than by another rendered run; the pushes themselves are the
+    recorded ones (the controller does not see the replayed estimates). With ``out``, the CSV and the PNG are
+    written there as `evaluate_contact` writes its own.
+
+    Raises:
+        ValueError: an unknown proxy, one that needs the colour image (not replayed), options the proxy does not
+            take, or a log with no push of the evaluation.
+    """
+    from replay.extract import list_episodes
+    from replay.reader import LogReader
+    from schemas.base import Header
+    from schemas.topics import ARM_STATE, PERCEPTION_CLUSTERS, PERCEPTION_TRACK_RESET, REQUEST_MIRROR
+    from workers.segmenter.messages import cluster_from_message
+    from workers.tracker.proxies import make_proxy
+    from workers.tracker.tracker import SingleObjectTracker, TrackerConfig
+    from workers.tracker.worker import TrackerWorkerConfig, hands_at
+
+    if proxy_class(proxy).needs_color:
+        raise ValueError(f"proxy {proxy} needs the colour image, which replay_contact does not read")
+    worker = TrackerWorkerConfig()
+    settings = TrackerConfig(max_jump_m=worker.max_jump_m, max_speed_mps=worker.max_speed_mps)
+    try:
+        make_proxy(proxy, **(options or {}))
+    except TypeError as error:
+        raise ValueError(f"options {options} for proxy {proxy}: {error}") from None
+    pushes = [e for e in list_episodes(logs) if e.labels.get("experiment") == "eval_contact"]
+    if not pushes:
+        raise ValueError(f"no push of pushlab eval perception --contact in {logs}")
+    library = load_library()
+    arm_keys = [f"pushlab/*/{topic.path}" for topic in ARM_STATE.values()]
+    reset_key = f"pushlab/*/{PERCEPTION_TRACK_RESET.path}/{REQUEST_MIRROR}"
+    keys = [f"pushlab/*/{t.path}" for t in (PERCEPTION_CLUSTERS, CONTROL_STEP, TRUTH_OBJECTS)]
+    keys += arm_keys + [reset_key]
+    tracker = SingleObjectTracker(make_proxy(proxy, **(options or {})), settings)
+    hands: dict[str, list[tuple[int, float, float]]] = {}  # side -> (stamp ns, x, y), as the tracker worker keeps
+    per_push = {e.episode_id: ([], [], {}) for e in pushes}  # tracks, control-tick stamps, truth poses
+    for logged, message in LogReader(logs, keys=keys).iter_messages():
+        push = next((e for e in pushes if e.start_ns <= logged.publish_time_ns <= e.end_ns), None)
+        key = logged.key
+        if key.endswith(f"/{REQUEST_MIRROR}"):
+            tracker = SingleObjectTracker(make_proxy(proxy, **(options or {})), settings)
+        elif message is None:
+            continue
+        elif "/arm/" in key:
+            side = key.split("/arm/")[1].split("/")[0]
+            kept = hands.setdefault(side, [])
+            kept.append((message.header.stamp_ns, message.hand.position.x, message.hand.position.y))
+            del kept[:-worker.hand_states_kept]
+        elif key.endswith(CONTROL_STEP.path):
+            if push is not None:
+                per_push[push.episode_id][1].append(message.header.stamp_ns)
+        elif key.endswith(TRUTH_OBJECTS.path):
+            if push is not None and message.objects:
+                per_push[push.episode_id][2][message.header.stamp_ns] = message.objects[0].pose
+        else:
+            stamp = message.header.stamp_ns
+            failure = "" if message.status == "ok" else f"{message.status}: {message.reason}"
+            clusters = []
+            if not failure:
+                try:
+                    clusters = [cluster_from_message(c) for c in message.clusters]
+                except ValueError as error:  # as the tracker worker takes a malformed frame
+                    failure = f"malformed clusters: {error}"
+            track = tracker.update(stamp, clusters, None, failure, hands_at([hands[s] for s in sorted(hands)], stamp))
+            track.header = Header(stamp_ns=stamp, frame_id=message.header.frame_id)
+            if push is not None:
+                per_push[push.episode_id][0].append(track)
+    rows: list[ContactRow] = []
+    for episode in pushes:
+        tracks, ticks, truth = per_push[episode.episode_id]
+        if ticks:
+            name, primitive = episode.labels["object"], episode.episode_id.rsplit("/", 1)[-1]
+            rows += _push_rows(name, primitive, [proxy], tracks, ticks, truth, library[name])
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        write_csv(rows, out / "contact_eval.csv")
+        plot(rows, out / "contact_eval.png")
     return rows
 
 

@@ -33,6 +33,17 @@ from workers.tracker.tracker import SingleObjectTracker, TrackerConfig
 log = logging.getLogger("pushlab.tracker")
 
 
+def hands_at(kept_by_side, stamp_ns: int) -> np.ndarray | None:
+    """(n, 2) each arm's hand position at ``stamp_ns``, from its states kept oldest first as (stamp ns, x, y) (one
+    list per arm, in the arms' order): its latest state not after the stamp; None when no arm has one."""
+    hands = []
+    for kept in kept_by_side:
+        before = [h for h in kept if h[0] <= stamp_ns]
+        if before:
+            hands.append(before[-1][1:])
+    return np.array(hands) if hands else None
+
+
 class TrackerWorkerConfig(msgspec.Struct, kw_only=True):
     """The tracker worker.
 
@@ -98,15 +109,9 @@ class Tracker:
             kept.append((state.header.stamp_ns, state.hand.position.x, state.hand.position.y))
 
     def _hands_at(self, stamp_ns: int) -> np.ndarray | None:
-        """(n, 2) each arm's hand position at ``stamp_ns`` (its latest state not after it), or None."""
-        hands = []
         with self._hands_lock:
             kept_by_side = [list(self._hands[side]) for side in sorted(self._hands)]
-        for kept in kept_by_side:
-            before = [h for h in kept if h[0] <= stamp_ns]
-            if before:
-                hands.append(before[-1][1:])
-        return np.array(hands) if hands else None
+        return hands_at(kept_by_side, stamp_ns)
 
     def _reset(self, request) -> TrackerResetReply:
         try:

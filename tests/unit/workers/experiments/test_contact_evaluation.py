@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import csv
 import math
+from dataclasses import asdict
 
 import numpy as np
+import pytest
 
 from replay.extract import list_episodes
 from replay.reader import LogReader
@@ -14,7 +16,7 @@ from schemas.base import Header
 from schemas.geometry import Pose, Vector3
 from schemas.perception import ObjectState, TrackedObject
 from workers.experiments.contact_evaluation import (PHASES, ContactRow, TrueReferences, _row, evaluate_contact,
-                                                    format_table, summary)
+                                                    format_table, replay_contact, summary)
 from workers.geometry import quaternion_from_rpy, quaternion_message
 from workers.sim.objects import load_library
 from workers.tracker.proxies import proxy_names
@@ -40,6 +42,21 @@ def test_one_push_gives_every_proxy_in_every_phase(tmp_path):
     assert [(e.episode_id, e.complete) for e in episodes] == [("eval/contact/food_box/overhead_push", True)]
     tracked = sum(1 for _ in LogReader(tmp_path / "logs", keys=["pushlab/*/perception/track"]).iter_messages())
     assert tracked >= sum(r.frames for r in rows if r.proxy == "registered_model")
+    # The tracker run again on the recorded frames gives the recorded run's rows; a proxy option changes them.
+    replayed = replay_contact(tmp_path / "logs", tmp_path / "replayed")
+    assert [_values(r) for r in replayed] == [_values(r) for r in rows if r.proxy == "registered_model"]
+    assert (tmp_path / "replayed" / "contact_eval.png").stat().st_size > 10_000
+    coarse = replay_contact(tmp_path / "logs", options={"spacing_m": 0.01})
+    assert [_values(r) for r in coarse] != [_values(r) for r in replayed]
+    with pytest.raises(ValueError, match="unexpected keyword argument 'spacing'"):
+        replay_contact(tmp_path / "logs", options={"spacing": 0.01})
+    with pytest.raises(ValueError, match="needs the colour image"):
+        replay_contact(tmp_path / "logs", proxy="feature_points")
+
+
+def _values(row: ContactRow) -> list:
+    """A row's fields, NaN as None (so that equal rows compare equal)."""
+    return [None if isinstance(v, float) and math.isnan(v) else v for v in asdict(row).values()]
 
 
 def test_true_footprint_centre_follows_the_shape_not_the_origin():
