@@ -193,10 +193,9 @@ def replay_contact(logs: Path, out: Path | None = None, proxy: str = "registered
     from replay.reader import LogReader
     from schemas.base import Header
     from schemas.topics import ARM_STATE, PERCEPTION_CLUSTERS, PERCEPTION_TRACK_RESET, REQUEST_MIRROR
-    from workers.segmenter.messages import cluster_from_message
     from workers.tracker.proxies import make_proxy
     from workers.tracker.tracker import SingleObjectTracker, TrackerConfig
-    from workers.tracker.worker import TrackerWorkerConfig, hands_at
+    from workers.tracker.worker import TrackerWorkerConfig, clusters_of, hands_at
 
     if proxy_class(proxy).needs_color:
         raise ValueError(f"proxy {proxy} needs the colour image, which replay_contact does not read")
@@ -237,13 +236,7 @@ def replay_contact(logs: Path, out: Path | None = None, proxy: str = "registered
                 per_push[push.episode_id][2][message.header.stamp_ns] = message.objects[0].pose
         else:
             stamp = message.header.stamp_ns
-            failure = "" if message.status == "ok" else f"{message.status}: {message.reason}"
-            clusters = []
-            if not failure:
-                try:
-                    clusters = [cluster_from_message(c) for c in message.clusters]
-                except ValueError as error:  # as the tracker worker takes a malformed frame
-                    failure = f"malformed clusters: {error}"
+            clusters, failure = clusters_of(message)  # as the tracker worker takes the frame
             track = tracker.update(stamp, clusters, None, failure, hands_at([hands[s] for s in sorted(hands)], stamp))
             track.header = Header(stamp_ns=stamp, frame_id=message.header.frame_id)
             if push is not None:

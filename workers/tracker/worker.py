@@ -44,6 +44,17 @@ def hands_at(kept_by_side, stamp_ns: int) -> np.ndarray | None:
     return np.array(hands) if hands else None
 
 
+def clusters_of(message) -> tuple[list, str]:
+    """A ``perception/clusters`` message's clusters and, when there are none to track, why: the segmenter's status
+    and reason, or the message's malformed clusters (nothing of it is tracked then); an empty reason otherwise."""
+    if message.status != "ok":
+        return [], f"{message.status}: {message.reason}"
+    try:
+        return [cluster_from_message(c) for c in message.clusters], ""
+    except ValueError as error:
+        return [], f"malformed clusters: {error}"
+
+
 class TrackerWorkerConfig(msgspec.Struct, kw_only=True):
     """The tracker worker.
 
@@ -133,13 +144,7 @@ class Tracker:
 
     def _on_clusters(self, message) -> None:
         stamp = message.header.stamp_ns
-        failure = "" if message.status == "ok" else f"{message.status}: {message.reason}"
-        clusters = []
-        if not failure:
-            try:
-                clusters = [cluster_from_message(c) for c in message.clusters]
-            except ValueError as error:
-                failure = f"malformed clusters: {error}"
+        clusters, failure = clusters_of(message)
         trackers = self.trackers
         color = None
         if stamp in self._colors and any(t.proxy.needs_color for t in trackers.values()):

@@ -1,16 +1,18 @@
 """The tracker worker's reset: it tracks the proxies the request names (a behaviour's own), only those, until the
-next reset; an unknown name is refused and changes nothing. And the hands it follows: each at the frame's stamp."""
+next reset; an unknown name is refused and changes nothing. And the hands it follows: each at the frame's stamp; and
+the frames it cannot track."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from bus import InMemoryBus, InMemoryNetwork, QueryFailed
 from schemas.base import Header
 from schemas.geometry import Pose, Vector3
-from schemas.perception import TrackerResetRequest
+from schemas.perception import Cluster, Clusters, Point2, Rectangle2, TrackerResetRequest
 from schemas.sim import ArmState
-from schemas.topics import ARM_STATE, PERCEPTION_TRACK, PERCEPTION_TRACK_RESET
+from schemas.topics import ARM_STATE, PERCEPTION_CLUSTERS, PERCEPTION_TRACK, PERCEPTION_TRACK_RESET
 from tests.unit.workers.test_conformance import _camera_frame
 from workers.segmenter.worker import Segmenter
 from workers.tracker.worker import Tracker, TrackerWorkerConfig
@@ -76,3 +78,24 @@ def test_the_worker_carries_the_registered_model_with_the_hand_that_hides_it(rig
     seen, hidden = tracks[-2:]
     assert seen.detected and not hidden.detected and hidden.hidden_by_hand
     assert hidden.object.x_m == pytest.approx(seen.object.x_m + 0.02)
+
+
+def test_a_frame_not_segmented_or_with_malformed_clusters_is_tracked_as_not_detected_with_the_reason():
+    """The worker goes on after a frame it cannot track: the segmenter's own failure, or clusters whose points and
+    pixels do not match, each give a not-detected track that says why (`clusters_of`, which the offline replay of
+    `pushlab eval perception --contact --from-logs` shares)."""
+    network = InMemoryNetwork()
+    Tracker(TrackerWorkerConfig(proxies=["centroid"])).attach(InMemoryBus("c", "tracker", network))
+    feeder = InMemoryBus("c", "feeder", network)
+    tracks = []
+    feeder.subscribe(PERCEPTION_TRACK, tracks.append)
+    feeder.publish(PERCEPTION_CLUSTERS, Clusters(header=Header(stamp_ns=1), status="no_table", reason="no plane"))
+    broken = Cluster(cluster_id=3, centroid=Vector3(0.6, 0.0, 0.75), point_count=1, height_m=0.05,
+                     points_xyz=np.array([[0.6, 0.0, 0.75]], "<f4").tobytes(),
+                     pixels_uv=np.array([[1, 2], [3, 4]], "<u2").tobytes(),  # one point, two pixels
+                     footprint=[], rectangle=Rectangle2(centre=Point2(0.6, 0.0), length_m=0.1, width_m=0.05,
+                                                        angle_rad=0.0))
+    feeder.publish(PERCEPTION_CLUSTERS, Clusters(header=Header(stamp_ns=2), clusters=[broken]))
+    assert [(t.header.stamp_ns, t.detected) for t in tracks] == [(1, False), (2, False)]
+    assert tracks[0].reason.endswith("no_table: no plane")
+    assert "malformed clusters: cluster 3: 1 points but 2 pixels" in tracks[1].reason
