@@ -199,10 +199,14 @@ def replay_contact(logs: Path, out: Path | None = None, proxy: str = "registered
 
     if proxy_class(proxy).needs_color:
         raise ValueError(f"proxy {proxy} needs the colour image, which replay_contact does not read")
-    worker = TrackerWorkerConfig()
-    settings = TrackerConfig(max_jump_m=worker.max_jump_m, max_speed_mps=worker.max_speed_mps)
+    defaults = TrackerWorkerConfig()  # the worker's settings, as the recorded run had them
+    settings = TrackerConfig(max_jump_m=defaults.max_jump_m, max_speed_mps=defaults.max_speed_mps)
+
+    def fresh_tracker() -> SingleObjectTracker:  # what the worker does on each reset
+        return SingleObjectTracker(make_proxy(proxy, **(options or {})), settings)
+
     try:
-        make_proxy(proxy, **(options or {}))
+        tracker = fresh_tracker()
     except TypeError as error:
         raise ValueError(f"options {options} for proxy {proxy}: {error}") from None
     pushes = [e for e in list_episodes(logs) if e.labels.get("experiment") == "eval_contact"]
@@ -213,22 +217,23 @@ def replay_contact(logs: Path, out: Path | None = None, proxy: str = "registered
     reset_key = f"pushlab/*/{PERCEPTION_TRACK_RESET.path}/{REQUEST_MIRROR}"
     keys = [f"pushlab/*/{t.path}" for t in (PERCEPTION_CLUSTERS, CONTROL_STEP, TRUTH_OBJECTS)]
     keys += arm_keys + [reset_key]
-    tracker = SingleObjectTracker(make_proxy(proxy, **(options or {})), settings)
     hands: dict[str, list[tuple[int, float, float]]] = {}  # side -> (stamp ns, x, y), as the tracker worker keeps
     per_push = {e.episode_id: ([], [], {}) for e in pushes}  # tracks, control-tick stamps, truth poses
     for logged, message in LogReader(logs, keys=keys).iter_messages():
-        push = next((e for e in pushes if e.start_ns <= logged.publish_time_ns <= e.end_ns), None)
         key = logged.key
         if key.endswith(f"/{REQUEST_MIRROR}"):
-            tracker = SingleObjectTracker(make_proxy(proxy, **(options or {})), settings)
-        elif message is None:
+            tracker = fresh_tracker()
             continue
-        elif "/arm/" in key:
+        if message is None:
+            continue
+        if "/arm/" in key:
             side = key.split("/arm/")[1].split("/")[0]
             kept = hands.setdefault(side, [])
             kept.append((message.header.stamp_ns, message.hand.position.x, message.hand.position.y))
-            del kept[:-worker.hand_states_kept]
-        elif key.endswith(CONTROL_STEP.path):
+            del kept[:-defaults.hand_states_kept]
+            continue
+        push = next((e for e in pushes if e.start_ns <= logged.publish_time_ns <= e.end_ns), None)
+        if key.endswith(CONTROL_STEP.path):
             if push is not None:
                 per_push[push.episode_id][1].append(message.header.stamp_ns)
         elif key.endswith(TRUTH_OBJECTS.path):
