@@ -38,6 +38,7 @@ registry (`workers.worker_registry`). Every sub-command that touches the bus tak
 from __future__ import annotations
 
 import argparse
+import faulthandler
 import json
 import logging
 import os
@@ -817,9 +818,13 @@ def console_main() -> None:
     ``pthread_exit``: unwound through Rust frames, that aborts the process ("FATAL: exception not rethrown",
     signal 6) after its work is done. The main job's episode client died so once in CI, exit status -6 after a
     successful episode (CPython gh-87135; from 3.14 such threads are parked instead).
+
+    SIGUSR1 prints every Python thread's stack to stderr (`faulthandler`) and the process goes on: ``kill -USR1
+    PID`` shows where a hung worker waits (the tests' `stop` helper does so before it kills one).
     """
     from workers.base import reuse_freed_memory
 
+    faulthandler.register(signal.SIGUSR1, all_threads=True)
     reuse_freed_memory()
     code = main()
     zenoh_bus = sys.modules.get("bus.zenoh_bus")

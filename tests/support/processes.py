@@ -66,12 +66,14 @@ def run_pushlab(*args: str, timeout_s: float = 60.0, env: dict[str, str] | None 
 
 
 def stop(process: subprocess.Popen, sig: int = signal.SIGTERM, timeout_s: float = 30.0) -> tuple[int, str]:
-    """Sends ``sig``, waits, and returns (exit code, output). Kills and fails on a hang."""
+    """Sends ``sig``, waits, and returns (exit code, output). On a hang: dumps its threads' stacks, kills and fails."""
     if process.poll() is None:
         process.send_signal(sig)
     try:
         output, _ = process.communicate(timeout=timeout_s)
     except subprocess.TimeoutExpired:
+        process.send_signal(signal.SIGUSR1)  # pushlab's console_main prints every thread's stack on SIGUSR1
+        time.sleep(1.0)
         process.kill()
         output, _ = process.communicate()
         raise AssertionError(f"process did not exit within {timeout_s} s after {sig!r}:\n{output}") from None

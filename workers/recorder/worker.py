@@ -38,6 +38,7 @@ from schemas.meta import RecorderStatus, WorkerConfig
 from schemas.topics import RECORDER_STATUS, WORKER_CONFIG, split_key
 
 log = logging.getLogger("pushlab.recorder")
+STATUS_JOIN_S = 5.0  # how long closing waits for a status publication in progress
 
 _PACKAGES = ("pushlab", "eclipse-zenoh", "mcap", "msgspec", "numpy", "sapien", "open3d", "scikit-learn", "osqp",
              "opencv-python-headless")
@@ -239,18 +240,24 @@ class Recorder:
             self._closed = True
             return
         self._closed = True
+        log.info("stopping: %d messages queued", len(self._queue))
         with self._room:
             self._unbounded = True
             self._room.notify_all()
         self._stopping_status.set()
-        self._status_thread.join()
+        self._status_thread.join(STATUS_JOIN_S)
+        status_blocked = self._status_thread.is_alive()
+        if status_blocked:  # its publication waits on the bus: what is queued is still written and the file ended
+            log.warning("the status thread is still publishing after %g s: closing without a final status",
+                        STATUS_JOIN_S)
         if self._subscription is not None:
             self._subscription.close()
         with self._room:
             self._stopping = True
             self._room.notify_all()
         self._thread.join()
-        self._publish_status()
+        if not status_blocked:
+            self._publish_status()
         self.writer.close()
         total = sum(c.written for c in self.writer.counts())
         log.info("recorded %d messages on %d keys to %s", total, len(self.writer.keys),
