@@ -57,7 +57,8 @@ class Goal:
     Attributes:
         x_m, y_m: The goal position.
         theta_rad: The goal heading (rotate to heading).
-        path: (n, 2) reference trajectory of the object's position ending at the goal; None: the straight line.
+        path: (n, 2) reference trajectory of the object's position ending at the goal; None: the straight line
+            from where the object is now.
     """
 
     x_m: float

@@ -1,11 +1,20 @@
 """Model-predictive pushing (ch. 5.1) and the plan-once open-loop baseline (ch. 5.2) as control laws.
 
 ``mpc`` solves the horizon every tick from the observed state (object pose from the proxy, the hand's pose) and
-applies the first control; the object's reference is the goal's path (or the straight line from where the object
-started), sampled ``reference_speed_fraction`` of the speed limit apart per step, as the thesis chose its points so
-the object, slightly slower than the hand may go, can keep up. ``open_loop_naive`` plans the whole reference once,
-at `reset`, and replays the controls by sim time, ignoring feedback. ``last_prediction`` holds the model's
-predicted next state, for the control record.
+applies the first control; the object's reference is the goal's path when it has one, else the thesis's (ch. 5.1):
+the vector from the object's current position to the goal, drawn again every tick. Its points are
+``reference_speed_fraction`` of the speed limit apart per step, as the thesis chose them so the object, slightly
+slower than the hand may go, can keep up. ``open_loop_naive`` plans the whole reference once, at `reset`, and
+replays the controls by sim time, ignoring feedback. ``last_prediction`` holds the model's predicted next state,
+for the control record.
+
+The reference starts where the object is now, not where it started. A reference on the start-to-goal line asks
+the naive model to bring an object that has drifted off the line back onto it within a step, so the law moves the
+hand sideways across the push, often at its limit. A pushing hand cannot pull an object sideways: it slides along
+the object's side and off it. Measured in the compare-controllers logs of `8a3855d` (camcorder and large brush,
+where MPC's median was near 15 cm in truth): 47 % of the MPC ticks commanded more than 0.03 m/s across the
+object-to-goal direction: 29-89 % of the ticks in each of the 12 trials that failed, 0-32 % in the 6 that
+succeeded.
 """
 
 from __future__ import annotations
@@ -25,6 +34,7 @@ def _state_vector(state: ControlState) -> np.ndarray:
 
 
 def _path(state: ControlState, goal: Goal) -> np.ndarray:
+    """The object's reference path: the goal's path, else the line from the object's position now to the goal."""
     return np.asarray(goal.path, dtype=float) if goal.path is not None else np.array([state.object_xy, goal.xy])
 
 
@@ -49,7 +59,7 @@ class ModelPredictive:
     def command(self, state: ControlState, goal: Goal) -> HandTwist:
         if self.path is None:
             self.reset(state, goal)
-        reference = reference_along(self.path, state.object_xy, self.mpc.config.horizon, self.step_m)
+        reference = reference_along(_path(state, goal), state.object_xy, self.mpc.config.horizon, self.step_m)
         solution = self.mpc.solve(_state_vector(state), reference)
         if not solution.ok:
             raise RuntimeError(f"the MPC found no solution: OSQP status {solution.status}")

@@ -93,6 +93,24 @@ def test_the_mpc_and_open_loop_laws_push_toward_the_goal():
         assert twist.v_x_mps > 0.03 and twist.v_y_mps > 0.03 and law.last_prediction is not None
 
 
+def test_the_mpc_law_pushes_from_where_the_object_is_now_and_follows_a_given_path_back_to_it():
+    start = ControlState(object=ObjectState(x_m=0.7, y_m=-0.2), hand_x_m=0.6, hand_y_m=-0.2)
+    drifted = ControlState(object=ObjectState(x_m=0.75, y_m=-0.17), hand_x_m=0.69, hand_y_m=-0.17)
+    goal = Goal(0.9, -0.2)
+    law = make_controller("mpc")
+    law.reset(start, goal)
+    twist = law.command(drifted, goal)
+    heading, to_goal = np.arctan2(twist.v_y_mps, twist.v_x_mps), np.arctan2(-0.03, 0.15)
+    # ch. 5.1: the reference breaks the vector from the object's current pose to the goal, so the hand goes on
+    # toward the goal; a reference on the start-to-goal line would have it dash sideways (-y at the limit) to
+    # bring the object back onto the line, which a pushing hand cannot do
+    assert abs(heading - to_goal) < np.radians(3) and twist.v_x_mps > 0.04
+    along_path = Goal(0.9, -0.2, path=np.array([[0.7, -0.2], [0.9, -0.2]]))
+    law.reset(start, along_path)
+    twist = law.command(drifted, along_path)
+    assert twist.v_y_mps < -0.04  # a path given is followed: back onto it
+
+
 class _TimeVarying:
     """A linear, time-varying model with coupled states and a drift: what a learned model (ch. 5.3) looks like."""
 
