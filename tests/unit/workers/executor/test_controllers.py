@@ -74,7 +74,9 @@ def test_direct_goal_pull_and_rotate_to_heading():
     law.reset(state, goal)
     twist = law.command(state, goal)
     forward = 0.1 * 0.2  # eq. (19): sigma_g |theta* - theta|, along the hand's heading (+y here)
-    assert (twist.v_x_mps, twist.v_y_mps, twist.w_phi_radps) == pytest.approx((0.0, forward, -0.9 * 0.1), abs=1e-12)
+    # eq. (20) turns the wrist about the palm's downward axis by -sigma_s theta_dot: with the object, about the table's
+    # vertical (the original's palm-frame command)
+    assert (twist.v_x_mps, twist.v_y_mps, twist.w_phi_radps) == pytest.approx((0.0, forward, 0.9 * 0.1), abs=1e-12)
     far = law.command(ControlState(object=ObjectState(x_m=0.7, y_m=0.0, theta_rad=-2.0, theta_dot_radps=0.0),
                                    hand_x_m=0.6, hand_y_m=0.0),
                       goal)
