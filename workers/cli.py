@@ -568,6 +568,8 @@ def _eval_arguments(parser):
                              "leave-one-object-out validation of the contact learner on recorded pushes (--logs)")
     parser.add_argument("--logs", nargs="*", default=["datasets/experiments/collect-contacts/logs"],
                         help="contact-learning: the logs of pushlab run collect-contacts")
+    parser.add_argument("--results", help="contact-learning: where the tables and figures to keep go, with the "
+                                          "command and commit (default datasets/results/contact-learning)")
     parser.add_argument("--objects", nargs="*", help="library objects (all by default)")
     parser.add_argument("--out", help="folder for the CSV and the PNG (default datasets/eval/perception)")
     parser.add_argument("--seed", type=int, default=0)
@@ -590,7 +592,7 @@ def _eval(args) -> int:
         from workers.experiments.contact_learning import evaluate_contact_learning
         from workers.experiments.results import markdown_table, results_dir
 
-        results = results_dir("contact-learning")
+        results = Path(args.results) if args.results else results_dir("contact-learning")
         for table in evaluate_contact_learning(args.logs, results, Path(args.out or "datasets/eval/contact-learning")):
             print(f"{table.title}\n{markdown_table(table.rows)}\n")
         print(f"written: {results}")

@@ -22,50 +22,67 @@ from workers.learners.contact.validation import (parameter_search, per_object_co
 
 def evaluate_contact_learning(paths: list[str | Path], results: Path, out: Path,
                               where: dict[str, str] | None = DEFAULT_WHERE) -> list[Table]:
-    """Runs the validation (see the module docstring); returns its tables."""
+    """Runs the validation (see the module docstring) for each push kind the logs hold; returns its tables."""
     started = time.monotonic()
     examples = examples_from_logs(paths, where)
     if not examples:
         raise ValueError(f"no contact pushes in {', '.join(map(str, paths))} (run pushlab run collect-contacts)")
     read_s = time.monotonic() - started
+    kinds = {e.kind for e in examples}
     out.mkdir(parents=True, exist_ok=True)
-    figures = [out / "figure36.png", out / "figure37.png", out / "figure40.png", out / "figure41.png"]
-    score_map(examples, figures[0], STRAIGHT, "Figure 36: observed push-stability scores (eq. 14, as tracked) at "
-              "each push's contact, object frame", predicted=False)
-    score_map(examples, figures[1], STRAIGHT, "Figure 37: predicted push-stability scores, model trained without "
-              "the object (best circled)", predicted=True)
-    score_map(examples, figures[2], ROTATE, "Figure 40: observed rotate scores (net turn, as tracked) at each "
-              "push's contact", predicted=False)
-    score_map(examples, figures[3], ROTATE, "Figure 41: predicted rotate scores, model trained without the object "
-              "(best circled)", predicted=True)
-    planning_note = ("Planning rows: the score observed (cm) at the held-out pushes the SVR ranks 1st, 2nd, 3rd, at "
-                     "a random one (the mean), the best there was, and nearest the major and minor axes; `mean in "
-                     "truth`: the same pushes' scores from truth. A push the monitor stopped early (`stopped early`) "
-                     "scores as the worst tenth of those that ran their 5 s, in training and here.")
-    tables = [
-        Table("table8", "Table 8: leave-one-object-out, straight pushes, scores as tracked", table_8(examples),
-              ["L1 rows: mean absolute error of the predicted log score (the thesis's units). " + planning_note,
-               "`thesis mean`: Table 8's mean column (the thesis's per-object values are in `table8_thesis`)."]),
-        Table("table8_truth", "Table 8 trained and judged on the scores from truth", table_8(examples, score="true"),
-              ["What the tracking noise costs the learning: compare with the table above (the thesis could not "
-               "measure this)."]),
-        Table("rotate", "Leave-one-object-out, rotate pushes, scores as tracked (planning rows: net turn, rad; "
-              "higher is better)", table_8(examples, ROTATE)),
-        Table("rotate_truth", "Rotate pushes, on the scores from truth", table_8(examples, ROTATE, score="true")),
+    figures: list[Path] = []
+    tables: list[Table] = []
+    if STRAIGHT in kinds:
+        figures += [out / "figure36.png", out / "figure37.png"]
+        score_map(examples, figures[-2], STRAIGHT, "Figure 36: observed push-stability scores (eq. 14, as tracked) at "
+                  "each push's contact, object frame", predicted=False)
+        score_map(examples, figures[-1], STRAIGHT, "Figure 37: predicted push-stability scores, model trained "
+                  "without the object (best circled)", predicted=True)
+        planning_note = ("Planning rows: the score observed (cm) at the held-out pushes the SVR ranks 1st, 2nd, 3rd, "
+                         "at a random one (the mean), the best there was, and nearest the major and minor axes; `mean "
+                         "in truth`: the same pushes' scores from truth. A push the monitor stopped early (`stopped "
+                         "early`) scores as the worst tenth of those that ran their 5 s, in training and here.")
+        tables += [
+            Table("table8", "Table 8: leave-one-object-out, straight pushes, scores as tracked", table_8(examples),
+                  ["L1 rows: mean absolute error of the predicted log score (the thesis's units). " + planning_note,
+                   "`thesis mean`: Table 8's mean column (the thesis's per-object values are in `table8_thesis`)."]),
+            Table("table8_truth", "Table 8 trained and judged on the scores from truth",
+                  table_8(examples, score="true"),
+                  ["What the tracking noise costs the learning: compare with the table above (the thesis could not "
+                   "measure this)."]),
+        ]
+    if ROTATE in kinds:
+        figures += [out / "figure40.png", out / "figure41.png"]
+        score_map(examples, figures[-2], ROTATE, "Figure 40: observed rotate scores (net turn, as tracked) at each "
+                  "push's contact", predicted=False)
+        score_map(examples, figures[-1], ROTATE, "Figure 41: predicted rotate scores, model trained without the "
+                  "object (best circled)", predicted=True)
+        tables += [
+            Table("rotate", "Leave-one-object-out, rotate pushes, scores as tracked (planning rows: net turn, rad; "
+                  "higher is better)", table_8(examples, ROTATE)),
+            Table("rotate_truth", "Rotate pushes, on the scores from truth", table_8(examples, ROTATE, score="true")),
+        ]
+    tables += [
         Table("table8_thesis", "The thesis's Table 8", thesis_rows()),
         Table("pushes", "Pushes per object and kind", per_object_counts(examples),
               ["The thesis: 163 straight pushes (19-43 per object), 341 rotate pushes (50-87 per object)."]),
         Table("tracking", "Tracked vs true scores", tracking_cost(examples)),
-        Table("search_straight", "Leave-one-object-out search around the thesis's parameters, straight pushes (the "
-              "ten best by L1)", parameter_search(examples, STRAIGHT)[:10],
-              ["Reported apart: Table 8 uses the thesis's values. `mean 1st predicted`: cm, the score at the push "
-               "the SVR ranks first, averaged over the held-out objects."]),
-        Table("search_rotate", "The same search, rotate pushes (the ten best by L1)",
-              parameter_search(examples, ROTATE)[:10], ["`mean 1st predicted`: rad of turn (higher is better)."]),
     ]
+    if STRAIGHT in kinds:
+        tables.append(Table("search_straight", "Leave-one-object-out search around the thesis's parameters, "
+                            "straight pushes (the ten best by L1)", parameter_search(examples, STRAIGHT)[:10],
+                            ["Reported apart: Table 8 uses the thesis's values. `mean 1st predicted`: cm, the score "
+                             "at the push the SVR ranks first, averaged over the held-out objects."]))
+    if ROTATE in kinds:
+        tables.append(Table("search_rotate", "The same search, rotate pushes (the ten best by L1)",
+                            parameter_search(examples, ROTATE)[:10], ["`mean 1st predicted`: rad of turn (higher is "
+                                                                      "better)."]))
     rows = [{"object": e.object, "seed": int(e.labels.get("seed", 0)), "outcome": e.labels.get("outcome", "")}
             for e in examples]
     summary = (f"{len(examples)} pushes read from the logs in {read_s:.0f} s; the validation fits "
                f"{4 * len({e.object for e in examples})} SVRs per table.")
+    missing = [kind for kind in (STRAIGHT, ROTATE) if kind not in kinds]
+    if missing:
+        summary += f" The logs hold no {' or '.join(missing)} pushes: their tables and figures are left out."
     write_results(results, "contact-learning", tables, figures, rows, summary)
     return tables

@@ -53,3 +53,16 @@ def test_the_parameter_search_marks_the_thesiss_values_and_sorts_by_error(exampl
     rows = parameter_search(examples, "straight", grid={"C": (1.0, 2.0), "epsilon": (0.3,)})
     assert len(rows) == 2 and [r["thesis's"] for r in rows].count(True) == 1
     assert rows[0]["mean L1 (log)"] <= rows[1]["mean L1 (log)"]
+
+
+def test_logs_of_one_push_kind_give_that_kinds_tables_and_figures_only(examples, tmp_path, monkeypatch):
+    from workers.experiments import contact_learning
+
+    rotate_only = [e for e in examples if e.kind == "rotate"]
+    monkeypatch.setattr(contact_learning, "examples_from_logs", lambda paths, where: rotate_only)
+    tables = contact_learning.evaluate_contact_learning(["logs"], tmp_path / "results", tmp_path / "out")
+    names = {table.name for table in tables}
+    assert {"rotate", "rotate_truth", "search_rotate", "pushes", "tracking"} <= names
+    assert not names & {"table8", "table8_truth", "search_straight"}
+    assert sorted(p.name for p in (tmp_path / "out").glob("*.png")) == ["figure40.png", "figure41.png"]
+    assert "no straight pushes" in (tmp_path / "results" / "README.md").read_text()
