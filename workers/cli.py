@@ -697,6 +697,10 @@ def _run(args) -> int:
             print(f"--- {name} failed:\n{text}", file=sys.stderr)
         print(f"pushlab run: {error}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:  # Ctrl-C reaches the cells too: each keeps what its recorder wrote
+        print(f"pushlab run {args.experiment}: interrupted. The attempts and logs so far are kept in {out}; the same "
+              "command resumes where this run stopped", file=sys.stderr)
+        return 130
     print(f"results in {out}; the tables and figures to keep in {results}")
     return 0
 

@@ -39,6 +39,18 @@ def test_the_run_command_names_the_failed_objects_and_exits_1(monkeypatch, tmp_p
     assert "1 object(s) failed" in err and "salt: QueryFailed" in err and "resumes them" in err
 
 
+def test_an_interrupted_run_says_its_work_is_kept_and_exits_130_without_a_traceback(monkeypatch, tmp_path, capsys):
+    import workers.experiments.explore as explore_module
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(explore_module, "explore", interrupted)
+    assert main(["run", "explore", "--out", str(tmp_path)]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted" in err and str(tmp_path) in err and "resumes" in err and "Traceback" not in err
+
+
 def test_a_cell_process_stops_when_its_parent_dies():
     import os
     import select
