@@ -324,7 +324,7 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
                   f"{error:.3f} m from it at rest")
     heading_error = None
     if goal.theta_rad is not None and final.theta_rad is not None:
-        heading_error = abs(goal.theta_rad - final.theta_rad)
+        heading_error = abs(wrap_angle(goal.theta_rad - final.theta_rad))  # in [0, pi], as the true one
     return BehaviourResult(success=outcome == SUCCESS, outcome=outcome, arm=side, position_error_m=error,
                            heading_error_rad=heading_error, start_x_m=float(start_xy[0]), start_y_m=float(start_xy[1]),
                            final_x_m=final.x_m, final_y_m=final.y_m, duration_s=duration, ticks=ticks, reason=reason,

@@ -30,6 +30,7 @@ from workers.experiments.collect_contacts import KINDS, PROXY, run_push
 from workers.experiments.progress import ExperimentProgress
 from workers.experiments.results import Table, write_results
 from workers.experiments.runner import AttemptLog, ObjectsFailed, logs_dir, read_attempts, run_objects
+from workers.geometry import wrap_angle
 from workers.sim.objects import CHAPTER_OBJECTS
 
 EXPERIMENT = "contact_eval"
@@ -60,9 +61,12 @@ def model_files(name: str, models: Path) -> list[str]:
 
 
 def _final_error(row: dict, true: bool) -> float | None:
-    """The figure's measure: position error from the goal (straight), heading error (rotate)."""
+    """The figure's measure: position error from the goal (straight), heading error in [0, pi] (rotate)."""
     if row["push_kind"] == "rotate":
-        return row["true_heading_error_rad" if true else "tracked_heading_error_rad"]
+        error = row["true_heading_error_rad" if true else "tracked_heading_error_rad"]
+        # rows recorded before `BehaviourResult.heading_error_rad` was wrapped hold |goal - final| of the continuous
+        # tracked heading, which passes pi when the object turned the other way
+        return None if error is None else abs(wrap_angle(error))
     return row["true_error_m" if true else "tracked_error_m"]
 
 

@@ -392,6 +392,28 @@ def test_a_rotate_push_starts_square_to_the_nearest_rectangle_side_and_turns_the
     assert all(r.u_phi_radps == 0.0 for r in records)  # theta_dot 0: eq. (20) asks no turn, the goal is not faced
 
 
+def test_the_final_heading_error_is_the_angle_between_goal_and_heading_in_0_pi():
+    """A continuous heading turned the other way (0.2 -> -0.3 rad, the goal 0.2 + pi) is pi - 0.5 from the goal,
+    not |goal - final| = pi + 0.5: the error the true one is compared with."""
+    world = World(0.65, 0.1)
+    request = BehaviourRequest(goal_x_m=0.0, goal_y_m=0.0, proxy="bounding_box", controller="rotate_to_heading",
+                               primitive="overhead_push", arm="l", contact="random", contact_seed=1,
+                               goal_turn_rad=math.pi, timeout_s=2.0)
+
+    class TurningBack(FakePerception):
+        tracks = 0
+
+        def track(self, proxy, stamp_ns):
+            track = super().track(proxy, stamp_ns)
+            self.tracks += 1
+            track.object.theta_rad, track.object.theta_dot_radps = (0.2 if self.tracks <= 2 else -0.3), 0.0
+            return track
+
+    result, _, _, _ = _run(request, world, TurningBack(world), [])
+    assert result.start_theta_rad == 0.2 and result.final_theta_rad == -0.3
+    assert result.heading_error_rad == pytest.approx(math.pi - 0.5)
+
+
 @pytest.mark.parametrize("fields, message", [
     (dict(contact="nearest"), "unknown contact rule"),
     (dict(goal_past_contact_m=0.3), "goal_ray"),

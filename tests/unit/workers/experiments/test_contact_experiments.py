@@ -59,3 +59,14 @@ def test_a_learner_trained_on_the_log_chooses_the_contacts_of_the_evaluation(col
                if p.plan is not None and p.labels.get("contact") == "learned"]
     assert learned and all(plan.contact_rule == "learned" and plan.contact_score is not None for plan in learned)
     assert (tmp_path / "results" / "README.md").exists() and (tmp_path / "eval" / "figure38.png").exists()
+
+
+def test_a_rotate_pushs_heading_error_is_reported_in_0_pi_also_from_rows_recorded_before_it_was_wrapped():
+    from workers.experiments.contact_eval import medians
+
+    row = dict(object="toothpaste", push_kind="rotate", contact="learned", tracked_heading_error_rad=math.pi + 0.5,
+               true_heading_error_rad=math.pi - 0.4)
+    entry = medians([row, {**row, "contact": "random", "tracked_heading_error_rad": 0.3}])[0]
+    assert entry["learned tracked"] == pytest.approx(math.pi - 0.5) and entry["learned true"] == pytest.approx(
+        math.pi - 0.4)
+    assert entry["random tracked"] == pytest.approx(0.3)
