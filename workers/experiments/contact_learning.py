@@ -20,6 +20,18 @@ from workers.learners.contact.validation import (parameter_search, per_object_co
                                                  tracking_cost)
 
 
+# per kind: the observed scores' figure and the predicted scores' figure (file, title)
+_SCORE_MAPS = {
+    STRAIGHT: (("figure36.png", "Figure 36: observed push-stability scores (eq. 14, as tracked) at each push's "
+                                "contact, object frame"),
+               ("figure37.png", "Figure 37: predicted push-stability scores, model trained without the object "
+                                "(best circled)")),
+    ROTATE: (("figure40.png", "Figure 40: observed rotate scores (net turn, as tracked) at each push's contact"),
+             ("figure41.png", "Figure 41: predicted rotate scores, model trained without the object (best "
+                              "circled)")),
+}
+
+
 def evaluate_contact_learning(paths: list[str | Path], results: Path, out: Path,
                               where: dict[str, str] | None = DEFAULT_WHERE) -> list[Table]:
     """Runs the validation (see the module docstring) for each push kind the logs hold; returns its tables."""
@@ -32,12 +44,12 @@ def evaluate_contact_learning(paths: list[str | Path], results: Path, out: Path,
     out.mkdir(parents=True, exist_ok=True)
     figures: list[Path] = []
     tables: list[Table] = []
+    for kind in (STRAIGHT, ROTATE):
+        if kind in kinds:
+            for (name, title), predicted in zip(_SCORE_MAPS[kind], (False, True)):
+                figures.append(out / name)
+                score_map(examples, figures[-1], kind, title, predicted=predicted)
     if STRAIGHT in kinds:
-        figures += [out / "figure36.png", out / "figure37.png"]
-        score_map(examples, figures[-2], STRAIGHT, "Figure 36: observed push-stability scores (eq. 14, as tracked) at "
-                  "each push's contact, object frame", predicted=False)
-        score_map(examples, figures[-1], STRAIGHT, "Figure 37: predicted push-stability scores, model trained "
-                  "without the object (best circled)", predicted=True)
         planning_note = ("Planning rows: the score observed (cm) at the held-out pushes the SVR ranks 1st, 2nd, 3rd, "
                          "at a random one (the mean), the best there was, and nearest the major and minor axes; `mean "
                          "in truth`: the same pushes' scores from truth. A push the monitor stopped early (`stopped "
@@ -52,11 +64,6 @@ def evaluate_contact_learning(paths: list[str | Path], results: Path, out: Path,
                    "measure this)."]),
         ]
     if ROTATE in kinds:
-        figures += [out / "figure40.png", out / "figure41.png"]
-        score_map(examples, figures[-2], ROTATE, "Figure 40: observed rotate scores (net turn, as tracked) at each "
-                  "push's contact", predicted=False)
-        score_map(examples, figures[-1], ROTATE, "Figure 41: predicted rotate scores, model trained without the "
-                  "object (best circled)", predicted=True)
         tables += [
             Table("rotate", "Leave-one-object-out, rotate pushes, scores as tracked (planning rows: net turn, rad; "
                   "higher is better)", table_8(examples, ROTATE)),

@@ -66,3 +66,9 @@ def test_logs_of_one_push_kind_give_that_kinds_tables_and_figures_only(examples,
     assert not names & {"table8", "table8_truth", "search_straight"}
     assert sorted(p.name for p in (tmp_path / "out").glob("*.png")) == ["figure40.png", "figure41.png"]
     assert "no straight pushes" in (tmp_path / "results" / "README.md").read_text()
+    monkeypatch.setattr(contact_learning, "examples_from_logs", lambda paths, where: examples)
+    both = {table.name for table in contact_learning.evaluate_contact_learning(["logs"], tmp_path / "r2",
+                                                                               tmp_path / "o2")}
+    assert {"table8", "table8_truth", "search_straight"} <= both and names <= both
+    assert sorted(p.name for p in (tmp_path / "o2").glob("*.png")) == ["figure36.png", "figure37.png", "figure40.png",
+                                                                       "figure41.png"]
