@@ -73,7 +73,10 @@ def stop(process: subprocess.Popen, sig: int = signal.SIGTERM, timeout_s: float 
         output, _ = process.communicate(timeout=timeout_s)
     except subprocess.TimeoutExpired:
         process.send_signal(signal.SIGUSR1)  # pushlab's console_main prints every thread's stack on SIGUSR1
-        time.sleep(1.0)
+        try:
+            process.communicate(timeout=1.0)  # reads the stacks (kept for the call below); it exits only if it can
+        except subprocess.TimeoutExpired:
+            pass
         process.kill()
         output, _ = process.communicate()
         raise AssertionError(f"process did not exit within {timeout_s} s after {sig!r}:\n{output}") from None
