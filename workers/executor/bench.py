@@ -28,6 +28,7 @@ from bus.measurement import stats_ms
 from schemas.perception import ObjectState
 from workers.executor.controllers import ControlState, Goal, make_controller
 from workers.executor.dynamics import CONTROL_DIM, STATE_DIM, NaiveModel
+from workers.executor.episode import EpisodeConfig
 from workers.executor.mpc import ModelPredictiveController, MpcConfig, reference_along
 
 
@@ -74,8 +75,9 @@ def _slsqp(x0: np.ndarray, reference: np.ndarray, config: MpcConfig, guess: np.n
     return result.x, time.perf_counter() - started
 
 
-def closed_loop_latency_ms(log: Path, proxy: str = "centroid") -> list[float]:
-    """Track-to-command latencies (ms) in a recording of the main job (see the module docstring)."""
+def closed_loop_latency_ms(log: Path, proxy: str = EpisodeConfig().proxy) -> list[float]:
+    """Track-to-command latencies (ms) in a recording of the main job (see the module docstring), pairing each
+    command with the track of ``proxy`` (the main job's, by default) of the same frame."""
     from replay.reader import LogReader
 
     tracks, commands = {}, []
@@ -157,6 +159,9 @@ def _main_job_latency() -> dict:
         if done.returncode != 0:
             return {"bench": "executor.closed_loop_latency", "error": done.stdout[-2000:] + done.stderr[-2000:]}
         samples = closed_loop_latency_ms(out)
+    if not samples:
+        return {"bench": "executor.closed_loop_latency", "error": f"no arm command in the main job's log paired with "
+                f"a {EpisodeConfig().proxy} track of its frame"}
     return {"bench": "executor.closed_loop_latency", "what": "track on the bus -> arm command on the bus, main job "
             "(centroid alignment, processes over Zenoh)", "commands": len(samples),
             "ms": {"median": round(float(np.median(samples)), 3), "p99": round(float(np.percentile(samples, 99)), 3)}}
