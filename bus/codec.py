@@ -93,10 +93,73 @@ def _structural_decoder(cls: type) -> msgspec.json.Decoder:
     return msgspec.json.Decoder(twin)
 
 
+# A bulk body this long or longer is checked by `_without_bulk_bodies` rather than by msgspec's scan of the string.
+BULK_BODY_FAST_CHECK_BYTES = 64 * 1024
+_BASE64_LOWEST, _BASE64_HIGHEST = ord("+"), ord("z")  # the base64 alphabet's lowest and highest byte
+
+
+@lru_cache(maxsize=None)
+def _bulk_keys(cls: type) -> tuple[tuple[str, bytes], ...]:
+    """Each top-level ``bytes`` field's attribute name, with the bytes that open its value: ``"name":"``."""
+    return tuple((f.name, f'"{f.encode_name}":"'.encode()) for f in msgspec.structs.fields(cls)
+                 if f.type is bytes)
+
+
+def _without_bulk_bodies(payload: bytes, cls: type) -> bytes | None:
+    """``payload`` with the body of each long bulk string cut out (``"data":""``), or None when that is not safe.
+
+    Safe means: each body is plainly valid JSON string content (no escape, every byte within the base64 alphabet's
+    range, so ASCII with no control character and no quote), and it opens with ``"name":"`` right after ``{`` or
+    ``,`` (outside any string: inside one, a quote is escaped). Then ``payload`` is a valid ``cls`` exactly when
+    the cut document is one whose bulk fields are empty. The body's bytes are checked with vectorised numpy
+    reductions and ``bytes.find`` (memchr) instead of msgspec's byte-by-byte scan, a fifth of its time on a frame.
+    """
+    if not isinstance(payload, bytes):
+        return None
+    spans = []
+    for _, opening in _bulk_keys(cls):
+        start = payload.find(opening)
+        if start <= 0 or payload[start - 1] not in b"{,":
+            return None
+        body_start = start + len(opening)
+        body_end = payload.find(b'"', body_start)
+        if body_end - body_start < BULK_BODY_FAST_CHECK_BYTES or payload.find(b"\\", body_start, body_end) >= 0:
+            return None
+        body = np.frombuffer(payload, np.uint8, body_end - body_start, body_start)
+        if body.min() < _BASE64_LOWEST or body.max() > _BASE64_HIGHEST:
+            return None
+        spans.append((body_start, body_end))
+    if not spans:
+        return None
+    spans.sort()
+    pieces, at = [], 0
+    for body_start, body_end in spans:
+        if body_start < at:
+            return None
+        pieces.append(payload[at:body_start])
+        at = body_end
+    pieces.append(payload[at:])
+    return b"".join(pieces)
+
+
 def validate_structure(payload: bytes, cls: type[Message], key: str = "") -> None:
-    """Raises `DecodeError` unless ``payload`` is a ``cls`` in every field (bulk bytes checked as strings)."""
+    """Raises `DecodeError` unless ``payload`` is a ``cls`` in every field (bulk bytes checked as strings).
+
+    Long bulk bodies are checked by `_without_bulk_bodies` when it applies; any payload it does not vouch for, and
+    every error message, comes from msgspec on the whole payload.
+    """
+    decoder = _structural_decoder(cls)
+    cut = _without_bulk_bodies(payload, cls)
+    if cut is not None:
+        try:
+            twin = decoder.decode(cut)
+        except (msgspec.ValidationError, msgspec.DecodeError):
+            pass
+        else:
+            if all(getattr(twin, name) == "" for name, _ in _bulk_keys(cls)):
+                return
     try:
-        _structural_decoder(cls).decode(payload)
+        decoder.decode(payload)
     except (msgspec.ValidationError, msgspec.DecodeError) as error:
         raise DecodeError(key, cls.schema_name or cls.__name__, str(error)) from None
 
