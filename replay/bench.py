@@ -3,7 +3,8 @@
 * recorder: `McapLogWriter` fed typed samples (validated or not, uncompressed or lz4, flushed every second as the
   recorder does): MB/s and msg/s for 1.5 MiB frames and for small messages, each beside MCAP's own writer
   (``mcap.writer.Writer``, one channel, the same chunk size and compression) writing the same payloads in the same
-  run, and the ratio (target: ours >= 0.8 of MCAP's). Both end with the file closed and fsync'd. The end-to-end figure with the recorder attached to a
+  run, and the ratio (target: ours >= 0.8 of MCAP's); MCAP's writer writes to a plain file, as a user's would, and
+  again to the recorder's `StreamedFile`, which separates the library's cost from the file's. Both end with the file closed and fsync'd. The end-to-end figure with the recorder attached to a
   live bus is part of ``pushlab bench bus``.
 * replay: a log of small messages read back and published into a bus as fast as possible (reader, attachment
   rebuild and publish included): msg/s into an `InMemoryBus` with no subscriber (the replay path alone), and into
@@ -12,6 +13,7 @@
 
 from __future__ import annotations
 
+import io
 import os
 import tempfile
 import time
@@ -25,7 +27,7 @@ from bus.measurement import FRAME_BYTES, free_port, frame_message
 from bus.memory import InMemoryBus
 from replay.player import replay
 from replay.reader import LogReader
-from replay.writer import McapLogWriter
+from replay.writer import McapLogWriter, StreamedFile
 from schemas.base import Header
 from schemas.meta import Clock
 from schemas.sensors import RawImage
@@ -52,12 +54,13 @@ def _write(path: Path, samples: list[RawSample], validate: bool = True, compress
     return time.perf_counter() - started
 
 
-def _write_with_mcap(path: Path, samples: list[RawSample], compression: str) -> float:
-    """The same payloads through MCAP's own writer: one channel, no schema checks, the recorder's chunk size."""
+def _write_with_mcap(path: Path, samples: list[RawSample], compression: str, streamed: bool = False) -> float:
+    """The same payloads through MCAP's own writer: one channel, no schema checks, the recorder's chunk size; to a
+    plain file, or with ``streamed`` to the recorder's `StreamedFile` (the library's cost alone, same I/O)."""
     from mcap.writer import CompressionType, Writer
 
     started = time.perf_counter()
-    with open(path, "wb") as stream:
+    with (io.BufferedWriter(StreamedFile(path)) if streamed else open(path, "wb")) as stream:
         writer = Writer(stream, chunk_size=1024 * 1024,
                         compression=CompressionType.LZ4 if compression == "lz4" else CompressionType.NONE)
         writer.start(profile="", library="bench")
@@ -71,19 +74,20 @@ def _write_with_mcap(path: Path, samples: list[RawSample], compression: str) -> 
 
 
 def _paired(folder: Path, samples: list[RawSample], validate: bool, compression: str,
-            repeats: int) -> tuple[float, float]:
-    """Median seconds of ours and of MCAP's writer on ``samples``, run in turns (the order alternating, each file
-    deleted before the next run, so that neither inherits the other's dirty pages)."""
-    ours, theirs = [], []
+            repeats: int) -> tuple[float, float, float]:
+    """Median seconds of ours, of MCAP's writer to a plain file and of MCAP's writer to a `StreamedFile` on
+    ``samples``, run in turns (the order rotating, each file deleted before the next run)."""
+    runs = {"ours": lambda path: _write(path, samples, validate, compression),
+            "mcap": lambda path: _write_with_mcap(path, samples, compression),
+            "mcap_streamed": lambda path: _write_with_mcap(path, samples, compression, streamed=True)}
+    seconds: dict[str, list[float]] = {who: [] for who in runs}
+    order = list(runs)
     for k in range(repeats):
-        for who in (("ours", "mcap") if k % 2 else ("mcap", "ours")):
+        for who in order[k % 3:] + order[:k % 3]:
             path = folder / f"{who}.mcap"
-            if who == "ours":
-                ours.append(_write(path, samples, validate, compression))
-            else:
-                theirs.append(_write_with_mcap(path, samples, compression))
+            seconds[who].append(runs[who](path))
             path.unlink()
-    return float(np.median(ours)), float(np.median(theirs))
+    return tuple(float(np.median(seconds[who])) for who in order)
 
 
 def _fsync(path: Path) -> None:
@@ -98,22 +102,22 @@ def bench_recorder(quick: bool = False) -> list[dict]:
         frames = 60 if quick else 600
         frame = frame_message(FRAME_BYTES)
         samples = _samples(CAMERA_COLOR.key("bench"), frame, RawImage, frames)
-        for validate, compression in ((True, "none"), (False, "none"), (True, "lz4")):
-            ours, theirs = _paired(Path(tmp), samples, validate, compression, repeats=1 if quick else 3)
-            results.append({"bench": "recorder.write", "payload_bytes": len(frame), "messages": frames,
-                            "validate": validate, "compression": compression, "msg_per_s": round(frames / ours, 1),
-                            "MB_per_s": round(frames * len(frame) / ours / 1e6, 1),
-                            "mcap_writer_msg_per_s": round(frames / theirs, 1),
-                            "ratio_to_mcap_writer": round(theirs / ours, 2), "target_ratio": 0.8})
         small_count = 20_000 if quick else 200_000
         clock = Clock(header=Header(stamp_ns=1, seq=1, source="bench"), tick=1)
         small = _samples(CLOCK.key("bench"), codec.encode(clock), Clock, small_count)
-        ours, theirs = _paired(Path(tmp), small, True, "none", repeats=1 if quick else 3)
-        results.append({"bench": "recorder.write", "payload_bytes": len(small[0].payload), "messages": small_count,
-                        "validate": True, "compression": "none", "msg_per_s": round(small_count / ours, 1),
-                        "MB_per_s": round(small_count * len(small[0].payload) / ours / 1e6, 2),
-                        "mcap_writer_msg_per_s": round(small_count / theirs, 1),
-                        "ratio_to_mcap_writer": round(theirs / ours, 2)})
+        for batch, validate, compression in ((samples, True, "none"), (samples, False, "none"), (samples, True, "lz4"),
+                                             (small, True, "none")):
+            ours, theirs, theirs_streamed = _paired(Path(tmp), batch, validate, compression,
+                                                    repeats=1 if quick else 3)
+            count, size = len(batch), len(batch[0].payload)
+            results.append({"bench": "recorder.write", "payload_bytes": size, "messages": count,
+                            "validate": validate, "compression": compression, "msg_per_s": round(count / ours, 1),
+                            "MB_per_s": round(count * size / ours / 1e6, 2),
+                            "mcap_writer_msg_per_s": round(count / theirs, 1),
+                            "ratio_to_mcap_writer": round(theirs / ours, 2),
+                            "mcap_writer_streamed_file_msg_per_s": round(count / theirs_streamed, 1),
+                            "ratio_to_mcap_writer_streamed_file": round(theirs_streamed / ours, 2),
+                            **({"target_ratio": 0.8} if batch is samples else {})})
     return results
 
 

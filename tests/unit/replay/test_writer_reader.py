@@ -195,3 +195,25 @@ def test_filters_by_key_time_and_episode(tmp_path):
     assert [m.publish_time_ns // 33_000_000 for m in episode] == list(range(10, 20))
     with pytest.raises(LogError, match="episode 'e9'"):
         list(LogReader(tmp_path / "log.mcap", episode="e9").iter_raw())
+
+
+def test_a_streamed_file_keeps_every_byte_and_drops_what_it_wrote_from_the_cache_window_by_window(tmp_path, monkeypatch):
+    """Each window written, the file asks the kernel to write out and drop the pages behind it (from one window
+    back); what it holds afterwards is exactly what was written."""
+    import os
+
+    from replay.writer import StreamedFile
+
+    advised = []
+    real_fadvise = os.posix_fadvise
+    monkeypatch.setattr(os, "posix_fadvise",
+                        lambda fd, offset, length, advice: (advised.append((offset, length, advice)),
+                                                            real_fadvise(fd, offset, length, advice))[1])
+    monkeypatch.setattr(StreamedFile, "DROP_WINDOW_BYTES", 1000)
+    pieces = [bytes([k]) * 300 for k in range(12)]  # 3600 bytes: windows close after 1200, 2400 and 3600
+    with StreamedFile(tmp_path / "out.bin") as stream:
+        for piece in pieces:
+            assert stream.write(piece) == len(piece)
+    assert (tmp_path / "out.bin").read_bytes() == b"".join(pieces)
+    assert advised == [(0, 0, os.POSIX_FADV_DONTNEED), (200, 0, os.POSIX_FADV_DONTNEED),
+                       (1400, 0, os.POSIX_FADV_DONTNEED)]
