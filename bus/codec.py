@@ -149,7 +149,7 @@ def validate_structure(payload: bytes, cls: type[Message], key: str = "") -> Non
     every error message, comes from msgspec on the whole payload.
     """
     decoder = _structural_decoder(cls)
-    cut = _without_bulk_bodies(payload, cls)
+    cut = _without_bulk_bodies(payload, cls) if len(payload) >= BULK_BODY_FAST_CHECK_BYTES else None
     if cut is not None:
         try:
             twin = decoder.decode(cut)

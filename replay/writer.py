@@ -279,12 +279,13 @@ class McapLogWriter:
     def write(self, sample: RawSample) -> bool:
         """Writes one sample; returns False when its payload did not decode as its key's type (kept raw)."""
         meta = sample.meta
-        state = self.keys.get(sample.key)
+        key, payload = sample.key, sample.payload
+        state = self.keys.get(key)
         if state is None:
-            state = self.keys[sample.key] = _KeyState(KeyCounts(key=sample.key))
+            state = self.keys[key] = _KeyState(KeyCounts(key=key))
         counts = state.counts
         counts.received += 1
-        counts.bytes += len(sample.payload)
+        counts.bytes += len(payload)
         if meta is not None:
             previous = state.last_seq.get(meta.source)
             if previous is not None and meta.seq > previous + 1:
@@ -292,11 +293,15 @@ class McapLogWriter:
             state.last_seq[meta.source] = meta.seq
 
         channel, decodable = self._channel_for(state, sample, meta)
-        log_time = self._last_log_time = max(sample.received_ns, self._last_log_time)
-        publish_time = meta.stamp_ns if meta is not None and meta.stamp_ns >= 0 else log_time
-        sequence = (meta.seq if meta is not None else 0) & 0xFFFFFFFF
-        self._writer.add_message(channel.channel_id, log_time=log_time, data=sample.payload,
-                                 publish_time=publish_time, sequence=sequence)
+        log_time = sample.received_ns
+        if log_time < self._last_log_time:
+            log_time = self._last_log_time
+        self._last_log_time = log_time
+        if meta is None:
+            publish_time, sequence = log_time, 0
+        else:
+            publish_time, sequence = (meta.stamp_ns if meta.stamp_ns >= 0 else log_time), meta.seq & 0xFFFFFFFF
+        self._writer.add_message(channel.channel_id, log_time, payload, publish_time, sequence)
         counts.written += 1
         if self.rotation.max_bytes is not None or self.rotation.max_duration_s is not None:
             self._maybe_rotate(len(sample.payload))
