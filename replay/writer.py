@@ -9,8 +9,8 @@ per key which channel, schema and encoding the sample gets:
 * a payload that does not decode as its key's type is counted ``undecodable`` and written, bytes unchanged, to a
   second, schemaless channel of the same key whose metadata says ``pushlab.undecodable = true``. The check is
   `codec.validate_structure`: every field's presence and type, with the base64 body of bulk ``bytes`` fields
-  checked as a string but not decoded (decoding it would cost the recorder a third of its frame throughput; a long
-  body is checked by vectorised byte tests, msgspec's scan of it cost a seventh);
+  checked as a string but not decoded (decoding it would cost the recorder a third of its frame throughput), a
+  long body by vectorised byte tests rather than by msgspec's scan of it;
 * a key with no known type keeps its bytes in a schemaless channel whose message encoding is the transport's
   (``json`` for JSON, else the transport encoding string).
 
@@ -304,7 +304,7 @@ class McapLogWriter:
         self._writer.add_message(channel.channel_id, log_time, payload, publish_time, sequence)
         counts.written += 1
         if self.rotation.max_bytes is not None or self.rotation.max_duration_s is not None:
-            self._maybe_rotate(len(sample.payload))
+            self._maybe_rotate(len(payload))
         return decodable
 
     def flush(self) -> None:
