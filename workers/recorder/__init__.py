@@ -12,4 +12,4 @@ WORKERS = (WorkerEntry(
            Flag("--rotate-mb", "rotate_mb", dict(type=float, help="start a new file after this many MiB")),
            Flag("--rotate-s", "rotate_s", dict(type=float, help="start a new file after this many seconds")),
            Flag("--compression", "compression", dict(choices=["none", "lz4", "zstd"],
-                                                     help="chunk compression (default none)")))),)
+                                                     help="chunk compression (default lz4)")))),)
