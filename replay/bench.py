@@ -4,8 +4,9 @@
   recorder does): MB/s and msg/s for 1.5 MiB frames and for small messages, each beside MCAP's own writer
   (``mcap.writer.Writer``, one channel, the same chunk size and compression) writing the same payloads in the same
   run, and the ratio (target: ours >= 0.8 of MCAP's); MCAP's writer writes to a plain file, as a user's would, and
-  again to the recorder's `StreamedFile`, which separates the library's cost from the file's. Both end with the file closed and fsync'd. The end-to-end figure with the recorder attached to a
-  live bus is part of ``pushlab bench bus``.
+  again to the recorder's `StreamedFile`, which separates the library's cost from the file's. All end with the file
+  closed and fsync'd. The end-to-end figure with the recorder attached to a live bus is part of ``pushlab bench
+  bus``.
 * replay: a log of small messages read back and published into a bus as fast as possible (reader, attachment
   rebuild and publish included): msg/s into an `InMemoryBus` with no subscriber (the replay path alone), and into
   a `ZenohBus` peer with no subscriber (adding Zenoh's publish cost).
