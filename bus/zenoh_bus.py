@@ -67,7 +67,7 @@ def shared_memory_pool_bytes(environ: dict[str, str] | None = None) -> int | Non
     """The shared-memory pool of each session: ``PUSHLAB_SHM_POOL_MB`` if set, else `SHARED_MEMORY_POOL_MAX_MB` or a
     quarter of ``/dev/shm``'s free space, whichever is smaller (a container's 64 MB ``/dev/shm`` gets Zenoh's own
     16 MiB: a pool larger than the file system under it fails when its pages are touched, not when it is made).
-    None where there is no ``/dev/shm``, or under 4 MiB of it is free (Zenoh's default applies).
+    None where there is no ``/dev/shm`` (Zenoh's default applies).
 
     Raises:
         BusError: ``PUSHLAB_SHM_POOL_MB`` is not a positive number.
@@ -86,10 +86,7 @@ def shared_memory_pool_bytes(environ: dict[str, str] | None = None) -> int | Non
         stats = os.statvfs("/dev/shm")
     except OSError:
         return None
-    quarter = stats.f_bavail * stats.f_frsize // 4
-    if quarter < 2**20:  # a /dev/shm all but full holds no frames either way: Zenoh's own default
-        return None
-    return int(min(SHARED_MEMORY_POOL_MAX_MB * 2**20, quarter))
+    return int(min(SHARED_MEMORY_POOL_MAX_MB * 2**20, stats.f_bavail * stats.f_frsize / 4))
 
 
 def zenoh_config(mode: str, connect: list[str], listen: list[str], shared_memory: bool = True,

@@ -37,7 +37,7 @@ def test_the_pool_follows_the_environment_and_a_bad_value_is_named(monkeypatch):
             zenoh_bus.shared_memory_pool_bytes({zenoh_bus.SHARED_MEMORY_POOL_ENV: bad})
 
 
-def test_without_dev_shm_room_or_shared_memory_zenoh_keeps_its_own_pool(monkeypatch):
+def test_without_dev_shm_or_shared_memory_zenoh_keeps_its_own_pool(monkeypatch):
     monkeypatch.delenv(zenoh_bus.SHARED_MEMORY_POOL_ENV, raising=False)
 
     def no_dev_shm(path):
@@ -45,9 +45,6 @@ def test_without_dev_shm_room_or_shared_memory_zenoh_keeps_its_own_pool(monkeypa
 
     monkeypatch.setattr(os, "statvfs", no_dev_shm)
     assert zenoh_bus.shared_memory_pool_bytes() is None
-    _free(monkeypatch, 2 * 2**20)  # all but full
-    assert zenoh_bus.shared_memory_pool_bytes() is None
-    monkeypatch.setattr(os, "statvfs", no_dev_shm)
     default = json.loads(zenoh_bus.zenoh_config("peer", [], []).get_json(POOL_KEY))
     _free(monkeypatch, 24 * 2**30)
     assert json.loads(zenoh_bus.zenoh_config("peer", [], [], shared_memory=False).get_json(POOL_KEY)) == default
