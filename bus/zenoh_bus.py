@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
 import queue
 import threading
 import time
@@ -53,42 +52,6 @@ def _init_zenoh_logging() -> None:
 BLOCK_TIMEOUT_S = 60.0
 
 
-# Zenoh puts payloads over 3 KiB for local peers into shared memory, from a pool per session (Zenoh's default is
-# 16 MiB). A 2 MB frame fills an eighth of that: while a subscriber lags (a recorder), the frames in flight fill the
-# pool, later ones fall back to TCP and the router copies each of them (28 % of its time in `memmove`). Measured with
-# `pushlab bench bus` (1.5 MiB frames, the recorder attached, alternating runs): 230 and 251 msg/s with the default
-# pool, 317 and 312 with 256 MiB, 367 and 372 with 512 MiB, none lost; the router's CPU a frame 2.3 / 1.8 ms against
-# 0.58 / 0.65 ms. Pages of the pool are used as frames are in flight, not up front.
-SHARED_MEMORY_POOL_MAX_MB = 512
-SHARED_MEMORY_POOL_ENV = "PUSHLAB_SHM_POOL_MB"
-
-
-def shared_memory_pool_bytes(environ: dict[str, str] | None = None) -> int | None:
-    """The shared-memory pool of each session: ``PUSHLAB_SHM_POOL_MB`` if set, else `SHARED_MEMORY_POOL_MAX_MB` or a
-    quarter of ``/dev/shm``'s free space, whichever is smaller (a container's 64 MB ``/dev/shm`` gets Zenoh's own
-    16 MiB: a pool larger than the file system under it fails when its pages are touched, not when it is made).
-    None where there is no ``/dev/shm`` (Zenoh's default applies).
-
-    Raises:
-        BusError: ``PUSHLAB_SHM_POOL_MB`` is not a positive number.
-    """
-    env = os.environ if environ is None else environ
-    text = env.get(SHARED_MEMORY_POOL_ENV)
-    if text:
-        try:
-            megabytes = float(text)
-        except ValueError:
-            megabytes = -1.0
-        if not 0 < megabytes < float("inf"):
-            raise BusError(f"{SHARED_MEMORY_POOL_ENV}={text!r}: give the shared-memory pool in MiB, a positive number")
-        return int(megabytes * 2**20)
-    try:
-        stats = os.statvfs("/dev/shm")
-    except OSError:
-        return None
-    return int(min(SHARED_MEMORY_POOL_MAX_MB * 2**20, stats.f_bavail * stats.f_frsize / 4))
-
-
 def zenoh_config(mode: str, connect: list[str], listen: list[str], shared_memory: bool = True,
                  block_timeout_s: float = BLOCK_TIMEOUT_S) -> zenoh.Config:
     """A Zenoh config with explicit endpoints, multicast scouting off and shared memory as asked.
@@ -98,8 +61,7 @@ def zenoh_config(mode: str, connect: list[str], listen: list[str], shared_memory
         connect: Endpoints to connect to (``tcp/127.0.0.1:7447``).
         listen: Endpoints to listen on. An empty list means "listen nowhere" for peers and clients (Zenoh's own
             default would listen on every interface).
-        shared_memory: Use shared memory for large payloads between processes on one host, from a pool of
-            `shared_memory_pool_bytes`.
+        shared_memory: Use shared memory for large payloads between processes on one host.
         block_timeout_s: How long a blocked RELIABLE publication waits before Zenoh closes the link.
     """
     if mode not in ("client", "peer", "router"):
@@ -110,9 +72,6 @@ def zenoh_config(mode: str, connect: list[str], listen: list[str], shared_memory
     config.insert_json5("listen/endpoints", json.dumps(list(listen)))
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("transport/shared_memory/enabled", json.dumps(bool(shared_memory)))
-    pool_bytes = shared_memory_pool_bytes() if shared_memory else None
-    if pool_bytes is not None:
-        config.insert_json5("transport/shared_memory/transport_optimization/pool_size", str(pool_bytes))
     config.insert_json5("transport/link/tx/queue/congestion_control/block/wait_before_close",
                         str(int(block_timeout_s * 1e6)))
     if mode == "client":
