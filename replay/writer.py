@@ -301,7 +301,8 @@ class McapLogWriter:
             publish_time, sequence = log_time, 0
         else:
             publish_time, sequence = (meta.stamp_ns if meta.stamp_ns >= 0 else log_time), meta.seq & 0xFFFFFFFF
-        self._writer.add_message(channel.channel_id, log_time, payload, publish_time, sequence)
+        self._writer.add_message(channel.channel_id, log_time=log_time, data=payload, publish_time=publish_time,
+                                 sequence=sequence)
         counts.written += 1
         if self.rotation.max_bytes is not None or self.rotation.max_duration_s is not None:
             self._maybe_rotate(len(payload))
