@@ -1,8 +1,9 @@
 """A stand-in for the simulator, the segmenter and the executor's pushes on an in-memory bus, for the singulation
 planner's worker tests: boxes on a table seen by the synthetic camera (`synthetic_depth`), no renderer, no physics.
 
-It answers lockstep arm commands with both arms' states, and every ``frame_every`` ticks publishes the camera's
-colour and depth and the segmenter's clusters of that frame. It serves ``planning/push_request``: a start farther
+It answers lockstep arm commands with the sim clock (naming the newest camera frame, as the simulator does) and
+both arms' states, and every ``frame_every`` ticks publishes the camera's colour and depth and the segmenter's
+clusters of that frame. It serves ``planning/push_request``: a start farther
 than ``reach_x_m`` is ``unreachable``; otherwise the box whose footprint holds the point just past the start along
 the push slides the push's length along it (a box it then meets is not moved: the tests keep pushes clear).
 """
@@ -15,11 +16,12 @@ import numpy as np
 
 from schemas.base import Header
 from schemas.geometry import Pose
+from schemas.meta import Clock
 from schemas.perception import Clusters
 from schemas.planning import PushRequest, PushResult
 from schemas.sensors import DepthImage, RawImage
 from schemas.sim import ArmCommand, ArmState
-from schemas.topics import (ARM_COMMAND, ARM_STATE, CAMERA_COLOR, CAMERA_DEPTH, PERCEPTION_CLUSTERS,
+from schemas.topics import (ARM_COMMAND, ARM_STATE, CAMERA_COLOR, CAMERA_DEPTH, CLOCK, PERCEPTION_CLUSTERS,
                             PLANNING_PUSH_REQUEST)
 from tests.support.synthetic_depth import Box, SyntheticCamera
 from workers.segmenter.messages import cluster_message, table_message
@@ -41,6 +43,7 @@ class SyntheticTable:
         self.pushes: list[PushRequest] = []
         self.tick = 0
         self._commands: dict[str, int] = {}
+        self._camera_stamp_ns: int | None = None
         self.bus = None
 
     def attach(self, bus) -> None:
@@ -55,11 +58,16 @@ class SyntheticTable:
             self.tick = command.tick
             self._commands.clear()
             stamp = self.tick * TICK_NS
+            frame = self.tick % self.frame_every == 0
+            if frame:
+                self._camera_stamp_ns = stamp
+            self.bus.publish(CLOCK, Clock(header=Header(stamp_ns=stamp), tick=self.tick, lockstep=True,
+                                          camera_stamp_ns=self._camera_stamp_ns))
             for arm in "lr":
                 self.bus.publish(ARM_STATE[arm], ArmState(header=Header(stamp_ns=stamp), tick=self.tick,
                                                           joint_names=[], positions_rad=[], velocities_radps=[],
                                                           hand=Pose()))
-            if self.tick % self.frame_every == 0:
+            if frame:
                 self._frame(stamp)
 
     def _frame(self, stamp: int) -> None:

@@ -5,9 +5,12 @@ carry each cluster's points and the pixels they came from, so the camera's calib
 ``truth/``. A run:
 
 1. holds both arms still (lockstep ticks, `workers.arm.driver.ArmDriver`) for ``settle_ticks``, then until the
-   segmenter's clusters of a frame after that arrive with the frame's colour and depth (at most
-   ``frame_wait_ticks``; a malformed frame, whose clusters' arrays do not decode or whose colour, depth and
-   clusters' source image differ in size, is skipped), and gives them to the planner;
+   simulator renders a camera frame (at most ``frame_wait_ticks``; the sim clock names the frame,
+   `schemas.meta.Clock.camera_stamp_ns`), then, with the arms held and no tick stepped, waits up to
+   ``frame_wait_s`` of wall time for that frame's clusters, colour and depth, and gives them to the planner. So
+   the frame the planner sees depends on the simulation only, never on how fast the segmenter is. A frame the
+   segmenter could not segment, or a malformed one (clusters' arrays that do not decode, colour, depth and the
+   clusters' source image of different sizes), is skipped for the next rendered frame;
 2. stops when the method believes every cluster singulated (``singulated``: at once for an empty table), when
    ``max_pushes`` pushes were made (``budget``) or when no cluster left unsingulated can be pushed (``no_push``);
 3. otherwise tries the method's candidates, best first (at most ``candidate_tries``), each with its behaviour and
@@ -31,7 +34,7 @@ from bus.base import Bus
 from bus.errors import QueryError, ServiceError
 from schemas.perception import Clusters
 from schemas.planning import PushRequest, PushResult, SingulateRequest, SingulateResult
-from schemas.topics import (CAMERA_COLOR, CAMERA_DEPTH, PERCEPTION_CLUSTERS, PLANNING_PUSH_REQUEST,
+from schemas.topics import (CAMERA_COLOR, CAMERA_DEPTH, CLOCK, PERCEPTION_CLUSTERS, PLANNING_PUSH_REQUEST,
                             PLANNING_SINGULATE, PLANNING_SINGULATION, PLANNING_SINGULATION_SCENE)
 from workers.arm.driver import ArmDriver
 from workers.segmenter.messages import cluster_from_message
@@ -49,7 +52,9 @@ class SingulationConfig(msgspec.Struct, kw_only=True):
     Attributes:
         settle_ticks: Ticks held after a push before looking (the objects come to rest).
         clearance_m: A push's hand comes to its start this far above the tallest cluster's top.
-        frame_wait_ticks: Ticks held at most for a segmented frame.
+        frame_wait_ticks: Ticks held at most for the simulator to render a camera frame.
+        frame_wait_s: Wall time to wait for a rendered frame's clusters, colour and depth (the segmenter's first
+            frame is the slowest).
         candidate_tries: Candidates tried per step while no arm reaches them (the original's ``push_guess_limit``).
         push_speed_mps: The hand's speed along a push.
         push_timeout_s: Wall time one push may take.
@@ -60,6 +65,7 @@ class SingulationConfig(msgspec.Struct, kw_only=True):
     settle_ticks: int = 15
     clearance_m: float = 0.06
     frame_wait_ticks: int = 60
+    frame_wait_s: float = 60.0
     candidate_tries: int = 16
     push_speed_mps: float = 0.05
     push_timeout_s: float = 900.0
@@ -80,18 +86,29 @@ class SingulationPlannerWorker:
         self._arm: ArmDriver | None = None
         self._images: dict[str, dict[int, np.ndarray]] = {"colour": {}, "depth": {}}
         self._clusters: Clusters | None = None
+        self._camera_stamps: dict[int, int | None] = {}  # tick stamp -> the newest camera frame's stamp then
         self._runs = 0
         self._busy = threading.Lock()
-        self._lock = threading.Lock()
+        self._lock = threading.Condition()  # notified when an image, clusters or a clock arrive
 
     def attach(self, bus: Bus) -> None:
-        """Subscribes to the camera and the clusters, and serves ``planning/singulate``."""
+        """Subscribes to the sim clock, the camera and the clusters, and serves ``planning/singulate``."""
         self._bus = bus
         self._arm = ArmDriver(bus)
+        bus.subscribe(CLOCK, self._on_clock)
         bus.subscribe(CAMERA_COLOR, lambda image: self._on_image("colour", image.header.stamp_ns, image))
         bus.subscribe(CAMERA_DEPTH, lambda image: self._on_image("depth", image.header.stamp_ns, image))
         bus.subscribe(PERCEPTION_CLUSTERS, self.on_perception_clusters)
         bus.serve(PLANNING_SINGULATE, self._serve)
+
+    def _on_clock(self, clock) -> None:
+        with self._lock:
+            if self._camera_stamps and clock.header.stamp_ns < max(self._camera_stamps):
+                self._camera_stamps.clear()  # sim time went back: the simulator was reset
+            self._camera_stamps[clock.header.stamp_ns] = clock.camera_stamp_ns
+            while len(self._camera_stamps) > 64:
+                del self._camera_stamps[min(self._camera_stamps)]
+            self._lock.notify_all()
 
     def _on_image(self, kind: str, stamp_ns: int, image) -> None:
         with self._lock:
@@ -99,20 +116,41 @@ class SingulationPlannerWorker:
             frames[stamp_ns] = image
             while len(frames) > 4:
                 del frames[min(frames)]
+            self._lock.notify_all()
 
     def on_perception_clusters(self, clusters: Clusters) -> None:
         with self._lock:
             self._clusters = clusters
+            self._lock.notify_all()
 
-    def _frame(self, after_ns: int) -> Frame | None:
-        """The newest segmented frame after ``after_ns`` with its colour and depth, or None."""
+    def _camera_stamp(self, tick_stamp_ns: int) -> int | None:
+        """The newest camera frame's stamp at the tick of ``tick_stamp_ns``, from the sim clock (None: no frame yet,
+        no camera, or the tick's clock did not come within ``frame_wait_s``)."""
         with self._lock:
+            self._lock.wait_for(lambda: tick_stamp_ns in self._camera_stamps, self.config.frame_wait_s)
+            return self._camera_stamps.get(tick_stamp_ns)
+
+    def _segmented(self, camera_ns: int) -> tuple[Clusters, object, object] | None:
+        """The clusters, colour and depth of the frame of ``camera_ns`` (or a later one), waited for up to
+        ``frame_wait_s``; None if they did not all come."""
+        def arrived() -> bool:
             clusters = self._clusters
-            if clusters is None or clusters.header.stamp_ns <= after_ns or clusters.status != "ok":
+            return clusters is not None and clusters.header.stamp_ns >= camera_ns and all(
+                clusters.header.stamp_ns in images for images in self._images.values())
+
+        with self._lock:
+            if not self._lock.wait_for(arrived, self.config.frame_wait_s):
                 return None
+            clusters = self._clusters
             stamp = clusters.header.stamp_ns
-            colour, depth = self._images["colour"].get(stamp), self._images["depth"].get(stamp)
-        if colour is None or depth is None:
+            return clusters, self._images["colour"][stamp], self._images["depth"][stamp]
+
+    def _frame(self, clusters: Clusters, colour, depth) -> Frame | None:
+        """The planner's frame of a segmented frame, or None (logged) if it cannot be used."""
+        stamp = clusters.header.stamp_ns
+        if clusters.status != "ok":
+            log.warning("singulation: frame at %d ns skipped: the segmenter reports %s (%s)", stamp, clusters.status,
+                        clusters.reason)
             return None
         polygon = clusters.table.polygon
         margin = self.config.table_margin_m
@@ -138,15 +176,24 @@ class SingulationPlannerWorker:
         return frame
 
     def _look(self, after_ns: int) -> Frame | None:
-        """Holds the arms until a frame after ``after_ns`` is segmented (see the module docstring)."""
+        """Holds the arms, then gives the first usable frame rendered after them (see the module docstring, 1);
+        None if none is rendered within ``frame_wait_ticks`` or its perception does not come."""
         for _ in range(self.config.settle_ticks):
             after_ns = max(after_ns, self._arm.step()["r"].header.stamp_ns)
         for _ in range(self.config.frame_wait_ticks):
-            frame = self._frame(after_ns)
+            camera_ns = self._camera_stamp(self._arm.step()["r"].header.stamp_ns)
+            if camera_ns is None or camera_ns <= after_ns:
+                continue
+            segmented = self._segmented(camera_ns)
+            if segmented is None:
+                log.warning("singulation: no clusters, colour and depth of the frame at %d ns within %g s",
+                            camera_ns, self.config.frame_wait_s)
+                return None
+            frame = self._frame(*segmented)
             if frame is not None:
                 return frame
-            self._arm.step()
-        return self._frame(after_ns)
+            after_ns = segmented[0].header.stamp_ns  # skipped: the next rendered frame
+        return None
 
     def _serve(self, request: SingulateRequest) -> SingulateResult:
         try:

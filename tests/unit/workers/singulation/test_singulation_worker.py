@@ -115,3 +115,34 @@ def test_a_malformed_frame_is_skipped_and_the_next_one_used(caplog):
     result = InMemoryBus("c", "client", network).query(PLANNING_SINGULATE, SingulateRequest(), timeout_s=60)
     assert world.garbled and "frame at" in caplog.text and "skipped" in caplog.text
     assert result.reason == "singulated" and len(result.clusters) == 1  # from the next, whole frame
+
+
+def test_the_planner_sees_the_first_frame_rendered_after_it_holds_however_slow_the_segmenter():
+    """The frame is chosen by the sim clock, not by when the segmenter's clusters come: clusters that take 0.3 s
+    of wall time (while a tick takes microseconds) give the same pushes from the same ticks as prompt ones."""
+    import threading
+
+    class TickRecording(SyntheticTable):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.push_ticks = []
+
+        def _push(self, request):
+            self.push_ticks.append(self.tick)
+            return super()._push(request)
+
+    class SlowSegmenter(TickRecording):
+        def _frame(self, stamp):
+            threading.Timer(0.3, super()._frame, args=(stamp,)).start()
+
+    runs = []
+    for table in (TickRecording, SlowSegmenter):
+        network = InMemoryNetwork()
+        world = table([Box(b.x, b.y, b.size, colour=b.colour) for b in PAIR])
+        world.attach(InMemoryBus("c", "table", network))
+        make_worker("singulation", settle_ticks=1, frame_wait_ticks=6).attach(InMemoryBus("c", "singulation", network))
+        result = InMemoryBus("c", "client", network).query(PLANNING_SINGULATE, SingulateRequest(method="guided", seed=3),
+                                                           timeout_s=120)
+        runs.append((result.reason, result.outcomes, world.push_ticks))
+    assert runs[0][0] == "singulated" and runs[0][2][0] == 3  # held 1 tick, then the frame of tick 3
+    assert runs[1] == runs[0]
