@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import queue
 import threading
 import time
@@ -52,8 +53,29 @@ def _init_zenoh_logging() -> None:
 BLOCK_TIMEOUT_S = 60.0
 
 
+ZENOH_DEFAULT_POOL_BYTES = 16 * 2**20
+
+
+def shared_memory_pool_bytes(requested_mb: float | None) -> int | None:
+    """The shared-memory pool a session gets for ``requested_mb`` MiB: at most a quarter of ``/dev/shm``'s free space
+    (a pool larger than the file system under it fails when its pages are touched, not when it is made: a
+    container's 64 MB ``/dev/shm``). None, for Zenoh's own default: none requested, no ``/dev/shm``, or a quarter
+    of its free space is under Zenoh's default.
+    """
+    if requested_mb is None:
+        return None
+    try:
+        stats = os.statvfs("/dev/shm")
+    except OSError:
+        return None
+    quarter = stats.f_bavail * stats.f_frsize // 4
+    if quarter < ZENOH_DEFAULT_POOL_BYTES:
+        return None
+    return int(min(requested_mb * 2**20, quarter))
+
+
 def zenoh_config(mode: str, connect: list[str], listen: list[str], shared_memory: bool = True,
-                 block_timeout_s: float = BLOCK_TIMEOUT_S) -> zenoh.Config:
+                 block_timeout_s: float = BLOCK_TIMEOUT_S, shared_memory_pool_mb: float | None = None) -> zenoh.Config:
     """A Zenoh config with explicit endpoints, multicast scouting off and shared memory as asked.
 
     Args:
@@ -63,6 +85,8 @@ def zenoh_config(mode: str, connect: list[str], listen: list[str], shared_memory
             default would listen on every interface).
         shared_memory: Use shared memory for large payloads between processes on one host.
         block_timeout_s: How long a blocked RELIABLE publication waits before Zenoh closes the link.
+        shared_memory_pool_mb: The session's shared-memory pool, within what ``/dev/shm`` holds
+            (`shared_memory_pool_bytes`); None for Zenoh's 16 MiB.
     """
     if mode not in ("client", "peer", "router"):
         raise BusError(f"unknown zenoh mode {mode!r}: use client, peer or router")
@@ -72,6 +96,9 @@ def zenoh_config(mode: str, connect: list[str], listen: list[str], shared_memory
     config.insert_json5("listen/endpoints", json.dumps(list(listen)))
     config.insert_json5("scouting/multicast/enabled", "false")
     config.insert_json5("transport/shared_memory/enabled", json.dumps(bool(shared_memory)))
+    pool_bytes = shared_memory_pool_bytes(shared_memory_pool_mb) if shared_memory else None
+    if pool_bytes is not None:
+        config.insert_json5("transport/shared_memory/transport_optimization/pool_size", str(pool_bytes))
     config.insert_json5("transport/link/tx/queue/congestion_control/block/wait_before_close",
                         str(int(block_timeout_s * 1e6)))
     if mode == "client":
@@ -81,12 +108,14 @@ def zenoh_config(mode: str, connect: list[str], listen: list[str], shared_memory
     return config
 
 
-def open_session(mode: str, connect: list[str], listen: list[str], shared_memory: bool = True) -> zenoh.Session:
-    """Opens a Zenoh session; raises `BusError` naming the endpoints when it cannot."""
+def open_session(mode: str, connect: list[str], listen: list[str], shared_memory: bool = True,
+                 shared_memory_pool_mb: float | None = None) -> zenoh.Session:
+    """Opens a Zenoh session (see `zenoh_config`); raises `BusError` naming the endpoints when it cannot."""
     global _sessions_opened
     _init_zenoh_logging()
     try:
-        session = zenoh.open(zenoh_config(mode, connect, listen, shared_memory))
+        session = zenoh.open(zenoh_config(mode, connect, listen, shared_memory,
+                                          shared_memory_pool_mb=shared_memory_pool_mb))
     except zenoh.ZError as error:
         raise BusError(f"cannot open a zenoh {mode} session (connect={connect}, listen={listen}): {error}") from None
     _sessions_opened += 1
@@ -179,13 +208,16 @@ class ZenohBus(BusBase):
         connect: Endpoints to connect to.
         listen: Endpoints to listen on (none by default).
         shared_memory: Use shared memory for large payloads on one host.
+        shared_memory_pool_mb: The session's shared-memory pool (None: Zenoh's 16 MiB); a publisher of camera
+            frames asks for `bus.config.FRAME_PUBLISHER_POOL_MB`.
     """
 
     def __init__(self, cell: str, source: str, *, mode: str = "client", connect: list[str] | None = None,
-                 listen: list[str] | None = None, shared_memory: bool = True) -> None:
+                 listen: list[str] | None = None, shared_memory: bool = True,
+                 shared_memory_pool_mb: float | None = None) -> None:
         super().__init__(cell, source)
         self.mode = mode
-        self.session = open_session(mode, connect or [], listen or [], shared_memory)
+        self.session = open_session(mode, connect or [], listen or [], shared_memory, shared_memory_pool_mb)
         self._publishers: dict[tuple[str, Delivery], zenoh.Publisher] = {}
         self._publishers_lock = threading.Lock()
         # Puts in progress: closing waits for them, since undeclaring a publisher another thread is putting on

@@ -14,6 +14,7 @@ environment variables ``PUSHLAB_<WORKER>_<FIELD>``, then command-line overrides.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import os
@@ -46,6 +47,10 @@ class Worker(Protocol):
         config: Its resolved, typed config.
         done: Set by the worker when it has finished its job (finite workers only).
         exit_code: The process exit code once done (0 on success).
+
+    Optionally, ``shared_memory_pool_mb``: the Zenoh shared-memory pool its session asks for when
+    ``PUSHLAB_SHM_POOL_MB`` does not say (a publisher of camera frames:
+    `bus.config.FRAME_PUBLISHER_POOL_MB`); without it, Zenoh's 16 MiB.
     """
 
     name: str
@@ -126,6 +131,9 @@ def run_worker(worker: Worker, bus_config: BusConfig, *, status_interval_s: floa
     if threading.current_thread() is threading.main_thread():
         for signum in (signal.SIGINT, signal.SIGTERM):
             previous[signum] = signal.signal(signum, lambda *_: stop.set())
+    if bus_config.shared_memory_pool_mb is None:
+        worker_pool_mb = getattr(worker, "shared_memory_pool_mb", None)
+        bus_config = dataclasses.replace(bus_config, shared_memory_pool_mb=worker_pool_mb)
     bus = open_bus(bus_config, worker.name)
     try:
         log.info("%s: config %s", worker.name, json.dumps(msgspec.to_builtins(worker.config), default=str))

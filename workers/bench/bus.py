@@ -6,10 +6,11 @@ messages through the real codec (`RawImage` of 64 B and of 1.5 MiB), so encode a
 
 * latency: ping-pong through an echo process; one-way latency is half the round trip (both ends on one clock).
 * throughput: publish N messages as fast as RELIABLE/BLOCK allows to a counting subscriber, with the recorder
-  attached; loss is what the subscriber and the recorder did not receive. Beside the recorder's rate: the rate
-  at which plain writes put the same payloads into a new file on the same file system right after it. Every
-  throughput run reports the CPU time each process spent per message (publisher, router, subscriber, recorder)
-  and how many cores they kept busy together.
+  attached, from a session with the simulator's shared-memory pool (`bus.config.FRAME_PUBLISHER_POOL_MB`, or
+  ``PUSHLAB_SHM_POOL_MB``); loss is what the subscriber and the recorder did not receive. Beside the recorder's
+  rate: the rate at which plain writes put the same payloads into a new file on the same file system right after
+  it. Every throughput run reports the CPU time each process spent per message (publisher, router, subscriber,
+  recorder) and how many cores they kept busy together.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import time
 from pathlib import Path
 
 from bus import codec
+from bus.config import FRAME_PUBLISHER_POOL_MB, bus_config_from_args
 from bus.measurement import FRAME_BYTES, cpu_seconds, frame_message, free_port, stats_ms
 from bus.zenoh_bus import ZenohBus, probe_router
 from replay.reader import LogReader
@@ -57,8 +59,8 @@ class BenchStack:
     def helper(self, role: str, *extra: str) -> subprocess.Popen:
         return self.start([sys.executable, "-m", "workers.bench.bus", role, "--connect", self.endpoint, *extra])
 
-    def bus(self, source: str) -> ZenohBus:
-        return ZenohBus(CELL, source, connect=[self.endpoint])
+    def bus(self, source: str, shared_memory_pool_mb: float | None = None) -> ZenohBus:
+        return ZenohBus(CELL, source, connect=[self.endpoint], shared_memory_pool_mb=shared_memory_pool_mb)
 
     def __enter__(self):
         return self
@@ -121,7 +123,9 @@ def _throughput(stack: BenchStack, size: int, count: int, with_recorder: bool, o
     if with_recorder:
         recorder = stack.start([sys.executable, "-m", "workers.cli", "record", "--out", str(out_dir / "log.mcap"),
                                 "--connect", stack.endpoint, "--cell", CELL])
-    bus = stack.bus("bench-throughput")
+    # The publisher's session has the simulator's pool (it stands for the camera); the others keep their defaults.
+    pool_mb = bus_config_from_args(argparse.Namespace()).shared_memory_pool_mb or FRAME_PUBLISHER_POOL_MB
+    bus = stack.bus("bench-throughput", shared_memory_pool_mb=pool_mb)
     ready = threading.Event()
     bus.subscribe_raw(DONE, lambda sample: ready.set())
     # The counter answers on DONE once it sees a warm-up sample; the recorder is given the same handshake by
@@ -154,7 +158,7 @@ def _throughput(stack: BenchStack, size: int, count: int, with_recorder: bool, o
     result = {"bench": "bus.throughput", "pixel_bytes": size, "payload_bytes": len(payloads[0]), "sent": count, "received": received,
               "lost": count - received, "completed": finished, "with_recorder": with_recorder,
               "msg_per_s": round(received / elapsed, 1), "MB_per_s": round(received * len(payloads[0]) / elapsed / 1e6, 1),
-              "publish_only_msg_per_s": round(count / publish_s, 1)}
+              "publish_only_msg_per_s": round(count / publish_s, 1), "publisher_shared_memory_pool_mb": pool_mb}
     if recorder is not None:
         # Stop the recorder only once it counted everything: what it has not received yet is still in flight.
         watch = stack.bus("bench-watch")

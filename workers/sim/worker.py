@@ -30,6 +30,7 @@ import msgspec
 import numpy as np
 
 from bus.base import Bus
+from bus.config import FRAME_PUBLISHER_POOL_MB
 from bus.errors import ServiceError
 from schemas.base import Header
 from schemas.geometry import FrameTransform, FrameTransforms, Pose
@@ -107,6 +108,7 @@ class Simulator:
     """The simulator worker (see the module docstring)."""
 
     name = "sim"
+    shared_memory_pool_mb = FRAME_PUBLISHER_POOL_MB  # it publishes the camera's frames
 
     def __init__(self, config: SimulatorConfig | None = None) -> None:
         self.config = config or SimulatorConfig()
