@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -77,3 +78,16 @@ def test_an_object_from_the_path_spawns_and_is_pushed_in_the_simulator(user_obje
     ticks.until_arrived(**_pose(_hand(c.states["r"][-1]) + [0, 0, 0.1], fingers))
     after = c.truth[-1].objects[0].pose.position
     assert after.x - before.x > 0.05 and abs(after.y - before.y) < 0.02, (before, after)
+
+
+
+def test_the_example_objects_in_datasets_load_from_the_path_with_their_origin_at_the_footprints_centre(monkeypatch):
+    examples = Path(__file__).resolve().parents[4] / "datasets" / "objects"
+    monkeypatch.setenv(OBJECT_PATH_VARIABLE, str(examples))
+    library = load_library()
+    names = sorted(path.stem for path in examples.glob("*.yaml"))
+    assert "l_bracket" in names
+    for name in names:
+        assert not (LIBRARY_DIR / f"{name}.yaml").exists(), f"{name} is an example outside the library"
+        lower, upper = get_object(name, library).extent_m
+        assert np.allclose((lower[:2] + upper[:2]) / 2, 0.0, atol=1e-3) and abs(lower[2]) < 1e-3, (name, lower, upper)
