@@ -568,8 +568,9 @@ def _eval_arguments(parser):
                              "leave-one-object-out validation of the contact learner on recorded pushes (--logs)")
     parser.add_argument("--logs", nargs="*", default=["datasets/experiments/collect-contacts/logs"],
                         help="contact-learning: the logs of pushlab run collect-contacts")
-    parser.add_argument("--results", help="contact-learning: where the tables and figures to keep go, with the "
-                                          "command and commit (default datasets/results/contact-learning)")
+    parser.add_argument("--results", help="contact-learning and --contact: where the tables and figures to keep go, "
+                                          "with the command and commit (default datasets/results/contact-learning, "
+                                          "datasets/results/eval-contact)")
     parser.add_argument("--objects", nargs="*", help="library objects (all by default)")
     parser.add_argument("--out", help="folder for the CSV and the PNG (default datasets/eval/perception)")
     parser.add_argument("--seed", type=int, default=0)
@@ -607,7 +608,7 @@ def _eval(args) -> int:
             run = lambda: replayed_contact(Path(args.from_logs), out, args.proxy, args.proxy_option)  # noqa: E731
         else:
             run = lambda: evaluate(args.objects, out, seed=args.seed,  # noqa: E731
-                                   results=results_dir("eval-contact"),
+                                   results=Path(args.results) if args.results else results_dir("eval-contact"),
                                    record=Path(args.record) if args.record else None)
         written = [out / "contact_eval.csv", out / "contact_eval.png"]
     else:

@@ -104,3 +104,17 @@ def test_a_step_the_object_itself_makes_is_not_counted_beyond_the_truth():
     jumps = [track(1, 0.5, 0.0), track(2, 0.5, -0.12), track(3, 0.53, -0.12)]
     row = _row("red_bottle", "overhead_push", "bounding_box", "contact", jumps, jumps, truth, False)
     assert math.isclose(row.step_beyond_truth_m, 0.03, abs_tol=2e-3)
+
+
+def test_the_cli_writes_the_results_to_keep_where_results_says(monkeypatch, tmp_path):
+    import workers.experiments.contact_evaluation as contact_evaluation
+    from workers.cli import main
+    from workers.experiments.results import results_dir
+
+    given = []
+    monkeypatch.setattr(contact_evaluation, "evaluate_contact",
+                        lambda objects, out, seed=0, results=None, record=None: given.append(results) or [])
+    assert main(["eval", "perception", "--contact", "--objects", "food_box", "--out", str(tmp_path / "out"),
+                 "--results", str(tmp_path / "kept")]) == 0
+    assert main(["eval", "perception", "--contact", "--objects", "food_box", "--out", str(tmp_path / "out")]) == 0
+    assert given == [tmp_path / "kept", results_dir("eval-contact")]
