@@ -80,6 +80,9 @@ class Cluster(msgspec.Struct, kw_only=True):
         rectangle: Minimum-area rectangle of the footprint.
         height_m: Top of the cluster above the table.
         robot_adjacent_fraction: Share of its pixels next to the robot's self-mask (arm remnants are near 1).
+        occlusion_edge: Per downsampled point, uint8 1 where it lies within the segmenter's ring of a robot pixel
+            nearer the camera (the robot hides what lies beyond it: the object may go on under the robot there);
+            empty when not known (no robot in view, or a log from before the field).
     """
 
     cluster_id: int
@@ -91,6 +94,7 @@ class Cluster(msgspec.Struct, kw_only=True):
     rectangle: Rectangle2
     height_m: float
     robot_adjacent_fraction: float = 0.0
+    occlusion_edge: bytes = b""
 
     @property
     def points(self) -> np.ndarray:
@@ -101,6 +105,11 @@ class Cluster(msgspec.Struct, kw_only=True):
     def pixels(self) -> np.ndarray:
         """``pixels_uv`` as an (n, 2) uint16 array (column, row)."""
         return np.frombuffer(self.pixels_uv, dtype="<u2").reshape(-1, 2)
+
+    @property
+    def occlusion_edge_mask(self) -> np.ndarray | None:
+        """``occlusion_edge`` as an (n,) bool array; None when not known."""
+        return np.frombuffer(self.occlusion_edge, dtype=np.uint8).astype(bool) if self.occlusion_edge else None
 
     @property
     def footprint_array(self) -> np.ndarray:

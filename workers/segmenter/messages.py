@@ -37,7 +37,9 @@ def cluster_message(index: int, cluster: SegmentedCluster) -> Cluster:
                    points_xyz=np.ascontiguousarray(cluster.points, dtype="<f4").tobytes(),
                    pixels_uv=np.ascontiguousarray(cluster.pixels, dtype="<u2").tobytes(),
                    footprint=footprint.boundary, rectangle=footprint.rectangle, height_m=footprint.height_m,
-                   robot_adjacent_fraction=cluster.robot_adjacent_fraction)
+                   robot_adjacent_fraction=cluster.robot_adjacent_fraction,
+                   occlusion_edge=b"" if cluster.occlusion_edge is None
+                   else np.ascontiguousarray(cluster.occlusion_edge, dtype=np.uint8).tobytes())
 
 
 def cluster_from_message(message: Cluster) -> SegmentedCluster:
@@ -51,9 +53,14 @@ def cluster_from_message(message: Cluster) -> SegmentedCluster:
     points, pixels = message.points, message.pixels
     if len(points) != len(pixels):
         raise ValueError(f"cluster {message.cluster_id}: {len(points)} points but {len(pixels)} pixels")
+    occlusion_edge = message.occlusion_edge_mask
+    if occlusion_edge is not None and len(occlusion_edge) != len(points):
+        raise ValueError(f"cluster {message.cluster_id}: {len(points)} points but {len(occlusion_edge)} "
+                         "occlusion-edge flags")
     r = message.rectangle
     c = message.centroid
     return SegmentedCluster(points=points, pixels=pixels, point_count=message.point_count,
                             centroid=np.array([c.x, c.y, c.z]), boundary=message.footprint_array,
                             rectangle=Rectangle((r.centre.x, r.centre.y), r.length_m, r.width_m, r.angle_rad),
-                            height_m=message.height_m, robot_adjacent_fraction=message.robot_adjacent_fraction)
+                            height_m=message.height_m, robot_adjacent_fraction=message.robot_adjacent_fraction,
+                            occlusion_edge=occlusion_edge)

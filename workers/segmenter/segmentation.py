@@ -22,7 +22,10 @@
 6. Drop arm remnants the mask missed: a cluster whose pixels lie mostly (``robot_remnant_fraction``) in a ring of
    ``robot_ring_px`` around the self-mask is a piece of arm, not an object. An object being pushed touches the
    ring only along its contact side.
-7. Per cluster: centroid, point count, the concave footprint boundary and minimum-area rectangle, height.
+7. Per cluster: centroid, point count, the concave footprint boundary and minimum-area rectangle, height, and
+   which of its points lie on an occlusion edge: within ``robot_ring_px`` of a robot pixel more than
+   ``occlusion_margin_m`` nearer the camera (the robot hides what lies beyond them, so the object may go on there;
+   where the robot is behind the object, the object's edge is its own).
 
 Defaults follow the original implementation (table 0.015 m / 5 degrees, voxel 0.005 m, cluster sizes) except the
 cluster tolerance: 0.02 m instead of 0.03, so objects 2 cm apart are told apart (ch. 2 reasons about separations).
@@ -56,6 +59,7 @@ class SegmenterConfig:
     mask_dilation_px: int = 3
     robot_ring_px: int = 6
     robot_remnant_fraction: float = 0.8
+    occlusion_margin_m: float = 0.01
     voxel_m: float = 0.005
     cluster_tolerance_m: float = 0.02
     cluster_vertical_scale: float = 0.5
@@ -114,11 +118,16 @@ def segment(depth_m: np.ndarray, intrinsics: Intrinsics, camera_to_robot: np.nda
         known_table: A table found before, kept while it still holds (`table.find_table`).
     """
     depth_m = np.asarray(depth_m, dtype=np.float32)
-    grown = ring = None
+    grown = ring = nearest_robot_m = None
     if self_mask is not None and np.any(self_mask):
         mask = np.asarray(self_mask, dtype=np.uint8)
         grown = cv2.dilate(mask, np.ones((2 * config.mask_dilation_px + 1,) * 2, np.uint8)).astype(bool)
-        ring = cv2.dilate(mask, np.ones((2 * config.robot_ring_px + 1,) * 2, np.uint8)).astype(bool)
+        ring_kernel = np.ones((2 * config.robot_ring_px + 1,) * 2, np.uint8)
+        ring = cv2.dilate(mask, ring_kernel).astype(bool)
+        # the nearest robot depth within the ring of each pixel (a minimum filter: erosion), for occlusion edges
+        robot_depth_m = np.where(mask.astype(bool) & np.isfinite(depth_m), depth_m, np.float32(np.inf))
+        nearest_robot_m = cv2.erode(robot_depth_m, ring_kernel, borderType=cv2.BORDER_CONSTANT,
+                                    borderValue=float(np.inf))
     # the robot's pixels are left out as they are back-projected (selecting rows of the cloud afterwards cost
     # several times what the whole back-projection costs)
     points_cam, pixels = backproject(depth_m, intrinsics, config.stride, exclude=grown)
@@ -148,13 +157,15 @@ def segment(depth_m: np.ndarray, intrinsics: Intrinsics, camera_to_robot: np.nda
         members = np.flatnonzero(labels == label)
         if not config.min_occluded_cluster_points <= len(members) <= config.max_cluster_points:
             continue
-        near_robot = 0.0
+        near_robot, occlusion_edge = 0.0, None
         if ring is not None:
             uv = pixels[members]
             near_robot = float(ring[uv[:, 1], uv[:, 0]].mean())
             if near_robot >= config.robot_remnant_fraction:
                 dropped += 1
                 continue
+            occlusion_edge = (nearest_robot_m[uv[:, 1], uv[:, 0]]
+                              < depth_m[uv[:, 1], uv[:, 0]] - config.occlusion_margin_m)
         if len(members) < config.min_cluster_points and near_robot == 0.0:
             continue
         cluster_points = points[members]
@@ -163,6 +174,6 @@ def segment(depth_m: np.ndarray, intrinsics: Intrinsics, camera_to_robot: np.nda
             points=cluster_points, pixels=pixels[members], point_count=int(counts[members].sum()),
             centroid=cluster_points.mean(axis=0, dtype=np.float64), boundary=concave_boundary(xy, config.footprint_cell_m),
             rectangle=min_area_rectangle(xy), height_m=float(heights[members].max()),
-            robot_adjacent_fraction=near_robot))
+            robot_adjacent_fraction=near_robot, occlusion_edge=occlusion_edge))
     clusters.sort(key=lambda c: -c.point_count)
     return Segmentation(OK, "", table, clusters, dropped)

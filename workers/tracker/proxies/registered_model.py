@@ -14,6 +14,11 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   frame's motion. Each visible outline point is paired with the nearest model outline point and its distance
   measured along that point's normal, so a long side constrains only across itself (point to point, the interior
   of a filled model pulls toward no motion at all: measured, the estimate stayed put while the box slid 9 cm).
+  The outline where the robot in front cuts the view (within ``occlusion_edge_m`` of the cluster's occlusion-edge
+  points, `SegmentedCluster.occlusion_edge`) is left out when at least ``min_points`` others remain: it is where
+  the view stops, not where the object does (measured at `2d75fe1` on the same recorded frames: a food box under
+  the overhead hand and a telephone under the fingertips showed a corner and the hand's cut across it; the cut
+  turned the model 0.12-0.18 rad off, p95 2.39 and 1.66 cm in contact, 0.48 and 0.35 cm without it).
   Pairs are weighted by Tukey's biweight (``robust_m``): the edge the hand cuts into the visible outline lies
   inside the model and pulls little; the model's parts that the robot hides are unknown, not absent, and pull
   nothing (visible points are paired with the model, never the other way round). Gauss-Newton steps until the
@@ -63,8 +68,8 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   outside its model: what the robot hides only removes outline from view, so when ``contradicted_share`` of the
   visible outline lies more than ``outside_m`` outside the registered model, seen whole (not in parts), the object
   has changed its shape under the hand (measured at `fa64a88`: a red bottle and a shampoo bottle that fell under
-  the hand were tracked by their standing models, 2-8 cm off for 2-6 s, until the hand left). Such frames count
-  too; until they settle the proxy is unsure (`ProxyUnsure`: the tracker holds the object where it was last
+  the hand were tracked by their standing models, 2-8 cm off for 2-6 s, until the hand left); so it has when the
+  trust region refuses every fit and each leaves that share outside the model. Such frames count too; until they settle the proxy is unsure (`ProxyUnsure`: the tracker holds the object where it was last
   placed, rather than report a model known not to fit while the object falls), and a model captured from one is
   provisional: it is captured again from the first settled frames clear of the robot. The estimate steps to where
   the object is at each capture (``pushlab eval perception --contact`` reports steps beyond the true footprint
@@ -135,6 +140,11 @@ class _Fit(NamedTuple):
     held: bool = False  # held at the anchor along what the visible outline does not constrain (`_register`)
 
 
+def _changing_shape(outside: float) -> ProxyUnsure:
+    return ProxyUnsure(f"{outside:.0%} of the visible outline lies outside the model: the object is changing its "
+                       "shape on the table (falling over?); the model is captured again once it settles")
+
+
 @register_proxy
 class RegisteredModelProxy:
     name: ClassVar[str] = "registered_model"
@@ -150,7 +160,8 @@ class RegisteredModelProxy:
                  jump_seen: float = 0.25, outside_m: float = 0.01, contradicted_share: float = 0.25,
                  shape_smoothing_m: float = 0.03, min_information: float = 0.05,
                  min_turn_information: float = 0.015,
-                 jump_information: float = 0.1, rescue_margin: float = 0.1) -> None:
+                 jump_information: float = 0.1, rescue_margin: float = 0.1,
+                 occlusion_edge_m: float = 0.006) -> None:
         self.spacing_m, self.robust_m, self.inlier_m = spacing_m, robust_m, inlier_m
         self.good_residual_m, self.iterations, self.min_points = good_residual_m, iterations, min_points
         self.stale_quality, self.stale_occluded, self.recapture_frames = stale_quality, stale_occluded, recapture_frames
@@ -160,6 +171,7 @@ class RegisteredModelProxy:
         self.shape_smoothing_m, self.min_information = shape_smoothing_m, min_information
         self.min_turn_information = min_turn_information
         self.jump_information, self.rescue_margin = jump_information, rescue_margin
+        self.occlusion_edge_m = occlusion_edge_m
         self.reset()
 
     def reset(self) -> None:
@@ -208,16 +220,26 @@ class RegisteredModelProxy:
         # no pixel of the object borders the robot's in the image, and it is seen whole (not split by the arm)
         clear = cluster.robot_adjacent_fraction <= 0.0 and not observation.fragments
         rectangle = cluster.rectangle
-        parts = [np.asarray(f.boundary, dtype=float) for f in observation.fragments]
-        parts = [part for part in parts if len(part) >= 3]
+        fragments = [f for f in observation.fragments if len(f.boundary) >= 3]
+        parts = [np.asarray(f.boundary, dtype=float) for f in fragments]
+        hidden_beyond = self._occlusion_edge(visible, cluster)
         if parts:  # every part's outline is registered; the rescue starts from the rectangle around them all
-            visible = np.vstack([visible] + [outline_samples(part, self.spacing_m)[0] for part in parts])
+            samples = [outline_samples(part, self.spacing_m)[0] for part in parts]
+            visible = np.vstack([visible] + samples)
+            hidden_beyond = np.concatenate([hidden_beyond] + [self._occlusion_edge(part_samples, fragment)
+                                                              for part_samples, fragment in zip(samples, fragments)])
             rectangle = min_area_rectangle(np.vstack([boundary] + parts))
+        if np.count_nonzero(~hidden_beyond) >= self.min_points:  # registered to the object's own edges only
+            visible = visible[~hidden_beyond]
         previous_t, previous_theta = self._pose
-        fit, failure = self._best_fit(visible, rectangle)
+        fit, failure, refused_outside = self._best_fit(visible, rectangle)
         if fit is None:  # no start found enough outline points near the model's, or none counts (the trust region)
-            if self._stale(clear, True, cluster.rectangle):
-                return self._capture(boundary, cluster.rectangle, heading_near=previous_theta)
+            # every fit the trust region refused leaves the outline seen whole outside the model: changed shape
+            contradicted = refused_outside >= self.contradicted_share and not observation.fragments
+            if self._stale(clear or contradicted, True, cluster.rectangle):
+                return self._capture(boundary, cluster.rectangle, heading_near=previous_theta, provisional=not clear)
+            if contradicted:
+                raise _changing_shape(refused_outside)
             raise failure
         t, theta, quality, residual, outside = fit[:5]
         occluded = self._occluded(visible, fit)
@@ -228,14 +250,24 @@ class RegisteredModelProxy:
         if self._stale(clear or contradicted, stale, cluster.rectangle):
             return self._capture(boundary, cluster.rectangle, heading_near=theta, provisional=not clear)
         if contradicted:
-            raise ProxyUnsure(f"{outside:.0%} of the visible outline lies outside the model: the object is changing "
-                              "its shape on the table (falling over?); the model is captured again once it settles")
+            raise _changing_shape(outside)
         good = residual < self.good_residual_m and not stale
         self._frames_since_good = 0 if good else self._frames_since_good + 1
         self._motion = (t - previous_t, theta - previous_theta)
         self._pose = (t, theta)
         return ProxyEstimate(float(t[0]), float(t[1]), theta, quality=quality, fit_residual_m=residual,
                              occluded_fraction=occluded, frames_since_good_fit=self._frames_since_good)
+
+    def _occlusion_edge(self, samples: np.ndarray, cluster) -> np.ndarray:
+        """Which outline ``samples`` of ``cluster`` lie within ``occlusion_edge_m`` of its occlusion-edge points
+        (`SegmentedCluster.occlusion_edge`: the robot in front hides what lies beyond them, so the outline there is
+        where the view stops, not where the object does); none when the cluster has no such flags."""
+        flags = cluster.occlusion_edge
+        if self.occlusion_edge_m <= 0.0 or flags is None or not np.any(flags):
+            return np.zeros(len(samples), dtype=bool)
+        edge = cKDTree(np.asarray(cluster.points, dtype=float)[np.asarray(flags, dtype=bool), :2])
+        distances, _ = edge.query(samples, distance_upper_bound=self.occlusion_edge_m)
+        return np.isfinite(distances)
 
     def _stale(self, capturable: bool, stale: bool, rectangle) -> bool:
         """Counts a frame the model did not explain and whose outline may be captured (nothing of the robot
@@ -249,14 +281,16 @@ class RegisteredModelProxy:
         sizes = np.array(self._stale_sizes)
         return len(sizes) == self.recapture_frames and bool(np.all(np.ptp(sizes, axis=0) <= self.settled_m))
 
-    def _best_fit(self, visible: np.ndarray, rectangle) -> tuple[_Fit | None, ProxyFailed | None]:
+    def _best_fit(self, visible: np.ndarray, rectangle) -> tuple[_Fit | None, ProxyFailed | None, float]:
         """The registration from the last pose moved on by the last motion; when that is stale, the best of those
         from the other starts (module docstring) that is not, else it still. A fit whose centre lies more than
         ``max_motion_m`` from the last one (outside the trust region) counts only when it is good (quality at least
         ``jump_quality``) and sees at least ``jump_seen`` of the model's outline. None, with the reason, when no start
-        found enough outline points near the model's or, `ProxyUnsure`, no fit counts."""
+        found enough outline points near the model's or, `ProxyUnsure`, no fit counts; and the least share of the
+        visible outline outside the model (`_Fit.outside`) of the fits the trust region refused (0 if none)."""
         previous_t, previous_theta = self._pose
-        refused: list[float] = []  # how far the fits the trust region refused moved the model
+        refused: list[tuple[float, float]] = []  # how far the fits the trust region refused moved the model, and
+        # how much of the visible outline they leave outside it
 
         def trusted(fit: _Fit | None) -> _Fit | None:
             if fit is None:
@@ -268,7 +302,7 @@ class RegisteredModelProxy:
                                                and motion @ fit.information[:2, :2] @ motion
                                                >= self.jump_information * moved ** 2):
                 return fit
-            refused.append(moved)
+            refused.append((moved, fit.outside))
             return None
 
         fit = trusted(self._fit(visible, previous_t + self._motion[0], previous_theta + self._motion[1],
@@ -284,13 +318,13 @@ class RegisteredModelProxy:
                            if not other.held and other.quality >= fit.quality + self.rescue_margin]
             fit = max(rescues, key=lambda other: (not other.held, other.quality)) if rescues else fit
         if fit is not None:
-            return fit, None
+            return fit, None, 0.0
         if not refused:
             return None, ProxyFailed(f"fewer than {self.min_points} outline points within {self.robust_m:g} m of the "
-                                     "model's")
+                                     "model's"), 0.0
         return None, ProxyUnsure(f"no good fit within {self.max_motion_m:g} m of the model's last pose (the nearest "
-                                 f"moved it {min(refused):.3f} m), and none farther explains enough of the model to "
-                                 "be believed")
+                                 f"moved it {min(moved for moved, _ in refused):.3f} m), and none farther explains "
+                                 "enough of the model to be believed"), min(outside for _, outside in refused)
 
     def _occluded(self, visible: np.ndarray, fit: _Fit) -> float:
         """The share of the model's outline, placed by ``fit``, with no ``visible`` outline point within 1 cm."""
@@ -310,12 +344,19 @@ class RegisteredModelProxy:
         distances, nearest = self._tree.query(local)
         weights = np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
         residual = float(np.sqrt(np.sum(weights * distances ** 2) / max(np.sum(weights), 1e-12)))
-        model_points, model_normals = self._model
-        beyond = np.einsum("ij,ij->i", local - model_points[nearest], model_normals[nearest])
-        world = model_points[nearest] @ rotation.T + t
+        world = self._model[0][nearest] @ rotation.T + t
         information = self._information(world, nearest, distances, rotation)
         return _Fit(t, theta, float(np.mean(distances < self.inlier_m)), residual,
-                    float(np.mean(beyond > self.outside_m)), information, held)
+                    self._outside(visible, t, theta), information, held)
+
+    def _outside(self, visible: np.ndarray, t: np.ndarray, theta: float) -> float:
+        """The share of the ``visible`` outline points more than ``outside_m`` outside the model placed at (``t``,
+        ``theta``), along the normal of the model's outline point nearest each."""
+        local = (visible - t) @ _rotation(theta)
+        _, nearest = self._tree.query(local)
+        model_points, model_normals = self._model
+        beyond = np.einsum("ij,ij->i", local - model_points[nearest], model_normals[nearest])
+        return float(np.mean(beyond > self.outside_m))
 
     def _information(self, world: np.ndarray, nearest: np.ndarray, distances: np.ndarray,
                      rotation: np.ndarray) -> np.ndarray:

@@ -84,6 +84,26 @@ def _erode(mask: np.ndarray, pixels: int) -> np.ndarray:
     return cv2.erode(mask.astype(np.uint8), np.ones((2 * pixels + 1,) * 2, np.uint8)).astype(bool)
 
 
+
+def test_points_beside_a_robot_in_front_lie_on_an_occlusion_edge_and_beside_a_robot_behind_do_not():
+    """Where the hand above hides part of a box, the box's points next to it are flagged: the box may go on under
+    the hand. A robot part beyond the box, farther from the camera, borders it in the image too, but the box's edge
+    there is its own."""
+    box = Box(0.70, 0.0, (0.20, 0.10, 0.05))
+    over = Box(0.78, 0.0, (0.10, 0.16, 0.04), base_z=0.72 + 0.09)  # the hand, above the far half
+    beyond = Box(0.90, 0.0, (0.12, 0.16, 0.15))  # a robot part past the box, on the table
+    for robot, in_front in ((over, True), (beyond, False)):
+        mask = np.isfinite(SyntheticCamera(rects=[], boxes=[robot]).depth())
+        (cluster,) = _run(SyntheticCamera(boxes=[box, robot]), mask).clusters
+        assert cluster.robot_adjacent_fraction > 0
+        flagged = cluster.points[cluster.occlusion_edge]
+        if in_front:
+            assert len(flagged) > 5 and np.all(flagged[:, 0] > cluster.points[:, 0].max() - 0.01)  # at the cut
+        else:
+            assert len(flagged) == 0
+    (alone,) = _run(SyntheticCamera(boxes=[box])).clusters
+    assert alone.occlusion_edge is None  # no robot in view: not known
+
 def test_points_below_the_table_and_beyond_its_edges_are_removed():
     floor = Rect(0.0, -1.0, 3.0, -2.0, 2.0)
     fallen = Box(1.3, 0.0, (0.1, 0.1, 0.1), base_z=0.0)  # an object that fell off the far edge, on the floor
