@@ -123,12 +123,12 @@ class SingulationPlannerWorker:
             self._clusters = clusters
             self._lock.notify_all()
 
-    def _camera_stamp(self, tick_stamp_ns: int) -> int | None:
-        """The newest camera frame's stamp at the tick of ``tick_stamp_ns``, from the sim clock (None: no frame yet,
-        no camera, or the tick's clock did not come within ``frame_wait_s``)."""
+    def _camera_stamp(self, tick_stamp_ns: int) -> tuple[bool, int | None]:
+        """Whether the sim clock of the tick of ``tick_stamp_ns`` came within ``frame_wait_s``, and the newest camera
+        frame's stamp it names (None: no frame rendered yet, or no camera)."""
         with self._lock:
-            self._lock.wait_for(lambda: tick_stamp_ns in self._camera_stamps, self.config.frame_wait_s)
-            return self._camera_stamps.get(tick_stamp_ns)
+            came = self._lock.wait_for(lambda: tick_stamp_ns in self._camera_stamps, self.config.frame_wait_s)
+            return came, self._camera_stamps.get(tick_stamp_ns)
 
     def _segmented(self, camera_ns: int) -> tuple[Clusters, object, object] | None:
         """The clusters, colour and depth of the frame of ``camera_ns`` (or a later one), waited for up to
@@ -181,7 +181,11 @@ class SingulationPlannerWorker:
         for _ in range(self.config.settle_ticks):
             after_ns = max(after_ns, self._arm.step()["r"].header.stamp_ns)
         for _ in range(self.config.frame_wait_ticks):
-            camera_ns = self._camera_stamp(self._arm.step()["r"].header.stamp_ns)
+            clocked, camera_ns = self._camera_stamp(self._arm.step()["r"].header.stamp_ns)
+            if not clocked:
+                log.warning("singulation: no sim clock for a tick within %g s (is the simulator publishing %s?)",
+                            self.config.frame_wait_s, CLOCK.path)
+                return None
             if camera_ns is None or camera_ns <= after_ns:
                 continue
             segmented = self._segmented(camera_ns)

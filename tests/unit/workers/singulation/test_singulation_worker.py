@@ -146,3 +146,26 @@ def test_the_planner_sees_the_first_frame_rendered_after_it_holds_however_slow_t
         runs.append((result.reason, result.outcomes, world.push_ticks))
     assert runs[0][0] == "singulated" and runs[0][2][0] == 3  # held 1 tick, then the frame of tick 3
     assert runs[1] == runs[0]
+
+
+def test_without_a_sim_clock_the_planner_says_so_and_ends_without_a_frame_at_once(caplog):
+    """A stack whose simulator publishes no clock: the first tick's clock does not come within ``frame_wait_s``,
+    so the planner warns and ends ``no_frame`` then, rather than waiting that long for each of its ticks."""
+    import time
+
+    from schemas.topics import CLOCK
+
+    class Clockless(SyntheticTable):
+        def attach(self, bus):
+            original = bus.publish
+            bus.publish = lambda topic, message: None if topic is CLOCK else original(topic, message)
+            super().attach(bus)
+
+    network = InMemoryNetwork()
+    Clockless(PAIR).attach(InMemoryBus("c", "table", network))
+    make_worker("singulation", settle_ticks=1, frame_wait_ticks=60, frame_wait_s=0.2).attach(
+        InMemoryBus("c", "singulation", network))
+    started = time.monotonic()
+    result = InMemoryBus("c", "client", network).query(PLANNING_SINGULATE, SingulateRequest(), timeout_s=60)
+    assert result.reason == "no_frame" and time.monotonic() - started < 5
+    assert "no sim clock" in caplog.text
