@@ -25,4 +25,5 @@ class SegmentedCluster:
     rectangle: Rectangle
     height_m: float
     robot_adjacent_fraction: float
-    occlusion_edge: np.ndarray | None = None  # (n,) bool: the point borders a robot pixel nearer the camera; None: unknown
+    # (n,) bool: the point borders a robot pixel nearer the camera (an occlusion edge); None: not known
+    occlusion_edge: np.ndarray | None = None

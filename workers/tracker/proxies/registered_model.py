@@ -69,11 +69,11 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   visible outline lies more than ``outside_m`` outside the registered model, seen whole (not in parts), the object
   has changed its shape under the hand (measured at `fa64a88`: a red bottle and a shampoo bottle that fell under
   the hand were tracked by their standing models, 2-8 cm off for 2-6 s, until the hand left); so it has when the
-  trust region refuses every fit and each leaves that share outside the model. Such frames count too; until they settle the proxy is unsure (`ProxyUnsure`: the tracker holds the object where it was last
-  placed, rather than report a model known not to fit while the object falls), and a model captured from one is
-  provisional: it is captured again from the first settled frames clear of the robot. The estimate steps to where
-  the object is at each capture (``pushlab eval perception --contact`` reports steps beyond the true footprint
-  centre's own apart).
+  trust region refuses every fit and each leaves that share outside the model. Such frames count too; until they
+  settle the proxy is unsure (`ProxyUnsure`: the tracker holds the object where it was last placed, rather than
+  report a model known not to fit while the object falls), and a model captured from one is provisional: it is
+  captured again from the first settled frames clear of the robot. The estimate steps to where the object is at
+  each capture (``pushlab eval perception --contact`` reports steps beyond the true footprint centre's own apart).
 - **Uncertainty**, in the track: ``fit_residual_m``, the weighted RMS distance of the visible outline to the
   model's; ``occluded_fraction``, the share of the model's outline with no visible outline point within 1 cm
   (hidden by the hand, or by the object's own turn); ``frames_since_good_fit``, frames since the fit was good (the

@@ -141,8 +141,8 @@ def test_the_planner_sees_the_first_frame_rendered_after_it_holds_however_slow_t
         world = table([Box(b.x, b.y, b.size, colour=b.colour) for b in PAIR])
         world.attach(InMemoryBus("c", "table", network))
         make_worker("singulation", settle_ticks=1, frame_wait_ticks=6).attach(InMemoryBus("c", "singulation", network))
-        result = InMemoryBus("c", "client", network).query(PLANNING_SINGULATE, SingulateRequest(method="guided", seed=3),
-                                                           timeout_s=120)
+        result = InMemoryBus("c", "client", network).query(PLANNING_SINGULATE,
+                                                           SingulateRequest(method="guided", seed=3), timeout_s=120)
         runs.append((result.reason, result.outcomes, world.push_ticks))
     assert runs[0][0] == "singulated" and runs[0][2][0] == 3  # held 1 tick, then the frame of tick 3
     assert runs[1] == runs[0]
