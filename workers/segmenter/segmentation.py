@@ -125,7 +125,7 @@ def segment(depth_m: np.ndarray, intrinsics: Intrinsics, camera_to_robot: np.nda
         ring_kernel = np.ones((2 * config.robot_ring_px + 1,) * 2, np.uint8)
         ring = cv2.dilate(mask, ring_kernel).astype(bool)
         # the nearest robot depth within the ring of each pixel (a minimum filter: erosion), for occlusion edges
-        robot_depth_m = np.where(mask.astype(bool) & np.isfinite(depth_m), depth_m, np.float32(np.inf))
+        robot_depth_m = np.where(np.asarray(self_mask, dtype=bool) & np.isfinite(depth_m), depth_m, np.float32(np.inf))
         nearest_robot_m = cv2.erode(robot_depth_m, ring_kernel, borderType=cv2.BORDER_CONSTANT,
                                     borderValue=float(np.inf))
     # the robot's pixels are left out as they are back-projected (selecting rows of the cloud afterwards cost

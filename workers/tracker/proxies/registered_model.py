@@ -344,19 +344,12 @@ class RegisteredModelProxy:
         distances, nearest = self._tree.query(local)
         weights = np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
         residual = float(np.sqrt(np.sum(weights * distances ** 2) / max(np.sum(weights), 1e-12)))
-        world = self._model[0][nearest] @ rotation.T + t
-        information = self._information(world, nearest, distances, rotation)
-        return _Fit(t, theta, float(np.mean(distances < self.inlier_m)), residual,
-                    self._outside(visible, t, theta), information, held)
-
-    def _outside(self, visible: np.ndarray, t: np.ndarray, theta: float) -> float:
-        """The share of the ``visible`` outline points more than ``outside_m`` outside the model placed at (``t``,
-        ``theta``), along the normal of the model's outline point nearest each."""
-        local = (visible - t) @ _rotation(theta)
-        _, nearest = self._tree.query(local)
         model_points, model_normals = self._model
         beyond = np.einsum("ij,ij->i", local - model_points[nearest], model_normals[nearest])
-        return float(np.mean(beyond > self.outside_m))
+        world = model_points[nearest] @ rotation.T + t
+        information = self._information(world, nearest, distances, rotation)
+        return _Fit(t, theta, float(np.mean(distances < self.inlier_m)), residual,
+                    float(np.mean(beyond > self.outside_m)), information, held)
 
     def _information(self, world: np.ndarray, nearest: np.ndarray, distances: np.ndarray,
                      rotation: np.ndarray) -> np.ndarray:
