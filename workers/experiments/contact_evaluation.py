@@ -22,9 +22,12 @@ proxy's change of theta since the behaviour's first frame against the true chang
 orientation, on objects whose footprint has one: several parts, or a box whose sides differ by 20 % or more), and
 the largest step between consecutive detections, and the largest step beyond the truth's own (the step of the
 estimate less the true footprint centre's over the same frames: a bottle that falls over moves its footprint
-centre 10 cm in a frame, and an estimate that follows it is not jumping). Over every object and primitive, per
-proxy and phase (`summary`): the median of the pushes' medians, the worst push's p95 and step, and, pooled over
-every detected frame, the share more than 1.5 cm off (at most 5 % is the p95 target read over all frames at
+centre 10 cm in a frame, and an estimate that follows it is not jumping); and the p95 against the true footprint
+centre over every frame since the behaviour's first detection, a frame not detected counted at the estimate the
+tracker held then (``footprint_p95_with_held_m``: what a controller was given; the other errors are of detected
+frames only, so a proxy that gives up where it would be wrong would look better in them). Over every object and
+primitive, per proxy and phase (`summary`): the median of the pushes' medians, the worst push's p95 and step, and,
+pooled over every detected frame, the share more than 1.5 cm off (at most 5 % is the p95 target read over all frames at
 once). Written to ``out``: ``contact_eval.csv`` (one row each), ``contact_eval.png`` (box plots of the position
 error per proxy and phase) and a table printed per proxy and phase over every object and primitive, with the
 targets of the registered model.
@@ -86,6 +89,7 @@ class ContactRow:
     footprint_max_m: float = math.nan
     footprint_over_1_5cm_share: float = math.nan
     step_beyond_truth_m: float = math.nan
+    footprint_p95_with_held_m: float = math.nan
 
 
 def chapter_objects() -> list[str]:
@@ -147,7 +151,9 @@ def evaluate_contact(objects: list[str] | None, out: Path, seed: int = 0, primit
                    "the same against the centre of the object's true footprint (the minimum-area rectangle around "
                    "its true shape projected on the table at its true pose), which is what the proxies estimate: "
                    "an origin off that centre (the camcorder's 2.5 cm) or an object that tipped and lies down "
-                   "counts against the origin but not against the footprint.",
+                   "counts against the origin but not against the footprint. footprint_p95_with_held_m: the worst "
+                   "push's p95 against the footprint centre over every frame since its first detection, a frame "
+                   "not detected at the estimate the tracker held then (what the controller was given).",
                    "max_step_m: the worst push's largest step between consecutive detections; step_beyond_truth_m: "
                    "the same less the true footprint centre's own step over those frames (an object that falls "
                    "over moves its footprint centre in one frame)."]),
@@ -324,8 +330,14 @@ def _row(name, primitive, proxy, phase, tracks, all_tracks, truth: TrueReference
                     else np.zeros(1))
     median, p95, largest, over = _error_statistics(errors)
     footprint = _error_statistics(footprint_errors)
+    # every frame since the behaviour's first detection, one not detected at the estimate the tracker held
+    first_seen = min((t.header.stamp_ns for t in all_tracks if t.detected), default=math.inf)
+    held = [t for t in tracks if t.header.stamp_ns >= first_seen]
+    with_held = np.array([math.hypot(t.object.x_m - c[0], t.object.y_m - c[1])
+                          for t, c in ((t, truth.footprint_centre(t.header.stamp_ns)) for t in held)])
     return ContactRow(name, primitive, proxy, phase, len(tracks), len(detected) / len(tracks), median, p95, largest,
-                      heading_deg, float(steps.max()), over, *footprint, float(beyond_truth.max()))
+                      heading_deg, float(steps.max()), over, *footprint, float(beyond_truth.max()),
+                      _error_statistics(with_held)[1])
 
 
 def write_csv(rows: list[ContactRow], path: Path) -> None:
@@ -358,6 +370,9 @@ def summary(rows: list[ContactRow]) -> list[dict]:
                       "footprint_median_m": float(np.nanmedian([r.footprint_median_m for r in members])),
                       "footprint_p95_m": float(np.nanmax([r.footprint_p95_m for r in members])),
                       "footprint_over_1_5cm_share": pooled([r.footprint_over_1_5cm_share for r in members]),
+                      "footprint_p95_with_held_m": max((r.footprint_p95_with_held_m for r in members
+                                                        if not math.isnan(r.footprint_p95_with_held_m)),
+                                                       default=math.nan),
                       "max_step_m": float(max(r.max_step_m for r in members)),
                       "step_beyond_truth_m": max((r.step_beyond_truth_m for r in members
                                                   if not math.isnan(r.step_beyond_truth_m)), default=math.nan),
@@ -371,15 +386,17 @@ def format_table(rows: list[ContactRow]) -> str:
              "median of the pushes' medians, worst p95 and step, share of all frames over 1.5 cm; against the "
              "object's origin, then against its true footprint centre; targets for registered_model: median <= "
              "0.5 cm, p95 <= 1.5 cm (pooled: at most 5 % of frames over 1.5 cm), heading <= 3 deg, step <= 2 cm "
-             "(-truth: beyond the true footprint centre's own step), not detected < 2 %)",
+             "(-truth: beyond the true footprint centre's own step), not detected < 2 %; +held: fp p95 with the "
+             "frames not detected at the estimate held)",
              f"{'proxy':18s} {'phase':8s} {'pushes':>6s} {'median cm':>10s} {'p95 cm':>8s} {'>1.5cm':>7s} "
-             f"{'fp median':>10s} {'fp p95':>8s} {'fp>1.5':>7s} {'step cm':>8s} {'-truth':>7s} {'heading deg':>11s} "
-             f"{'missed':>7s}"]
+             f"{'fp median':>10s} {'fp p95':>8s} {'+held':>7s} {'fp>1.5':>7s} {'step cm':>8s} {'-truth':>7s} "
+             f"{'heading deg':>11s} {'missed':>7s}"]
     for entry in summary(rows):
         heading = "-" if entry["heading_median_deg"] is None else f"{entry['heading_median_deg']:.1f}"
         lines.append(f"{entry['proxy']:18s} {entry['phase']:8s} {entry['pushes']:6d} {entry['median_m'] * 100:10.2f} "
                      f"{entry['p95_m'] * 100:8.2f} {entry['over_1_5cm_share'] * 100:6.1f}% "
                      f"{entry['footprint_median_m'] * 100:10.2f} {entry['footprint_p95_m'] * 100:8.2f} "
+                     f"{entry['footprint_p95_with_held_m'] * 100:7.2f} "
                      f"{entry['footprint_over_1_5cm_share'] * 100:6.1f}% {entry['max_step_m'] * 100:8.2f} "
                      f"{entry['step_beyond_truth_m'] * 100:7.2f} "
                      f"{heading:>11s} {entry['not_detected_share'] * 100:6.1f}%")

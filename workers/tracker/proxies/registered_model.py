@@ -10,10 +10,12 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   the cluster on the table (its concave boundary), resampled every ``spacing_m`` with its outward normals, in the
   frame of its minimum-area rectangle (centre and long axis). Only what the robot saw; never the truth.
 - **Registration.** Each later frame: the visible outline, registered onto the model's by 2-D ICP, point to line
-  (x, y and the rotation about the vertical: objects slide on the table), from the last pose moved on by the last
-  frame's motion. Each visible outline point is paired with the nearest model outline point and its distance
-  measured along that point's normal, so a long side constrains only across itself (point to point, the interior
-  of a filled model pulls toward no motion at all: measured, the estimate stayed put while the box slid 9 cm).
+  (x, y and the rotation about the vertical: objects slide on the table), from the last pose moved on by one
+  frame's motion (after frames that placed nothing, the change since the model was last placed is spread over
+  them: measured at `caaefbc`, taken as one frame's, it carried a teddy bear's model 3 cm off). Each visible
+  outline point is paired with the nearest model outline point and its distance measured along that point's
+  normal, so a long side constrains only across itself (point to point, the interior of a filled model pulls
+  toward no motion at all: measured, the estimate stayed put while the box slid 9 cm).
   The outline where the robot in front cuts the view (within ``occlusion_edge_m`` of the cluster's occlusion-edge
   points, `SegmentedCluster.occlusion_edge`) is left out when at least ``min_points`` others remain: it is where
   the view stops, not where the object does (measured at `2d75fe1` on the same recorded frames: a food box under
@@ -70,9 +72,13 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   has changed its shape under the hand (measured at `fa64a88`: a red bottle and a shampoo bottle that fell under
   the hand were tracked by their standing models, 2-8 cm off for 2-6 s, until the hand left); so it has when the
   trust region refuses every fit and each leaves that share outside the model. Such frames count too; until they
-  settle the proxy is unsure (`ProxyUnsure`: the tracker holds the object where it was last placed, rather than
-  report a model known not to fit while the object falls), and a model captured from one is provisional: it is
-  captured again from the first settled frames clear of the robot. The estimate steps to where the object is at
+  settle the estimate is the footprint seen on a frame clear of the robot (its rectangle, as a capture would make
+  it; the model stays where it was), and elsewhere the proxy is unsure (`ProxyUnsure`: the tracker holds the object
+  where it was last placed, rather than report a model known not to fit while the object falls). A model captured
+  from a frame the robot borders is provisional: it is captured again from the first settled frames clear of the
+  robot. Nor is it captured when its footprint has the model's area (to within ``changed_area``): an object that
+  fell shows a footprint of another size, while one that only leans under the hand keeps its size, and its outline
+  there misses what the hand hides (`_check_cut_capture`). The estimate steps to where the object is at
   each capture (``pushlab eval perception --contact`` reports steps beyond the true footprint centre's own apart).
 - **Uncertainty**, in the track: ``fit_residual_m``, the weighted RMS distance of the visible outline to the
   model's; ``occluded_fraction``, the share of the model's outline with no visible outline point within 1 cm
@@ -140,11 +146,6 @@ class _Fit(NamedTuple):
     held: bool = False  # held at the anchor along what the visible outline does not constrain (`_register`)
 
 
-def _changing_shape(outside: float) -> ProxyUnsure:
-    return ProxyUnsure(f"{outside:.0%} of the visible outline lies outside the model: the object is changing its "
-                       "shape on the table (falling over?); the model is captured again once it settles")
-
-
 @register_proxy
 class RegisteredModelProxy:
     name: ClassVar[str] = "registered_model"
@@ -161,7 +162,7 @@ class RegisteredModelProxy:
                  shape_smoothing_m: float = 0.03, min_information: float = 0.05,
                  min_turn_information: float = 0.015,
                  jump_information: float = 0.1, rescue_margin: float = 0.1,
-                 occlusion_edge_m: float = 0.006) -> None:
+                 occlusion_edge_m: float = 0.006, changed_area: float = 0.25) -> None:
         self.spacing_m, self.robust_m, self.inlier_m = spacing_m, robust_m, inlier_m
         self.good_residual_m, self.iterations, self.min_points = good_residual_m, iterations, min_points
         self.stale_quality, self.stale_occluded, self.recapture_frames = stale_quality, stale_occluded, recapture_frames
@@ -171,16 +172,18 @@ class RegisteredModelProxy:
         self.shape_smoothing_m, self.min_information = shape_smoothing_m, min_information
         self.min_turn_information = min_turn_information
         self.jump_information, self.rescue_margin = jump_information, rescue_margin
-        self.occlusion_edge_m = occlusion_edge_m
+        self.occlusion_edge_m, self.changed_area = occlusion_edge_m, changed_area
         self.reset()
 
     def reset(self) -> None:
         self._model: tuple[np.ndarray, np.ndarray] | None = None  # outline points and normals, rectangle frame
         self._shape_normals: np.ndarray | None = None  # the same points' normals over ``shape_smoothing_m``
         self._radius_m = 0.0  # the model outline's RMS distance from its centre
+        self._area_m2 = 0.0  # the area of the rectangle the model was captured in
         self._tree: cKDTree | None = None
         self._pose: tuple[np.ndarray, float] | None = None  # (translation, rotation) of the model now
-        self._motion: tuple[np.ndarray, float] = (np.zeros(2), 0.0)  # the last frame's change of pose
+        self._motion: tuple[np.ndarray, float] = (np.zeros(2), 0.0)  # the change of pose per frame, lately
+        self._frames_unplaced = 0  # frames since the model was last placed (a fit believed, a capture, the hand)
         self._frames_since_good = 0
         self._provisional = False  # captured while the robot bordered the object: replaced once it is seen clear
         # rectangle sizes of the latest consecutive frames seen clear of the robot that the model did not explain
@@ -200,7 +203,9 @@ class RegisteredModelProxy:
         self._model, self._tree = (points, normals), cKDTree(points)
         self._shape_normals = outline_samples(local, self.spacing_m, self.shape_smoothing_m)[1]
         self._radius_m = float(np.sqrt(np.mean(np.sum(points ** 2, axis=1))))
+        self._area_m2 = float(rectangle.length_m * rectangle.width_m)
         self._pose, self._motion = (centre, angle), (np.zeros(2), 0.0)
+        self._frames_unplaced = 0
         self._frames_since_good = 0
         self._provisional = provisional
         self._stale_sizes.clear()
@@ -209,6 +214,7 @@ class RegisteredModelProxy:
 
     def estimate(self, observation: ProxyInput) -> ProxyEstimate:
         cluster = observation.cluster
+        self._frames_unplaced += 1  # until this frame places the model
         boundary = np.asarray(cluster.boundary, dtype=float)
         if len(boundary) < 3:
             raise ProxyFailed(f"an outline of {len(boundary)} points; registration needs a polygon")
@@ -237,9 +243,10 @@ class RegisteredModelProxy:
             # every fit the trust region refused leaves the outline seen whole outside the model: changed shape
             contradicted = refused_outside >= self.contradicted_share and not observation.fragments
             if self._stale(clear or contradicted, True, cluster.rectangle):
+                self._check_cut_capture(clear, cluster.rectangle)
                 return self._capture(boundary, cluster.rectangle, heading_near=previous_theta, provisional=not clear)
             if contradicted:
-                raise _changing_shape(refused_outside)
+                return self._changing_shape(clear, cluster.rectangle, refused_outside, previous_theta)
             raise failure
         t, theta, quality, residual, outside = fit[:5]
         occluded = self._occluded(visible, fit)
@@ -248,15 +255,48 @@ class RegisteredModelProxy:
         stale = (quality < self.stale_quality or contradicted
                  or (clear and (occluded > self.stale_occluded or self._provisional)))
         if self._stale(clear or contradicted, stale, cluster.rectangle):
+            self._check_cut_capture(clear, cluster.rectangle)
             return self._capture(boundary, cluster.rectangle, heading_near=theta, provisional=not clear)
         if contradicted:
-            raise _changing_shape(outside)
+            return self._changing_shape(clear, cluster.rectangle, outside, previous_theta)
         good = residual < self.good_residual_m and not stale
         self._frames_since_good = 0 if good else self._frames_since_good + 1
-        self._motion = (t - previous_t, theta - previous_theta)
+        # per frame: after frames that placed nothing (the proxy unsure), the change spans all of them
+        frames = self._frames_unplaced
+        self._motion, self._frames_unplaced = ((t - previous_t) / frames, (theta - previous_theta) / frames), 0
         self._pose = (t, theta)
         return ProxyEstimate(float(t[0]), float(t[1]), theta, quality=quality, fit_residual_m=residual,
                              occluded_fraction=occluded, frames_since_good_fit=self._frames_since_good)
+
+    def _changing_shape(self, clear: bool, rectangle, outside: float, heading_near: float) -> ProxyEstimate:
+        """A frame on which the object is seen changing its shape (``outside`` of the visible outline outside the
+        model) before it settles: seen ``clear`` of the robot, the estimate is the footprint seen, its
+        ``rectangle`` (its long axis turned nearest ``heading_near``), as a capture would make it, with the model
+        left where it was (measured at `caaefbc`: a teddy bear falling over once the hand left, held where it had
+        been for 12 frames while it fell, up to 13 cm off); otherwise the proxy is unsure (`ProxyUnsure`: the
+        robot may hide part of the new shape)."""
+        if not clear:
+            raise ProxyUnsure(f"{outside:.0%} of the visible outline lies outside the model: the object is changing "
+                              "its shape on the table (falling over?); the model is captured again once it settles")
+        self._frames_since_good += 1
+        return ProxyEstimate(float(rectangle.centre[0]), float(rectangle.centre[1]),
+                             float(_axis_nearest(float(rectangle.angle_rad), heading_near)), quality=0.0,
+                             occluded_fraction=0.0, frames_since_good_fit=self._frames_since_good)
+
+    def _check_cut_capture(self, clear: bool, rectangle) -> None:
+        """Refuses (`ProxyUnsure`) a capture from an outline the robot borders (``clear`` False) whose footprint,
+        its ``rectangle``, has the model's area to within ``changed_area``. An object that fell over under the hand
+        shows a footprint of another size (measured at `caaefbc`: a shampoo bottle lying down, twice its standing
+        one). One that only leans under it keeps its size, and the outline the hand cuts misses what the hand
+        hides: its centre lies off by that (measured at `caaefbc`: a teddy bear leaning under the fingertips, 98 %
+        of its standing footprint's area seen, a capture 3.0 cm off its true footprint centre where the standing
+        model's fit had been 1.0-1.3 cm off). The model is then kept until the object is seen clear of the robot or
+        in a footprint of another size."""
+        ratio = float(rectangle.length_m * rectangle.width_m) / max(self._area_m2, 1e-12)
+        if not clear and abs(ratio - 1.0) <= self.changed_area:
+            raise ProxyUnsure(f"the model no longer fits, but the footprint the robot borders has {ratio:.0%} of the "
+                              "model's area: the object leans under the hand rather than having fallen, and its "
+                              "outline there misses what the hand hides; the model is kept until it is seen clear")
 
     def _occlusion_edge(self, samples: np.ndarray, cluster) -> np.ndarray:
         """Which outline ``samples`` of ``cluster`` lie within ``occlusion_edge_m`` of its occlusion-edge points
@@ -444,7 +484,7 @@ class RegisteredModelProxy:
         displacement = np.asarray(displacement_xy, dtype=float)
         t, theta = self._pose
         self._pose = (t + displacement, theta)
-        self._motion = (displacement, 0.0)
+        self._motion, self._frames_unplaced = (displacement, 0.0), 0
         self._frames_since_good += 1
         return ProxyEstimate(float(self._pose[0][0]), float(self._pose[0][1]), theta, quality=0.0,
                              occluded_fraction=1.0, frames_since_good_fit=self._frames_since_good)

@@ -106,6 +106,30 @@ def test_a_step_the_object_itself_makes_is_not_counted_beyond_the_truth():
     assert math.isclose(row.step_beyond_truth_m, 0.03, abs_tol=2e-3)
 
 
+def test_the_p95_with_held_frames_counts_the_estimate_the_tracker_held_while_the_proxy_gave_up():
+    """A food box slides 1 cm a frame while the proxy gives up (not detected, the tracker holding its last
+    estimate): the detected frames' p95 is exact, the p95 with the held frames is what the controller was given; a
+    frame before the first detection (no estimate yet) is not counted."""
+    library = load_library()
+    still = Pose(Vector3(0.5, 0.0, 0.0), quaternion_message(quaternion_from_rpy([0, 0, 0])))
+    poses = {stamp: still if stamp < 10 else Pose(Vector3(0.5, -0.01 * (stamp - 9), 0.0), still.orientation)
+             for stamp in range(20)}
+    truth = TrueReferences(library["food_box"], poses)
+    centre = truth.footprint_centre(1)
+
+    def track(stamp, detected):
+        return TrackedObject(header=Header(stamp_ns=stamp), proxy="registered_model", detected=detected,
+                             object=ObjectState(x_m=0.0, y_m=0.0) if stamp == 0 else
+                             ObjectState(x_m=float(centre[0]), y_m=float(centre[1])))
+
+    tracks = [track(0, False)] + [track(s, True) for s in range(1, 10)] + [track(s, False) for s in range(10, 20)]
+    row = _row("food_box", "overhead_push", "registered_model", "contact", tracks, tracks, truth, False)
+    assert row.footprint_p95_m < 1e-6
+    held_errors = np.r_[np.zeros(9), 0.01 * np.arange(1, 11)]  # frames 1-19: the held estimate against the truth
+    assert math.isclose(row.footprint_p95_with_held_m, np.percentile(held_errors, 95), abs_tol=1e-6)
+    assert summary([row])[0]["footprint_p95_with_held_m"] == row.footprint_p95_with_held_m
+
+
 def test_the_cli_writes_the_results_to_keep_where_results_says(monkeypatch, tmp_path):
     import workers.experiments.contact_evaluation as contact_evaluation
     from workers.cli import main

@@ -340,3 +340,57 @@ def test_the_registered_model_is_registered_to_the_objects_own_edges_not_where_t
         assert estimate.quality > 0.95 and error < 1e-4 and abs(estimate.theta_rad) < 1e-3
     else:
         assert estimate.quality < 0.7 and error > 1e-4
+
+
+def test_the_registered_model_is_not_captured_again_from_a_cut_outline_of_its_own_size():
+    """A 20 x 10 cm box's model, and then an outline of another shape but the same area, 30 % of it outside the
+    model: the object changed its shape. Where the robot borders it, the outline may be cut where the robot hides
+    it, and an object that kept its footprint's size only leaned under the hand (measured: a teddy bear leaning
+    under the fingertips, a capture from its cut outline 3.0 cm off where the old model was 1.0-1.3 cm off): the
+    proxy stays unsure (the tracker holds the object) and keeps the model. Seen clear of the robot, the estimate is
+    the footprint seen at once, and the model is captured once it has settled; a footprint of twice the area under
+    the robot (a box fallen over) is captured, provisionally."""
+    box = [(0.6, -0.05), (0.8, -0.05), (0.8, 0.05), (0.6, 0.05)]
+    leaning = [(0.585, -0.0435), (0.815, -0.0435), (0.815, 0.0435), (0.585, 0.0435)]  # 23 x 8.7 cm
+    nothing_flagged = lambda xy: np.zeros(len(xy), dtype=bool)  # noqa: E731 (the robot beside it, not in front)
+    proxy = make_proxy("registered_model")
+    proxy.estimate(ProxyInput(_outlined(box)))
+    for k in range(5):
+        with pytest.raises(ProxyUnsure, match="changing its shape" if k < 2 else "leans under the hand"):
+            proxy.estimate(ProxyInput(_outlined(leaning, nothing_flagged)))
+    assert np.allclose(proxy.outline().max(axis=0) - proxy.outline().min(axis=0), [0.2, 0.1], atol=0.003)
+    clear = proxy.estimate(ProxyInput(_outlined(leaning)))  # settled: the same size on every frame since
+    assert clear.quality == 1.0 and not proxy._provisional
+    assert np.allclose(proxy.outline().max(axis=0) - proxy.outline().min(axis=0), [0.23, 0.087], atol=0.003)
+    proxy = make_proxy("registered_model")
+    proxy.estimate(ProxyInput(_outlined(box)))
+    seen = [proxy.estimate(ProxyInput(_outlined(leaning))) for _ in range(3)]  # clear of the robot from the first
+    assert all(np.hypot(s.x_m - 0.70, s.y_m) < 0.002 for s in seen)
+    assert [s.quality for s in seen] == [0.0, 0.0, 1.0]  # the footprint seen, then the model captured once settled
+    proxy = make_proxy("registered_model")
+    proxy.estimate(ProxyInput(_outlined(box)))
+    fallen = [(0.6, -0.05), (0.8, -0.05), (0.8, 0.15), (0.6, 0.15)]
+    for _ in range(2):
+        with pytest.raises(ProxyUnsure, match="changing its shape"):
+            proxy.estimate(ProxyInput(_outlined(fallen, nothing_flagged)))
+    captured = proxy.estimate(ProxyInput(_outlined(fallen, nothing_flagged)))
+    assert (captured.x_m, captured.y_m) == pytest.approx((0.70, 0.05), abs=0.002) and proxy._provisional
+
+
+def test_the_registered_models_motion_is_per_frame_after_frames_that_placed_nothing():
+    """A box sliding 1 cm a frame, then three frames the proxy cannot use (a scrap of outline), then seen 4 cm on:
+    the motion that predicts the next frame is the 1 cm a frame, not the 4 cm since the model was last placed
+    (measured: after frames held, the whole change taken as one frame's motion carried a teddy bear's model 3 cm
+    off in two frames)."""
+    proxy = make_proxy("registered_model")
+
+    def box(y):
+        return _outlined([(0.6, y - 0.05), (0.8, y - 0.05), (0.8, y + 0.05), (0.6, y + 0.05)])
+
+    for k in range(3):
+        assert proxy.estimate(ProxyInput(box(0.01 * k))).y_m == pytest.approx(0.01 * k, abs=0.002)
+    for _ in range(3):
+        with pytest.raises(ProxyFailed, match="outline points"):
+            proxy.estimate(ProxyInput(_outlined([(0.7, 0.0), (0.705, 0.0), (0.7, 0.004)])))
+    assert proxy.estimate(ProxyInput(box(0.06))).y_m == pytest.approx(0.06, abs=0.002)
+    assert np.allclose(proxy._motion[0], [0.0, 0.01], atol=0.001)
