@@ -47,8 +47,12 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   places along it: measured in a recorded compare-controllers run, with only the tip of a 30 cm brush in view (18 %
   of its outline) the model slid 17.6 cm along its axis in one frame and stayed there; a correction the trust region
   must let through (the same brush's model 5 cm off, found again 7 cm away) saw 36 % of the outline with 90 % of
-  its points on it. The region is centred on the last pose, not on the prediction: a wrong step would otherwise
-  carry the region on with it (measured: a camcorder's model stayed 3 cm off for 800 frames).
+  its points on it. Nor may such a fit leave more than ``jump_outside`` of all the outline seen, the robot's cut
+  included, outside the model: the cut lies on the object, so inside it (measured at `86a05d1`: a medicine bottle
+  under the overhead hand, a sliver of its rim in view, the model jumped 3.6 cm with 95 % of the rim on it and the
+  cut 4 cm outside it, and stayed 3.8-4.3 cm off; the fits let through in that run left at most 0.4 % outside,
+  those this refuses 37-57 %). The region is centred on the last pose, not on the prediction: a wrong step would
+  otherwise carry the region on with it (measured: a camcorder's model stayed 3 cm off for 800 frames).
 - **Parts.** When the arm across the object splits it into several clusters, the tracker passes the others with the
   tracked one (``merges_fragments``, `outline`): every part's outline is registered together, and the rescue starts
   from the rectangle around them all. A frame seen in parts is never clear of the robot (no re-capture from it).
@@ -162,7 +166,7 @@ class RegisteredModelProxy:
                  shape_smoothing_m: float = 0.03, min_information: float = 0.05,
                  min_turn_information: float = 0.015,
                  jump_information: float = 0.1, rescue_margin: float = 0.1,
-                 occlusion_edge_m: float = 0.006, changed_area: float = 0.25) -> None:
+                 occlusion_edge_m: float = 0.006, changed_area: float = 0.25, jump_outside: float = 0.1) -> None:
         self.spacing_m, self.robust_m, self.inlier_m = spacing_m, robust_m, inlier_m
         self.good_residual_m, self.iterations, self.min_points = good_residual_m, iterations, min_points
         self.stale_quality, self.stale_occluded, self.recapture_frames = stale_quality, stale_occluded, recapture_frames
@@ -172,7 +176,7 @@ class RegisteredModelProxy:
         self.shape_smoothing_m, self.min_information = shape_smoothing_m, min_information
         self.min_turn_information = min_turn_information
         self.jump_information, self.rescue_margin = jump_information, rescue_margin
-        self.occlusion_edge_m, self.changed_area = occlusion_edge_m, changed_area
+        self.occlusion_edge_m, self.changed_area, self.jump_outside = occlusion_edge_m, changed_area, jump_outside
         self.reset()
 
     def reset(self) -> None:
@@ -235,10 +239,11 @@ class RegisteredModelProxy:
             hidden_beyond = np.concatenate([hidden_beyond] + [self._occlusion_edge(part_samples, fragment)
                                                               for part_samples, fragment in zip(samples, fragments)])
             rectangle = min_area_rectangle(np.vstack([boundary] + parts))
+        seen = visible  # all of the outline seen, the robot's cut included: it lies on the object, in its model
         if np.count_nonzero(~hidden_beyond) >= self.min_points:  # registered to the object's own edges only
             visible = visible[~hidden_beyond]
         previous_t, previous_theta = self._pose
-        fit, failure, refused_outside = self._best_fit(visible, rectangle)
+        fit, failure, refused_outside = self._best_fit(visible, rectangle, seen)
         if fit is None:  # no start found enough outline points near the model's, or none counts (the trust region)
             # every fit the trust region refused leaves the outline seen whole outside the model: changed shape
             contradicted = refused_outside >= self.contradicted_share and not observation.fragments
@@ -321,11 +326,14 @@ class RegisteredModelProxy:
         sizes = np.array(self._stale_sizes)
         return len(sizes) == self.recapture_frames and bool(np.all(np.ptp(sizes, axis=0) <= self.settled_m))
 
-    def _best_fit(self, visible: np.ndarray, rectangle) -> tuple[_Fit | None, ProxyFailed | None, float]:
+    def _best_fit(self, visible: np.ndarray, rectangle,
+                  seen: np.ndarray | None = None) -> tuple[_Fit | None, ProxyFailed | None, float]:
         """The registration from the last pose moved on by the last motion; when that is stale, the best of those
         from the other starts (module docstring) that is not, else it still. A fit whose centre lies more than
         ``max_motion_m`` from the last one (outside the trust region) counts only when it is good (quality at least
-        ``jump_quality``) and sees at least ``jump_seen`` of the model's outline. None, with the reason, when no start
+        ``jump_quality``), sees at least ``jump_seen`` of the model's outline, is constrained along its jump and
+        leaves at most ``jump_outside`` of ``seen`` (all the outline seen, the robot's cut included) outside the
+        model. None, with the reason, when no start
         found enough outline points near the model's or, `ProxyUnsure`, no fit counts; and the least share of the
         visible outline outside the model (`_Fit.outside`) of the fits the trust region refused (0 if none)."""
         previous_t, previous_theta = self._pose
@@ -340,7 +348,8 @@ class RegisteredModelProxy:
             if moved <= self.max_motion_m or (fit.quality >= self.jump_quality
                                                and 1.0 - self._occluded(visible, fit) >= self.jump_seen
                                                and motion @ fit.information[:2, :2] @ motion
-                                               >= self.jump_information * moved ** 2):
+                                               >= self.jump_information * moved ** 2
+                                               and (seen is None or self._outside(seen, fit) <= self.jump_outside)):
                 return fit
             refused.append((moved, fit.outside))
             return None
@@ -365,6 +374,14 @@ class RegisteredModelProxy:
         return None, ProxyUnsure(f"no good fit within {self.max_motion_m:g} m of the model's last pose (the nearest "
                                  f"moved it {min(moved for moved, _ in refused):.3f} m), and none farther explains "
                                  "enough of the model to be believed"), min(outside for _, outside in refused)
+
+    def _outside(self, points: np.ndarray, fit: _Fit) -> float:
+        """The share of outline ``points`` more than ``outside_m`` outside the model's outline placed by ``fit``."""
+        local = (points - fit.t) @ _rotation(fit.theta)
+        _, nearest = self._tree.query(local)
+        model_points, model_normals = self._model
+        beyond = np.einsum("ij,ij->i", local - model_points[nearest], model_normals[nearest])
+        return float(np.mean(beyond > self.outside_m))
 
     def _occluded(self, visible: np.ndarray, fit: _Fit) -> float:
         """The share of the model's outline, placed by ``fit``, with no ``visible`` outline point within 1 cm."""

@@ -394,3 +394,27 @@ def test_the_registered_models_motion_is_per_frame_after_frames_that_placed_noth
             proxy.estimate(ProxyInput(_outlined([(0.7, 0.0), (0.705, 0.0), (0.7, 0.004)])))
     assert proxy.estimate(ProxyInput(box(0.06))).y_m == pytest.approx(0.06, abs=0.002)
     assert np.allclose(proxy._motion[0], [0.0, 0.01], atol=0.001)
+
+
+@pytest.mark.parametrize("candidate, believed", [((0.73, 0.0), True), ((0.67, 0.0), False)])
+def test_a_far_registration_is_believed_only_with_all_the_outline_seen_inside_the_model(candidate, believed):
+    """A 20 x 10 cm box slid 3 cm on while the hand covers its far end: the outline seen is its near end and sides,
+    and the hand's cut across it (flagged as an occlusion edge, left out of the registration). Its own edges
+    register well at more than one place, out of the trust region; a place is believed only where all the outline
+    seen, the cut included, lies inside the model: the cut lies on the object (measured in a rendered push: a
+    medicine bottle under the overhead hand, a sliver of its rim in view, the model jumped 3.6 cm with 95 % of that
+    rim on it, the cut 4 cm outside it, and stayed 3.8-4.3 cm off)."""
+    from workers.tracker.proxies.registered_model import _Fit
+
+    proxy = make_proxy("registered_model")
+    start = proxy.estimate(ProxyInput(_outlined([(0.6, -0.05), (0.8, -0.05), (0.8, 0.05), (0.6, 0.05)])))
+    cut = _outlined([(0.63, -0.05), (0.80, -0.05), (0.80, 0.05), (0.63, 0.05)], lambda xy: xy[:, 0] > 0.795)
+    proxy._fit = lambda visible, t, theta, anchor=None: _Fit(np.array(candidate), start.theta_rad, 0.95, 0.001,
+                                                             0.0, np.eye(3))
+    if believed:
+        estimate = proxy.estimate(ProxyInput(cut))
+        assert (estimate.x_m, proxy.outline().mean(axis=0)[0]) == pytest.approx((0.73, 0.73), abs=0.002)
+    else:
+        with pytest.raises(ProxyUnsure, match="no good fit within 0.02 m"):
+            proxy.estimate(ProxyInput(cut))
+        assert np.allclose(proxy.outline().mean(axis=0), [0.70, 0.0], atol=0.003)
