@@ -76,8 +76,9 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   has changed its shape under the hand (measured at `fa64a88`: a red bottle and a shampoo bottle that fell under
   the hand were tracked by their standing models, 2-8 cm off for 2-6 s, until the hand left); so it has when the
   trust region refuses every fit and each leaves that share outside the model. Such frames count too; until they
-  settle the estimate is the footprint seen on a frame clear of the robot (its rectangle, as a capture would make
-  it; the model stays where it was), and elsewhere the proxy is unsure (`ProxyUnsure`: the tracker holds the object
+  settle the estimate is the footprint seen on a frame on which the robot hides none of the object (clear of it,
+  or beside it with none of the outline on an occlusion edge: its rectangle, as a capture would make it; the model
+  stays where it was), and elsewhere the proxy is unsure (`ProxyUnsure`: the tracker holds the object
   where it was last placed, rather than report a model known not to fit while the object falls). A model captured
   from a frame the robot borders is provisional: it is captured again from the first settled frames clear of the
   robot. Nor is it captured when its footprint has the model's area (to within ``changed_area``): an object that
@@ -239,6 +240,9 @@ class RegisteredModelProxy:
             hidden_beyond = np.concatenate([hidden_beyond] + [self._occlusion_edge(part_samples, fragment)
                                                               for part_samples, fragment in zip(samples, fragments)])
             rectangle = min_area_rectangle(np.vstack([boundary] + parts))
+        # the robot borders the object but hides none of it (it lies behind, by the occlusion-edge flags)
+        unhidden = (not observation.fragments and cluster.occlusion_edge is not None
+                    and len(cluster.occlusion_edge) > 0 and not np.any(hidden_beyond))
         seen = visible  # all of the outline seen, the robot's cut included: it lies on the object, in its model
         if np.count_nonzero(~hidden_beyond) >= self.min_points:  # registered to the object's own edges only
             visible = visible[~hidden_beyond]
@@ -251,7 +255,7 @@ class RegisteredModelProxy:
                 self._check_cut_capture(clear, cluster.rectangle)
                 return self._capture(boundary, cluster.rectangle, heading_near=previous_theta, provisional=not clear)
             if contradicted:
-                return self._changing_shape(clear, cluster.rectangle, refused_outside, previous_theta)
+                return self._changing_shape(clear or unhidden, cluster.rectangle, refused_outside, previous_theta)
             raise failure
         t, theta, quality, residual, outside = fit[:5]
         occluded = self._occluded(visible, fit)
@@ -263,7 +267,7 @@ class RegisteredModelProxy:
             self._check_cut_capture(clear, cluster.rectangle)
             return self._capture(boundary, cluster.rectangle, heading_near=theta, provisional=not clear)
         if contradicted:
-            return self._changing_shape(clear, cluster.rectangle, outside, previous_theta)
+            return self._changing_shape(clear or unhidden, cluster.rectangle, outside, previous_theta)
         good = residual < self.good_residual_m and not stale
         self._frames_since_good = 0 if good else self._frames_since_good + 1
         # per frame: after frames that placed nothing (the proxy unsure), the change spans all of them
@@ -275,11 +279,12 @@ class RegisteredModelProxy:
 
     def _changing_shape(self, clear: bool, rectangle, outside: float, heading_near: float) -> ProxyEstimate:
         """A frame on which the object is seen changing its shape (``outside`` of the visible outline outside the
-        model) before it settles: seen ``clear`` of the robot, the estimate is the footprint seen, its
-        ``rectangle`` (its long axis turned nearest ``heading_near``), as a capture would make it, with the model
-        left where it was (measured at `caaefbc`: a teddy bear falling over once the hand left, held where it had
-        been for 12 frames while it fell, up to 13 cm off); otherwise the proxy is unsure (`ProxyUnsure`: the
-        robot may hide part of the new shape)."""
+        model) before it settles: seen whole (``clear``: the robot hides none of it), the estimate is the footprint
+        seen, its ``rectangle`` (its long axis turned nearest ``heading_near``), as a capture would make it, with
+        the model left where it was (measured at `caaefbc`: a teddy bear falling over once the hand left, held where
+        it had been for 12 frames while it fell, up to 13 cm off; at `63d6632`, a teddy bear falling beside the
+        fingertip, which hid none of it, held up to 4.2 cm off where its footprint seen was 0.5-1.7 cm off);
+        otherwise the proxy is unsure (`ProxyUnsure`: the robot may hide part of the new shape)."""
         if not clear:
             raise ProxyUnsure(f"{outside:.0%} of the visible outline lies outside the model: the object is changing "
                               "its shape on the table (falling over?); the model is captured again once it settles")

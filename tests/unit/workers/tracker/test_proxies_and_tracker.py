@@ -348,16 +348,17 @@ def test_the_registered_model_is_not_captured_again_from_a_cut_outline_of_its_ow
     it, and an object that kept its footprint's size only leaned under the hand (measured: a teddy bear leaning
     under the fingertips, a capture from its cut outline 3.0 cm off where the old model was 1.0-1.3 cm off): the
     proxy stays unsure (the tracker holds the object) and keeps the model. Seen clear of the robot, the estimate is
-    the footprint seen at once, and the model is captured once it has settled; a footprint of twice the area under
-    the robot (a box fallen over) is captured, provisionally."""
+    the footprint seen at once, and the model is captured once it has settled (so it is with the robot beside it
+    but behind it: it hides nothing); a footprint of twice the area under the robot (a box fallen over) is
+    captured, provisionally."""
     box = [(0.6, -0.05), (0.8, -0.05), (0.8, 0.05), (0.6, 0.05)]
     leaning = [(0.585, -0.0435), (0.815, -0.0435), (0.815, 0.0435), (0.585, 0.0435)]  # 23 x 8.7 cm
-    nothing_flagged = lambda xy: np.zeros(len(xy), dtype=bool)  # noqa: E731 (the robot beside it, not in front)
+    side_hidden = lambda xy: xy[:, 1] > 0.04  # noqa: E731 (the robot in front of it there)
     proxy = make_proxy("registered_model")
     proxy.estimate(ProxyInput(_outlined(box)))
     for k in range(5):
         with pytest.raises(ProxyUnsure, match="changing its shape" if k < 2 else "leans under the hand"):
-            proxy.estimate(ProxyInput(_outlined(leaning, nothing_flagged)))
+            proxy.estimate(ProxyInput(_outlined(leaning, side_hidden)))
     assert np.allclose(proxy.outline().max(axis=0) - proxy.outline().min(axis=0), [0.2, 0.1], atol=0.003)
     clear = proxy.estimate(ProxyInput(_outlined(leaning)))  # settled: the same size on every frame since
     assert clear.quality == 1.0 and not proxy._provisional
@@ -367,13 +368,18 @@ def test_the_registered_model_is_not_captured_again_from_a_cut_outline_of_its_ow
     seen = [proxy.estimate(ProxyInput(_outlined(leaning))) for _ in range(3)]  # clear of the robot from the first
     assert all(np.hypot(s.x_m - 0.70, s.y_m) < 0.002 for s in seen)
     assert [s.quality for s in seen] == [0.0, 0.0, 1.0]  # the footprint seen, then the model captured once settled
+    proxy = make_proxy("registered_model")  # the robot beside it but behind (nothing flagged): nothing hidden
+    proxy.estimate(ProxyInput(_outlined(box)))
+    behind = proxy.estimate(ProxyInput(_outlined(leaning, lambda xy: np.zeros(len(xy), dtype=bool))))
+    assert behind.quality == 0.0 and np.hypot(behind.x_m - 0.70, behind.y_m) < 0.002
     proxy = make_proxy("registered_model")
     proxy.estimate(ProxyInput(_outlined(box)))
     fallen = [(0.6, -0.05), (0.8, -0.05), (0.8, 0.15), (0.6, 0.15)]
+    near_end_hidden = lambda xy: xy[:, 0] < 0.605  # noqa: E731
     for _ in range(2):
         with pytest.raises(ProxyUnsure, match="changing its shape"):
-            proxy.estimate(ProxyInput(_outlined(fallen, nothing_flagged)))
-    captured = proxy.estimate(ProxyInput(_outlined(fallen, nothing_flagged)))
+            proxy.estimate(ProxyInput(_outlined(fallen, near_end_hidden)))
+    captured = proxy.estimate(ProxyInput(_outlined(fallen, near_end_hidden)))
     assert (captured.x_m, captured.y_m) == pytest.approx((0.70, 0.05), abs=0.002) and proxy._provisional
 
 
