@@ -23,8 +23,8 @@ orientation, on objects whose footprint has one: several parts, or a box whose s
 the largest step between consecutive detections, and the largest step beyond the truth's own (the step of the
 estimate less the true footprint centre's over the same frames: a bottle that falls over moves its footprint
 centre 10 cm in a frame, and an estimate that follows it is not jumping); and the p95 against the true footprint
-centre over every frame since the behaviour's first detection, a frame not detected counted at the estimate the
-tracker held then (``footprint_p95_with_held_m``: what a controller was given; the other errors are of detected
+centre over every frame with an estimate, a frame not detected counted at the estimate the tracker held then
+(``footprint_p95_with_held_m``: what a controller was given; the other errors are of detected
 frames only, so a proxy that gives up where it would be wrong would look better in them). Over every object and
 primitive, per proxy and phase (`summary`): the median of the pushes' medians, the worst push's p95 and step, and,
 pooled over every detected frame, the share more than 1.5 cm off (at most 5 % is the p95 target read over all frames at
@@ -152,8 +152,8 @@ def evaluate_contact(objects: list[str] | None, out: Path, seed: int = 0, primit
                    "its true shape projected on the table at its true pose), which is what the proxies estimate: "
                    "an origin off that centre (the camcorder's 2.5 cm) or an object that tipped and lies down "
                    "counts against the origin but not against the footprint. footprint_p95_with_held_m: the worst "
-                   "push's p95 against the footprint centre over every frame since its first detection, a frame "
-                   "not detected at the estimate the tracker held then (what the controller was given).",
+                   "push's p95 against the footprint centre over every frame with an estimate, a frame not detected "
+                   "at the estimate the tracker held then (what the controller was given).",
                    "max_step_m: the worst push's largest step between consecutive detections; step_beyond_truth_m: "
                    "the same less the true footprint centre's own step over those frames (an object that falls "
                    "over moves its footprint centre in one frame)."]),
@@ -330,14 +330,29 @@ def _row(name, primitive, proxy, phase, tracks, all_tracks, truth: TrueReference
                     else np.zeros(1))
     median, p95, largest, over = _error_statistics(errors)
     footprint = _error_statistics(footprint_errors)
-    # every frame since the behaviour's first detection, one not detected at the estimate the tracker held
-    first_seen = min((t.header.stamp_ns for t in all_tracks if t.detected), default=math.inf)
-    held = [t for t in tracks if t.header.stamp_ns >= first_seen]
-    with_held = np.array([math.hypot(t.object.x_m - c[0], t.object.y_m - c[1])
-                          for t, c in ((t, truth.footprint_centre(t.header.stamp_ns)) for t in held)])
+    with_held = np.array([math.hypot(t.object.x_m - centre[0], t.object.y_m - centre[1]) for t, centre in
+                          ((t, truth.footprint_centre(t.header.stamp_ns)) for t in _given(tracks, all_tracks))])
     return ContactRow(name, primitive, proxy, phase, len(tracks), len(detected) / len(tracks), median, p95, largest,
                       heading_deg, float(steps.max()), over, *footprint, float(beyond_truth.max()),
                       _error_statistics(with_held)[1])
+
+
+def _given(tracks, all_tracks) -> list:
+    """Of ``tracks``, those that gave an estimate: detected, carried with the hand, or not detected and repeating
+    the last estimate given before it in ``all_tracks`` (the tracker holds it); not a frame with no estimate to
+    repeat (before the first detection, or after a reset of the tracker: its state is then the default)."""
+    wanted = {id(t) for t in tracks}
+    given, last = [], None
+    for track in all_tracks:
+        xy = (track.object.x_m, track.object.y_m)
+        if track.detected or track.hidden_by_hand:
+            last = xy
+        elif xy != last:
+            last = None
+            continue
+        if id(track) in wanted:
+            given.append(track)
+    return given
 
 
 def write_csv(rows: list[ContactRow], path: Path) -> None:

@@ -109,7 +109,8 @@ def test_a_step_the_object_itself_makes_is_not_counted_beyond_the_truth():
 def test_the_p95_with_held_frames_counts_the_estimate_the_tracker_held_while_the_proxy_gave_up():
     """A food box slides 1 cm a frame while the proxy gives up (not detected, the tracker holding its last
     estimate): the detected frames' p95 is exact, the p95 with the held frames is what the controller was given; a
-    frame before the first detection (no estimate yet) is not counted."""
+    frame with no estimate to hold (before the first detection, or after a reset: the default state) is not
+    counted."""
     library = load_library()
     still = Pose(Vector3(0.5, 0.0, 0.0), quaternion_message(quaternion_from_rpy([0, 0, 0])))
     poses = {stamp: still if stamp < 10 else Pose(Vector3(0.5, -0.01 * (stamp - 9), 0.0), still.orientation)
@@ -123,7 +124,10 @@ def test_the_p95_with_held_frames_counts_the_estimate_the_tracker_held_while_the
                              ObjectState(x_m=float(centre[0]), y_m=float(centre[1])))
 
     tracks = [track(0, False)] + [track(s, True) for s in range(1, 10)] + [track(s, False) for s in range(10, 20)]
-    row = _row("food_box", "overhead_push", "registered_model", "contact", tracks, tracks, truth, False)
+    reset = TrackedObject(header=Header(stamp_ns=20), proxy="registered_model", detected=False)
+    poses[20] = poses[19]
+    row = _row("food_box", "overhead_push", "registered_model", "contact", tracks + [reset], tracks + [reset], truth,
+               False)
     assert row.footprint_p95_m < 1e-6
     held_errors = np.r_[np.zeros(9), 0.01 * np.arange(1, 11)]  # frames 1-19: the held estimate against the truth
     assert math.isclose(row.footprint_p95_with_held_m, np.percentile(held_errors, 95), abs_tol=1e-6)
