@@ -24,10 +24,10 @@ the largest step between consecutive detections, and the largest step beyond the
 estimate less the true footprint centre's over the same frames: a bottle that falls over moves its footprint
 centre 10 cm in a frame, and an estimate that follows it is not jumping); and the p95 against the true footprint
 centre over every frame with an estimate, a frame not detected counted at the estimate the tracker held then
-(``footprint_p95_with_held_m``: what a controller was given; the other errors are of detected
-frames only, so a proxy that gives up where it would be wrong would look better in them). Over every object and
-primitive, per proxy and phase (`summary`): the median of the pushes' medians, the worst push's p95 and step, and,
-pooled over every detected frame, the share more than 1.5 cm off (at most 5 % is the p95 target read over all frames at
+(``footprint_p95_with_held_m``: what a controller was given; the other errors are of detected frames only, so a
+proxy that gives up where it would be wrong would look better in them). Over every object and primitive, per
+proxy and phase (`summary`): the median of the pushes' medians, the worst push's p95 and step, and, pooled over
+every detected frame, the share more than 1.5 cm off (at most 5 % is the p95 target read over all frames at
 once). Written to ``out``: ``contact_eval.csv`` (one row each), ``contact_eval.png`` (box plots of the position
 error per proxy and phase) and a table printed per proxy and phase over every object and primitive, with the
 targets of the registered model.

@@ -78,12 +78,12 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   trust region refuses every fit and each leaves that share outside the model. Such frames count too; until they
   settle the estimate is the footprint seen on a frame on which the robot hides none of the object (clear of it,
   or beside it with none of the outline on an occlusion edge: its rectangle, as a capture would make it; the model
-  stays where it was), and elsewhere the proxy is unsure (`ProxyUnsure`: the tracker holds the object
-  where it was last placed, rather than report a model known not to fit while the object falls). A model captured
-  from a frame the robot borders is provisional: it is captured again from the first settled frames clear of the
-  robot. Nor is it captured when its footprint has the model's area (to within ``changed_area``): an object that
-  fell shows a footprint of another size, while one that only leans under the hand keeps its size, and its outline
-  there misses what the hand hides (`_check_cut_capture`). The estimate steps to where the object is at
+  stays where it was), and elsewhere the proxy is unsure (`ProxyUnsure`: the tracker holds the object where it was
+  last placed, rather than report a model known not to fit while the object falls). A model captured from a frame
+  the robot borders is provisional: it is captured again from the first settled frames clear of the robot. Nor is
+  it captured from such a frame when its footprint has the model's area (to within ``changed_area``): an object
+  that fell shows a footprint of another size, while one that only leans under the hand keeps its size, and its
+  outline there misses what the hand hides (`_check_cut_capture`). The estimate steps to where the object is at
   each capture (``pushlab eval perception --contact`` reports steps beyond the true footprint centre's own apart).
 - **Uncertainty**, in the track: ``fit_residual_m``, the weighted RMS distance of the visible outline to the
   model's; ``occluded_fraction``, the share of the model's outline with no visible outline point within 1 cm
@@ -384,9 +384,13 @@ class RegisteredModelProxy:
         """The share of outline ``points`` more than ``outside_m`` outside the model's outline placed by ``fit``."""
         local = (points - fit.t) @ _rotation(fit.theta)
         _, nearest = self._tree.query(local)
+        return float(np.mean(self._beyond(local, nearest) > self.outside_m))
+
+    def _beyond(self, local: np.ndarray, nearest: np.ndarray) -> np.ndarray:
+        """How far points ``local`` (in the model's frame) lie outside the model's outline points ``nearest`` to
+        them, along those points' outward normals (negative: inside)."""
         model_points, model_normals = self._model
-        beyond = np.einsum("ij,ij->i", local - model_points[nearest], model_normals[nearest])
-        return float(np.mean(beyond > self.outside_m))
+        return np.einsum("ij,ij->i", local - model_points[nearest], model_normals[nearest])
 
     def _occluded(self, visible: np.ndarray, fit: _Fit) -> float:
         """The share of the model's outline, placed by ``fit``, with no ``visible`` outline point within 1 cm."""
@@ -406,9 +410,8 @@ class RegisteredModelProxy:
         distances, nearest = self._tree.query(local)
         weights = np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
         residual = float(np.sqrt(np.sum(weights * distances ** 2) / max(np.sum(weights), 1e-12)))
-        model_points, model_normals = self._model
-        beyond = np.einsum("ij,ij->i", local - model_points[nearest], model_normals[nearest])
-        world = model_points[nearest] @ rotation.T + t
+        beyond = self._beyond(local, nearest)
+        world = self._model[0][nearest] @ rotation.T + t
         information = self._information(world, nearest, distances, rotation)
         return _Fit(t, theta, float(np.mean(distances < self.inlier_m)), residual,
                     float(np.mean(beyond > self.outside_m)), information, held)
