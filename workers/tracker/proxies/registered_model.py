@@ -199,7 +199,9 @@ class RegisteredModelProxy:
         """Makes the model the outline seen now (in the frame of its rectangle, whose long axis is turned by the
         multiple of pi that keeps the heading nearest ``heading_near``) and returns its estimate; ``provisional``:
         the robot bordered the object (the outline may be cut), so the model is captured again once the object is
-        seen clear of it."""
+        seen clear of it, and not at all from a footprint of the model's size (`_check_cut_capture`)."""
+        if provisional:
+            self._check_cut_capture(rectangle)
         centre, angle = np.asarray(rectangle.centre, dtype=float), float(rectangle.angle_rad)
         if heading_near is not None:
             angle = _axis_nearest(angle, heading_near)
@@ -252,7 +254,6 @@ class RegisteredModelProxy:
             # every fit the trust region refused leaves the outline seen whole outside the model: changed shape
             contradicted = refused_outside >= self.contradicted_share and not observation.fragments
             if self._stale(clear or contradicted, True, cluster.rectangle):
-                self._check_cut_capture(clear, cluster.rectangle)
                 return self._capture(boundary, cluster.rectangle, heading_near=previous_theta, provisional=not clear)
             if contradicted:
                 return self._changing_shape(clear or unhidden, cluster.rectangle, refused_outside, previous_theta)
@@ -264,7 +265,6 @@ class RegisteredModelProxy:
         stale = (quality < self.stale_quality or contradicted
                  or (clear and (occluded > self.stale_occluded or self._provisional)))
         if self._stale(clear or contradicted, stale, cluster.rectangle):
-            self._check_cut_capture(clear, cluster.rectangle)
             return self._capture(boundary, cluster.rectangle, heading_near=theta, provisional=not clear)
         if contradicted:
             return self._changing_shape(clear or unhidden, cluster.rectangle, outside, previous_theta)
@@ -293,17 +293,17 @@ class RegisteredModelProxy:
                              float(_axis_nearest(float(rectangle.angle_rad), heading_near)), quality=0.0,
                              occluded_fraction=0.0, frames_since_good_fit=self._frames_since_good)
 
-    def _check_cut_capture(self, clear: bool, rectangle) -> None:
-        """Refuses (`ProxyUnsure`) a capture from an outline the robot borders (``clear`` False) whose footprint,
-        its ``rectangle``, has the model's area to within ``changed_area``. An object that fell over under the hand
-        shows a footprint of another size (measured at `caaefbc`: a shampoo bottle lying down, twice its standing
-        one). One that only leans under it keeps its size, and the outline the hand cuts misses what the hand
-        hides: its centre lies off by that (measured at `caaefbc`: a teddy bear leaning under the fingertips, 98 %
-        of its standing footprint's area seen, a capture 3.0 cm off its true footprint centre where the standing
-        model's fit had been 1.0-1.3 cm off). The model is then kept until the object is seen clear of the robot or
-        in a footprint of another size."""
+    def _check_cut_capture(self, rectangle) -> None:
+        """Refuses (`ProxyUnsure`) a capture from an outline the robot borders whose footprint, its ``rectangle``,
+        has the model's area to within ``changed_area``. An object that fell over under the hand shows a footprint
+        of another size (measured at `caaefbc`: a shampoo bottle lying down, twice its standing one). One that only
+        leans under it keeps its size, and the outline the hand cuts misses what the hand hides: its centre lies off
+        by that (measured at `caaefbc`: a teddy bear leaning under the fingertips, 98 % of its standing footprint's
+        area seen, a capture 3.0 cm off its true footprint centre where the standing model's fit had been 1.0-1.3 cm
+        off). The model is then kept until the object is seen clear of the robot or in a footprint of another
+        size."""
         ratio = float(rectangle.length_m * rectangle.width_m) / max(self._area_m2, 1e-12)
-        if not clear and abs(ratio - 1.0) <= self.changed_area:
+        if abs(ratio - 1.0) <= self.changed_area:
             raise ProxyUnsure(f"the model no longer fits, but the footprint the robot borders has {ratio:.0%} of the "
                               "model's area: the object leans under the hand rather than having fallen, and its "
                               "outline there misses what the hand hides; the model is kept until it is seen clear")
@@ -332,7 +332,7 @@ class RegisteredModelProxy:
         return len(sizes) == self.recapture_frames and bool(np.all(np.ptp(sizes, axis=0) <= self.settled_m))
 
     def _best_fit(self, visible: np.ndarray, rectangle,
-                  seen: np.ndarray | None = None) -> tuple[_Fit | None, ProxyFailed | None, float]:
+                  seen: np.ndarray) -> tuple[_Fit | None, ProxyFailed | None, float]:
         """The registration from the last pose moved on by the last motion; when that is stale, the best of those
         from the other starts (module docstring) that is not, else it still. A fit whose centre lies more than
         ``max_motion_m`` from the last one (outside the trust region) counts only when it is good (quality at least
@@ -354,7 +354,7 @@ class RegisteredModelProxy:
                                                and 1.0 - self._occluded(visible, fit) >= self.jump_seen
                                                and motion @ fit.information[:2, :2] @ motion
                                                >= self.jump_information * moved ** 2
-                                               and (seen is None or self._outside(seen, fit) <= self.jump_outside)):
+                                               and self._outside(seen, fit) <= self.jump_outside):
                 return fit
             refused.append((moved, fit.outside))
             return None
