@@ -1,10 +1,11 @@
 """Object footprints in the table plane: the ordered concave boundary and the minimum-area rectangle.
 
 The boundary is traced on an occupancy raster of the footprint (``cell_m`` cells, 5 mm like the voxels): the
-points are drawn into a small image, gaps up to ``close_cells`` cells are closed (morphological closing, as the
+points are drawn into a small image, gaps up to 2 ``close_cells`` cells are closed (morphological closing, as the
 points of one surface are a few millimetres apart), and OpenCV's border following gives the outer contour of the
-largest blob, in order. Concavities wider than about two cells are kept, as in the original implementation's
-alpha shape (alpha 0.01 m). Vertices are cell centres: the boundary lies within half a cell of the points' outline.
+largest blob, in order (`concave_boundaries`: of every blob; a cluster the arm lies across can show two, the
+clustering's tolerance joining what the raster keeps apart). Concavities wider than about two cells are kept, as
+in the original implementation's alpha shape (alpha 0.01 m). Vertices are cell centres: the boundary lies within half a cell of the points' outline.
 The contact-location features of ch. 4 are computed on this boundary.
 """
 
@@ -27,13 +28,21 @@ class Rectangle:
 
 
 def concave_boundary(xy: np.ndarray, cell_m: float = 0.005, close_cells: int = 1) -> np.ndarray:
-    """The ordered counter-clockwise boundary (m, 2) of the points ``xy`` (n, 2), without a closing repeat.
+    """The ordered counter-clockwise boundary (m, 2) of the points ``xy`` (n, 2), without a closing repeat: of the
+    largest blob when the points fall into several.
 
     Fewer than three points are returned as they are.
     """
     xy = np.asarray(xy, dtype=float)
     if len(xy) < 3:
         return xy.copy()
+    return concave_boundaries(xy, cell_m, close_cells)[0]
+
+
+def concave_boundaries(xy: np.ndarray, cell_m: float = 0.005, close_cells: int = 1) -> list[np.ndarray]:
+    """The ordered counter-clockwise boundary (m, 2) of every blob the points ``xy`` (n >= 1, 2) fall into on the
+    raster, largest first (`concave_boundary` is the first)."""
+    xy = np.asarray(xy, dtype=float)
     pad = close_cells + 1
     origin = xy.min(axis=0) - pad * cell_m
     cells = np.floor((xy - origin) / cell_m).astype(np.int32)
@@ -43,11 +52,11 @@ def concave_boundary(xy: np.ndarray, cell_m: float = 0.005, close_cells: int = 1
     if close_cells:
         image = cv2.morphologyEx(image, cv2.MORPH_CLOSE, np.ones((2 * close_cells + 1,) * 2, np.uint8))
     contours, _ = cv2.findContours(image, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    contour = max(contours, key=cv2.contourArea).reshape(-1, 2)
-    boundary = origin + (contour + 0.5) * cell_m
-    if _signed_area(boundary) < 0:
-        boundary = boundary[::-1]
-    return boundary
+    boundaries = []
+    for contour in sorted(contours, key=cv2.contourArea, reverse=True):
+        boundary = origin + (contour.reshape(-1, 2) + 0.5) * cell_m
+        boundaries.append(boundary[::-1] if _signed_area(boundary) < 0 else boundary)
+    return boundaries
 
 
 def _signed_area(polygon: np.ndarray) -> float:
@@ -57,7 +66,7 @@ def _signed_area(polygon: np.ndarray) -> float:
 
 def min_area_rectangle(xy: np.ndarray) -> Rectangle:
     """The minimum-area rectangle of ``xy`` (n >= 1, 2) (OpenCV's rotating calipers)."""
-    (cx, cy), (a, b), angle_deg = cv2.minAreaRect(np.asarray(xy, dtype=np.float32).reshape(-1, 1, 2))
+    (cx, cy), (a, b), angle_deg = cv2.minAreaRect(np.ascontiguousarray(xy, dtype=np.float32).reshape(-1, 1, 2))
     angle = np.radians(angle_deg)
     if b > a:  # make the angle that of the longer side
         a, b, angle = b, a, angle + np.pi / 2

@@ -33,7 +33,11 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   edge counts as the straight edge it is) says along which directions of (x, y, r theta) anything seen tells the
   model where to stop; along translations under ``min_information``, and the turn under ``min_turn_information``,
   the step goes to the last pose instead of on with the prediction (solution remapping, Zhang et al. 2016, "On
-  degeneracy of optimization-based state estimation problems"). Measured at `96ac5c8` in a recorded push: a
+  degeneracy of optimization-based state estimation problems"). The information is a mean over the pairs, but
+  over no fewer than ``information_floor`` of the model's outline points: a small piece of a long model says
+  little of where the model is, though its pairs point every way (measured at `49f643b`: a 2 cm piece of a small
+  brush under the fingertips, read as fixing its pose, turned and slid the model 1 cm a frame along the brush at
+  rest, 5.8 cm off). Measured at `96ac5c8` in a recorded push: a
   small brush at rest, the arm over all but a 5 cm strip of one side, whose staircase fits again 1.8 cm along;
   the model slid on with that motion 4.5 cm along its axis, then 10 cm back (the eval's worst step); a 2 cm
   piece of its handle end turned the model about it, 3.7 cm off. Such a fit is held; another start's fit
@@ -55,7 +59,9 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   otherwise carry the region on with it (measured: a camcorder's model stayed 3 cm off for 800 frames).
 - **Parts.** When the arm across the object splits it into several clusters, the tracker passes the others with the
   tracked one (``merges_fragments``, `outline`): every part's outline is registered together, and the rescue starts
-  from the rectangle around them all. A frame seen in parts is never clear of the robot (no re-capture from it).
+  from the rectangle around them all. So are the other blobs of a cluster's footprint (`_other_blobs`): the
+  clustering's tolerance can join pieces that the footprint's raster keeps apart, and a cluster's boundary is its
+  largest blob's. A frame seen in parts is never clear of the robot (no re-capture from it).
 - **Estimate.** The model rectangle's centre and long axis, moved by the registration: a full heading, continuous
   from the first frame (period 2 pi).
 - **Hidden under the hand** (``follows_hand``): on a frame where the tracker finds nothing of the object while a
@@ -106,7 +112,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 from scipy.spatial import cKDTree
 
-from workers.segmenter.footprint import min_area_rectangle
+from workers.segmenter.footprint import concave_boundaries, min_area_rectangle
 from workers.tracker.proxies import ProxyEstimate, ProxyFailed, ProxyInput, ProxyUnsure, register_proxy
 
 
@@ -167,7 +173,8 @@ class RegisteredModelProxy:
                  shape_smoothing_m: float = 0.03, min_information: float = 0.05,
                  min_turn_information: float = 0.015,
                  jump_information: float = 0.1, rescue_margin: float = 0.1,
-                 occlusion_edge_m: float = 0.006, changed_area: float = 0.25, jump_outside: float = 0.1) -> None:
+                 occlusion_edge_m: float = 0.006, changed_area: float = 0.25, jump_outside: float = 0.1,
+                 footprint_cell_m: float = 0.005, information_floor: float = 0.1) -> None:
         self.spacing_m, self.robust_m, self.inlier_m = spacing_m, robust_m, inlier_m
         self.good_residual_m, self.iterations, self.min_points = good_residual_m, iterations, min_points
         self.stale_quality, self.stale_occluded, self.recapture_frames = stale_quality, stale_occluded, recapture_frames
@@ -178,6 +185,7 @@ class RegisteredModelProxy:
         self.min_turn_information = min_turn_information
         self.jump_information, self.rescue_margin = jump_information, rescue_margin
         self.occlusion_edge_m, self.changed_area, self.jump_outside = occlusion_edge_m, changed_area, jump_outside
+        self.footprint_cell_m, self.information_floor = footprint_cell_m, information_floor
         self.reset()
 
     def reset(self) -> None:
@@ -230,20 +238,24 @@ class RegisteredModelProxy:
             raise ProxyFailed(f"{len(visible)} outline points; registration needs {self.min_points}")
         if self._model is None:  # the first frame: the model is what the robot sees now
             return self._capture(boundary, cluster.rectangle)
+        # every part's outline is registered (each with the cluster it belongs to): the other clusters of the
+        # object and the other blobs of each cluster's footprint (its boundary is its largest blob's)
+        parts = [(outline, owner) for owner in [cluster] + list(observation.fragments)
+                 for outline in ([] if owner is cluster else [np.asarray(owner.boundary, dtype=float)])
+                 + self._other_blobs(owner) if len(outline) >= 3]
+        in_parts = bool(parts or observation.fragments)
         # no pixel of the object borders the robot's in the image, and it is seen whole (not split by the arm)
-        clear = cluster.robot_adjacent_fraction <= 0.0 and not observation.fragments
+        clear = cluster.robot_adjacent_fraction <= 0.0 and not in_parts
         rectangle = cluster.rectangle
-        fragments = [f for f in observation.fragments if len(f.boundary) >= 3]
-        parts = [np.asarray(f.boundary, dtype=float) for f in fragments]
         hidden_beyond = self._occlusion_edge(visible, cluster)
-        if parts:  # every part's outline is registered; the rescue starts from the rectangle around them all
-            samples = [outline_samples(part, self.spacing_m)[0] for part in parts]
+        if parts:  # the rescue starts from the rectangle around them all
+            samples = [outline_samples(outline, self.spacing_m)[0] for outline, _ in parts]
             visible = np.vstack([visible] + samples)
-            hidden_beyond = np.concatenate([hidden_beyond] + [self._occlusion_edge(part_samples, fragment)
-                                                              for part_samples, fragment in zip(samples, fragments)])
-            rectangle = min_area_rectangle(np.vstack([boundary] + parts))
+            hidden_beyond = np.concatenate([hidden_beyond] + [self._occlusion_edge(part_samples, owner)
+                                                              for part_samples, (_, owner) in zip(samples, parts)])
+            rectangle = min_area_rectangle(np.vstack([boundary] + [outline for outline, _ in parts]))
         # the robot borders the object but hides none of it (it lies behind, by the occlusion-edge flags)
-        unhidden = (not observation.fragments and cluster.occlusion_edge is not None
+        unhidden = (not in_parts and cluster.occlusion_edge is not None
                     and len(cluster.occlusion_edge) > 0 and not np.any(hidden_beyond))
         seen = visible  # all of the outline seen, the robot's cut included: it lies on the object, in its model
         if np.count_nonzero(~hidden_beyond) >= self.min_points:  # registered to the object's own edges only
@@ -252,7 +264,7 @@ class RegisteredModelProxy:
         fit, failure, refused_outside = self._best_fit(visible, rectangle, seen)
         if fit is None:  # no start found enough outline points near the model's, or none counts (the trust region)
             # every fit the trust region refused leaves the outline seen whole outside the model: changed shape
-            contradicted = refused_outside >= self.contradicted_share and not observation.fragments
+            contradicted = refused_outside >= self.contradicted_share and not in_parts
             if self._stale(clear or contradicted, True, cluster.rectangle):
                 return self._capture(boundary, cluster.rectangle, heading_near=previous_theta, provisional=not clear)
             if contradicted:
@@ -261,7 +273,7 @@ class RegisteredModelProxy:
         t, theta, quality, residual, outside = fit[:5]
         occluded = self._occluded(visible, fit)
         # seen outside the model, whole: the object changed its shape (fell over) under the hand
-        contradicted = outside >= self.contradicted_share and not observation.fragments
+        contradicted = outside >= self.contradicted_share and not in_parts
         stale = (quality < self.stale_quality or contradicted
                  or (clear and (occluded > self.stale_occluded or self._provisional)))
         if self._stale(clear or contradicted, stale, cluster.rectangle):
@@ -307,6 +319,23 @@ class RegisteredModelProxy:
             raise ProxyUnsure(f"the model no longer fits, but the footprint the robot borders has {ratio:.0%} of the "
                               "model's area: the object leans under the hand rather than having fallen, and its "
                               "outline there misses what the hand hides; the model is kept until it is seen clear")
+
+    def _other_blobs(self, cluster) -> list[np.ndarray]:
+        """The outlines of the blobs of ``cluster``'s footprint other than its boundary's (the one nearest it; the
+        segmenter's is the largest), on the segmenter's raster (``footprint_cell_m``), those long enough for
+        ``min_points`` outline samples: the
+        clustering's tolerance joins pieces of an object that the raster keeps apart, so a cluster the arm lies
+        across can show two (measured at `49f643b`: a small brush under the fingertip, seen in its middle and at
+        its end, the two pieces of about the same size; its boundary went from one to the other between frames,
+        and the model, registered to each in turn, turned and slid 3.7 cm along the brush at rest)."""
+        points = np.asarray(cluster.points, dtype=float)
+        if len(points) < 3:
+            return []
+        blobs = concave_boundaries(points[:, :2], self.footprint_cell_m)
+        own = np.mean(np.asarray(cluster.boundary, dtype=float), axis=0)
+        del blobs[int(np.argmin([np.linalg.norm(blob.mean(axis=0) - own) for blob in blobs]))]
+        return [blob for blob in blobs
+                if np.sum(np.linalg.norm(blob - np.roll(blob, 1, axis=0), axis=1)) >= self.min_points * self.spacing_m]
 
     def _occlusion_edge(self, samples: np.ndarray, cluster) -> np.ndarray:
         """Which outline ``samples`` of ``cluster`` lie within ``occlusion_edge_m`` of its occlusion-edge points
@@ -435,7 +464,7 @@ class RegisteredModelProxy:
         arm = world - np.average(world, axis=0, weights=weights)
         rows = np.column_stack([normals, (arm[:, 0] * fine[:, 1] - arm[:, 1] * fine[:, 0])
                                 / max(self._radius_m, 1e-6)])
-        return (rows * weights[:, None]).T @ rows / total
+        return (rows * weights[:, None]).T @ rows / max(total, self.information_floor * len(self._model[0]))
 
     def _register(self, visible: np.ndarray, t: np.ndarray, theta: float,
                   anchor: tuple[np.ndarray, float] | None = None) -> tuple[np.ndarray, float, bool] | None:

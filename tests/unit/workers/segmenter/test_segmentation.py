@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tests.support.synthetic_depth import Box, Rect, SyntheticCamera
-from workers.segmenter.footprint import concave_boundary, min_area_rectangle, polygon_area
+from workers.segmenter.footprint import concave_boundaries, concave_boundary, min_area_rectangle, polygon_area
 from workers.segmenter.segmentation import segment
 
 TABLE = 0.72
@@ -53,6 +53,20 @@ def test_footprint_helpers_on_known_shapes():
     assert abs(rect.length_m - 0.1) < 1e-3 and abs(rect.width_m - 0.05) < 1e-3 and abs(rect.angle_rad) < 1e-3
     assert abs(polygon_area(concave_boundary(square)) - 0.005) < 2e-4
     assert len(concave_boundary(square[:2])) == 2  # too few points: returned as they are
+
+
+def test_points_in_two_blobs_give_both_outlines_largest_first():
+    """Points 3 cm apart (more than the closing bridges) are two blobs: both outlines, the larger first, and the
+    footprint's boundary is the larger's."""
+    grid = lambda x0, x1, y0, y1: np.array([(x, y) for x in np.arange(x0, x1 + 1e-9, 0.004)  # noqa: E731
+                                            for y in np.arange(y0, y1 + 1e-9, 0.004)])
+    points = np.vstack([grid(0.0, 0.04, 0.0, 0.04), grid(0.07, 0.17, 0.0, 0.04)])
+    outlines = concave_boundaries(points)
+    assert len(outlines) == 2
+    assert polygon_area(outlines[0]) == pytest.approx(0.10 * 0.04, rel=0.2)
+    assert polygon_area(outlines[1]) == pytest.approx(0.04 * 0.04, rel=0.25)
+    assert outlines[0].min(axis=0)[0] > 0.05 and outlines[1].max(axis=0)[0] < 0.05
+    assert np.array_equal(concave_boundary(points), outlines[0])
 
 
 def test_arm_points_never_form_a_cluster_even_where_the_mask_misses_their_rim():

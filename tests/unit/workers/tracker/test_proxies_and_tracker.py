@@ -424,3 +424,67 @@ def test_a_far_registration_is_believed_only_with_all_the_outline_seen_inside_th
         with pytest.raises(ProxyUnsure, match="no good fit within 0.02 m"):
             proxy.estimate(ProxyInput(cut))
         assert np.allclose(proxy.outline().mean(axis=0), [0.70, 0.0], atol=0.003)
+
+
+def test_the_registered_model_registers_every_blob_of_a_cluster_not_only_its_boundarys():
+    """A 15 cm brush with the hand across its middle: its two ends, 2 cm apart, are one cluster (the clustering's
+    tolerance joins them) but two blobs on the footprint's raster, and the cluster's boundary is one of them, here
+    each in turn. The model registers both: it sees both ends (the share of its outline not seen is the middle
+    the hand hides, not the half with the other end) and stays where the brush is (measured at `49f643b`: a small
+    brush at rest under the fingertip, its boundary going from one end to the other between frames, the model
+    registered to each in turn turned and slid 3.7 cm along it)."""
+    from workers.segmenter.cluster import SegmentedCluster
+    from workers.segmenter.footprint import concave_boundaries, min_area_rectangle
+
+    brush = [(0.60, -0.0225), (0.75, -0.0225), (0.75, 0.0225), (0.60, 0.0225)]
+    proxy = make_proxy("registered_model")
+    proxy.estimate(ProxyInput(_outlined(brush)))
+    ends = [_outlined([(x0, -0.0225), (x1, -0.0225), (x1, 0.0225), (x0, 0.0225)],
+                      lambda xy, cut=cut: np.abs(xy[:, 0] - cut) < 0.003)
+            for x0, x1, cut in ((0.60, 0.665, 0.665), (0.685, 0.75, 0.685))]
+    points = np.vstack([end.points for end in ends])
+    flags = np.concatenate([end.occlusion_edge for end in ends])
+    assert len(concave_boundaries(points[:, :2])) == 2
+    for end in ends + ends:  # the boundary one end, then the other
+        cluster = SegmentedCluster(points=points, pixels=np.zeros((len(points), 2), np.uint16),
+                                   point_count=len(points), centroid=points.mean(axis=0), boundary=end.boundary,
+                                   rectangle=min_area_rectangle(points[:, :2]), height_m=0.04,
+                                   robot_adjacent_fraction=0.2, occlusion_edge=flags)
+        estimate = proxy.estimate(ProxyInput(cluster))
+        # within 3 mm and 0.03 rad: the other end's outline is traced on 5 mm cells, within half a cell of its points
+        assert np.hypot(estimate.x_m - 0.675, estimate.y_m) < 0.003 and abs(estimate.theta_rad) < 0.03
+        assert estimate.occluded_fraction < 0.2  # one end alone leaves more than half the outline unseen
+
+
+def test_a_view_of_a_small_share_of_the_model_counts_for_that_share_of_it():
+    """How well the visible outline fixes the model (`_information`) is a mean over its pairs, but a view paired
+    with fewer than ``information_floor`` of the model's outline points counts as that many: a corner of 1.6 by
+    0.8 cm says more about where a 4.5 cm box is than about a 15 cm brush, which it no longer fixes along its axis
+    (measured at `49f643b`: a 2 cm piece of a small brush under the fingertips, read as fixing its pose, turned and
+    slid the model 1 cm a frame along the brush at rest, 5.8 cm off). A view of the whole outline is unchanged."""
+    from workers.tracker.proxies.registered_model import _rotation
+
+    corner = np.array([(0.734 + 0.002 * k, 0.0225) for k in range(9)]
+                      + [(0.75, 0.0225 - 0.002 * k) for k in range(1, 5)])
+    for length, scaled in ((0.045, False), (0.15, True)):
+        outline = [(0.75 - length, -0.0225), (0.75, -0.0225), (0.75, 0.0225), (0.75 - length, 0.0225)]
+        information = {}
+        for floor in (0.0, 0.1):
+            proxy = make_proxy("registered_model", information_floor=floor)
+            proxy.estimate(ProxyInput(_outlined(outline)))
+            t, theta = proxy._pose
+            rotation = _rotation(theta)
+
+            def paired(points):  # each point with the model's nearest outline point, where it lies (weight 1)
+                _, nearest = proxy._tree.query((points - t) @ rotation)
+                world = proxy._model[0][nearest] @ rotation.T + t
+                return proxy._information(world, nearest, np.zeros(len(points)), rotation)
+
+            information[floor] = paired(corner), paired(proxy.outline()), len(proxy._model[0])
+        (plain, plain_whole, points), (floored, floored_whole, _) = information[0.0], information[0.1]
+        assert np.allclose(plain_whole, floored_whole)
+        if scaled:  # 13 pairs against 0.1 of the model's 195 points
+            assert np.allclose(floored, plain * len(corner) / (0.1 * points))
+            assert np.linalg.eigvalsh(floored[:2, :2])[0] < 0.05 <= np.linalg.eigvalsh(plain[:2, :2])[0]
+        else:
+            assert np.allclose(floored, plain)
