@@ -78,9 +78,12 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   rectangle's frame turned by the multiple of pi that keeps the heading continuous. Not from a frame the robot
   borders (an outline the hand cuts is no model: the rule of the feature-point proxy), unless the object is seen
   outside its model: what the robot hides only removes outline from view, so when ``contradicted_share`` of the
-  visible outline lies more than ``outside_m`` outside the registered model, seen whole (not in parts), the object
-  has changed its shape under the hand (measured at `fa64a88`: a red bottle and a shampoo bottle that fell under
-  the hand were tracked by their standing models, 2-8 cm off for 2-6 s, until the hand left); so it has when the
+  visible outline, or of all the outline seen, the robot's cut included (it lies on the object), lies more than
+  ``outside_m`` outside the registered model, seen whole (not in parts), the object has changed its shape under
+  the hand (measured at `fa64a88`: a red bottle and a shampoo bottle that fell under the hand were tracked by their
+  standing models, 2-8 cm off for 2-6 s, until the hand left; at `54f7c84`, in three recorded evals, a medicine
+  bottle tipping over under the fingertip kept its own edges on the standing model while the cut lay 2-3 cm
+  beyond it: the model fell 1.8-2.0 cm behind the footprint, then stepped 2.1 cm to it); so it has when the
   trust region refuses every fit and each leaves that share outside the model. Such frames count too; until they
   settle the estimate is the footprint seen on a frame on which the robot hides none of the object (clear of it,
   or beside it with none of the outline on an occlusion edge: its rectangle, as a capture would make it; the model
@@ -272,7 +275,9 @@ class RegisteredModelProxy:
             raise failure
         t, theta, quality, residual, outside = fit[:5]
         occluded = self._occluded(visible, fit)
-        # seen outside the model, whole: the object changed its shape (fell over) under the hand
+        # seen outside the model, whole, the robot's cut included (it lies on the object): the object changed its
+        # shape (fell over) under the hand
+        outside = max(outside, self._outside(seen, fit))
         contradicted = outside >= self.contradicted_share and not in_parts
         stale = (quality < self.stale_quality or contradicted
                  or (clear and (occluded > self.stale_occluded or self._provisional)))

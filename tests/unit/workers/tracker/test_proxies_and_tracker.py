@@ -488,3 +488,25 @@ def test_a_view_of_a_small_share_of_the_model_counts_for_that_share_of_it():
             assert np.linalg.eigvalsh(floored[:2, :2])[0] < 0.05 <= np.linalg.eigvalsh(plain[:2, :2])[0]
         else:
             assert np.allclose(floored, plain)
+
+
+def test_the_outline_the_robot_cuts_beyond_the_model_says_the_object_changed_its_shape():
+    """A 20 x 10 cm box tipping away from the camera under the hand: its footprint now reaches 6 cm beyond the model
+    where the robot in front cuts the view (flagged as an occlusion edge, left out of the registration). Its own
+    edges still lie on the model, but the cut lies on the object: with more than ``contradicted_share`` of all the
+    outline seen outside the model, the proxy is unsure (the object is changing its shape), rather than report the
+    standing model (measured in recorded evals: a medicine bottle tipping under the fingertip, the model 1.8-2.0 cm
+    behind its footprint, then a step of 2.1 cm). The cut inside the model says nothing of the kind."""
+    box = [(0.6, -0.05), (0.8, -0.05), (0.8, 0.05), (0.6, 0.05)]
+    cut_beyond = lambda xy: xy[:, 0] > 0.80  # noqa: E731 (the robot in front of it there)
+    for reach, changed in ((0.86, True), (0.80, False)):
+        proxy = make_proxy("registered_model")
+        proxy.estimate(ProxyInput(_outlined(box)))
+        tipping = _outlined([(0.6, -0.05), (reach, -0.05), (reach, 0.05), (0.6, 0.05)],
+                            cut_beyond if changed else (lambda xy: xy[:, 0] > 0.79))
+        if changed:
+            with pytest.raises(ProxyUnsure, match="changing its shape"):
+                proxy.estimate(ProxyInput(tipping))
+        else:
+            estimate = proxy.estimate(ProxyInput(tipping))
+            assert np.hypot(estimate.x_m - 0.70, estimate.y_m) < 0.002
