@@ -42,7 +42,10 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   the model slid on with that motion 4.5 cm along its axis, then 10 cm back (the eval's worst step); a 2 cm
   piece of its handle end turned the model about it, 3.7 cm off. Such a fit is held; another start's fit
   replaces it only when constrained throughout and better by ``rescue_margin`` of quality, and a fit out of the
-  trust region (below) must be constrained along its jump by ``jump_information``.
+  trust region (below) must be constrained along its jump by ``jump_information``. Another start's fit that is
+  held is never kept: held at its start, it is where that start put it, not where anything seen does (measured at
+  `c31b9b4`: a 1 x 2 cm piece of a small brush's end, the model kept at the start turned 0.2 rad about it, 2.0 cm
+  off for 9 frames).
 - **Trust region.** A fit that moves the model's centre more than ``max_motion_m`` from the last frame's is
   believed only when it is good (``jump_quality`` of the visible outline points on the model's) and sees at least
   ``jump_seen`` of the model's outline; otherwise the frame fails as `ProxyUnsure`: the object is in view, so the
@@ -367,8 +370,8 @@ class RegisteredModelProxy:
 
     def _best_fit(self, visible: np.ndarray, rectangle,
                   seen: np.ndarray) -> tuple[_Fit | None, ProxyFailed | None, float]:
-        """The registration from the last pose moved on by the last motion; when that is stale, the best of those
-        from the other starts (module docstring) that is not, else it still. A fit whose centre lies more than
+        """The registration from the last pose moved on by the last motion; when that is stale or held, the best
+        of those from the other starts (module docstring) that is neither, else it still. A fit whose centre lies more than
         ``max_motion_m`` from the last one (outside the trust region) counts only when it is good (quality at least
         ``jump_quality``), sees at least ``jump_seen`` of the model's outline, is constrained along its jump and
         leaves at most ``jump_outside`` of ``seen`` (all the outline seen, the robot's cut included) outside the
@@ -400,11 +403,10 @@ class RegisteredModelProxy:
             starts.append((np.asarray(rectangle.centre, dtype=float),
                            _axis_nearest(float(rectangle.angle_rad), previous_theta)))
             rescues = [other for other in (trusted(self._fit(visible, t, theta)) for t, theta in starts)
-                       if other is not None and other.quality >= self.stale_quality]
-            if fit is not None and fit.quality >= self.stale_quality:  # held: only a fit constrained throughout,
-                rescues = [other for other in rescues  # and clearly better, is believed over it
-                           if not other.held and other.quality >= fit.quality + self.rescue_margin]
-            fit = max(rescues, key=lambda other: (not other.held, other.quality)) if rescues else fit
+                       if other is not None and other.quality >= self.stale_quality and not other.held]
+            if fit is not None and fit.quality >= self.stale_quality:  # held: only a clearly better fit is
+                rescues = [other for other in rescues if other.quality >= fit.quality + self.rescue_margin]
+            fit = max(rescues, key=lambda other: other.quality) if rescues else fit
         if fit is not None:
             return fit, None, 0.0
         if not refused:

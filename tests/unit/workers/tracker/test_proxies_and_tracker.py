@@ -510,3 +510,28 @@ def test_the_outline_the_robot_cuts_beyond_the_model_says_the_object_changed_its
         else:
             estimate = proxy.estimate(ProxyInput(tipping))
             assert np.hypot(estimate.x_m - 0.70, estimate.y_m) < 0.002
+
+
+@pytest.mark.parametrize("held", [True, False])
+def test_a_fit_from_another_start_is_kept_only_where_what_is_seen_puts_it(held):
+    """When registration from the prediction finds nothing, the other starts (the last pose turned, the visible
+    rectangle) are tried. A fit from one of them that is held (what is seen does not fix it: `_register`) stays
+    where that start put it, so it is never kept: the frame fails and the model stays where it was (measured: a
+    1 x 2 cm piece of a small brush's end, the model kept at the start turned 0.2 rad about it, 2.0 cm off for 9
+    frames). A fit from another start that what is seen fixes is kept."""
+    from workers.tracker.proxies.registered_model import _Fit
+
+    proxy = make_proxy("registered_model")
+    box = _outlined([(0.6, -0.05), (0.8, -0.05), (0.8, 0.05), (0.6, 0.05)])
+    proxy.estimate(ProxyInput(box))
+    # from the prediction (anchored at the last pose): too few points near the model; from every other start, a
+    # fit at that start, good by its quality
+    proxy._fit = lambda visible, t, theta, anchor=None: None if anchor is not None else _Fit(
+        np.asarray(t, dtype=float), theta, 0.7, 0.002, 0.0, np.eye(3), held)
+    if held:
+        with pytest.raises(ProxyFailed, match="outline points"):
+            proxy.estimate(ProxyInput(box))
+        assert np.allclose(proxy.outline().mean(axis=0), [0.70, 0.0], atol=0.003) and abs(proxy._pose[1]) < 1e-6
+    else:
+        estimate = proxy.estimate(ProxyInput(box))
+        assert estimate.quality == pytest.approx(0.7)
