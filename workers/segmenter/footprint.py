@@ -5,8 +5,8 @@ points are drawn into a small image, gaps up to 2 ``close_cells`` cells are clos
 points of one surface are a few millimetres apart), and OpenCV's border following gives the outer contour of the
 largest blob, in order (`concave_boundaries`: of every blob; a cluster the arm lies across can show two, the
 clustering's tolerance joining what the raster keeps apart). Concavities wider than about two cells are kept, as
-in the original implementation's alpha shape (alpha 0.01 m). Vertices are cell centres: the boundary lies within half a cell of the points' outline.
-The contact-location features of ch. 4 are computed on this boundary.
+in the original implementation's alpha shape (alpha 0.01 m). Vertices are cell centres: the boundary lies within
+half a cell of the points' outline. The contact-location features of ch. 4 are computed on this boundary.
 """
 
 from __future__ import annotations

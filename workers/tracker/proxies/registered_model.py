@@ -37,8 +37,8 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   over no fewer than ``information_floor`` of the model's outline points: a small piece of a long model says
   little of where the model is, though its pairs point every way (measured at `49f643b`: a 2 cm piece of a small
   brush under the fingertips, read as fixing its pose, turned and slid the model 1 cm a frame along the brush at
-  rest, 5.8 cm off). Measured at `96ac5c8` in a recorded push: a
-  small brush at rest, the arm over all but a 5 cm strip of one side, whose staircase fits again 1.8 cm along;
+  rest, 5.8 cm off). Measured at `96ac5c8` in a recorded push: a small brush at rest, the arm over all but a 5 cm
+  strip of one side, whose staircase fits again 1.8 cm along;
   the model slid on with that motion 4.5 cm along its axis, then 10 cm back (the eval's worst step); a 2 cm
   piece of its handle end turned the model about it, 3.7 cm off. Such a fit is held; another start's fit
   replaces it only when constrained throughout and better by ``rescue_margin`` of quality, and a fit out of the
@@ -331,11 +331,11 @@ class RegisteredModelProxy:
     def _other_blobs(self, cluster) -> list[np.ndarray]:
         """The outlines of the blobs of ``cluster``'s footprint other than its boundary's (the one nearest it; the
         segmenter's is the largest), on the segmenter's raster (``footprint_cell_m``), those long enough for
-        ``min_points`` outline samples: the
-        clustering's tolerance joins pieces of an object that the raster keeps apart, so a cluster the arm lies
-        across can show two (measured at `49f643b`: a small brush under the fingertip, seen in its middle and at
-        its end, the two pieces of about the same size; its boundary went from one to the other between frames,
-        and the model, registered to each in turn, turned and slid 3.7 cm along the brush at rest)."""
+        ``min_points`` outline samples: the clustering's tolerance joins pieces of an object that the raster
+        keeps apart, so a cluster the arm lies across can show two (measured at `49f643b`: a small brush under
+        the fingertip, seen in its middle and at its end, the two pieces of about the same size; its boundary
+        went from one to the other between frames, and the model, registered to each in turn, turned and slid
+        3.7 cm along the brush at rest)."""
         points = np.asarray(cluster.points, dtype=float)
         if len(points) < 3:
             return []
@@ -371,13 +371,13 @@ class RegisteredModelProxy:
     def _best_fit(self, visible: np.ndarray, rectangle,
                   seen: np.ndarray) -> tuple[_Fit | None, ProxyFailed | None, float]:
         """The registration from the last pose moved on by the last motion; when that is stale or held, the best
-        of those from the other starts (module docstring) that is neither, else it still. A fit whose centre lies more than
-        ``max_motion_m`` from the last one (outside the trust region) counts only when it is good (quality at least
-        ``jump_quality``), sees at least ``jump_seen`` of the model's outline, is constrained along its jump and
-        leaves at most ``jump_outside`` of ``seen`` (all the outline seen, the robot's cut included) outside the
-        model. None, with the reason, when no start
-        found enough outline points near the model's or, `ProxyUnsure`, no fit counts; and the least share of the
-        visible outline outside the model (`_Fit.outside`) of the fits the trust region refused (0 if none)."""
+        of those from the other starts (module docstring) that is neither, else it still. A fit whose centre lies
+        more than ``max_motion_m`` from the last one (outside the trust region) counts only when it is good (quality
+        at least ``jump_quality``), sees at least ``jump_seen`` of the model's outline, is constrained along its jump
+        and leaves at most ``jump_outside`` of ``seen`` (all the outline seen, the robot's cut included) outside the
+        model. None, with the reason, when no start found enough outline points near the model's or, `ProxyUnsure`,
+        no fit counts; and the least share of the visible outline outside the model (`_Fit.outside`) of the fits the
+        trust region refused (0 if none)."""
         previous_t, previous_theta = self._pose
         refused: list[tuple[float, float]] = []  # how far the fits the trust region refused moved the model, and
         # how much of the visible outline they leave outside it
