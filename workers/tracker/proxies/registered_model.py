@@ -246,9 +246,10 @@ class RegisteredModelProxy:
             return self._capture(boundary, cluster.rectangle)
         # every part's outline is registered (each with the cluster it belongs to): the other clusters of the
         # object and the other blobs of each cluster's footprint (its boundary is its largest blob's)
-        parts = [(outline, owner) for owner in [cluster] + list(observation.fragments)
-                 for outline in ([] if owner is cluster else [np.asarray(owner.boundary, dtype=float)])
-                 + self._other_blobs(owner) if len(outline) >= 3]
+        parts = []
+        for owner in [cluster, *observation.fragments]:
+            own = [] if owner is cluster else [np.asarray(owner.boundary, dtype=float)]
+            parts += [(outline, owner) for outline in own + self._other_blobs(owner) if len(outline) >= 3]
         in_parts = bool(parts or observation.fragments)
         # no pixel of the object borders the robot's in the image, and it is seen whole (not split by the arm)
         clear = cluster.robot_adjacent_fraction <= 0.0 and not in_parts
