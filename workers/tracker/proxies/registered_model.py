@@ -45,7 +45,16 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   trust region (below) must be constrained along its jump by ``jump_information``. Another start's fit that is
   held is never kept: held at its start, it is where that start put it, not where anything seen does (measured at
   `c31b9b4`: a 1 x 2 cm piece of a small brush's end, the model kept at the start turned 0.2 rad about it, 2.0 cm
-  off for 9 frames).
+  off for 9 frames). What the visible outline constrains only weakly moves only in part: the pose kept is the fit
+  turned back toward the last pose about the visible outline's centre, and moved back toward it, by shares that
+  fall linearly from all of it at ``min_turn_information`` and ``min_information`` to none at
+  ``full_turn_information`` and ``full_information`` (`_partly_back`: the fit weighted with the last pose, as a
+  filter weighs a measurement by its information). Measured at `fddec2e` on the recorded frames of a hair brush
+  at rest under the fingertips-down push, its head under the hand: with 0.05-0.13 of information along the handle
+  (the handle's end, on the raster), the fits went 0.5-1.2 cm back and forth along it from frame to frame, and the
+  model, carried with them, ended 1.4-1.8 cm off; with 0.019 of turn information the model turned 0.12 rad in a
+  frame about the 4 cm of handle in view, 1.6 cm off across it (p95 2.11-2.25 cm in contact on two runs; 0.91 and
+  0.99 cm with the shares).
 - **Trust region.** A fit that moves the model's centre more than ``max_motion_m`` from the last frame's is
   believed only when it is good (``jump_quality`` of the visible outline points on the model's) and sees at least
   ``jump_seen`` of the model's outline; otherwise the frame fails as `ProxyUnsure`: the object is in view, so the
@@ -75,8 +84,11 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   down), turns a new side up, or was still settling when first seen. A frame is stale when fewer than
   ``stale_quality`` of the visible outline points lie within ``inlier_m`` of the model's, or, with nothing of the
   robot bordering the object in the image (``robot_adjacent_fraction`` zero: nothing of it is hidden by the
-  robot), more than ``stale_occluded`` of the model's outline is not seen, or registration finds too few outline
-  points near the model's. After ``recapture_frames`` stale frames in a row clear of the robot whose outlines agree
+  robot), more than ``stale_occluded`` of the model's outline is not seen or more than ``grown_share`` of the
+  visible outline lies more than ``outside_m`` outside the model (seen whole, the object shows more than the model
+  has: measured at `fddec2e`, a large brush at rest captured from a frame that showed it 28 cm long, the next ones
+  30 cm with nothing of the robot in view; the short model stayed 1.3 cm off through the push, p95 1.57 cm), or
+  registration finds too few outline points near the model's. After ``recapture_frames`` stale frames in a row clear of the robot whose outlines agree
   in size to within ``settled_m`` (settled, not still falling), the model is the outline seen now, in its
   rectangle's frame turned by the multiple of pi that keeps the heading continuous. Not from a frame the robot
   borders (an outline the hand cuts is no model: the rule of the feature-point proxy), unless the object is seen
@@ -180,7 +192,9 @@ class RegisteredModelProxy:
                  min_turn_information: float = 0.015,
                  jump_information: float = 0.1, rescue_margin: float = 0.1,
                  occlusion_edge_m: float = 0.006, changed_area: float = 0.25, jump_outside: float = 0.1,
-                 footprint_cell_m: float = 0.005, information_floor: float = 0.1) -> None:
+                 footprint_cell_m: float = 0.005, information_floor: float = 0.1,
+                 full_information: float = 0.15, full_turn_information: float = 0.03,
+                 grown_share: float = 0.05) -> None:
         self.spacing_m, self.robust_m, self.inlier_m = spacing_m, robust_m, inlier_m
         self.good_residual_m, self.iterations, self.min_points = good_residual_m, iterations, min_points
         self.stale_quality, self.stale_occluded, self.recapture_frames = stale_quality, stale_occluded, recapture_frames
@@ -192,6 +206,8 @@ class RegisteredModelProxy:
         self.jump_information, self.rescue_margin = jump_information, rescue_margin
         self.occlusion_edge_m, self.changed_area, self.jump_outside = occlusion_edge_m, changed_area, jump_outside
         self.footprint_cell_m, self.information_floor = footprint_cell_m, information_floor
+        self.full_information, self.full_turn_information = full_information, full_turn_information
+        self.grown_share = grown_share
         self.reset()
 
     def reset(self) -> None:
@@ -284,11 +300,13 @@ class RegisteredModelProxy:
         outside = max(outside, self._outside(seen, fit))
         contradicted = outside >= self.contradicted_share and not in_parts
         stale = (quality < self.stale_quality or contradicted
-                 or (clear and (occluded > self.stale_occluded or self._provisional)))
+                 or (clear and (occluded > self.stale_occluded or self._provisional
+                                or outside > self.grown_share)))
         if self._stale(clear or contradicted, stale, cluster.rectangle):
             return self._capture(boundary, cluster.rectangle, heading_near=theta, provisional=not clear)
         if contradicted:
             return self._changing_shape(clear or unhidden, cluster.rectangle, outside, previous_theta)
+        t, theta = self._partly_back(fit, visible, previous_t, previous_theta)
         good = residual < self.good_residual_m and not stale
         self._frames_since_good = 0 if good else self._frames_since_good + 1
         # per frame: after frames that placed nothing (the proxy unsure), the change spans all of them
@@ -481,7 +499,7 @@ class RegisteredModelProxy:
         points lie within ``robust_m`` of the model's.
 
         Gauss-Newton steps until the pose moves less than 0.05 mm. Along what the visible outline does not
-        constrain (`_unconstrained`), each step goes to ``anchor`` instead (default the
+        constrain (`_remap`), each step goes to ``anchor`` instead (default the
         start; the last pose when starting from a prediction: an object moves only where something seen says it
         did): solution remapping (Zhang et al. 2016)."""
         anchor = (np.asarray(t, dtype=float), theta) if anchor is None else anchor
@@ -502,30 +520,51 @@ class RegisteredModelProxy:
             jacobian = np.column_stack([normals, normals[:, 1] * arm[:, 0] - normals[:, 0] * arm[:, 1]])
             weighted = jacobian * weights[:, None]
             step = np.linalg.solve(weighted.T @ jacobian + 1e-9 * np.eye(3), weighted.T @ residuals)
-            unconstrained = self._unconstrained(self._information(world, nearest, np.abs(residuals), rotation))
-            held = bool(unconstrained.size)
-            if held:
+            remap, held = self._remap(self._information(world, nearest, np.abs(residuals), rotation))
+            if np.any(remap):
                 back = float(anchor[1] - theta)
                 to_anchor = np.append(anchor[0] - pivot - _rotation(back) @ (t - pivot), back) * scale
                 scaled = step * scale
-                step = (scaled + unconstrained @ (unconstrained.T @ (to_anchor - scaled))) / scale
+                step = (scaled + remap @ (to_anchor - scaled)) / scale
             t = _rotation(step[2]) @ (t - pivot) + pivot + step[:2]
             theta += float(step[2])
             if np.linalg.norm(step[:2]) + 0.05 * abs(step[2]) < 5e-5:
                 break
         return t, theta, held
 
-    def _unconstrained(self, information: np.ndarray) -> np.ndarray:
-        """Unit directions of (x, y, r theta), as columns, along which ``information`` (`_information`) says nothing
-        seen fixes the pose: the translations under ``min_information`` and the turn under ``min_turn_information``
-        (apart: a round object's lumpy outline fixes its turn less than its position, yet enough to follow it).
-        None of either when its threshold is 0."""
+    def _remap(self, information: np.ndarray, partial: bool = False) -> tuple[np.ndarray, bool]:
+        """How much of a step goes to the anchor instead, along each direction of (x, y, r theta), from
+        ``information`` (`_information`): a 3 x 3 matrix P (the step s becomes s + P (anchor - s)), and whether
+        any direction is held at the anchor entirely. All of it along a translation under ``min_information`` and
+        for the turn under ``min_turn_information`` (apart: a round object's lumpy outline fixes its turn less than
+        its position, yet enough to follow it); none of either when its threshold is 0. ``partial``: also a share
+        above them, falling linearly to none at ``full_information`` and ``full_turn_information``
+        (`_partly_back`)."""
+
+        def share(value: float, least: float, full: float) -> float:
+            if least <= 0.0 or value >= max(least, full if partial else least):
+                return 0.0
+            return 1.0 if value < least else (full - value) / (full - least)
+
         values, directions = np.linalg.eigh(information[:2, :2])
-        columns = [np.append(direction, 0.0) for value, direction in zip(values, directions.T)
-                   if self.min_information > 0.0 and value < self.min_information]
-        if self.min_turn_information > 0.0 and information[2, 2] < self.min_turn_information:
-            columns.append(np.array([0.0, 0.0, 1.0]))
-        return np.array(columns).reshape(-1, 3).T
+        remap = np.zeros((3, 3))
+        for value, direction in zip(values, directions.T):
+            remap[:2, :2] += share(value, self.min_information, self.full_information) * np.outer(direction, direction)
+        remap[2, 2] = share(information[2, 2], self.min_turn_information, self.full_turn_information)
+        held = ((self.min_information > 0.0 and values[0] < self.min_information)
+                or (self.min_turn_information > 0.0 and information[2, 2] < self.min_turn_information))
+        return remap, bool(held)
+
+    def _partly_back(self, fit: _Fit, visible: np.ndarray, previous_t: np.ndarray,
+                     previous_theta: float) -> tuple[np.ndarray, float]:
+        """The pose of ``fit`` moved back toward the last one (``previous_t``, ``previous_theta``) by the shares of
+        `_remap` (partial) of its information: turned back about the ``visible`` outline's centre (so what is seen
+        stays where the fit put it), then translated back."""
+        remap = self._remap(fit.information, partial=True)[0]
+        turn = float(remap[2, 2] * (previous_theta - fit.theta))
+        pivot = visible.mean(axis=0)
+        t = _rotation(turn) @ (fit.t - pivot) + pivot
+        return t + remap[:2, :2] @ (previous_t - t), fit.theta + turn
 
     def outline(self) -> np.ndarray | None:
         """The model's outline points (m, 2) on the table where it was last placed, in order; None before the first
