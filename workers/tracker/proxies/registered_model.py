@@ -173,6 +173,7 @@ class _Fit(NamedTuple):
     outside: float = 0.0
     information: np.ndarray = np.zeros((3, 3))  # `RegisteredModelProxy._information` at this pose
     held: bool = False  # held at the anchor along what the visible outline does not constrain (`_register`)
+    pivot: np.ndarray = np.zeros(2)  # the pairs' weighted centre on the table, about which ``information`` turns
 
 
 @register_proxy
@@ -306,7 +307,7 @@ class RegisteredModelProxy:
             return self._capture(boundary, cluster.rectangle, heading_near=theta, provisional=not clear)
         if contradicted:
             return self._changing_shape(clear or unhidden, cluster.rectangle, outside, previous_theta)
-        t, theta = self._partly_back(fit, visible, previous_t, previous_theta)
+        t, theta = self._partly_back(fit, previous_t, previous_theta)
         good = residual < self.good_residual_m and not stale
         self._frames_since_good = 0 if good else self._frames_since_good + 1
         # per frame: after frames that placed nothing (the proxy unsure), the change spans all of them
@@ -468,8 +469,9 @@ class RegisteredModelProxy:
         beyond = self._beyond(local, nearest)
         world = self._model[0][nearest] @ rotation.T + t
         information = self._information(world, nearest, distances, rotation)
+        pivot = np.average(world, axis=0, weights=weights) if np.sum(weights) > 0.0 else t
         return _Fit(t, theta, float(np.mean(distances < self.inlier_m)), residual,
-                    float(np.mean(beyond > self.outside_m)), information, held)
+                    float(np.mean(beyond > self.outside_m)), information, held, pivot)
 
     def _information(self, world: np.ndarray, nearest: np.ndarray, distances: np.ndarray,
                      rotation: np.ndarray) -> np.ndarray:
@@ -555,15 +557,18 @@ class RegisteredModelProxy:
                 or (self.min_turn_information > 0.0 and information[2, 2] < self.min_turn_information))
         return remap, bool(held)
 
-    def _partly_back(self, fit: _Fit, visible: np.ndarray, previous_t: np.ndarray,
-                     previous_theta: float) -> tuple[np.ndarray, float]:
+    def _partly_back(self, fit: _Fit, previous_t: np.ndarray, previous_theta: float) -> tuple[np.ndarray, float]:
         """The pose of ``fit`` moved back toward the last one (``previous_t``, ``previous_theta``) by the shares of
-        `_remap` (partial) of its information: turned back about the ``visible`` outline's centre (so what is seen
-        stays where the fit put it), then translated back."""
+        `_remap` (partial) of its information: turned back about the pairs' centre (`_Fit.pivot`), with the
+        translation that best fits what is seen given that turn (through the information's coupling of turn and
+        translation: a round object turned back about an off-centre handle stays on its circle), then translated
+        back."""
         remap = self._remap(fit.information, partial=True)[0]
         turn = float(remap[2, 2] * (previous_theta - fit.theta))
-        pivot = visible.mean(axis=0)
-        t = _rotation(turn) @ (fit.t - pivot) + pivot
+        information = fit.information
+        coupled = np.linalg.solve(information[:2, :2] + max(self.min_information, 1e-6) * np.eye(2),
+                                  information[:2, 2]) * self._radius_m * turn
+        t = _rotation(turn) @ (fit.t - fit.pivot) + fit.pivot - coupled
         return t + remap[:2, :2] @ (previous_t - t), fit.theta + turn
 
     def outline(self) -> np.ndarray | None:

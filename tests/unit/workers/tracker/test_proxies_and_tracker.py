@@ -299,6 +299,50 @@ def test_the_registered_model_stays_put_along_what_the_visible_outline_does_not_
         assert track.object.y_m > 0.06 + 0.02
 
 
+
+def _rectangle(x0, x1, y0, y1):
+    return [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
+
+
+@pytest.mark.parametrize("shares", [True, False])
+def test_what_the_visible_outline_constrains_weakly_moves_the_registered_model_only_in_part(shares):
+    """A 25 cm brush at rest, the robot over one end (its cut flagged as an occlusion edge): its sides fix it across
+    its axis, and only the end seen fixes it along it, weakly. The end's outline goes 2.5 mm back and forth between
+    frames (the raster), and the fits with it: the model kept moves along the axis only in part, while across it
+    it follows what is seen (measured on recorded frames: a hair brush under the fingertips-down push, its fits
+    0.5-1.2 cm back and forth along its handle, ended 1.4-1.8 cm off). Without the shares (``full_information``
+    at ``min_information``) the model goes all the way with every fit."""
+    options = {} if shares else {"full_information": 0.0, "full_turn_information": 0.0}
+    proxy = make_proxy("registered_model", **options)
+    proxy.estimate(ProxyInput(_outlined(_rectangle(0.685, 0.715, -0.125, 0.125))))
+    cut = lambda xy: xy[:, 1] > 0.026  # noqa: E731 - the robot's cut across the brush
+    along = []
+    for k in range(12):
+        end = -0.125 + (0.0025 if k % 2 == 0 else -0.0025)
+        along.append(proxy.estimate(ProxyInput(_outlined(_rectangle(0.685, 0.715, end, 0.03), cut))).y_m)
+    swing = np.ptp(along[4:])
+    assert swing < 0.002 if shares else swing > 0.0045
+    across = proxy.estimate(ProxyInput(_outlined(_rectangle(0.688, 0.718, -0.125, 0.03), cut)))
+    assert across.x_m == pytest.approx(0.703, abs=0.001)
+
+
+@pytest.mark.parametrize("grown_share", [None, 1.0])
+def test_the_registered_model_is_captured_again_when_the_object_seen_clear_shows_more_than_it(grown_share):
+    """The first frame showed a 25 cm brush 2 cm short (measured in a rendered eval: 28 cm of a 30 cm brush, the next
+    frames all of it, nothing of the robot in view). Seen whole and clear of the robot, the object shows more than
+    the model has, so after ``recapture_frames`` such frames of one size the model is the outline seen: the estimate
+    is the whole brush's centre. Without it (``grown_share`` 1) the short model stays 1 cm off."""
+    proxy = make_proxy("registered_model", **({} if grown_share is None else {"grown_share": grown_share}))
+    first = proxy.estimate(ProxyInput(_outlined(_rectangle(0.685, 0.715, -0.105, 0.125))))
+    assert first.y_m == pytest.approx(0.01, abs=0.001)
+    for _ in range(3):
+        estimate = proxy.estimate(ProxyInput(_outlined(_rectangle(0.685, 0.715, -0.125, 0.125))))
+    if grown_share is None:
+        assert estimate.y_m == pytest.approx(0.0, abs=0.001)
+        assert np.ptp(proxy.outline()[:, 1]) == pytest.approx(0.25, abs=0.003)
+    else:
+        assert abs(estimate.y_m) > 0.006
+
 def _outlined(polygon, occlusion_edge=None):
     """A scripted cluster: the points of a 5 mm grid inside ``polygon`` (its boundary), flagged on an occlusion edge
     where ``occlusion_edge`` (xy -> bool) says."""
