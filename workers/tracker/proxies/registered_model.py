@@ -46,10 +46,12 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   held is never kept: held at its start, it is where that start put it, not where anything seen does (measured at
   `c31b9b4`: a 1 x 2 cm piece of a small brush's end, the model kept at the start turned 0.2 rad about it, 2.0 cm
   off for 9 frames). What the visible outline constrains only weakly moves only in part: the pose kept is the fit
-  turned back toward the last pose about the visible outline's centre, and moved back toward it, by shares that
-  fall linearly from all of it at ``min_turn_information`` and ``min_information`` to none at
-  ``full_turn_information`` and ``full_information`` (`_partly_back`: the fit weighted with the last pose, as a
-  filter weighs a measurement by its information). Measured at `fddec2e` on the recorded frames of a hair brush
+  turned back toward the last pose, and moved back toward it, by shares that fall linearly from all of it at
+  ``min_turn_information`` and ``min_information`` to none at ``full_turn_information`` and ``full_information``
+  (`_partly_back`: the fit weighted with the last pose, as a filter weighs a measurement by its information). The
+  turn is taken back about the pairs' centre, with the translation that best fits what is seen given that turn
+  (measured at `4454218`: turned back about the visible outline's centre, a mug spinning under the gripper sweep,
+  whose handle alone fixes its turn, stepped 2.1 cm off its circle). Measured at `fddec2e` on the recorded frames of a hair brush
   at rest under the fingertips-down push, its head under the hand: with 0.05-0.13 of information along the handle
   (the handle's end, on the raster), the fits went 0.5-1.2 cm back and forth along it from frame to frame, and the
   model, carried with them, ended 1.4-1.8 cm off; with 0.019 of turn information the model turned 0.12 rad in a
