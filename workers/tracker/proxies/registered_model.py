@@ -48,15 +48,15 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   off for 9 frames). What the visible outline constrains only weakly moves only in part: the pose kept is the fit
   turned back toward the last pose, and moved back toward it, by shares that fall linearly from all of it at
   ``min_turn_information`` and ``min_information`` to none at ``full_turn_information`` and ``full_information``
-  (`_partly_back`: the fit weighted with the last pose, as a filter weighs a measurement by its information). The
-  turn is taken back about the pairs' centre, with the translation that best fits what is seen given that turn
-  (measured at `4454218`: turned back about the visible outline's centre, a mug spinning under the gripper sweep,
-  whose handle alone fixes its turn, stepped 2.1 cm off its circle). Measured at `fddec2e` on the recorded frames of a hair brush
-  at rest under the fingertips-down push, its head under the hand: with 0.05-0.13 of information along the handle
-  (the handle's end, on the raster), the fits went 0.5-1.2 cm back and forth along it from frame to frame, and the
-  model, carried with them, ended 1.4-1.8 cm off; with 0.019 of turn information the model turned 0.12 rad in a
-  frame about the 4 cm of handle in view, 1.6 cm off across it (p95 2.11-2.25 cm in contact on two runs; 0.91 and
-  0.99 cm with the shares).
+  (`_partly_back`: the fit weighted with the last pose, as a filter weighs a measurement by its information). The turn
+  is taken back about the pairs' centre, with the translation that best fits what is seen given that turn (measured at
+  `4454218`: turned back about the visible outline's centre, a mug spinning under the gripper sweep, whose handle
+  alone fixes its turn, stepped 2.1 cm off its circle). Measured at `fddec2e` on the recorded frames of a hair brush
+  at rest under the fingertips-down push, its head under the hand: with 0.05-0.13 of information along the handle (the
+  handle's end, on the raster), the fits went 0.5-1.2 cm back and forth along it from frame to frame, and the model,
+  carried with them, ended 1.4-1.8 cm off; with 0.019 of turn information the model turned 0.12 rad in a frame about
+  the 4 cm of handle in view, 1.6 cm off across it (p95 2.11-2.25 cm in contact on two runs; 0.91 and 0.99 cm with the
+  shares).
 - **Trust region.** A fit that moves the model's centre more than ``max_motion_m`` from the last frame's is
   believed only when it is good (``jump_quality`` of the visible outline points on the model's) and sees at least
   ``jump_seen`` of the model's outline; otherwise the frame fails as `ProxyUnsure`: the object is in view, so the
@@ -86,15 +86,15 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   down), turns a new side up, or was still settling when first seen. A frame is stale when fewer than
   ``stale_quality`` of the visible outline points lie within ``inlier_m`` of the model's, or, with nothing of the
   robot bordering the object in the image (``robot_adjacent_fraction`` zero: nothing of it is hidden by the
-  robot), more than ``stale_occluded`` of the model's outline is not seen or more than ``grown_share`` of the
-  visible outline lies more than ``outside_m`` outside the model (seen whole, the object shows more than the model
-  has: measured at `fddec2e`, a large brush at rest captured from a frame that showed it 28 cm long, the next ones
-  30 cm with nothing of the robot in view; the short model stayed 1.3 cm off through the push, p95 1.57 cm), or
-  registration finds too few outline points near the model's. After ``recapture_frames`` stale frames in a row clear of the robot whose outlines agree
-  in size to within ``settled_m`` (settled, not still falling), the model is the outline seen now, in its
-  rectangle's frame turned by the multiple of pi that keeps the heading continuous. Not from a frame the robot
-  borders (an outline the hand cuts is no model: the rule of the feature-point proxy), unless the object is seen
-  outside its model: what the robot hides only removes outline from view, so when ``contradicted_share`` of the
+  robot), more than ``stale_occluded`` of the model's outline is not seen or more than ``grown_share`` of the visible
+  outline lies more than ``outside_m`` outside the model (seen whole, the object shows more than the model has:
+  measured at `fddec2e`, a large brush at rest captured from a frame that showed it 28 cm long, the next ones 30 cm
+  with nothing of the robot in view; the short model stayed 1.3 cm off through the push, p95 1.57 cm), or registration
+  finds too few outline points near the model's. After ``recapture_frames`` stale frames in a row clear of the robot
+  whose outlines agree in size to within ``settled_m`` (settled, not still falling), the model is the outline seen
+  now, in its rectangle's frame turned by the multiple of pi that keeps the heading continuous. Not from a frame
+  the robot borders (an outline the hand cuts is no model: the rule of the feature-point proxy), unless the object
+  is seen outside its model: what the robot hides only removes outline from view, so when ``contradicted_share`` of the
   visible outline, or of all the outline seen, the robot's cut included (it lies on the object), lies more than
   ``outside_m`` outside the registered model, seen whole (not in parts), the object has changed its shape under
   the hand (measured at `fa64a88`: a red bottle and a shampoo bottle that fell under the hand were tracked by their
