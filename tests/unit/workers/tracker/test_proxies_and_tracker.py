@@ -299,8 +299,8 @@ def test_the_registered_model_stays_put_along_what_the_visible_outline_does_not_
         assert track.object.y_m > 0.06 + 0.02
 
 
-
 def _rectangle(x0, x1, y0, y1):
+    """The corners of an axis-aligned rectangle on the table, in order."""
     return [(x0, y0), (x1, y0), (x1, y1), (x0, y1)]
 
 
@@ -315,7 +315,9 @@ def test_what_the_visible_outline_constrains_weakly_moves_the_registered_model_o
     options = {} if shares else {"full_information": 0.0, "full_turn_information": 0.0}
     proxy = make_proxy("registered_model", **options)
     proxy.estimate(ProxyInput(_outlined(_rectangle(0.685, 0.715, -0.125, 0.125))))
-    cut = lambda xy: xy[:, 1] > 0.026  # noqa: E731 - the robot's cut across the brush
+    def cut(xy):  # the robot's cut across the brush
+        return xy[:, 1] > 0.026
+
     along = []
     for k in range(12):
         end = -0.125 + (0.0025 if k % 2 == 0 else -0.0025)
@@ -342,6 +344,7 @@ def test_the_registered_model_is_captured_again_when_the_object_seen_clear_shows
         assert np.ptp(proxy.outline()[:, 1]) == pytest.approx(0.25, abs=0.003)
     else:
         assert abs(estimate.y_m) > 0.006
+
 
 def _outlined(polygon, occlusion_edge=None):
     """A scripted cluster: the points of a 5 mm grid inside ``polygon`` (its boundary), flagged on an occlusion edge
