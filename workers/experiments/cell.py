@@ -124,6 +124,7 @@ class Cell:
             workers.append(worker)
         self.bus = InMemoryBus("cell", "experimenter", network)
         self.truth: dict = {}
+        self._placed: tuple[float, float, float] | None = None  # where the experimenter last put the object
         self.bus.subscribe(TRUTH_OBJECTS, self._on_truth)
         self.sim.attach(InMemoryBus("cell", "sim", network))
         for worker in workers:  # the run's manifest: each worker's resolved config and seed
@@ -144,12 +145,14 @@ class Cell:
         self.name, self.object_id = name, reply.object_ids[0]
         self._hull = load_library()[name].hull_points_m()  # for the true footprint's centre at each attempt's end
         self.truth["pose"] = reply.placed[0].pose  # until the next tick's truth/objects
+        self._placed = (x, y, yaw)
 
     def replace(self, x: float, y: float, yaw: float) -> None:
         """Puts the object back, upright and at rest (the experimenter's hands)."""
         reply = self.bus.query(SIM_SET_POSE, ObjectRequest(object_id=self.object_id, x_m=x, y_m=y, yaw_rad=yaw),
                                timeout_s=120)
         self.truth["pose"] = next(p.pose for p in reply.placed if p.object_id == self.object_id)
+        self._placed = (x, y, yaw)
 
     def object_xy(self) -> np.ndarray:
         p = self.truth["pose"].position
@@ -186,9 +189,11 @@ class Cell:
 
     def reset_arms(self) -> None:
         """Both arms back in their ready pose (a reset, which clears the table); the object placed again, upright,
-        at its position and yaw."""
-        pose = self.truth["pose"]
-        self.place(self.name, pose.position.x, pose.position.y, yaw_of(pose.orientation))
+        at its position and yaw. An object that left the experiment's workspace (knocked off the table: the
+        simulator places nothing there) is placed where the experimenter last put it (measured: a red bottle
+        knocked 2.8 m away ended the exploration of that object with the simulator's refusal)."""
+        x, y, yaw = self.object_pose() if self.inside(EXPERIMENT_WORKSPACE) else self._placed
+        self.place(self.name, float(x), float(y), float(yaw))
 
     def report(self, attempt: Attempt) -> None:
         """Puts the experimenter's record of an attempt in the cell's log (``experiment/attempt``)."""
