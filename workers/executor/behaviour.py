@@ -12,7 +12,8 @@ A behaviour:
 2. chooses the contact by the request's rule (`workers.executor.contacts`: ``goal_ray``, the primitive's own
    placement, `Primitive.place` on the track's footprint: for pushes, the ray from the goal through the centroid to
    the far side of the footprint; ``random`` or ``learned``, a point of the boundary, with the goal the request
-   derives from it, placed by `Primitive.place_at`), gives the `BehaviourPlan` (the track, footprint, contact
+   derives from it, placed by `Primitive.place_at`; a contact whose derived goal lies off the table is passed
+   over, `BehaviourConfig.goal_inside_table_m`), gives the `BehaviourPlan` (the track, footprint, contact
    point, hand start, heading and goal), then moves in joint space above that point (the primitive's orientation
    may be a large turn from the ready pose), then in a straight line down to the primitive's height; a placement
    out of reach goes on to the rule's next contact, up to ``contact_tries``;
@@ -128,6 +129,14 @@ class BehaviourConfig(msgspec.Struct, kw_only=True, frozen=True):
             bear 17 cm after MPC had pushed it to 1.6 cm of its goal.
         rest_ticks: Ticks the hand, back at its ready pose, holds still for a frame of the object at rest, on which
             the behaviour is judged (0: on the control phase's last frame, as the thesis did).
+        table_x_m: The table top's extent along x, robot frame (the simulator's scene, `workers.sim.scene`).
+        table_y_m: The table top's extent along y.
+        goal_inside_table_m: A push whose goal the contact gives (ch. 4.2.1's straight push, the goal 0.3 m past the
+            centroid) and lies less than this inside the table's edges is not made: the rule's next contact is
+            tried, and with none left the behaviour ends ``no_placement``. Measured at `458e9d9` in contact-eval,
+            whose contacts meet the object from every side: 101 of 359 straight pushes had their goal off the
+            table, most toward the robot; they drove the object over the near edge and out of the camera's view,
+            and on 41 of them the tracker ended more than 2 cm off it (up to 18 cm), against 7 of the 258 others.
     """
 
     table_height_m: float = 0.72
@@ -140,6 +149,15 @@ class BehaviourConfig(msgspec.Struct, kw_only=True, frozen=True):
     contact_tries: int = 5
     retreat_above_top_m: float = 0.09
     rest_ticks: int = 10
+    table_x_m: tuple[float, float] = (0.42, 1.17)
+    table_y_m: tuple[float, float] = (-0.65, 0.65)
+    goal_inside_table_m: float = 0.05
+
+    def off_table(self, xy) -> bool:
+        """Whether ``xy`` lies less than ``goal_inside_table_m`` inside the table's edges."""
+        margin = self.goal_inside_table_m
+        return not (self.table_x_m[0] + margin <= xy[0] <= self.table_x_m[1] - margin
+                    and self.table_y_m[0] + margin <= xy[1] <= self.table_y_m[1] - margin)
 
 
 class BehaviourRejected(Exception):
@@ -230,12 +248,17 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
         return BehaviourResult(success=False, outcome="no_placement", arm=side, reason=str(error))
     height = config.table_height_m + primitive.hand_height_m(track.footprint.height_m)
     clear_z = config.table_height_m + track.footprint.height_m + config.retreat_above_top_m
-    failure = None
+    failure, placed, off_table = None, False, ""
     for rank, candidate in enumerate(candidates[:config.contact_tries]):
         try:
-            placement, goal = place_candidate(candidate, push, primitive, track, goal)
+            placement, candidate_goal = place_candidate(candidate, push, primitive, track, goal)
         except (ContactUnavailable, ValueError) as error:
             return BehaviourResult(success=False, outcome="no_placement", arm=side, reason=str(error))
+        if push.goal_past_contact_m is not None and config.off_table((candidate_goal.x_m, candidate_goal.y_m)):
+            off_table = (f"every contact tried puts the goal off the table (the last at ({candidate_goal.x_m:.3f}, "
+                         f"{candidate_goal.y_m:.3f}) m, {config.goal_inside_table_m} m inside its edges asked)")
+            continue
+        goal = candidate_goal
         if on_plan is not None:
             on_plan(behaviour_plan(behaviour, behaviour_id, episode_id, side, track, placement, goal, rank,
                                    candidate.score))
@@ -259,7 +282,10 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
             primitive.before_control(arm, side)
         except MotionFailed as stopped:
             failure = stopped
+        placed = True
         break
+    if not placed and failure is None:
+        return BehaviourResult(success=False, outcome="no_placement", arm=side, reason=off_table)
     if failure is not None:
         return BehaviourResult(success=False, outcome="unreachable" if failure.kind == "rejected" else "blocked",
                                arm=side, reason=str(failure), retreated=retreat(arm, side, config, clear_z),

@@ -8,7 +8,9 @@ For each object, ``straight`` pushes (4.2.1) and ``rotate`` pushes (4.2.2), each
 * the robot draws the contact uniformly along the tracked footprint's boundary (``contact="random"``, seeded per
   push; never from ``truth/``), as the executor's contact rule;
 * straight: centroid alignment, the fingertips-down hand of Fig. 29 (`fingertips_down_push`), the goal 0.3 m past
-  the centre along the contact-to-centre vector;
+  the centre along the contact-to-centre vector; a contact whose goal would lie off the table is passed over for
+  the rule's next (`workers.executor.behaviour.BehaviourConfig.goal_inside_table_m`: the thesis pushed from one
+  side only, away from the robot; from every side, such pushes drove the object over the table's near edge);
 * rotate: rotate to heading (eqs. 19-20, sigma_g 0.1, sigma_s 0.9), the overhead push starting perpendicular to the
   nearest side of the footprint's rectangle (Fig. 35), the goal heading 180 degrees from the start;
 * every push stops after 5 s of sim time (or earlier by the monitor's abort rules), and is tracked by the

@@ -353,21 +353,56 @@ def test_a_learned_contact_pushes_at_the_best_scored_point_and_goes_on_down_the_
     world, plans = World(0.65, 0.1), []
     asked = []
 
-    def scorer(kind, points, centroid):  # best: the point farthest in +x
+    def scorer(kind, points, centroid):  # best: the point farthest in -x (a push away from the robot)
         asked.append(kind)
-        return -points[:, 0]
+        return points[:, 0]
 
     request = BehaviourRequest(goal_x_m=0.0, goal_y_m=0.0, proxy="centroid", controller="centroid_alignment",
                                primitive="fingertips_down_push", arm="l", contact="learned", goal_past_contact_m=0.3,
                                timeout_s=3.0)
+    probe = []
+    run_behaviour(check_request(request), FakeArm(World(0.65, 0.1)), FakePerception(World(0.65, 0.1)),
+                  on_plan=probe.append, scorer=scorer)
+    asked.clear()
     arm = FakeArm(world)
-    arm.refuse = (np.array([0.65 + RADIUS_M + 0.03, 0.1]), 0.005)  # the best point's hand start is out of reach
+    arm.refuse = (np.array([probe[0].hand_start.x, probe[0].hand_start.y]), 0.001)  # the best point's: out of reach
     run_behaviour(check_request(request), arm, FakePerception(world), on_plan=plans.append, scorer=scorer)
     assert asked == ["straight"] and len(plans) == 2
-    assert plans[0].contact.x == pytest.approx(0.65 + RADIUS_M, abs=1e-3) and plans[0].contact_rank == 0
+    assert plans[0].contact.x == pytest.approx(0.65 - RADIUS_M, abs=1e-3) and plans[0].contact_rank == 0
     assert plans[1].contact_rank == 1 and plans[1].contact_score >= plans[0].contact_score
     no_learner = run_behaviour(check_request(request), FakeArm(World(0.65, 0.1)), FakePerception(World(0.65, 0.1)))
     assert no_learner.outcome == "no_placement" and "no contact learner" in no_learner.reason
+
+
+def test_a_contact_whose_straight_push_goal_lies_off_the_table_is_passed_over():
+    """A straight push 0.3 m past the centroid from the far side of an object 0.75 m out would put its goal at x
+    0.45, less than ``goal_inside_table_m`` inside the table (its near edge at 0.42): the rule's next contacts are
+    tried, and with every one off the table the behaviour ends ``no_placement``, nothing moved (measured in
+    contact-eval: such pushes drove objects over the near edge, out of the camera's view)."""
+    request = BehaviourRequest(goal_x_m=0.0, goal_y_m=0.0, proxy="centroid", controller="centroid_alignment",
+                               primitive="fingertips_down_push", arm="l", contact="learned", goal_past_contact_m=0.3,
+                               timeout_s=2.0)
+    toward_robot = lambda kind, points, centroid: -points[:, 0]  # noqa: E731 (best: the far side, pushing to -x)
+    config = BehaviourConfig()
+    plans, world = [], World(0.75, 0.1)
+    result = run_behaviour(check_request(request), FakeArm(world), FakePerception(world), config,
+                           on_plan=plans.append, scorer=toward_robot)
+    assert result.outcome != "no_placement" and len(plans) == 1, result
+    plan = plans[0]
+    assert plan.contact_rank > 0 and not config.off_table((plan.goal_x_m, plan.goal_y_m))
+    assert plan.goal_x_m < 0.75  # still a push toward the robot: the best-ranked contact whose goal stays on
+    arm, world = FakeArm(World(0.65, 0.1)), World(0.65, 0.1)
+    off = run_behaviour(check_request(request), arm, FakePerception(world), config, scorer=toward_robot)
+    assert off.outcome == "no_placement" and "off the table" in off.reason and not arm.moves
+    assert not config.off_table((0.65, 0.1)) and config.off_table((0.35, 0.1)) and config.off_table((0.65, 0.62))
+
+
+def test_the_behaviours_table_is_the_simulators():
+    from workers.sim.scene import SceneConfig
+    scene, config = SceneConfig(), BehaviourConfig()
+    assert config.table_x_m == pytest.approx((scene.table_front_x_m, scene.table_front_x_m + scene.table_depth_m))
+    assert config.table_y_m == pytest.approx((-scene.table_width_m / 2, scene.table_width_m / 2))
+    assert config.table_height_m == scene.table_height_m
 
 
 def test_a_rotate_push_starts_square_to_the_nearest_rectangle_side_and_turns_the_goal_heading():
