@@ -136,7 +136,7 @@ class BehaviourConfig(msgspec.Struct, kw_only=True, frozen=True):
             tried, and with none left the behaviour ends ``no_placement``. Measured at `458e9d9` in contact-eval,
             whose contacts meet the object from every side: 101 of 359 straight pushes had their goal off the
             table, most toward the robot; they drove the object over the near edge and out of the camera's view,
-            and on 41 of them the tracker ended more than 2 cm off it (up to 18 cm), against 7 of the 258 others.
+            and on 38 of them the tracker ended more than 2 cm off it (up to 18 cm), against 7 of the 258 others.
     """
 
     table_height_m: float = 0.72
