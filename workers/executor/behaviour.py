@@ -38,8 +38,9 @@ A behaviour:
    truth; at rest, seen whole, the same proxy was 0.14 cm off (1.4 cm from the goal).
 
 The other arm holds still throughout. A placement out of reach (every contact tried) ends the behaviour with outcome
-``unreachable``, no contact to choose (no learner to ask, no boundary) with ``no_placement``, a
-hand stopped on its way down more than ``contact_tolerance_m`` short of its start (on the object) with ``blocked``.
+``unreachable``, no contact to choose (no learner to ask, no boundary, every contact tried putting its goal off
+the table) with ``no_placement``, a hand stopped on its way down more than ``contact_tolerance_m`` short of its
+start (on the object) with ``blocked``.
 A hand that did not get back to its ready pose may still cover the object: that behaviour is judged on its control
 phase's last frame, as the thesis judged every one.
 """

@@ -391,7 +391,8 @@ def test_a_contact_whose_straight_push_goal_lies_off_the_table_is_passed_over():
     plan = plans[0]
     assert plan.contact_rank > 0 and not config.off_table((plan.goal_x_m, plan.goal_y_m))
     assert plan.goal_x_m < 0.75  # still a push toward the robot: the best-ranked contact whose goal stays on
-    arm, world = FakeArm(World(0.65, 0.1)), World(0.65, 0.1)
+    world = World(0.65, 0.1)
+    arm = FakeArm(world)
     off = run_behaviour(check_request(request), arm, FakePerception(world), config, scorer=toward_robot)
     assert off.outcome == "no_placement" and "off the table" in off.reason and not arm.moves
     assert not config.off_table((0.65, 0.1)) and config.off_table((0.35, 0.1)) and config.off_table((0.65, 0.62))
