@@ -249,15 +249,15 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
         return BehaviourResult(success=False, outcome="no_placement", arm=side, reason=str(error))
     height = config.table_height_m + primitive.hand_height_m(track.footprint.height_m)
     clear_z = config.table_height_m + track.footprint.height_m + config.retreat_above_top_m
-    failure, placed, off_table = None, False, ""
+    failure, passed_over = None, ""
     for rank, candidate in enumerate(candidates[:config.contact_tries]):
         try:
             placement, candidate_goal = place_candidate(candidate, push, primitive, track, goal)
         except (ContactUnavailable, ValueError) as error:
             return BehaviourResult(success=False, outcome="no_placement", arm=side, reason=str(error))
         if push.goal_past_contact_m is not None and config.off_table((candidate_goal.x_m, candidate_goal.y_m)):
-            off_table = (f"every contact tried puts the goal off the table (the last at ({candidate_goal.x_m:.3f}, "
-                         f"{candidate_goal.y_m:.3f}) m, {config.goal_inside_table_m} m inside its edges asked)")
+            passed_over = (f"every contact tried puts the goal off the table (the last at ({candidate_goal.x_m:.3f}, "
+                           f"{candidate_goal.y_m:.3f}) m, {config.goal_inside_table_m} m inside its edges asked)")
             continue
         goal = candidate_goal
         if on_plan is not None:
@@ -283,10 +283,10 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
             primitive.before_control(arm, side)
         except MotionFailed as stopped:
             failure = stopped
-        placed = True
         break
-    if not placed and failure is None:
-        return BehaviourResult(success=False, outcome="no_placement", arm=side, reason=off_table)
+    else:  # no candidate placed: every one out of reach (below) or passed over
+        if failure is None:
+            return BehaviourResult(success=False, outcome="no_placement", arm=side, reason=passed_over)
     if failure is not None:
         return BehaviourResult(success=False, outcome="unreachable" if failure.kind == "rejected" else "blocked",
                                arm=side, reason=str(failure), retreated=retreat(arm, side, config, clear_z),

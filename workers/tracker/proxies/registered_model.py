@@ -466,7 +466,7 @@ class RegisteredModelProxy:
         rotation = _rotation(theta)
         local = (visible - t) @ rotation
         distances, nearest = self._tree.query(local)
-        weights = np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
+        weights = self._tukey(distances)
         residual = float(np.sqrt(np.sum(weights * distances ** 2) / max(np.sum(weights), 1e-12)))
         beyond = self._beyond(local, nearest)
         world = self._model[0][nearest] @ rotation.T + t
@@ -474,6 +474,10 @@ class RegisteredModelProxy:
         pivot = np.average(world, axis=0, weights=weights) if np.sum(weights) > 0.0 else t
         return _Fit(t, theta, float(np.mean(distances < self.inlier_m)), residual,
                     float(np.mean(beyond > self.outside_m)), information, held, pivot)
+
+    def _tukey(self, distances: np.ndarray) -> np.ndarray:
+        """Tukey's biweight of ``distances`` at ``robust_m``: the pairs' weights in registration and its measures."""
+        return np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
 
     def _information(self, world: np.ndarray, nearest: np.ndarray, distances: np.ndarray,
                      rotation: np.ndarray) -> np.ndarray:
@@ -485,7 +489,7 @@ class RegisteredModelProxy:
         the value u^T I u is near 0 when nothing seen says where the model stops moving along u: a translation
         along the sides of a long object seen without its ends, a turn about a small piece of outline; a whole
         rectangle gives its short sides' share of the outline along its long axis."""
-        weights = np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
+        weights = self._tukey(distances)
         total = float(np.sum(weights))
         if total <= 0.0:
             return np.zeros((3, 3))
@@ -516,7 +520,7 @@ class RegisteredModelProxy:
             world = model_points[nearest] @ rotation.T + t
             normals = model_normals[nearest] @ rotation.T
             residuals = np.einsum("ij,ij->i", visible - world, normals)
-            weights = np.clip(1.0 - (residuals / self.robust_m) ** 2, 0.0, None) ** 2  # Tukey's biweight
+            weights = self._tukey(residuals)
             if np.count_nonzero(weights) < self.min_points:
                 return None
             pivot = np.average(world, axis=0, weights=weights)
