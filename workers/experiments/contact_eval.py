@@ -13,7 +13,9 @@ gets the one trained on all of them (``<models>/<kind>.npz``).
 
 Results (Figures 38 and 39 as box plots, tracked above and true below, and the medians) are judged on the final
 position error from the goal (straight) and the final heading error (rotate), as the robot tracked them and in
-truth, beside the thesis's findings.
+truth, beside the thesis's findings. Each object's difference of the medians in truth comes with its 95 % bootstrap
+interval, which says whether the pushes resolve either method as lower (measured on the pushes of `2bd58b6`, 30
+per kind and method: 2 of the 12 differences resolved, both for the learned contact).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+import scipy.stats
 
 from workers.experiments.cell import HALF_RESOLUTION, NOT_EXECUTED, Cell
 from workers.experiments.collect_contacts import KINDS, PROXY, run_push
@@ -38,6 +41,7 @@ METHODS = ("learned", "random")
 # per object, kind and method: "15 new straight-line pushing trials as well as 15 new orienting pushes" with the
 # learned contact, and "15 trials on each object for both pushing tasks" with random ones (ch. 4.4)
 PUSHES = 15
+BOOTSTRAP_RESAMPLES = 4000  # for the interval of each object's difference of medians
 MODELS = Path("datasets") / "models" / "contact"
 OUTSIDE_OBJECTS = ("hair_brush", "tv_remote", "telephone")  # library objects outside the thesis's six
 THESIS_FINDINGS = {
@@ -119,34 +123,64 @@ def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int
     return rows
 
 
-def medians(rows: list[dict]) -> list[dict]:
-    """Per object and kind: pushes and median final error of each method, tracked and true."""
+def medians(rows: list[dict], resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0) -> list[dict]:
+    """Per object and kind: pushes and median final error of each method, tracked and true; and, in truth, the
+    difference of the medians (learned - random) with its 95 % bootstrap interval (``resamples`` resamplings of
+    each method's pushes, seeded by ``seed``; `median_difference_interval`), and which method that interval
+    resolves as lower (``"learned"``, ``"random"``, or ``"neither"`` when it holds 0)."""
     groups = defaultdict(list)
     for row in rows:
         groups[(row["object"], row["push_kind"], row["contact"])].append(row)
     table = []
     for name, kind in sorted({(r["object"], r["push_kind"]) for r in rows}):
         entry = {"object": name, "kind": kind, "held_out": name in CHAPTER_OBJECTS[4]}
+        true_values = {}
         for method in METHODS:
             members = groups[(name, kind, method)]
             for true in (False, True):
                 values = [v for v in (_final_error(r, true) for r in members) if v is not None]
                 entry[f"{method} {'true' if true else 'tracked'}"] = float(np.median(values)) if values else None
+                if true:
+                    true_values[method] = values
             entry[f"{method} pushes"] = len(members)
         learned, random_ = entry["learned true"], entry["random true"]
         entry["learned below random in truth"] = None if learned is None or random_ is None else learned < random_
+        low, high = median_difference_interval(true_values["learned"], true_values["random"], resamples, seed)
+        entry["difference in truth"] = None if learned is None or random_ is None else learned - random_
+        entry["difference 95% low"], entry["difference 95% high"] = low, high
+        entry["lower in truth, 95%"] = (None if low is None else "learned" if high < 0
+                                        else "random" if low > 0 else "neither")
         table.append(entry)
     return table
+
+
+def median_difference_interval(learned: list[float], random_: list[float], resamples: int = BOOTSTRAP_RESAMPLES,
+                               seed: int = 0) -> tuple[float | None, float | None]:
+    """The 95 % percentile-bootstrap interval of median(learned) - median(random), each method's pushes resampled
+    on their own (`scipy.stats.bootstrap`, unpaired); (None, None) with fewer than 2 pushes of either. Whether a
+    median is below the other is a claim about the pushes' spread too: 30 pushes a method leave most of the
+    objects' medians within each other's noise."""
+    if len(learned) < 2 or len(random_) < 2:
+        return None, None
+    result = scipy.stats.bootstrap((np.asarray(learned, dtype=float), np.asarray(random_, dtype=float)),
+                                   lambda a, b, axis=-1: np.median(a, axis=axis) - np.median(b, axis=axis),
+                                   n_resamples=resamples, confidence_level=0.95, method="percentile",
+                                   vectorized=True, rng=np.random.default_rng(seed))
+    return float(result.confidence_interval.low), float(result.confidence_interval.high)
 
 
 def format_medians(table: list[dict]) -> str:
     lines = ["Median final error, learned vs random contact (straight: m from the goal; rotate: rad from the goal "
              "heading), tracked / true",
-             f"{'object':14s} {'kind':9s} {'learned':>17s} {'random':>17s}  n   learned < random in truth"]
+             f"{'object':14s} {'kind':9s} {'learned':>17s} {'random':>17s}  n     learned < random in truth | "
+             "learned - random in truth [95% bootstrap]  lower at 95%"]
     for e in table:
         cells = [f"{e[f'{m} tracked'] or float('nan'):7.3f} / {e[f'{m} true'] or float('nan'):6.3f}" for m in METHODS]
+        interval = ("" if e["difference 95% low"] is None else f"{e['difference in truth']:+7.3f} "
+                    f"[{e['difference 95% low']:+7.3f}, {e['difference 95% high']:+7.3f}]")
         lines.append(f"{e['object']:14s} {e['kind']:9s} {cells[0]:>17s} {cells[1]:>17s} {e['learned pushes']:2d}/"
-                     f"{e['random pushes']:<2d} {e['learned below random in truth']}")
+                     f"{e['random pushes']:<2d}  {e['learned below random in truth']!s:5s} | {interval:>34s}  "
+                     f"{e['lower in truth, 95%'] or ''}")
     lines += [THESIS_FINDINGS["straight"], THESIS_FINDINGS["rotate"]]
     return "\n".join(lines)
 

@@ -70,3 +70,26 @@ def test_a_rotate_pushs_heading_error_is_reported_in_0_pi_also_from_rows_recorde
     assert entry["learned tracked"] == pytest.approx(math.pi - 0.5) and entry["learned true"] == pytest.approx(
         math.pi - 0.4)
     assert entry["random tracked"] == pytest.approx(0.3)
+
+
+def test_the_difference_of_medians_in_truth_comes_with_a_bootstrap_interval_that_says_which_method_it_resolves():
+    """Learned pushes 2 cm nearer the goal than random ones, each spread over 1 cm: the interval lies below 0 and
+    resolves the learned contact as lower. Both drawn alike: it holds 0 (neither), though one median is below the
+    other. The same rows give the same interval; one push of a method gives none."""
+    from workers.experiments.contact_eval import medians
+
+    rng = np.random.default_rng(7)
+    row = lambda method, error: dict(object="soap_box", push_kind="straight", contact=method,  # noqa: E731
+                                     tracked_error_m=error, true_error_m=error)
+    apart = [row("learned", e) for e in 0.08 + 0.01 * rng.standard_normal(30)] + \
+        [row("random", e) for e in 0.10 + 0.01 * rng.standard_normal(30)]
+    entry = medians(apart)[0]
+    assert entry["difference 95% high"] < 0 and entry["lower in truth, 95%"] == "learned"
+    assert entry["difference 95% low"] < entry["difference in truth"] < entry["difference 95% high"]
+    alike = [row(m, e) for m in ("learned", "random") for e in 0.10 + 0.01 * rng.standard_normal(30)]
+    entry = medians(alike)[0]
+    assert entry["difference 95% low"] < 0 < entry["difference 95% high"] and entry["lower in truth, 95%"] == "neither"
+    assert entry["learned below random in truth"] in (True, False)
+    assert medians(alike)[0]["difference 95% low"] == entry["difference 95% low"]
+    entry = medians([row("learned", 0.1), row("random", 0.2), row("random", 0.3)])[0]
+    assert entry["difference 95% low"] is None and entry["lower in truth, 95%"] is None
