@@ -144,9 +144,10 @@ def medians(rows: list[dict], resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 
                     true_values[method] = values
             entry[f"{method} pushes"] = len(members)
         learned, random_ = entry["learned true"], entry["random true"]
-        entry["learned below random in truth"] = None if learned is None or random_ is None else learned < random_
+        difference = None if learned is None or random_ is None else learned - random_
+        entry["learned below random in truth"] = None if difference is None else difference < 0
         low, high = median_difference_interval(true_values["learned"], true_values["random"], resamples, seed)
-        entry["difference in truth"] = None if learned is None or random_ is None else learned - random_
+        entry["difference in truth"] = difference
         entry["difference 95% low"], entry["difference 95% high"] = low, high
         entry["lower in truth, 95%"] = (None if low is None else "learned" if high < 0
                                         else "random" if low > 0 else "neither")
