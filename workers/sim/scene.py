@@ -91,8 +91,8 @@ class SimScene:
         self.steps = 0
         self._add_table()
         self.robot = PR2(self.scene, PR2ModelOptions(visuals=config.render))
-        self.robot.set_joint("torso_lift_joint", config.torso_m)
-        self.robot.set_joint("head_tilt_joint", config.head_tilt_rad)
+        for joint, value in self._posture().items():
+            self.robot.set_joint(joint, value)
         if config.render:
             self.scene.set_ambient_light([0.45, 0.45, 0.45])
             self.scene.add_directional_light([0.3, 0.2, -1.0], [0.7, 0.7, 0.7])
@@ -122,13 +122,23 @@ class SimScene:
         x, y, height = self.config.ready_hand_m
         return sapien.Pose([x, y if side == "l" else -y, self.config.table_height_m + height])
 
+    def _posture(self) -> dict[str, float]:
+        """The torso's and head's joint values of the scene (the camera's pose on the robot)."""
+        return {"torso_lift_joint": self.config.torso_m, "head_pan_joint": 0.0,
+                "head_tilt_joint": self.config.head_tilt_rad}
+
     def arms_to_ready(self, sides: str = "lr") -> None:
-        """Puts the arms of ``sides`` in their ready pose at once (at reset; a pose move goes there in motion).
+        """Puts the arms of ``sides`` in their ready pose at once (at reset; a pose move goes there in motion), and
+        the torso and head back at the scene's posture: a reset starts every episode with the camera where it was
+        (the joints are held at the pose a reset teleports them to, so a posture a push had moved would stay).
 
         Raises:
             ValueError: the configured ready pose is out of the arm's reach.
         """
         qpos = self.robot.articulation.get_qpos().copy()
+        for joint, value in self._posture().items():
+            qpos[self.robot.joint_index[joint]] = value
+        self.robot.set_qpos(qpos)  # first: the arms' IK below starts from the posture, not from what a push left
         for side in sides:
             solution = self.robot.arm_ik(side, self.ready_hand_pose(side), ik_seeds(side), margin_rad=0.1,
                                          links_above_z=self.config.table_height_m + 0.05)

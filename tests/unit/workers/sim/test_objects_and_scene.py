@@ -108,3 +108,23 @@ def test_the_same_actions_give_identical_trajectories():
     first, second = _collision_run(), _collision_run()
     assert np.abs(first[-1, 1, :3] - first[0, 1, :3]).max() > 0.01  # the collision really moved the soap box
     assert np.array_equal(first, second)
+
+
+
+def test_a_reset_puts_the_torso_head_and_arms_where_a_fresh_scene_has_them():
+    """The joints are held where a reset teleports them, so a reset that kept what a push had moved would keep it
+    for good (measured: the forearm pressed on the table by a fingertip push lifted the torso, and the Kinect on it,
+    1.7 cm, every later reset of the cell held it there, and over a contact-eval cell the camera rose up to 3.3 cm;
+    the same push after a reset then started from another view of the table than in a fresh cell). A reset puts
+    the torso, the head and the arms exactly where a fresh scene has them, the arms' IK solved from that posture."""
+    scene = SimScene(SceneConfig())
+    scene.arms_to_ready()
+    fresh = scene.robot.articulation.get_qpos().copy()
+    displaced = fresh.copy()
+    for joint, offset in (("torso_lift_joint", 0.017), ("head_tilt_joint", 0.002), ("head_pan_joint", -0.003)):
+        displaced[scene.robot.joint_index[joint]] += offset
+    displaced[scene.robot.arm_joint_indices("l")] += 0.05
+    scene.robot.set_qpos(displaced)  # as a push leaves the robot: the joints held where they are
+    scene.arms_to_ready()
+    assert np.array_equal(scene.robot.articulation.get_qpos(), fresh)
+    assert np.array_equal(scene.robot.targets, fresh.astype(float))
