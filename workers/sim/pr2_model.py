@@ -13,7 +13,12 @@ What `build_pr2_urdf` changes, and why (dimensions from the PR2's own URDF, ROS 
   that mesh's bounding box in the link frame (the AABB table of the facts). That keeps contact where the arm
   really is, for pushing, at a fraction of the cost of convex meshes. Links without an entry there (casters and
   wheels, which sit inside the base box; the zero-size roll and sensor links; the gripper's parallel-linkage
-  links, which the finger boxes cover) get no collision.
+  links, which the finger boxes cover) get no collision. The upper arm, the elbow and the forearm
+  (`HULL_COLLISION_LINKS`) keep their upstream mesh, which SAPIEN loads as its convex hull (half its box's volume
+  for the upper arm and the elbow): they are rounded and taper where a hand near the table brings them down to
+  it. On their boxes, once the torso was as stiff as the PR2's spindle and no longer gave way under them, the
+  gripper sweep's placement at (0.64, 0.17) stopped 2.9 cm above its start (the upper arm's box on the table's
+  corner) and the fingertip push's at (0.6, 0.15) 1.6 cm (the elbow's); on the hulls both come down.
 * Optionally (`PR2ModelOptions.parallel_gripper`, on by default) the gripper's linkage (finger, fingertip and
   parallel links on four revolute joints that upstream ties together with mimic tags, which SAPIEN does not
   enforce) becomes two prismatic fingers, ``<side>_gripper_l_finger_joint`` and ``<side>_gripper_r_finger_joint``,
@@ -57,6 +62,9 @@ COLLISION_BOXES: dict[str, tuple[tuple[float, float, float], tuple[float, float,
     "gripper_r_finger_tip_link": ((-0.026, -0.029, -0.011), (0.031, 0.016, 0.011)),
 }
 
+# Links whose collision is their upstream mesh's convex hull rather than its box (see the module docstring).
+HULL_COLLISION_LINKS = ("upper_arm_link", "elbow_flex_link", "forearm_link")
+
 # The parallel gripper (see the module docstring): finger root in the palm frame, finger box in the finger frame
 # (for the left finger; the right one mirrors y), stroke per finger, and the finger's mass.
 FINGER_ROOT_X = 0.07691
@@ -97,7 +105,8 @@ class PR2ModelOptions:
 
     Attributes:
         visuals: Keep visual meshes (needed for rendering; drop them for physics-only scenes).
-        simplify_collisions: Replace collision meshes by their bounding boxes (see the module docstring).
+        simplify_collisions: Replace collision meshes by their bounding boxes, but the arm's hulls (see the module
+            docstring).
         parallel_gripper: Replace the gripper linkage by two prismatic fingers (see the module docstring).
         kinect: Add the head-mounted Kinect frames.
         fixed_joints: Joints to turn into fixed joints at their zero position.
@@ -209,8 +218,12 @@ def build_pr2_urdf(options: PR2ModelOptions = PR2ModelOptions(), source: Path | 
             for element in link.findall("visual"):
                 link.remove(element)
         if options.simplify_collisions:
-            for element in link.findall("collision"):
+            meshes = link.findall("collision")
+            for element in meshes:
                 link.remove(element)
+            if link.get("name").endswith(tuple("_" + name for name in HULL_COLLISION_LINKS)):
+                link.extend(meshes)
+                continue
             box = _box_for(link.get("name"))
             if box is not None:
                 _box_collision(link, box)
@@ -244,5 +257,6 @@ def arm_joint_names(side: str) -> tuple[str, ...]:
     return tuple(f"{side}_{name}" for name in ARM_JOINTS)
 
 
-__all__ = ["ARM_EFFORT_LIMITS", "ARM_JOINTS", "ARM_SPEED_LIMITS", "FINGER_STROKE_M", "COLLISION_BOXES", "KINECT_FRAMES", "ModelError", "PR2ModelOptions", "arm_joint_names",
-           "build_pr2_urdf", "find_pr2_urdf", "write_pr2_urdf"]
+__all__ = ["ARM_EFFORT_LIMITS", "ARM_JOINTS", "ARM_SPEED_LIMITS", "FINGER_STROKE_M", "COLLISION_BOXES",
+           "HULL_COLLISION_LINKS", "KINECT_FRAMES", "ModelError", "PR2ModelOptions", "arm_joint_names", "build_pr2_urdf",
+           "find_pr2_urdf", "write_pr2_urdf"]

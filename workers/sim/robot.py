@@ -36,6 +36,11 @@ class DriveGains:
         finger_stiffness: N/m of each prismatic finger.
         finger_damping: N·s/m of each finger.
         finger_force_limit: N each finger squeezes with at most.
+        torso_stiffness: N/m of the torso lift, stiff as the PR2's spindle drive: with the arms' gains, a forearm
+            or upper arm pressed on the table lifted the torso 1.7 cm, and with it the Kinect, for good (a reset
+            holds the joints where they are).
+        torso_damping: N·s/m of the torso lift.
+        torso_force_limit: N the torso lift gives at most.
     """
 
     stiffness: float = 2000.0
@@ -44,6 +49,9 @@ class DriveGains:
     finger_stiffness: float = 2000.0
     finger_damping: float = 50.0
     finger_force_limit: float = 50.0
+    torso_stiffness: float = 1e6
+    torso_damping: float = 2e4
+    torso_force_limit: float = 1e5
 
 
 def gripper_joint_names(side: str) -> tuple[str, str]:
@@ -60,7 +68,9 @@ _MIRROR = np.array([-1.0, 1.0, -1.0, 1.0, -1.0, 1.0, -1.0])
 
 
 MAX_LEAD_RAD = 0.05  # how far an arm joint's drive target may run ahead of the joint (`PR2.apply_arm_velocities`)
-HELD_LEAD_SHARE = 0.8  # a still joint whose target leads it by this share of MAX_LEAD_RAD is held back
+# a still joint whose target leads it by this share of MAX_LEAD_RAD is held back (0.8 let the hand rise 1.6 cm,
+# the upper arm on the table, before its shoulder was held, once the stiff torso no longer gave way: 1.1 cm at 0.6)
+HELD_LEAD_SHARE = 0.6
 HELD_SPEED_RADPS = 0.05  # "still": slower than this
 
 
@@ -121,6 +131,9 @@ class PR2:
             if name in fingers:
                 joint.set_drive_property(stiffness=gains.finger_stiffness, damping=gains.finger_damping,
                                          force_limit=gains.finger_force_limit, mode="force")
+            elif name == "torso_lift_joint":
+                joint.set_drive_property(stiffness=gains.torso_stiffness, damping=gains.torso_damping,
+                                         force_limit=gains.torso_force_limit, mode="force")
             else:
                 joint.set_drive_property(stiffness=gains.stiffness, damping=gains.damping,
                                          force_limit=efforts.get(name, gains.force_limit), mode="force")

@@ -147,7 +147,8 @@ def test_a_pose_move_onto_an_object_fails_as_blocked_with_its_distance_and_out_o
 @pytest.mark.parametrize("x, y, heading", [(0.64, 0.17, -1.35), (0.51, 0.0, -2.86), (0.57, 0.05, -2.76)])
 def test_the_sweeping_hand_comes_down_to_its_start_where_a_level_one_stops_short(client, x, y, heading):  # noqa: F811
     """Measured placements of the left arm's sweep where a level hand stopped 5-7 cm short of its start, its
-    forearm on the table; the sweep's pitched hand comes down to within the executor's contact tolerance."""
+    forearm on the table (on the arm's boxes; on its hulls 2.1-5.5 cm); the sweep's pitched hand comes down to
+    within the executor's contact tolerance, and the level one stops outside it."""
     from workers.executor.primitives import make_primitive
     from workers.executor.behaviour import BehaviourConfig
 
@@ -166,4 +167,4 @@ def test_the_sweeping_hand_comes_down_to_its_start_where_a_level_one_stops_short
     driver.move("l", pose_command((x, y, start[2] + 0.1), level, joint_space=True))
     with pytest.raises(MotionFailed) as stopped:
         driver.move("l", pose_command(start, level, speed_mps=0.05))
-    assert stopped.value.kind == "blocked" and stopped.value.distance_m > 0.03
+    assert stopped.value.kind == "blocked" and stopped.value.distance_m > BehaviourConfig().contact_tolerance_m

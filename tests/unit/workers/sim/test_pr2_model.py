@@ -8,8 +8,12 @@ import numpy as np
 import pytest
 import sapien
 
-from workers.sim.pr2_model import ModelError, PR2ModelOptions, arm_joint_names, build_pr2_urdf
-from workers.sim.robot import PR2
+from workers.sim.pr2_model import HULL_COLLISION_LINKS, ModelError, PR2ModelOptions, arm_joint_names, build_pr2_urdf
+from workers.sim.robot import DriveGains, PR2
+
+# the torso driven as the arms' joints are, as before its own gains
+ARM_GAINS_ON_THE_TORSO = DriveGains(torso_stiffness=DriveGains().stiffness, torso_damping=DriveGains().damping,
+                                    torso_force_limit=DriveGains().force_limit)
 
 
 @pytest.fixture(scope="module")
@@ -23,7 +27,11 @@ def test_the_prepared_urdf_loads_in_sapien_and_has_what_pushing_needs():
     urdf = ET.fromstring(build_pr2_urdf())
     assert urdf.find("transmission") is None and urdf.find("gazebo") is None
     assert urdf.find("link/visual") is None
-    assert {geometry[0].tag for geometry in urdf.iter("geometry")} == {"box"}  # visuals are gone: all collision
+    shapes = {link.get("name"): {geometry[0].tag for geometry in link.iter("geometry")} for link in urdf.iter("link")}
+    hulls = {f"{side}_{name}" for side in "lr" for name in HULL_COLLISION_LINKS}
+    assert {name for name, tags in shapes.items() if tags} >= hulls  # visuals are gone: all collision
+    assert all(shapes[name] == {"mesh"} for name in hulls)  # the arm's links SAPIEN loads as their convex hulls
+    assert all(tags <= {"box"} for name, tags in shapes.items() if name not in hulls)
     assert urdf.find("joint[@name='laser_tilt_mount_joint']").get("type") == "fixed"
     names = {link.get("name") for link in urdf.findall("link")}
     assert {"head_mount_link", "head_mount_kinect_rgb_link", "head_mount_kinect_rgb_optical_frame",
@@ -76,3 +84,25 @@ def test_the_drives_hold_a_pose_without_self_collision(robot):
         pr2.compensate_gravity()
         scene.step()
     assert np.abs(pr2.articulation.get_qpos()).max() < 1e-3
+
+
+@pytest.mark.parametrize("gains, most_m", [(DriveGains(), 1e-3), (ARM_GAINS_ON_THE_TORSO, None)])
+def test_the_torso_holds_its_height_when_the_table_pushes_the_arm_up(tmp_path, gains, most_m):
+    """A forearm or upper arm pressed on the table pushes the robot up (measured: 1.7 cm of torso lift on the arms'
+    gains, kept for good as a reset holds the joints where they are). The torso's drive, as stiff as the PR2's
+    spindle, holds it within a millimetre under 100 N up on the shoulder; on the arms' gains it gives way."""
+    scene = sapien.Scene([sapien.physx.PhysxCpuSystem()])
+    scene.set_timestep(1 / 240)
+    pr2 = PR2(scene, gains=gains, model_dir=tmp_path)
+    pr2.set_qpos(np.zeros(len(pr2.joints)))
+    pr2.set_joint("torso_lift_joint", 0.2)
+    shoulder = pr2.links["l_shoulder_pan_link"]
+    for _ in range(240):  # 1 s
+        pr2.compensate_gravity()
+        shoulder.add_force_torque([0.0, 0.0, 100.0], [0.0, 0.0, 0.0])
+        scene.step()
+    lift = float(pr2.articulation.get_qpos()[pr2.joint_index["torso_lift_joint"]]) - 0.2
+    if most_m is None:
+        assert lift > 0.01
+    else:
+        assert abs(lift) < most_m
