@@ -110,7 +110,6 @@ def test_the_same_actions_give_identical_trajectories():
     assert np.array_equal(first, second)
 
 
-
 def test_a_reset_puts_the_torso_head_and_arms_where_a_fresh_scene_has_them():
     """The joints are held where a reset teleports them, so a reset that kept what a push had moved would keep it
     for good (measured: the forearm pressed on the table by a fingertip push lifted the torso, and the Kinect on it,

@@ -86,8 +86,8 @@ def test_the_drives_hold_a_pose_without_self_collision(robot):
     assert np.abs(pr2.articulation.get_qpos()).max() < 1e-3
 
 
-@pytest.mark.parametrize("gains, most_m", [(DriveGains(), 1e-3), (ARM_GAINS_ON_THE_TORSO, None)])
-def test_the_torso_holds_its_height_when_the_table_pushes_the_arm_up(tmp_path, gains, most_m):
+@pytest.mark.parametrize("gains, holds", [(DriveGains(), True), (ARM_GAINS_ON_THE_TORSO, False)])
+def test_the_torso_holds_its_height_when_the_table_pushes_the_arm_up(tmp_path, gains, holds):
     """A forearm or upper arm pressed on the table pushes the robot up (measured: 1.7 cm of torso lift on the arms'
     gains, kept for good as a reset holds the joints where they are). The torso's drive, as stiff as the PR2's
     spindle, holds it within a millimetre under 100 N up on the shoulder; on the arms' gains it gives way."""
@@ -102,7 +102,4 @@ def test_the_torso_holds_its_height_when_the_table_pushes_the_arm_up(tmp_path, g
         shoulder.add_force_torque([0.0, 0.0, 100.0], [0.0, 0.0, 0.0])
         scene.step()
     lift = float(pr2.articulation.get_qpos()[pr2.joint_index["torso_lift_joint"]]) - 0.2
-    if most_m is None:
-        assert lift > 0.01
-    else:
-        assert abs(lift) < most_m
+    assert abs(lift) < 1e-3 if holds else lift > 0.01
