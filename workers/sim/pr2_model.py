@@ -14,11 +14,11 @@ What `build_pr2_urdf` changes, and why (dimensions from the PR2's own URDF, ROS 
   really is, for pushing, at a fraction of the cost of convex meshes. Links without an entry there (casters and
   wheels, which sit inside the base box; the zero-size roll and sensor links; the gripper's parallel-linkage
   links, which the finger boxes cover) get no collision. The upper arm, the elbow and the forearm
-  (`HULL_COLLISION_LINKS`) keep their upstream mesh, which SAPIEN loads as its convex hull (half its box's volume
-  for the upper arm and the elbow): they are rounded and taper where a hand near the table brings them down to
-  it. On their boxes, once the torso was as stiff as the PR2's spindle and no longer gave way under them, the
-  gripper sweep's placement at (0.64, 0.17) stopped 2.9 cm above its start (the upper arm's box on the table's
-  corner) and the fingertip push's at (0.6, 0.15) 1.6 cm (the elbow's); on the hulls both come down.
+  (`HULL_COLLISION_LINKS`) keep their upstream mesh, which SAPIEN loads as its convex hull (0.6 and 0.5 of its
+  box's volume for the upper arm and the elbow): they are rounded and taper where a hand near the table brings
+  them down to it. On their boxes, once the torso was as stiff as the PR2's spindle and no longer gave way under
+  them, the gripper sweep's placement at (0.64, 0.17) stopped 2.9 cm above its start (the upper arm's box on the
+  table's corner) and the fingertip push's at (0.6, 0.15) 1.6 cm (the elbow's); on the hulls both come down.
 * Optionally (`PR2ModelOptions.parallel_gripper`, on by default) the gripper's linkage (finger, fingertip and
   parallel links on four revolute joints that upstream ties together with mimic tags, which SAPIEN does not
   enforce) becomes two prismatic fingers, ``<side>_gripper_l_finger_joint`` and ``<side>_gripper_r_finger_joint``,
@@ -184,9 +184,14 @@ def _replace_gripper_linkage(robot: ET.Element, visuals: bool) -> None:
                                       name, (FINGER_ROOT_X, 0.0, 0.0), axis=(0.0, sign, 0.0), stroke=FINGER_STROKE_M)
 
 
+def _is_link(link_name: str, suffix: str) -> bool:
+    """Whether ``link_name`` is the link ``suffix`` names, of either arm (``l_forearm_link`` for ``forearm_link``)."""
+    return link_name == suffix or link_name.endswith("_" + suffix)
+
+
 def _box_for(link_name: str):
     for suffix, box in COLLISION_BOXES.items():
-        if link_name == suffix or link_name.endswith("_" + suffix):
+        if _is_link(link_name, suffix):
             return box
     return None
 
@@ -218,11 +223,11 @@ def build_pr2_urdf(options: PR2ModelOptions = PR2ModelOptions(), source: Path | 
             for element in link.findall("visual"):
                 link.remove(element)
         if options.simplify_collisions:
-            meshes = link.findall("collision")
-            for element in meshes:
+            upstream = link.findall("collision")
+            for element in upstream:
                 link.remove(element)
-            if link.get("name").endswith(tuple("_" + name for name in HULL_COLLISION_LINKS)):
-                link.extend(meshes)
+            if any(_is_link(link.get("name"), name) for name in HULL_COLLISION_LINKS):
+                link.extend(upstream)  # SAPIEN loads a collision mesh as its convex hull
                 continue
             box = _box_for(link.get("name"))
             if box is not None:
@@ -258,5 +263,5 @@ def arm_joint_names(side: str) -> tuple[str, ...]:
 
 
 __all__ = ["ARM_EFFORT_LIMITS", "ARM_JOINTS", "ARM_SPEED_LIMITS", "FINGER_STROKE_M", "COLLISION_BOXES",
-           "HULL_COLLISION_LINKS", "KINECT_FRAMES", "ModelError", "PR2ModelOptions", "arm_joint_names", "build_pr2_urdf",
-           "find_pr2_urdf", "write_pr2_urdf"]
+           "HULL_COLLISION_LINKS", "KINECT_FRAMES", "ModelError", "PR2ModelOptions", "arm_joint_names",
+           "build_pr2_urdf", "find_pr2_urdf", "write_pr2_urdf"]
