@@ -37,6 +37,8 @@ class Attempt(Message, kw_only=True):
         duration_s: Sim time of the control phase.
         seed: The experiment's seed.
         reason: The behaviour's reason, when it did not succeed.
+        commit: The git commit of the code that ran the attempt (``-dirty`` with changes; empty in records written
+            before it was kept): a report rebuilt later names the code of its attempts, not only its own.
     """
 
     schema_name = "pushlab.experiment.Attempt"
@@ -66,11 +68,12 @@ class Attempt(Message, kw_only=True):
     tracked_heading_error_rad: float | None = None
     true_heading_error_rad: float | None = None
     true_footprint_error_m: float | None = None
+    commit: str = ""
 
     @classmethod
     def of(cls, experiment: str, name: str, trial: int, attempt: int, start, request, result, true_error_m: float,
            true_final, seed: int, true_heading_error_rad: float | None = None,
-           true_footprint_error_m: float | None = None) -> "Attempt":
+           true_footprint_error_m: float | None = None, commit: str = "") -> "Attempt":
         """The record of ``request`` (a BehaviourRequest) run on ``name`` from ``start`` with its ``result`` (a
         BehaviourResult); ``true_final`` is the object's true final (x, y) or (x, y, yaw). The goal is the one the
         behaviour pursued (`schemas.control.BehaviourResult.goal_x_m`, derived from the contact where the request
@@ -86,7 +89,8 @@ class Attempt(Message, kw_only=True):
                    true_final_yaw_rad=float(true_final[2]) if len(true_final) > 2 else None,
                    goal_theta_rad=result.goal_theta_rad, tracked_heading_error_rad=result.heading_error_rad,
                    true_heading_error_rad=true_heading_error_rad,
-                   true_footprint_error_m=None if true_footprint_error_m is None else float(true_footprint_error_m))
+                   true_footprint_error_m=None if true_footprint_error_m is None else float(true_footprint_error_m),
+                   commit=commit)
 
     def to_json(self) -> dict:
         """The record as the JSON lines keep it (no header)."""

@@ -25,6 +25,7 @@ from schemas.sim import ObjectRequest, ResetRequest, SpawnRequest
 from schemas.topics import CONTROL_BEHAVIOUR, EXPERIMENT_ATTEMPT, SIM_RESET, SIM_SET_POSE, SIM_SPAWN, TRUTH_OBJECTS
 from workers.base import publish_worker_config
 from workers.geometry import tilt_of, yaw_of
+from workers.recorder.worker import git_commit
 from workers.sim.objects import footprint_centre_xy, load_library
 from workers.sim.scenarios import Workspace
 from workers.worker_registry import make_worker
@@ -104,6 +105,7 @@ class Cell:
         ``extra_workers``: more registered workers in the cell, by name, with their config fields (the contact
         ``learner``)."""
         options = options or {}
+        self.commit = git_commit(Path(__file__).resolve().parent)  # the code this cell runs, for its attempts
         network = InMemoryNetwork()
         self.recorder = None
         if record is not None:  # first, so that it records everything, the workers' configs included

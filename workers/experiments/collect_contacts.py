@@ -86,7 +86,7 @@ def run_push(cell: Cell, experiment: str, name: str, kind: str, contact: str, tr
             turned = wrap_angle(final[2] - start[2])
             true_heading_error = float(abs(wrap_angle(result.goal_theta_rad - (result.start_theta_rad + turned))))
         record = Attempt.of(experiment, name, trial, draw, start, request, result, true_error, final, seed,
-                            true_heading_error, footprint_error)
+                            true_heading_error, footprint_error, commit=cell.commit)
         cell.report(record)
         log.write({**record.to_json(), "push_kind": kind, "contact": contact})
         if result.outcome not in NOT_EXECUTED:

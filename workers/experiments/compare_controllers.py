@@ -74,7 +74,7 @@ def _compare_object(name: str, out: Path, seed: int, trials: int, proxy: str) ->
                                     seed=str(seed)))
                     result, true_error, final, footprint_error = cell.attempt(request)
                     record = Attempt.of("compare_controllers", name, trial, draw, start, request, result, true_error,
-                                        final, seed, true_footprint_error_m=footprint_error)
+                                        final, seed, true_footprint_error_m=footprint_error, commit=cell.commit)
                     cell.report(record)
                     log.write(record.to_json())
                     if result.outcome in NOT_EXECUTED:  # the same placement for every controller: draw again

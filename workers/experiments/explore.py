@@ -177,7 +177,7 @@ def _explore_object(name: str, out: Path, seed: int, arms: tuple[str, ...], comb
                                 seed=str(seed)))
                 result, true_error, final, footprint_error = cell.attempt(request)
                 record = Attempt.of("explore", name, trial, attempt, start, request, result, true_error, final, seed,
-                                    true_footprint_error_m=footprint_error)
+                                    true_footprint_error_m=footprint_error, commit=cell.commit)
                 cell.report(record)
                 log.write(record.to_json())
                 if result.success or result.outcome == "unreachable":  # out of reach: nothing moved, no retry

@@ -4,8 +4,10 @@ without running for hours.
 
 The folder holds ``README.md`` (how the results were made, then every table in Markdown with the thesis's values
 beside ours, then the figures), one CSV per table, the figures, and ``provenance.json``: the command line, the
-git commit (``-dirty`` when the tree had changes), the seed, the objects, the number of attempts and their outcomes,
-and when. The logs the tables come from stay in the experiment's folder, out of git.
+git commit that wrote the report (``-dirty`` when the tree had changes) and the commits the attempts ran at (a
+report rebuilt later, or an experiment resumed after a change, may differ from them), the seed, the objects, the
+number of attempts and their outcomes, and when. The logs the tables come from stay in the experiment's folder,
+out of git.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pathlib import Path
 from workers.recorder.worker import git_commit
 
 RESULTS_ROOT = Path("datasets") / "results"
+UNRECORDED = "unrecorded"  # the commit of attempts recorded before `schemas.experiment.Attempt.commit` was kept
 
 
 def results_dir(experiment: str) -> Path:
@@ -55,6 +58,13 @@ def markdown_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def _commits(counts: dict[str, int]) -> str:
+    """``counts`` (commit -> attempts) in words, each commit shortened: "`a1b2c3d` (40), `d4e5f6a-dirty` (2)"."""
+    def short(commit: str) -> str:
+        return commit if commit == UNRECORDED else commit[:7] + "-dirty" * commit.endswith("-dirty")
+    return ", ".join(f"`{short(commit)}` ({n})" for commit, n in counts.items()) or "-"
+
+
 def write_results(folder: Path, experiment: str, tables: list[Table], figures: list[Path], attempts: list[dict],
                   summary: str = "", subject: str = "object", outcome: str = "outcome",
                   counted: tuple[str, str] = ("attempts", "objects")) -> Path:
@@ -66,12 +76,15 @@ def write_results(folder: Path, experiment: str, tables: list[Table], figures: l
     folder.mkdir(parents=True, exist_ok=True)
     provenance = {
         "experiment": experiment, "command": " ".join(["pushlab", *sys.argv[1:]]) if sys.argv[1:] else "(python API)",
-        "commit": git_commit(Path(__file__).resolve().parent), "seeds": sorted({r["seed"] for r in attempts}), "objects": sorted({r[subject] for r in attempts}),
+        "commit": git_commit(Path(__file__).resolve().parent),
+        "attempt_commits": dict(sorted(Counter(r.get("commit") or UNRECORDED for r in attempts).items())),
+        "seeds": sorted({r["seed"] for r in attempts}), "objects": sorted({r[subject] for r in attempts}),
         "attempts": len(attempts), "outcomes": dict(sorted(Counter(r[outcome] or "success" for r in attempts).items())),
         "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
     (folder / "provenance.json").write_text(json.dumps(provenance, indent=2) + "\n")
     lines = [f"# {experiment}: results", "",
-             f"Made by `{provenance['command']}` at commit `{provenance['commit']}`, seed "
+             f"Made by `{provenance['command']}` at commit `{provenance['commit']}` (the attempts ran at "
+             f"{_commits(provenance['attempt_commits'])}), seed "
              f"{', '.join(map(str, provenance['seeds'])) or '-'}, "
              f"{len(attempts)} {counted[0]} on {len(provenance['objects'])} {counted[1]} ({provenance['written']}). "
              "Errors are in metres; each column's name and the notes say what it measures (as the robot "

@@ -98,8 +98,8 @@ def test_an_attempt_row_carries_the_request_the_result_and_its_reason():
     assert row["goal_y_m"] == 0.2 and row["tracked_error_m"] is None and row["reason"].startswith("pose out")
     assert set(row) == set(_row("mug", "", "", "", 0.0)) | {"reason", "true_final_yaw_rad", "goal_theta_rad",
                                                           "tracked_heading_error_rad", "true_heading_error_rad",
-                                                          "true_footprint_error_m"}
-    assert row["true_final_yaw_rad"] is None
+                                                          "true_footprint_error_m", "commit"}
+    assert row["true_final_yaw_rad"] is None and row["commit"] == ""
     row = Attempt.of("explore", "mug", 3, 1, (0.55, -0.1), request, result, 0.3, (0.55, -0.1, 0.25), 7).to_json()
     assert row["true_final_yaw_rad"] == 0.25
 
@@ -210,3 +210,20 @@ def test_records_logged_before_the_footprint_error_was_kept_get_it_from_the_trut
     assert rows[0]["true_footprint_error_m"] == pytest.approx(0.02, abs=1e-3) and rows[0]["true_error_m"] == 0.05
     assert rows[1]["true_footprint_error_m"] is None
     assert rows[2]["true_footprint_error_m"] == 0.123
+
+
+def test_the_results_name_the_commits_their_attempts_ran_at_beside_the_one_that_wrote_them(tmp_path):
+    import json
+
+    from workers.experiments.results import Table, write_results
+
+    old, new = "a" * 40, "b" * 40 + "-dirty"
+    rows = [_row("mug", "overhead_push", "centroid", "centroid_alignment", 0.01, trial=t, commit=commit)
+            for t, commit in enumerate([old, old, new])] + [_row("mug", "overhead_push", "centroid",
+                                                                  "centroid_alignment", 0.01, trial=3)]
+    folder = write_results(tmp_path / "results", "explore", [Table("t", "T", [{"a": 1}])], [], rows)
+    provenance = json.loads((folder / "provenance.json").read_text())
+    # a record from before the commit was kept counts as unrecorded
+    assert provenance["attempt_commits"] == {old: 2, new: 1, "unrecorded": 1}
+    assert "(the attempts ran at `aaaaaaa` (2), `bbbbbbb-dirty` (1), `unrecorded` (1))" in (
+        folder / "README.md").read_text()

@@ -101,10 +101,13 @@ def test_the_report_writes_results_to_keep_with_the_thesis_beside_and_what_made_
     provenance = json.loads((results / "provenance.json").read_text())
     assert provenance["seeds"] == [4] and provenance["attempts"] == len(rows) and provenance["objects"] == ["food_box"]
     assert len(provenance["commit"].split("-")[0]) == 40  # the code's commit (this test runs in a checkout)
+    # each attempt names the code it ran at, in the log as in the JSON lines: here the report's own
+    assert provenance["attempt_commits"] == {provenance["commit"]: len(rows)}
     with open(results / "table6.csv") as handle:
         (six,) = list(csv.DictReader(handle))
     assert six["object"] == "food_box" and six["thesis_primitive"] == "gripper_sweep"
     assert float(six["mean_m"]) > 0 and float(six["true_mean_m"]) > 0
     readme = (results / "README.md").read_text()
+    assert f"(the attempts ran at `{provenance['commit'][:7]}" in readme
     assert "1 of the 1 trials" in readme and "## Table 6" in readme and "| object | primitive |" in readme and "![figure28](figure28.png)" in readme
     assert (results / "figure28.png").stat().st_size > 10_000 and (results / "within.csv").exists()
