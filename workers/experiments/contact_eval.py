@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import scipy.stats
 
+from workers.executor.monitoring import NO_OBJECT
 from workers.experiments.cell import HALF_RESOLUTION, NOT_EXECUTED, Cell
 from workers.experiments.collect_contacts import KINDS, PROXY, run_push
 from workers.experiments.progress import ExperimentProgress
@@ -105,7 +106,7 @@ def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int
         names, functools.partial(_evaluate_object, out=Path(out), seed=seed, pushes=pushes, models=Path(models)),
         cells, progress)
     rows = [r for r in read_attempts(Path(out)) if r.get("experiment") == EXPERIMENT and r["object"] in names
-            and r["outcome"] not in NOT_EXECUTED]
+            and r["trial"] < pushes and r["outcome"] not in NOT_EXECUTED]  # a report of the first ``pushes`` only
     table = medians(rows)
     print(format_medians(table))
     figures = [Path(out) / "figure38.png", Path(out) / "figure39.png"]
@@ -114,7 +115,9 @@ def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int
     if results is not None:
         notes = [THESIS_FINDINGS["straight"], THESIS_FINDINGS["rotate"],
                  "Straight: final position error from the goal [m]; rotate: final heading error [rad]; `tracked` as "
-                 "the robot saw it, `true` from truth. Held-out objects use the learner trained without them; "
+                 "the robot saw it, `true` from truth. `stopped unseen`: pushes the monitor stopped because the "
+                 "object was not seen (`no_object`: not detected for 0.5 s, or hidden under the hand for 3 s). "
+                 "Held-out objects use the learner trained without them; "
                  f"{', '.join(OUTSIDE_OBJECTS)} the one trained on all six."]
         write_results(results, "contact-eval", [Table("medians", "Figures 38-39: median final error, learned vs "
                                                                  "random contact", table, notes)], figures, rows)
@@ -124,7 +127,8 @@ def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int
 
 
 def medians(rows: list[dict], resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0) -> list[dict]:
-    """Per object and kind: pushes and median final error of each method, tracked and true; and, in truth, the
+    """Per object and kind: pushes, how many of them the monitor stopped for the object unseen (``no_object``: lost,
+    or hidden under the hand), and median final error of each method, tracked and true; and, in truth, the
     difference of the medians (learned - random) with its 95 % bootstrap interval (``resamples`` resamplings of
     each method's pushes, seeded by ``seed``; `median_difference_interval`), and which method that interval
     resolves as lower (``"learned"``, ``"random"``, or ``"neither"`` when it holds 0)."""
@@ -143,6 +147,7 @@ def medians(rows: list[dict], resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 
                 if true:
                     true_values[method] = values
             entry[f"{method} pushes"] = len(members)
+            entry[f"{method} stopped unseen"] = sum(r.get("outcome") == NO_OBJECT for r in members)
         learned, random_ = entry["learned true"], entry["random true"]
         difference = None if learned is None or random_ is None else learned - random_
         entry["learned below random in truth"] = None if difference is None else difference < 0
@@ -173,15 +178,15 @@ def median_difference_interval(learned: list[float], random_: list[float], resam
 def format_medians(table: list[dict]) -> str:
     lines = ["Median final error, learned vs random contact (straight: m from the goal; rotate: rad from the goal "
              "heading), tracked / true",
-             f"{'object':14s} {'kind':9s} {'learned':>17s} {'random':>17s}  n     learned < random in truth | "
-             "learned - random in truth [95% bootstrap]  lower at 95%"]
+             f"{'object':14s} {'kind':9s} {'learned':>17s} {'random':>17s}  n       unseen   learned < random in "
+             "truth | learned - random in truth [95% bootstrap]  lower at 95%"]
     for e in table:
         cells = [f"{e[f'{m} tracked'] or float('nan'):7.3f} / {e[f'{m} true'] or float('nan'):6.3f}" for m in METHODS]
         interval = ("" if e["difference 95% low"] is None else f"{e['difference in truth']:+7.3f} "
                     f"[{e['difference 95% low']:+7.3f}, {e['difference 95% high']:+7.3f}]")
-        lines.append(f"{e['object']:14s} {e['kind']:9s} {cells[0]:>17s} {cells[1]:>17s} {e['learned pushes']:2d}/"
-                     f"{e['random pushes']:<2d}  {e['learned below random in truth']!s:5s} | {interval:>34s}  "
-                     f"{e['lower in truth, 95%'] or ''}")
+        lines.append(f"{e['object']:14s} {e['kind']:9s} {cells[0]:>17s} {cells[1]:>17s} {e['learned pushes']:3d}/"
+                     f"{e['random pushes']:<3d}  {e['learned stopped unseen']:3d}/{e['random stopped unseen']:<3d}  "
+                     f"{e['learned below random in truth']!s:5s} | {interval:>34s}  {e['lower in truth, 95%'] or ''}")
     lines += [THESIS_FINDINGS["straight"], THESIS_FINDINGS["rotate"]]
     return "\n".join(lines)
 

@@ -11,7 +11,7 @@ import pytest
 from workers.cli import main
 from workers.experiments.collect_contacts import collect_contacts
 from workers.experiments.contact_eval import contact_eval, model_files
-from workers.experiments.runner import logs_dir, read_attempts
+from workers.experiments.runner import AttemptLog, logs_dir, read_attempts
 from workers.learners.contact.dataset import examples_from_logs, iter_recorded_pushes
 
 
@@ -59,6 +59,11 @@ def test_a_learner_trained_on_the_log_chooses_the_contacts_of_the_evaluation(col
                if p.plan is not None and p.labels.get("contact") == "learned"]
     assert learned and all(plan.contact_rule == "learned" and plan.contact_score is not None for plan in learned)
     assert (tmp_path / "results" / "README.md").exists() and (tmp_path / "eval" / "figure38.png").exists()
+    # a report counts the first ``pushes`` trials of each method, though the folder holds more
+    AttemptLog(tmp_path / "eval", "food_box").write({**rows[0], "trial": 1})
+    assert contact_eval(["food_box"], tmp_path / "eval", pushes=1, models=models, report_only=True) == rows
+    more = contact_eval(["food_box"], tmp_path / "eval", pushes=2, models=models, report_only=True)
+    assert len(more) == len(rows) + 1
 
 
 def test_a_rotate_pushs_heading_error_is_reported_in_0_pi_also_from_rows_recorded_before_it_was_wrapped():
@@ -91,5 +96,6 @@ def test_the_difference_of_medians_in_truth_comes_with_a_bootstrap_interval_that
     assert entry["difference 95% low"] < 0 < entry["difference 95% high"] and entry["lower in truth, 95%"] == "neither"
     assert entry["learned below random in truth"] in (True, False)
     assert medians(alike)[0]["difference 95% low"] == entry["difference 95% low"]
-    entry = medians([row("learned", 0.1), row("random", 0.2), row("random", 0.3)])[0]
+    entry = medians([row("learned", 0.1), row("random", 0.2), {**row("random", 0.3), "outcome": "no_object"}])[0]
     assert entry["difference 95% low"] is None and entry["lower in truth, 95%"] is None
+    assert entry["learned stopped unseen"] == 0 and entry["random stopped unseen"] == 1
