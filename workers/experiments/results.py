@@ -6,14 +6,17 @@ The folder holds ``README.md`` (how the results were made, then every table in M
 beside ours, then the figures), one CSV per table, the figures, and ``provenance.json``: the command line, the
 git commit that wrote the report (``-dirty`` when the tree had changes) and the commits the attempts ran at (a
 report rebuilt later, or an experiment resumed after a change, may differ from them), the seed, the objects, the
-number of attempts and their outcomes, and when. The logs the tables come from stay in the experiment's folder,
-out of git.
+number of attempts and their outcomes, and when; and ``attempts.jsonl.gz``, the records the tables count, one JSON
+line each as the experiment logged them (about 0.1 KB an attempt once compressed), so that a rerun elsewhere is
+compared with them attempt by attempt (`read_results_attempts`). The MCAP logs the records come from stay in the
+experiment's folder, out of git.
 """
 
 from __future__ import annotations
 
 import csv
 import datetime
+import gzip
 import json
 import shutil
 import sys
@@ -25,6 +28,7 @@ from workers.recorder.worker import git_commit
 
 RESULTS_ROOT = Path("datasets") / "results"
 UNRECORDED = "unrecorded"  # the commit of attempts recorded before `schemas.experiment.Attempt.commit` was kept
+ATTEMPTS_FILE = "attempts.jsonl.gz"
 
 
 def results_dir(experiment: str) -> Path:
@@ -82,13 +86,16 @@ def write_results(folder: Path, experiment: str, tables: list[Table], figures: l
         "attempts": len(attempts), "outcomes": dict(sorted(Counter(r[outcome] or "success" for r in attempts).items())),
         "written": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
     (folder / "provenance.json").write_text(json.dumps(provenance, indent=2) + "\n")
+    # mtime=0: the same records give the same bytes, so a rebuilt report changes the file only when they change
+    with gzip.GzipFile(folder / ATTEMPTS_FILE, "wb", mtime=0) as handle:
+        handle.write("".join(json.dumps(row, sort_keys=True) + "\n" for row in attempts).encode())
     lines = [f"# {experiment}: results", "",
              f"Made by `{provenance['command']}` at commit `{provenance['commit']}` (the attempts ran at "
              f"{_commits(provenance['attempt_commits'])}), seed "
              f"{', '.join(map(str, provenance['seeds'])) or '-'}, "
              f"{len(attempts)} {counted[0]} on {len(provenance['objects'])} {counted[1]} ({provenance['written']}). "
              "Errors are in metres; each column's name and the notes say what it measures (as the robot "
-             "tracked it, or in truth).", ""]
+             f"tracked it, or in truth). Every {counted[0][:-1]}'s record: `{ATTEMPTS_FILE}`.", ""]
     if summary:
         lines += [summary, ""]
     for table in tables:
@@ -106,3 +113,14 @@ def write_results(folder: Path, experiment: str, tables: list[Table], figures: l
             lines += [f"![{Path(figure).stem}]({Path(figure).name})", ""]
     (folder / "README.md").write_text("\n".join(lines))
     return folder
+
+
+def read_results_attempts(folder: Path) -> list[dict]:
+    """The records a results folder's tables count (``attempts.jsonl.gz``, written by `write_results`), in order.
+
+    Raises:
+        FileNotFoundError: the folder was written before the records were kept, or is not a results folder.
+        EOFError, gzip.BadGzipFile: the file is cut off, or is not gzip.
+    """
+    with gzip.open(Path(folder) / ATTEMPTS_FILE, "rt") as handle:
+        return [json.loads(line) for line in handle]

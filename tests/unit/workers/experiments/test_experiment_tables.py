@@ -227,3 +227,24 @@ def test_the_results_name_the_commits_their_attempts_ran_at_beside_the_one_that_
     assert provenance["attempt_commits"] == {old: 2, new: 1, "unrecorded": 1}
     assert "(the attempts ran at `aaaaaaa` (2), `bbbbbbb-dirty` (1), `unrecorded` (1))" in (
         folder / "README.md").read_text()
+
+
+def test_a_results_folder_keeps_the_records_it_counts_and_the_same_records_give_the_same_bytes(tmp_path):
+    import gzip
+
+    from workers.experiments.results import ATTEMPTS_FILE, Table, read_results_attempts, write_results
+
+    rows = [_row("mug", "overhead_push", "centroid", "centroid_alignment", 0.01 * t, trial=t) for t in range(3)]
+    folder = write_results(tmp_path / "a", "explore", [Table("t", "T", [{"a": 1}])], [], rows)
+    assert read_results_attempts(folder) == rows
+    again = write_results(tmp_path / "b", "explore", [Table("t", "T", [{"a": 1}])], [], rows)
+    assert (folder / ATTEMPTS_FILE).read_bytes() == (again / ATTEMPTS_FILE).read_bytes()
+    data = (folder / ATTEMPTS_FILE).read_bytes()
+    (folder / ATTEMPTS_FILE).write_bytes(data[: len(data) // 2])
+    with pytest.raises(EOFError):
+        read_results_attempts(folder)
+    (folder / ATTEMPTS_FILE).write_bytes(b"not gzip")
+    with pytest.raises(gzip.BadGzipFile):
+        read_results_attempts(folder)
+    with pytest.raises(FileNotFoundError):
+        read_results_attempts(tmp_path)

@@ -15,6 +15,7 @@ import pytest
 from replay.extract import list_episodes
 from replay.pushes import write_parquet
 from workers.experiments.explore import explore
+from workers.experiments.results import read_results_attempts
 from workers.experiments.runner import logs_dir, read_attempts, read_logged_attempts
 
 ATTEMPTS = 2
@@ -111,3 +112,8 @@ def test_the_report_writes_results_to_keep_with_the_thesis_beside_and_what_made_
     assert f"(the attempts ran at `{provenance['commit'][:7]}" in readme
     assert "1 of the 1 trials" in readme and "## Table 6" in readme and "| object | primitive |" in readme and "![figure28](figure28.png)" in readme
     assert (results / "figure28.png").stat().st_size > 10_000 and (results / "within.csv").exists()
+    # the records the tables count are kept beside them, to compare a rerun with attempt by attempt
+    kept = read_results_attempts(results)
+    assert [(r["trial"], r["attempt"], r["true_error_m"]) for r in kept] == [
+        (r["trial"], r["attempt"], r["true_error_m"]) for r in rows]
+    assert "Every attempt's record: `attempts.jsonl.gz`." in readme
