@@ -25,6 +25,7 @@
     pushlab eval contact-learning  ch. 4.3's leave-one-object-out validation of the contact learner: Table 8
     pushlab run EXPERIMENT       explore (ch. 3.6), compare-controllers (ch. 5.2), collect-contacts (ch. 4.2),
                                  contact-eval (ch. 4.4), singulate (ch. 2.3.2), resumable, --cells N
+    pushlab results compare A B  a rerun's results folder against another (tables and attempts): exit 0 identical
     pushlab singulate --scene F  one scene file singulated by the running workers, belief beside truth
     pushlab singulation          the singulation planner worker (planning/singulate, ch. 2)
     pushlab learn contact LOGS   train the contact learner's models from recorded pushes (ch. 4)
@@ -318,6 +319,31 @@ def _info(args) -> int:
 
 
 register_command("info", "summarise a recorded log", _info_arguments, _info)
+
+
+def _results_arguments(parser):
+    parser.add_argument("action", choices=["compare"], help="compare: two results folders, tables and attempts")
+    parser.add_argument("a", help="a results folder (datasets/results/<name>/, or a rerun's --results)")
+    parser.add_argument("b", help="the results folder to compare it with")
+    parser.add_argument("--tolerance", type=float, default=0.0, help="numbers this close (absolute) are equal")
+    parser.add_argument("--json", action="store_true", help="print the comparison as JSON")
+
+
+def _results(args) -> int:
+    """Exit 0 when the folders are identical (within the tolerance), 1 when they differ, 2 when one is missing."""
+    from workers.experiments.results_comparison import compare_results, format_comparison
+
+    try:
+        comparison = compare_results(Path(args.a), Path(args.b), args.tolerance)
+    except FileNotFoundError as error:
+        print(f"pushlab results: {error}", file=sys.stderr)
+        return 2
+    print(json.dumps(comparison.to_json(), indent=1) if args.json else format_comparison(comparison, args.a, args.b))
+    return 0 if comparison.identical else 1
+
+
+register_command("results", "results folders: compare a rerun with the results kept in git", _results_arguments,
+                 _results)
 
 
 def _export_arguments(parser):
