@@ -4,7 +4,9 @@ A rerun on another machine, or at another commit, is compared with the results k
 
 - **tables**: every CSV the two folders share, row by row in order (the tables are written sorted), cell by cell.
   Numbers are equal within ``tolerance`` (absolute); anything else is equal as text. A table in one folder only, or
-  with another number of rows or other columns, is a difference.
+  with another number of rows, is a difference; so is a column in one folder only (a table written before the
+  column was added), and the columns both have are still compared. Figures are not compared: the same data give
+  other bytes under another matplotlib.
 - **attempts**: the records the tables count (``attempts.jsonl.gz``, `workers.experiments.results`), where both
   folders have them. Attempts are paired by what identifies them in their experiment (`IDENTITY`, the n-th of a
   repeated identity paired with the n-th), and every other field compared as the table cells are; the commit the
@@ -113,16 +115,17 @@ def _compare_tables(comparison: Comparison, a: Path, b: Path, tolerance: float) 
         comparison.problems.append(f"{name}: only in {a if name in names_a else b}")
     for name in sorted(names_a & names_b):
         (columns_a, rows_a), (columns_b, rows_b) = _read_csv(a / name), _read_csv(b / name)
-        if columns_a != columns_b:
-            comparison.problems.append(f"{name}: other columns ({', '.join(sorted(set(columns_a) ^ set(columns_b)))} "
-                                       "in one only, or another order)")
-            continue
+        shared = [c for c in columns_a if c in columns_b]
+        if set(columns_a) != set(columns_b):  # a table from before a column was added: its other columns compared
+            for side, only in ((a, set(columns_a) - set(columns_b)), (b, set(columns_b) - set(columns_a))):
+                if only:
+                    comparison.problems.append(f"{name}: columns only in {side}: {', '.join(sorted(only))}")
         if len(rows_a) != len(rows_b):
             comparison.problems.append(f"{name}: {len(rows_a)} rows against {len(rows_b)}")
             continue
         for index, (row_a, row_b) in enumerate(zip(rows_a, rows_b)):
-            label = f"row {index + 1} ({', '.join(str(row_a[c]) for c in columns_a[:2])})"
-            for column in columns_a:
+            label = f"row {index + 1} ({', '.join(str(row_a[c]) for c in shared[:2])})"
+            for column in shared:
                 _compare_value(comparison, name, label, column, row_a[column], row_b[column], tolerance)
 
 

@@ -56,6 +56,12 @@ def test_what_cannot_be_compared_value_by_value_is_a_difference(tmp_path):
     with open(fewer / "extra.csv", "w", newline="") as handle:
         csv.writer(handle).writerow(["a"])
     assert any(p.startswith("extra.csv: only in") for p in compare_results(kept, fewer).problems)
+    # a table written before a column was added: the new column is named, the shared ones still compared
+    newer = _folder(tmp_path / "newer", [_attempt(0, 0.10), _attempt(1, 0.12)],
+                    [{"object": "soap_box", "kind": "straight", "learned true": 0.5, "held_out": True, "unseen": 3}])
+    comparison = compare_results(kept, newer)
+    assert any(p.startswith("medians.csv: columns only in") and p.endswith(": unseen") for p in comparison.problems)
+    assert [(d.column, d.a, d.b) for d in comparison.differences] == [("learned true", "0.097", "0.5")]
     (fewer / "attempts.jsonl.gz").unlink()  # a folder written before the records were kept
     problems = compare_results(kept, fewer).problems
     assert any("attempts.jsonl.gz: only in" in p for p in problems)
