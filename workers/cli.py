@@ -330,13 +330,19 @@ def _results_arguments(parser):
 
 
 def _results(args) -> int:
-    """Exit 0 when the folders are identical (within the tolerance), 1 when they differ, 2 when one is missing."""
+    """Exit 0 when the folders are identical (within the tolerance), 1 when they differ, 2 when one is missing or its
+    records cannot be read."""
+    import gzip
+
     from workers.experiments.results_comparison import compare_results, format_comparison
 
     try:
         comparison = compare_results(Path(args.a), Path(args.b), args.tolerance)
     except FileNotFoundError as error:
         print(f"pushlab results: {error}", file=sys.stderr)
+        return 2
+    except (EOFError, gzip.BadGzipFile, json.JSONDecodeError) as error:
+        print(f"pushlab results: a cut-off or damaged attempts.jsonl.gz: {error}", file=sys.stderr)
         return 2
     print(json.dumps(comparison.to_json(), indent=1) if args.json else format_comparison(comparison, args.a, args.b))
     return 0 if comparison.identical else 1

@@ -74,8 +74,13 @@ def test_not_a_number_on_both_sides_is_equal_and_against_a_number_differs(tmp_pa
     assert {d.column for d in differences} == {"true_error_m", "tracked_error_m"}
 
 
-def test_a_missing_folder_or_a_negative_tolerance_is_refused(tmp_path, capsys):
+def test_a_missing_folder_a_cut_off_record_file_or_a_negative_tolerance_is_refused(tmp_path, capsys):
     kept = _folder(tmp_path / "kept", [_attempt(0, 0.10)])
     assert main(["results", "compare", str(kept), str(tmp_path / "nowhere")]) == 2
     assert "no results folder" in capsys.readouterr().err
     assert main(["results", "compare", str(kept), str(kept), "--tolerance", "-1"]) == 2
+    other = _folder(tmp_path / "other", [_attempt(0, 0.10)])
+    data = (other / "attempts.jsonl.gz").read_bytes()
+    (other / "attempts.jsonl.gz").write_bytes(data[: len(data) // 2])  # cut off
+    assert main(["results", "compare", str(kept), str(other)]) == 2
+    assert "cut-off or damaged" in capsys.readouterr().err
