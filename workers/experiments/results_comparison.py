@@ -86,7 +86,7 @@ def _compare_value(comparison: Comparison, source: str, row: str, column: str, a
     comparison.compared[source] += 1
     x, y = _number(a), _number(b)
     if x is not None and y is not None:
-        if math.isnan(x) and math.isnan(y):
+        if x == y or (math.isnan(x) and math.isnan(y)):  # equal infinities too
             return
         gap = abs(x - y)
         key = f"{source}/{column}"

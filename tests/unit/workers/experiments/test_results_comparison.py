@@ -67,9 +67,11 @@ def test_what_cannot_be_compared_value_by_value_is_a_difference(tmp_path):
     assert any("attempts.jsonl.gz: only in" in p for p in problems)
 
 
-def test_not_a_number_on_both_sides_is_equal_and_against_a_number_differs(tmp_path):
+def test_not_a_number_or_infinity_on_both_sides_is_equal_and_against_a_number_differs(tmp_path):
     kept = _folder(tmp_path / "kept", [_attempt(0, float("nan"))])
     assert compare_results(kept, _folder(tmp_path / "same", [_attempt(0, float("nan"))])).identical
+    infinite = _folder(tmp_path / "infinite", [_attempt(0, float("inf"))])
+    assert compare_results(infinite, _folder(tmp_path / "infinite too", [_attempt(0, float("inf"))])).identical
     differences = compare_results(kept, _folder(tmp_path / "other", [_attempt(0, 0.1)])).differences
     assert {d.column for d in differences} == {"true_error_m", "tracked_error_m"}
 
