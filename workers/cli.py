@@ -717,9 +717,8 @@ def _run_arguments(parser):
 
 
 def _run(args) -> int:
-    from workers.experiments.runner import ObjectsFailed
-
     from workers.experiments.results import results_dir
+    from workers.experiments.runner import ObjectsFailed, logs_dir
 
     out = Path(args.out or Path("datasets") / "experiments" / args.experiment)
     results = Path(args.results) if args.results else results_dir(args.experiment)
@@ -734,7 +733,10 @@ def _run(args) -> int:
         print(f"pushlab run {args.experiment}: interrupted. The attempts and logs so far are kept in {out}; the same "
               "command resumes where this run stopped", file=sys.stderr)
         return 130
-    print(f"results in {out}; the tables and figures to keep in {results}")
+    if args.experiment == "collect-contacts":  # its pushes are data to learn from, not results to keep
+        print(f"results in {out}; the contact learner trains on them: pushlab learn contact {logs_dir(out)} --out M")
+    else:
+        print(f"results in {out}; the tables and figures to keep in {results}")
     return 0
 
 

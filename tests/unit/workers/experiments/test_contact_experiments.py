@@ -22,7 +22,7 @@ def collected(tmp_path_factory):
     return out, rows
 
 
-def test_collection_pushes_at_random_boundary_points_with_goals_from_the_contact(collected):
+def test_collection_pushes_at_random_boundary_points_with_goals_from_the_contact(collected, capsys):
     out, rows = collected
     assert sorted({r["push_kind"] for r in rows}) == ["rotate", "straight"]
     plans = [push for push in iter_recorded_pushes([logs_dir(out)]) if push.plan is not None]
@@ -42,6 +42,11 @@ def test_collection_pushes_at_random_boundary_points_with_goals_from_the_contact
     assert all(r["duration_s"] <= 5.0 + 0.05 for r in executed)  # stopped after 5 s
     again = collect_contacts(["food_box"], out, seed=2, counts={"straight": 2, "rotate": 2})
     assert again == read_attempts(out) and len(again) == len(rows)  # resumed: nothing to do
+    # the command names what trains on the pushes (a collection writes no results folder)
+    assert main(["run", "collect-contacts", "--objects", "food_box", "--out", str(out), "--seed", "2", "--straight",
+                 "2", "--rotate", "2", "--report"]) == 0
+    printed = capsys.readouterr().out
+    assert f"pushlab learn contact {logs_dir(out)}" in printed and "figures to keep" not in printed
 
 
 def test_a_learner_trained_on_the_log_chooses_the_contacts_of_the_evaluation(collected, tmp_path):
