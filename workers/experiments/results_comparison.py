@@ -86,10 +86,11 @@ def _compare_value(comparison: Comparison, source: str, row: str, column: str, a
     comparison.compared[source] += 1
     x, y = _number(a), _number(b)
     if x is not None and y is not None:
+        key = f"{source}/{column}"
         if x == y or (math.isnan(x) and math.isnan(y)):  # equal infinities too
+            comparison.largest.setdefault(key, 0.0)
             return
         gap = abs(x - y)
-        key = f"{source}/{column}"
         comparison.largest[key] = max(comparison.largest.get(key, 0.0), gap)
         if not gap <= tolerance:  # NaN against a number differs
             _differ(comparison, source, row, column, a, b)
