@@ -331,10 +331,9 @@ def singulate_experiment(out: Path, sets: list[str] | None = None, methods: list
     print(format_tables(rows))
     figures = [p for p in (plot_scene_set(out, s, methods) for s in sets) if p is not None]
     if results is not None and rows:
-        commits = sorted({r.get("commit", "") for r in rows} - {""})
+        # the commits the trials ran at: `write_results` names them from each trial's ``commit``
         write_results(results, EXPERIMENT, tables(rows), figures, rows, subject="scene_set", outcome="cause",
-                      counted=("trials", "scene sets"), summary=RESULTS_SUMMARY + (
-                          f" The trials were run at commit {', '.join(f'`{c}`' for c in commits)}." if commits else ""))
+                      counted=("trials", "scene sets"), summary=RESULTS_SUMMARY)
     if failures:
         raise ObjectsFailed(failures)
     return rows
