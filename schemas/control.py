@@ -23,6 +23,10 @@ class BehaviourRequest(Message, kw_only=True):
         arm: ``l``, ``r`` or ``auto`` (the arm on the object's side of the robot).
         epsilon_m: Success when the object is this close to the goal.
         timeout_s: Sim time the control phase may take.
+        hidden_s: Sim time the object may stay hidden under the hand (a proxy carrying it with the hand, no
+            observation) before the behaviour stops (``no_object``); None: it never stops for that and runs on to
+            ``timeout_s`` (the trials of consistent length of ch. 4.2, "stopped all pushing trials after five
+            seconds").
         max_speed_mps: Hand speed limit of the control law.
         episode_id: The episode this behaviour is (empty: the executor numbers it ``behaviour/<n>``).
         labels: The requester's description of it (``object``, ``trial``, ``attempt``, ``seed`` ...), copied into the
@@ -51,6 +55,7 @@ class BehaviourRequest(Message, kw_only=True):
     arm: str = "auto"
     epsilon_m: float = 0.02
     timeout_s: float = 60.0
+    hidden_s: float | None = 3.0
     max_speed_mps: float = 0.05
     episode_id: str = ""
     labels: dict[str, str] = {}

@@ -702,6 +702,10 @@ def _run_arguments(parser):
     parser.add_argument("--rotate", type=int, default=57, help="collect-contacts: rotate pushes per object")
     parser.add_argument("--pushes", type=int, default=15,
                         help="contact-eval: pushes per object, kind and method (default 15, the thesis's)")
+    parser.add_argument("--full-length", action="store_true",
+                        help="collect-contacts, contact-eval: every push runs its 5 s though the hand hides the object "
+                             "(ch. 4.2's trials of consistent length); default: stopped after 3 s hidden, as the "
+                             "shipped models and results ran")
     parser.add_argument("--models", default="datasets/models/contact",
                         help="contact-eval: the contact models (with hold_out/<object>/ for the collection's objects)")
     parser.add_argument("--sets", nargs="*", help="singulate: scene sets (default all five: 2-low-texture, "
@@ -722,8 +726,13 @@ def _run(args) -> int:
 
     out = Path(args.out or Path("datasets") / "experiments" / args.experiment)
     results = Path(args.results) if args.results else results_dir(args.experiment)
+    from workers.experiments.collect_contacts import ProtocolMismatch
+
     try:
         _run_experiment(args, out, results)
+    except ProtocolMismatch as error:
+        print(error, file=sys.stderr)
+        return 2
     except ObjectsFailed as error:
         for name, text in sorted(error.failures.items()):
             print(f"--- {name} failed:\n{text}", file=sys.stderr)
@@ -740,6 +749,13 @@ def _run(args) -> int:
     return 0
 
 
+def _hidden_stop(args) -> float | None:
+    """The ch. 4 pushes' stop for an object hidden under the hand: none with ``--full-length``."""
+    from workers.experiments.collect_contacts import HIDDEN_S
+
+    return None if args.full_length else HIDDEN_S
+
+
 def _run_experiment(args, out: Path, results: Path) -> None:
     if args.experiment == "explore":
         from workers.experiments.explore import PRIMITIVES, PROXIES, explore
@@ -751,12 +767,13 @@ def _run_experiment(args, out: Path, results: Path) -> None:
         from workers.experiments.collect_contacts import collect_contacts
 
         collect_contacts(args.objects, out, seed=args.seed, cells=args.cells,
-                         counts={"straight": args.straight, "rotate": args.rotate}, report_only=args.report)
+                         counts={"straight": args.straight, "rotate": args.rotate}, report_only=args.report,
+                         hidden_s=_hidden_stop(args))
     elif args.experiment == "contact-eval":
         from workers.experiments.contact_eval import contact_eval
 
         contact_eval(args.objects, out, seed=args.seed, cells=args.cells, pushes=args.pushes, models=Path(args.models),
-                     report_only=args.report, results=results)
+                     report_only=args.report, results=results, hidden_s=_hidden_stop(args))
     elif args.experiment == "singulate":
         from workers.experiments.singulation import singulate_experiment
 

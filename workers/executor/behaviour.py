@@ -202,6 +202,9 @@ def check_request(request: BehaviourRequest) -> Behaviour:
               *(v for v in (request.goal_past_contact_m, request.goal_turn_rad) if v is not None)]
     if not all(math.isfinite(v) for v in values) or request.epsilon_m <= 0 or request.max_speed_mps <= 0:
         raise BehaviourRejected("goal, epsilon, timeout and speed must be finite, epsilon and speed positive")
+    if request.hidden_s is not None and not (math.isfinite(request.hidden_s) and request.hidden_s > 0):
+        raise BehaviourRejected(f"hidden_s must be positive and finite, or None (never stop for a hidden object), "
+                                f"got {request.hidden_s}")
     if (request.goal_past_contact_m is not None or request.goal_turn_rad is not None) and request.contact == "goal_ray":
         raise BehaviourRejected("a goal derived from the contact needs a contact rule that chooses one "
                                 "(random or learned), not goal_ray")
@@ -294,7 +297,7 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
 
     which = "right" if side == "r" else "left"
     monitor = Monitor(MonitorConfig(epsilon_m=request.epsilon_m, timeout_s=request.timeout_s,
-                                    check_between=primitive.kind == "push"))
+                                    hidden_s=request.hidden_s, check_between=primitive.kind == "push"))
     planned_from_ns = track.header.stamp_ns
     arm_state = arm.states[side]
     held = track  # the last track: while the object is hidden it repeats the last estimate

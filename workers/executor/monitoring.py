@@ -7,7 +7,8 @@ row (at 15 Hz tracking, two frames are 67 ms: one noisy frame is not a success, 
 a tick that repeats a frame counts once), or an abort reason:
 
 * ``no_object``: the object not detected for ``lost_s`` of sim time, or not seen for ``hidden_s`` while the
-  tracker carried it with the hand that hides it (a state, but not an observation: it never counts toward success);
+  tracker carried it with the hand that hides it (a state, but not an observation: it never counts toward success;
+  ``hidden_s`` None: a hidden object never stops the run);
 * ``not_moving``: neither the hand nor the object faster than ``still_mps`` for ``still_s`` (stuck);
 * ``too_far``: the hand farther than ``max_hand_object_m`` from the object for ``far_s`` (pushing air);
 * ``not_between``: (push laws) the object not between the hand and the goal, by ``between_epsilon_m``, for
@@ -42,7 +43,7 @@ class MonitorConfig:
 
     epsilon_m: float = 0.02
     lost_s: float = 0.5
-    hidden_s: float = 3.0
+    hidden_s: float | None = 3.0
     still_mps: float = 0.002
     still_s: float = 1.0
     max_hand_object_m: float = 0.25
@@ -95,7 +96,8 @@ class Monitor:
             return TIMEOUT
         if self._held(NO_OBJECT, object_xy is None, time_s, config.lost_s):
             return NO_OBJECT
-        if self._held(HIDDEN, object_xy is not None and not seen, time_s, config.hidden_s):
+        if config.hidden_s is not None and self._held(HIDDEN, object_xy is not None and not seen, time_s,
+                                                      config.hidden_s):
             return NO_OBJECT
         if object_xy is None:
             return None

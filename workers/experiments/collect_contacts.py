@@ -14,7 +14,10 @@ For each object, ``straight`` pushes (4.2.1) and ``rotate`` pushes (4.2.2), each
 * rotate: rotate to heading (eqs. 19-20, sigma_g 0.1, sigma_s 0.9), the overhead push starting perpendicular to the
   nearest side of the footprint's rectangle (Fig. 35), the goal heading 180 degrees from the start;
 * every push stops after 5 s of sim time (or earlier by the monitor's abort rules), and is tracked by the
-  ``registered_model`` proxy (it stays on the object under the hand).
+  ``registered_model`` proxy (it stays on the object under the hand). An object hidden under the hand, carried
+  with it by the proxy, stops the push after ``hidden_s`` (`HIDDEN_S`, 3 s, the monitor's, by default; None: the
+  push runs its 5 s, the thesis's "consistent trial lengths for all samples"). Each record names its
+  ``hidden_stop_s``, and a folder is resumed only under the limit its pushes ran with (`check_hidden_stop`).
 
 The thesis collected 163 straight pushes (19 to 43 per object) and 341 rotate pushes (50 to 87 per object); the
 defaults, 30 and 57 per object on the six objects, give 180 and 342. The learner reads the cells' MCAP logs (every
@@ -35,6 +38,7 @@ import numpy as np
 
 from schemas.control import BehaviourRequest
 from schemas.experiment import Attempt
+from workers.executor.monitoring import MonitorConfig
 from workers.experiments.cell import EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED, Cell
 from workers.experiments.progress import ExperimentProgress
 from workers.experiments.runner import AttemptLog, ObjectsFailed, logs_dir, read_attempts, run_objects
@@ -52,24 +56,27 @@ KINDS = {
     "rotate": ("rotate_to_heading", "overhead_push", dict(goal_turn_rad=math.pi)),
 }
 DEFAULT_COUNTS = {"straight": 30, "rotate": 57}
+HIDDEN_S = MonitorConfig().hidden_s  # the default stop for an object hidden under the hand (3 s)
 THESIS_COUNTS = {"straight": 163, "rotate": 341}
 
 
 def contact_request(kind: str, contact: str, arm: str, seed: int, episode_id: str, labels: dict[str, str],
-                    object_xy) -> BehaviourRequest:
+                    object_xy, hidden_s: float | None = HIDDEN_S) -> BehaviourRequest:
     """The behaviour request of one ch. 4 push of ``kind`` with contact rule ``contact`` (``random``,
-    ``learned``), as collection and the contact evaluation send it."""
+    ``learned``), as collection and the contact evaluation send it; ``hidden_s``: the stop for an object hidden
+    under the hand (None: none, the push runs its 5 s)."""
     controller, primitive, fields = KINDS[kind]
     return BehaviourRequest(goal_x_m=float(object_xy[0]), goal_y_m=float(object_xy[1]), proxy=PROXY,
                             controller=controller, primitive=primitive, arm=arm, epsilon_m=0.01, timeout_s=PUSH_S,
-                            contact=contact, contact_seed=seed, episode_id=episode_id,
+                            hidden_s=hidden_s, contact=contact, contact_seed=seed, episode_id=episode_id,
                             labels={**labels, "push_kind": kind, "contact": contact}, **fields)
 
 
 def run_push(cell: Cell, experiment: str, name: str, kind: str, contact: str, trial: int, seed: int,
-             rng: np.random.Generator, log: AttemptLog) -> None:
+             rng: np.random.Generator, log: AttemptLog, hidden_s: float | None = HIDDEN_S) -> None:
     """Places ``name`` at a fresh pose drawn by ``rng`` and runs one push on it (drawn again while the hand cannot
-    be placed, up to `MAX_DRAWS`); records every attempt."""
+    be placed, up to `MAX_DRAWS`), stopped after ``hidden_s`` hidden under the hand (`contact_request`); records
+    every attempt."""
     for draw in range(1, MAX_DRAWS + 1):
         x, y, yaw = EXPERIMENT_WORKSPACE.draw(rng)
         cell.replace(x, y, yaw)
@@ -79,7 +86,7 @@ def run_push(cell: Cell, experiment: str, name: str, kind: str, contact: str, tr
         request = contact_request(kind, contact, arm, push_seed,
                                   f"{experiment}/{name}/{kind}/{contact}/{trial}/{draw}",
                                   dict(experiment=experiment, object=name, trial=str(trial), attempt=str(draw),
-                                       seed=str(seed)), start[:2])
+                                       seed=str(seed)), start[:2], hidden_s)
         result, true_error, final, footprint_error = cell.attempt(request)
         true_heading_error = None
         if result.goal_theta_rad is not None and result.start_theta_rad is not None:
@@ -88,12 +95,35 @@ def run_push(cell: Cell, experiment: str, name: str, kind: str, contact: str, tr
         record = Attempt.of(experiment, name, trial, draw, start, request, result, true_error, final, seed,
                             true_heading_error, footprint_error, commit=cell.commit)
         cell.report(record)
-        log.write({**record.to_json(), "push_kind": kind, "contact": contact})
+        log.write({**record.to_json(), "push_kind": kind, "contact": contact, "hidden_stop_s": hidden_s})
         if result.outcome not in NOT_EXECUTED:
             break
 
 
-def _collect_object(name: str, out: Path, seed: int, counts: dict[str, int]) -> None:
+def hidden_stop(row: dict) -> float | None:
+    """The hidden-object stop the push of record ``row`` ran with (records from before it was named: `HIDDEN_S`,
+    the only one there was)."""
+    return row.get("hidden_stop_s", HIDDEN_S)
+
+
+class ProtocolMismatch(ValueError):
+    """The pushes already in a folder ran under another protocol than the one a run asks for."""
+
+
+def check_hidden_stop(rows: list[dict], hidden_s: float | None, command: str) -> None:
+    """Refuses (`ProtocolMismatch`) to add pushes stopped after ``hidden_s`` to, or to report them with, a folder whose
+    records ``rows`` ran under another stop: their errors would not be of one protocol."""
+    others = sorted({hidden_stop(r) for r in rows} - {hidden_s}, key=str)
+    if others:
+        raise ProtocolMismatch(f"{command}: the pushes in this folder {' and '.join(map(_stop_words, others))}; this "
+                         f"run's would {_stop_words(hidden_s)}. Use another --out, or the option they ran with")
+
+
+def _stop_words(hidden_s: float | None) -> str:
+    return "run their full 5 s (--full-length)" if hidden_s is None else f"stop after {hidden_s:g} s hidden"
+
+
+def _collect_object(name: str, out: Path, seed: int, counts: dict[str, int], hidden_s: float | None) -> None:
     log = AttemptLog(out, name)
     done = Counter((r["push_kind"], r["trial"]) for r in log.done if r["outcome"] not in NOT_EXECUTED
                    or r["attempt"] >= MAX_DRAWS)
@@ -105,7 +135,7 @@ def _collect_object(name: str, out: Path, seed: int, counts: dict[str, int]) -> 
                 if done[(kind, trial)]:
                     continue
                 rng = np.random.default_rng([seed, zlib.crc32(name.encode()), zlib.crc32(kind.encode()), trial])
-                run_push(cell, EXPERIMENT, name, kind, "random", trial, seed, rng, log)
+                run_push(cell, EXPERIMENT, name, kind, "random", trial, seed, rng, log, hidden_s)
     finally:
         cell.close()
 
@@ -115,18 +145,22 @@ def _finished(rows: list[dict]) -> bool:
 
 
 def collect_contacts(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1,
-                     counts: dict[str, int] | None = None, report_only: bool = False) -> list[dict]:
-    """Runs (or resumes) the collection; returns every push record. Prints the counts per object and kind beside
-    the thesis's."""
+                     counts: dict[str, int] | None = None, report_only: bool = False,
+                     hidden_s: float | None = HIDDEN_S) -> list[dict]:
+    """Runs (or resumes) the collection, each push stopped after ``hidden_s`` hidden under the hand (None: never);
+    returns every push record. Prints the counts per object and kind beside the thesis's."""
     names = objects or list(CHAPTER_OBJECTS[4])
     counts = dict(counts or DEFAULT_COUNTS)
+    check_hidden_stop([r for r in read_attempts(Path(out)) if r.get("experiment") == EXPERIMENT], hidden_s,
+                      "pushlab run collect-contacts")
     progress = ExperimentProgress(Path(out), len(names) * sum(counts.values()),
                                   trial_of=lambda r: (r["object"], r["push_kind"], r["trial"])
                                   if r["object"] in names and r["trial"] < counts.get(r["push_kind"], 0) else None,
                                   trial_finished=_finished,
                                   epsilon_m=0.01)
     failures = {} if report_only else run_objects(
-        names, functools.partial(_collect_object, out=Path(out), seed=seed, counts=counts), cells, progress)
+        names, functools.partial(_collect_object, out=Path(out), seed=seed, counts=counts, hidden_s=hidden_s), cells,
+        progress)
     rows = [r for r in read_attempts(Path(out)) if r.get("experiment") == EXPERIMENT and r["object"] in names]
     print(format_counts(rows))
     if failures:

@@ -5,7 +5,9 @@ learner ranks best (``learned``: the robot asks the learner of its cell over the
 its hand cannot reach) and as many with a random contact, the same procedure as the collection's
 (`collect_contacts`): a fresh random pose per push, drawn alike for the two methods (push k of either starts from
 the same pose), straight pushes toward a goal 0.3 m past the centre, rotate pushes toward the heading 180 degrees
-away, 5 s each.
+away, 5 s each. An object hidden under the hand stops a push after 3 s, as in the collection; with ``hidden_s``
+None (``--full-length``) every push runs its 5 s, the thesis's trials of consistent length (the learned contact
+hides the object more often: it ends more pushes early).
 
 The learner of an object of the collection is the one trained without it (``<models>/hold_out/<object>/``, leave
 one object out, as the thesis did); any other object, a library object outside the thesis's six or a user's own,
@@ -30,7 +32,7 @@ import scipy.stats
 
 from workers.executor.monitoring import NO_OBJECT
 from workers.experiments.cell import HALF_RESOLUTION, NOT_EXECUTED, Cell
-from workers.experiments.collect_contacts import KINDS, PROXY, run_push
+from workers.experiments.collect_contacts import HIDDEN_S, KINDS, PROXY, check_hidden_stop, run_push
 from workers.experiments.progress import ExperimentProgress
 from workers.experiments.results import Table, write_results
 from workers.experiments.runner import AttemptLog, ObjectsFailed, logs_dir, read_attempts, run_objects
@@ -75,7 +77,7 @@ def _final_error(row: dict, true: bool) -> float | None:
     return row["true_error_m" if true else "tracked_error_m"]
 
 
-def _evaluate_object(name: str, out: Path, seed: int, pushes: int, models: Path) -> None:
+def _evaluate_object(name: str, out: Path, seed: int, pushes: int, models: Path, hidden_s: float | None) -> None:
     log = AttemptLog(out, name)
     done = {(r["push_kind"], r["contact"], r["trial"]) for r in log.done if r["outcome"] not in NOT_EXECUTED}
     cell = Cell([PROXY], seed, camera=HALF_RESOLUTION, record=logs_dir(out) / name,
@@ -89,22 +91,26 @@ def _evaluate_object(name: str, out: Path, seed: int, pushes: int, models: Path)
                         continue
                     # the same pose draws for both methods: push k of each starts alike
                     rng = np.random.default_rng([seed, zlib.crc32(name.encode()), zlib.crc32(kind.encode()), trial])
-                    run_push(cell, EXPERIMENT, name, kind, method, trial, seed, rng, log)
+                    run_push(cell, EXPERIMENT, name, kind, method, trial, seed, rng, log, hidden_s)
     finally:
         cell.close()
 
 
 def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1, pushes: int = PUSHES,
-                 models: Path = MODELS, report_only: bool = False, results: Path | None = None) -> list[dict]:
-    """Runs (or resumes) the evaluation and writes Figures 38-39 and the medians; returns every executed push."""
+                 models: Path = MODELS, report_only: bool = False, results: Path | None = None,
+                 hidden_s: float | None = HIDDEN_S) -> list[dict]:
+    """Runs (or resumes) the evaluation, each push stopped after ``hidden_s`` hidden under the hand (None: never),
+    and writes Figures 38-39 and the medians; returns every executed push."""
     names = objects or [*CHAPTER_OBJECTS[4], *OUTSIDE_OBJECTS]
+    check_hidden_stop([r for r in read_attempts(Path(out)) if r.get("experiment") == EXPERIMENT], hidden_s,
+                      "pushlab run contact-eval")
     progress = ExperimentProgress(Path(out), len(names) * len(KINDS) * len(METHODS) * pushes,
                                   trial_of=lambda r: (r["object"], r["push_kind"], r["contact"], r["trial"])
                                   if r["object"] in names and r["trial"] < pushes else None,
                                   trial_finished=lambda rows: rows[-1]["outcome"] not in NOT_EXECUTED, epsilon_m=0.01)
     failures = {} if report_only else run_objects(
-        names, functools.partial(_evaluate_object, out=Path(out), seed=seed, pushes=pushes, models=Path(models)),
-        cells, progress)
+        names, functools.partial(_evaluate_object, out=Path(out), seed=seed, pushes=pushes, models=Path(models),
+                                 hidden_s=hidden_s), cells, progress)
     rows = [r for r in read_attempts(Path(out)) if r.get("experiment") == EXPERIMENT and r["object"] in names
             and r["trial"] < pushes and r["outcome"] not in NOT_EXECUTED]  # a report of the first ``pushes`` only
     table = medians(rows)
@@ -115,15 +121,22 @@ def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int
     if results is not None:
         notes = [THESIS_FINDINGS["straight"], THESIS_FINDINGS["rotate"],
                  "Straight: final position error from the goal [m]; rotate: final heading error [rad]; `tracked` as "
-                 "the robot saw it, `true` from truth. `stopped unseen`: pushes the monitor stopped because the "
-                 "object was not seen (`no_object`: not detected for 0.5 s, or hidden under the hand for 3 s). "
-                 "Held-out objects use the learner trained without them; "
-                 f"{', '.join(OUTSIDE_OBJECTS)} the one trained on all six."]
+                 f"the robot saw it, `true` from truth. {_unseen_note(hidden_s)} Held-out objects use the learner "
+                 f"trained without them; {', '.join(OUTSIDE_OBJECTS)} the one trained on all six."]
         write_results(results, "contact-eval", [Table("medians", "Figures 38-39: median final error, learned vs "
                                                                  "random contact", table, notes)], figures, rows)
     if failures:
         raise ObjectsFailed(failures)
     return rows
+
+
+def _unseen_note(hidden_s: float | None) -> str:
+    """What the results' `stopped unseen` counts, under the hidden-object stop ``hidden_s`` the pushes ran with."""
+    lost = "`stopped unseen`: pushes the monitor stopped because the object was not seen (`no_object`: not detected "
+    if hidden_s is None:
+        return (f"{lost}for 0.5 s). An object hidden under the hand stopped no push: every push ran its 5 s "
+                "(`--full-length`).")
+    return f"{lost}for 0.5 s, or hidden under the hand for {hidden_s:g} s)."
 
 
 def medians(rows: list[dict], resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0) -> list[dict]:

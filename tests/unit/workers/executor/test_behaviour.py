@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from bus.codec import decode, encode
 from schemas.base import Header
 from schemas.control import BehaviourRequest, BehaviourResult
 from schemas.geometry import Pose, Vector3
@@ -95,12 +96,15 @@ class FakeArm:
 
 class FakePerception:
     """The object as a proxy sees it: exact, with its footprint, except on the ticks listed in ``hidden`` (where,
-    as the tracker does, the track repeats the last estimate, not detected), and off by ``bias_under_hand`` (x, y)
-    while a hand is down at the object."""
+    as the tracker does, the track repeats the last estimate, not detected; ``carried``: the object where it is,
+    carried with the hand that hides it, as the ``registered_model`` proxy's track), and off by ``bias_under_hand``
+    (x, y) while a hand is down at the object."""
 
     def __init__(self, world: World, hidden: set[int] = frozenset(), present: bool = True,
-                 every_ticks: int = 1, height_m: float = 0.06, bias_under_hand=(0.0, 0.0)) -> None:
+                 every_ticks: int = 1, height_m: float = 0.06, bias_under_hand=(0.0, 0.0),
+                 carried: bool = False) -> None:
         self.world, self.hidden, self.present, self.every_ticks = world, hidden, present, every_ticks
+        self.carried = carried
         self.height_m, self.bias_under_hand = height_m, np.asarray(bias_under_hand, dtype=float)
         self.resets: list[list[str] | None] = []
         self.last = ObjectState()
@@ -111,6 +115,10 @@ class FakePerception:
     def track(self, proxy: str, stamp_ns: int) -> TrackedObject:
         tick = round(stamp_ns / TICK_NS) // self.every_ticks * self.every_ticks  # the newest camera frame's
         stamp_ns = tick * TICK_NS
+        if self.present and tick in self.hidden and self.carried:
+            self.last = ObjectState(x_m=float(self.world.xy[0]), y_m=float(self.world.xy[1]))
+            return TrackedObject(header=Header(stamp_ns=stamp_ns), proxy=proxy, detected=False, hidden_by_hand=True,
+                                 reason="hidden by the hand", object=self.last)
         if not self.present or tick in self.hidden:
             return TrackedObject(header=Header(stamp_ns=stamp_ns), proxy=proxy, detected=False, reason="hidden",
                                  object=self.last)
@@ -196,6 +204,23 @@ def test_through_a_detection_gap_the_law_goes_on_and_only_detected_ticks_are_rec
     assert len(records) < result.ticks and not {r.tick for r in records} & {t + 1 for t in hidden}
 
 
+def test_an_object_hidden_under_the_hand_stops_the_push_after_hidden_s_or_with_none_never():
+    def push(hidden_s):
+        world = World(0.65, 0.1)
+        request = BehaviourRequest(goal_x_m=0.65, goal_y_m=-0.4, proxy="centroid", controller="centroid_alignment",
+                                   primitive="overhead_push", arm="l", epsilon_m=0.01, timeout_s=5.0,
+                                   hidden_s=hidden_s)
+        perception = FakePerception(world, hidden=set(range(20, 1000)), carried=True)  # hidden once it pushes
+        return _run(request, world, perception)
+
+    stopped, _, _, _ = push(3.0)
+    assert stopped.outcome == "no_object" and 3.0 < stopped.duration_s < 4.0
+    full, _, _, records = push(None)
+    assert full.outcome == "timeout" and full.duration_s == pytest.approx(5.0, abs=0.05)
+    assert full.position_error_m < stopped.position_error_m  # pushed on, carried with the hand
+    assert records and max(r.tick for r in records) <= 20  # only ticks with a detection (a frame before) are recorded
+
+
 def test_the_plan_names_the_track_the_contact_and_the_start_and_each_record_its_frame_and_age():
     world, plans = World(0.65, 0.1), []
     request = BehaviourRequest(goal_x_m=0.65, goal_y_m=-0.1, proxy="centroid", controller="centroid_alignment",
@@ -264,10 +289,19 @@ def test_a_pull_grasps_at_the_rectangle_centre_and_closes_the_fingers_before_the
     (dict(controller="mpc", primitive="gripper_pull"), "not gripper_pull"),
     (dict(controller="rotate_to_heading", proxy="centroid"), "needs an orientation"),
     (dict(goal_x_m=math.nan), "finite"),
+    (dict(hidden_s=0.0), "hidden_s must be positive and finite, or None"),
+    (dict(hidden_s=math.nan), "hidden_s must be positive and finite, or None"),
 ])
 def test_requests_are_checked_before_anything_moves(fields, message):
     with pytest.raises(BehaviourRejected, match=message):
         check_request(BehaviourRequest(**{"goal_x_m": 0.7, "goal_y_m": 0.0, **fields}))
+
+
+def test_a_request_may_lift_the_hidden_object_limit_and_it_travels_in_the_message():
+    request = BehaviourRequest(goal_x_m=0.7, goal_y_m=0.0, hidden_s=None)
+    assert check_request(request).request.hidden_s is None
+    assert decode(encode(request), BehaviourRequest).hidden_s is None
+    assert BehaviourRequest(goal_x_m=0.7, goal_y_m=0.0).hidden_s == 3.0  # a request without the field: as before
 
 
 def test_a_behaviour_for_a_comparison_of_proxies_has_perception_track_every_configured_proxy():

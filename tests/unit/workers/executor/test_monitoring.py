@@ -74,3 +74,15 @@ def test_a_state_carried_with_the_hand_is_never_a_success_and_ends_after_hidden_
     assert _run(Monitor(), hidden, seen=[True] * 3 + [False] * 117) == (NO_OBJECT, 3 + 90)  # 3 s after hiding
     glimpses = [True, False, False, False, False] * 24  # seen again every sixth of a second: goes on
     assert _run(Monitor(), hidden, seen=glimpses) == (None, 120)
+
+
+def test_with_no_hidden_limit_a_hidden_object_runs_to_the_timeout_and_is_still_never_a_success():
+    hidden = [_pushing(k) for k in range(180)]
+    seen = [True] * 3 + [False] * 177
+    full_length = MonitorConfig(hidden_s=None, timeout_s=5.0)
+    assert _run(Monitor(full_length), hidden, seen=seen) == (TIMEOUT, 151)  # 5 s, not the 3 s hidden limit
+    assert _run(Monitor(MonitorConfig(timeout_s=5.0)), hidden, seen=seen) == (NO_OBJECT, 93)
+    arrived = [((0.895, 0.0), (0.795, 0.0))] * 30
+    assert _run(Monitor(full_length), arrived, seen=[False] * 30) == (None, 30)
+    lost = [_pushing(k) for k in range(3)] + [(None, (0.56, 0.0))] * 30
+    assert _run(Monitor(full_length), lost) == (NO_OBJECT, 18)  # an object not detected at all still stops it

@@ -47,6 +47,13 @@ def test_collection_pushes_at_random_boundary_points_with_goals_from_the_contact
                  "2", "--rotate", "2", "--report"]) == 0
     printed = capsys.readouterr().out
     assert f"pushlab learn contact {logs_dir(out)}" in printed and "figures to keep" not in printed
+    # each record names the hidden-object stop it ran with; a folder is not resumed under another
+    assert {r["hidden_stop_s"] for r in rows} == {3.0}
+    assert main(["run", "collect-contacts", "--objects", "food_box", "--out", str(out), "--seed", "2", "--straight",
+                 "3", "--rotate", "2", "--full-length"]) == 2
+    refused = capsys.readouterr().err
+    assert "stop after 3 s hidden" in refused and "would run their full 5 s (--full-length)" in refused
+    assert read_attempts(out) == again  # nothing run, nothing lost
 
 
 def test_a_learner_trained_on_the_log_chooses_the_contacts_of_the_evaluation(collected, tmp_path):
@@ -104,3 +111,17 @@ def test_the_difference_of_medians_in_truth_comes_with_a_bootstrap_interval_that
     entry = medians([row("learned", 0.1), row("random", 0.2), {**row("random", 0.3), "outcome": "no_object"}])[0]
     assert entry["difference 95% low"] is None and entry["lower in truth, 95%"] is None
     assert entry["learned stopped unseen"] == 0 and entry["random stopped unseen"] == 1
+
+
+def test_records_from_before_the_hidden_stop_was_named_count_as_the_3_s_stop_they_ran_with():
+    from workers.experiments.collect_contacts import ProtocolMismatch, check_hidden_stop
+
+    legacy, full = {"outcome": "timeout"}, {"outcome": "timeout", "hidden_stop_s": None}
+    check_hidden_stop([legacy, {"hidden_stop_s": 3.0}], 3.0, "run")
+    check_hidden_stop([full], None, "run")
+    with pytest.raises(ProtocolMismatch, match="the pushes in this folder stop after 3 s hidden; this run's would run "
+                                               "their full 5 s"):
+        check_hidden_stop([legacy], None, "run")
+    with pytest.raises(ProtocolMismatch, match=r"stop after 3 s hidden and run their full 5 s \(--full-length\); "
+                                               "this run's would stop after 2 s hidden"):
+        check_hidden_stop([legacy, full], 2.0, "run")
