@@ -111,12 +111,13 @@ class ProtocolMismatch(ValueError):
 
 
 def check_hidden_stop(rows: list[dict], hidden_s: float | None, command: str) -> None:
-    """Refuses (`ProtocolMismatch`) to add pushes stopped after ``hidden_s`` to, or to report them with, a folder whose
-    records ``rows`` ran under another stop: their errors would not be of one protocol."""
+    """Refuses (`ProtocolMismatch`) to add pushes stopped after ``hidden_s`` to, or to report them with, a folder
+    whose records ``rows`` ran under another stop: their errors would not be of one protocol."""
     others = sorted({hidden_stop(r) for r in rows} - {hidden_s}, key=str)
     if others:
-        raise ProtocolMismatch(f"{command}: the pushes in this folder {' and '.join(map(_stop_words, others))}; this "
-                         f"run's would {_stop_words(hidden_s)}. Use another --out, or the option they ran with")
+        raise ProtocolMismatch(f"{command}: the pushes in this folder {' and '.join(map(_stop_words, others))}; "
+                               f"this run's would {_stop_words(hidden_s)}. Use another --out, or the option they "
+                               "ran with")
 
 
 def _stop_words(hidden_s: float | None) -> str:
