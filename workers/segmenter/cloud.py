@@ -45,8 +45,9 @@ def backproject(depth_m: np.ndarray, intrinsics: Intrinsics, stride: int = 1,
     valid = valid_pixels(depth, stride)
     if exclude is not None:
         valid &= ~np.asarray(exclude, dtype=bool)[::stride, ::stride]
+    # the depths by the mask, in np.nonzero's row-major order: several times quicker than indexing by its two arrays
+    z = depth[::stride, ::stride][valid]
     rows, cols = np.nonzero(valid)
-    z = depth[::stride, ::stride][rows, cols]
     rows = rows * stride
     cols = cols * stride
     points = np.empty((len(z), 3), dtype=np.float32)  # each column computed in float64, stored as float32

@@ -153,10 +153,11 @@ def segment(depth_m: np.ndarray, intrinsics: Intrinsics, camera_to_robot: np.nda
     scale = np.array([1.0, 1.0, config.cluster_vertical_scale], dtype=points.dtype)
     labels = euclidean_clusters(points[coarse] * scale, config.cluster_tolerance_m)[coarse_of]
     clusters, dropped = [], 0
-    for label in np.unique(labels):
-        members = np.flatnonzero(labels == label)
-        if not config.min_occluded_cluster_points <= len(members) <= config.max_cluster_points:
-            continue
+    # each cluster's members, ascending, from one stable sort (not a pass over every point for each of ~16 labels)
+    sizes = np.bincount(labels)
+    by_label, ends = np.argsort(labels, kind="stable"), np.cumsum(sizes)
+    for label in np.flatnonzero((sizes >= config.min_occluded_cluster_points) & (sizes <= config.max_cluster_points)):
+        members = by_label[ends[label] - sizes[label]:ends[label]]
         near_robot, occlusion_edge = 0.0, None
         if ring is not None:
             uv = pixels[members]

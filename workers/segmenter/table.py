@@ -98,13 +98,50 @@ class TableFit:
         return points @ self.normal.astype(np.float32) + np.float32(self.offset_m)
 
     def contains_xy(self, xy: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
-        """Whether each (x, y) lies inside the outline, at least ``margin_m`` from its edge (negative: outside by)."""
+        """Whether each (x, y) lies inside the outline, at least ``margin_m`` from its edge (negative: outside by).
+
+        Shapely's answer (`shapely.contains_xy`: strictly inside), every point. With no margin and a convex outline
+        (a found table's), most points are decided in numpy by the side of each edge they lie on, several times
+        quicker; the points within rounding of an edge's line (`_EDGE_TOLERANCE`) are left to shapely."""
         if len(self.polygon) < 3:
             return np.zeros(len(xy), dtype=bool)
         outline = shapely.Polygon(self.polygon)
         if margin_m:
             outline = outline.buffer(-margin_m)
+        elif _convex_counter_clockwise(self.polygon):
+            inside, undecided = _inside_convex(self.polygon, xy)
+            if np.any(undecided):
+                chosen = xy[undecided]
+                inside[undecided] = shapely.contains_xy(outline, chosen[:, 0], chosen[:, 1])
+            return inside
         return shapely.contains_xy(outline, xy[:, 0], xy[:, 1])
+
+
+# |cross product| (m^2) below which a point's side of an edge is left to shapely: far above the rounding of the
+# float64 products of table-sized coordinates (~1e-16 m^2), far below any distance that matters
+_EDGE_TOLERANCE = 1e-10
+
+
+def _convex_counter_clockwise(polygon: np.ndarray) -> bool:
+    """Whether ``polygon`` turns left or goes straight at every vertex, left at one at least (convex,
+    counter-clockwise). A turn that rounding makes a hair's right is not convex: shapely decides then."""
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    following = np.roll(edges, -1, axis=0)
+    turns = edges[:, 0] * following[:, 1] - edges[:, 1] * following[:, 0]
+    return bool(np.all(turns >= 0.0) and np.any(turns > 0.0))
+
+
+def _inside_convex(polygon: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For a convex counter-clockwise ``polygon``: which points of ``xy`` lie inside it (left of every edge by more
+    than `_EDGE_TOLERANCE`), and which are undecided (within it of an edge's line, and right of none by more)."""
+    x, y = xy[:, 0].astype(np.float64), xy[:, 1].astype(np.float64)
+    inside = np.ones(len(xy), dtype=bool)
+    outside = np.zeros(len(xy), dtype=bool)
+    for (ax, ay), (bx, by) in zip(polygon, np.roll(polygon, -1, axis=0)):
+        side = (bx - ax) * (y - ay) - (by - ay) * (x - ax)  # (b - a) x (p - a): positive on the edge's left
+        inside &= side > _EDGE_TOLERANCE
+        outside |= side < -_EDGE_TOLERANCE
+    return inside, ~inside & ~outside
 
 
 def _upward(plane: np.ndarray) -> tuple[np.ndarray, float]:

@@ -72,3 +72,23 @@ def test_a_stream_keeps_its_table_for_the_kept_frames_and_forgets_it_after_a_res
         table = find_table(cloud, TableConfig(), seed=2, known=every_frame.known(stamp))
         every_frame.remember(table)
         assert not table.kept
+
+
+def test_inside_the_outline_is_shapelys_answer_for_every_point_on_edges_and_corners_too():
+    import shapely
+
+    from workers.segmenter.table import TableFit
+
+    rng = np.random.default_rng(4)
+    angles = np.sort(rng.uniform(0, 2 * np.pi, 12))
+    convex = np.column_stack([0.7 + 0.5 * np.cos(angles), 0.4 * np.sin(angles)])  # counter-clockwise
+    corners = np.array([[0.2, -0.4], [1.2, -0.4], [1.2, 0.4], [0.2, 0.4]])
+    notched = np.array([[0.2, -0.4], [1.2, -0.4], [0.7, 0.0], [1.2, 0.4], [0.2, 0.4]])  # not convex: shapely's
+    for polygon in (convex, convex[::-1], corners, corners[::-1], notched):
+        points = rng.uniform([0.0, -0.6], [1.4, 0.6], (5000, 2)).astype(np.float32)
+        on_edges = polygon + rng.uniform(0, 1, (len(polygon), 1)) * (np.roll(polygon, -1, axis=0) - polygon)
+        exact = np.vstack([polygon, on_edges, [[0.2, 0.0], [0.7, 0.4], [1.2, 0.1]]])  # float64: on the lines
+        for xy in (points, exact, exact.astype(np.float32)):
+            expected = shapely.contains_xy(shapely.Polygon(polygon), xy[:, 0], xy[:, 1])
+            assert np.array_equal(TableFit("ok", polygon=polygon).contains_xy(xy), expected)
+        assert 0 < TableFit("ok", polygon=polygon).contains_xy(points).sum() < len(points)
