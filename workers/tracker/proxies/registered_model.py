@@ -152,6 +152,14 @@ def outline_samples(boundary: np.ndarray, spacing_m: float, smoothing_m: float =
     return points, normals
 
 
+def _weighted_mean(points: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """``np.average(points, axis=0, weights=weights)`` for (n, 2) ``points``, by the same operations in the same
+    order (the same bits), without its argument handling, which cost more than the sums on a model's outline.
+    The weights must not sum to 0."""
+    column = weights[:, None]
+    return np.multiply(points, column).sum(axis=0) / column.sum(axis=0)
+
+
 def _rotation(theta: float) -> np.ndarray:
     c, s = np.cos(theta), np.sin(theta)
     return np.array([[c, -s], [s, c]])
@@ -470,8 +478,8 @@ class RegisteredModelProxy:
         residual = float(np.sqrt(np.sum(weights * distances ** 2) / max(np.sum(weights), 1e-12)))
         beyond = self._beyond(local, nearest)
         world = self._model[0][nearest] @ rotation.T + t
-        information = self._information(world, nearest, distances, rotation)
-        pivot = np.average(world, axis=0, weights=weights) if np.sum(weights) > 0.0 else t
+        pivot = _weighted_mean(world, weights) if np.sum(weights) > 0.0 else t
+        information = self._information(world, nearest, weights, rotation, pivot)
         return _Fit(t, theta, float(np.mean(distances < self.inlier_m)), residual,
                     float(np.mean(beyond > self.outside_m)), information, held, pivot)
 
@@ -479,23 +487,22 @@ class RegisteredModelProxy:
         """Tukey's biweight of ``distances`` at ``robust_m``: the pairs' weights in registration and its measures."""
         return np.clip(1.0 - (distances / self.robust_m) ** 2, 0.0, None) ** 2
 
-    def _information(self, world: np.ndarray, nearest: np.ndarray, distances: np.ndarray,
-                     rotation: np.ndarray) -> np.ndarray:
+    def _information(self, world: np.ndarray, nearest: np.ndarray, weights: np.ndarray, rotation: np.ndarray,
+                     centre: np.ndarray) -> np.ndarray:
         """How well pairs with the model's outline points ``nearest`` (at ``world`` on the table, the model turned
-        by ``rotation``, ``distances`` from the visible points) fix the model's pose: J^T W J / sum W, rows J = (n,
-        (a x n') / r) for the pair's shape normal n (`_shape_normals`: the raster's staircase smoothed away), its
-        normal n', the arm a from the pairs' weighted centre and the model's RMS radius r (rad to m at the model's
-        size), weights W Tukey's biweight of the distances at ``robust_m``. Along a unit direction u of (x, y, r theta)
+        by ``rotation``, ``weights`` the pairs' Tukey weights, `_tukey`, ``centre`` their weighted centre) fix the
+        model's pose: J^T W J / sum W, rows J = (n, (a x n') / r) for the pair's shape normal n (`_shape_normals`:
+        the raster's staircase smoothed away), its normal n', the arm a from the centre and the model's RMS radius r
+        (rad to m at the model's size), weights W. Along a unit direction u of (x, y, r theta)
         the value u^T I u is near 0 when nothing seen says where the model stops moving along u: a translation
         along the sides of a long object seen without its ends, a turn about a small piece of outline; a whole
         rectangle gives its short sides' share of the outline along its long axis."""
-        weights = self._tukey(distances)
         total = float(np.sum(weights))
         if total <= 0.0:
             return np.zeros((3, 3))
         normals = self._shape_normals[nearest] @ rotation.T
         fine = self._model[1][nearest] @ rotation.T
-        arm = world - np.average(world, axis=0, weights=weights)
+        arm = world - centre
         rows = np.column_stack([normals, (arm[:, 0] * fine[:, 1] - arm[:, 1] * fine[:, 0])
                                 / max(self._radius_m, 1e-6)])
         return (rows * weights[:, None]).T @ rows / max(total, self.information_floor * len(self._model[0]))
@@ -523,12 +530,12 @@ class RegisteredModelProxy:
             weights = self._tukey(residuals)
             if np.count_nonzero(weights) < self.min_points:
                 return None
-            pivot = np.average(world, axis=0, weights=weights)
+            pivot = _weighted_mean(world, weights)
             arm = world - pivot
             jacobian = np.column_stack([normals, normals[:, 1] * arm[:, 0] - normals[:, 0] * arm[:, 1]])
             weighted = jacobian * weights[:, None]
             step = np.linalg.solve(weighted.T @ jacobian + 1e-9 * np.eye(3), weighted.T @ residuals)
-            remap, held = self._remap(self._information(world, nearest, np.abs(residuals), rotation))
+            remap, held = self._remap(self._information(world, nearest, weights, rotation, pivot))
             if np.any(remap):
                 back = float(anchor[1] - theta)
                 to_anchor = np.append(anchor[0] - pivot - _rotation(back) @ (t - pivot), back) * scale

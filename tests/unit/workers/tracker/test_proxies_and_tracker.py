@@ -509,7 +509,7 @@ def test_a_view_of_a_small_share_of_the_model_counts_for_that_share_of_it():
     0.8 cm says more about where a 4.5 cm box is than about a 15 cm brush, which it no longer fixes along its axis
     (measured at `49f643b`: a 2 cm piece of a small brush under the fingertips, read as fixing its pose, turned and
     slid the model 1 cm a frame along the brush at rest, 5.8 cm off). A view of the whole outline is unchanged."""
-    from workers.tracker.proxies.registered_model import _rotation
+    from workers.tracker.proxies.registered_model import _rotation, _weighted_mean
 
     corner = np.array([(0.734 + 0.002 * k, 0.0225) for k in range(9)]
                       + [(0.75, 0.0225 - 0.002 * k) for k in range(1, 5)])
@@ -525,7 +525,8 @@ def test_a_view_of_a_small_share_of_the_model_counts_for_that_share_of_it():
             def paired(points):  # each point with the model's nearest outline point, where it lies (weight 1)
                 _, nearest = proxy._tree.query((points - t) @ rotation)
                 world = proxy._model[0][nearest] @ rotation.T + t
-                return proxy._information(world, nearest, np.zeros(len(points)), rotation)
+                weights = np.ones(len(points))
+                return proxy._information(world, nearest, weights, rotation, _weighted_mean(world, weights))
 
             information[floor] = paired(corner), paired(proxy.outline()), len(proxy._model[0])
         (plain, plain_whole, points), (floored, floored_whole, _) = information[0.0], information[0.1]
@@ -582,3 +583,13 @@ def test_a_fit_from_another_start_is_kept_only_where_what_is_seen_puts_it(held):
     else:
         estimate = proxy.estimate(ProxyInput(box))
         assert estimate.quality == pytest.approx(0.7)
+
+
+def test_the_registered_models_weighted_centre_is_numpys_average_to_the_bit():
+    from workers.tracker.proxies.registered_model import _weighted_mean
+
+    rng = np.random.default_rng(5)
+    for n in [*range(1, 140), 300, 1000, 4000]:  # across numpy's blocks of pairwise summation
+        points = rng.normal(0.6, 0.2, (n, 2))
+        weights = np.clip(1.0 - rng.normal(size=n) ** 2, 0.0, None) ** 2 + 1e-3  # Tukey-like, some near 0
+        assert np.array_equal(_weighted_mean(points, weights), np.average(points, axis=0, weights=weights))
