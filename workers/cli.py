@@ -721,13 +721,12 @@ def _run_arguments(parser):
 
 
 def _run(args) -> int:
+    from workers.experiments.collect_contacts import ProtocolMismatch
     from workers.experiments.results import results_dir
     from workers.experiments.runner import ObjectsFailed, logs_dir
 
     out = Path(args.out or Path("datasets") / "experiments" / args.experiment)
     results = Path(args.results) if args.results else results_dir(args.experiment)
-    from workers.experiments.collect_contacts import ProtocolMismatch
-
     try:
         _run_experiment(args, out, results)
     except ProtocolMismatch as error:
