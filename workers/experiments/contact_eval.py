@@ -7,7 +7,7 @@ its hand cannot reach) and as many with a random contact, the same procedure as 
 the same pose), straight pushes toward a goal 0.3 m past the centre, rotate pushes toward the heading 180 degrees
 away, 5 s each. An object hidden under the hand stops a push after 3 s, as in the collection; with ``hidden_s``
 None (``--full-length``) every push runs its 5 s, the thesis's trials of consistent length (under the 3 s stop, the
-learned contacts ended 41 of 180 straight pushes hidden, the random ones 27, at `fb11fb4`).
+learned contacts ended 41 of 180 straight pushes unseen (`no_object`), the random ones 27, at `fb11fb4`).
 
 The learner of an object of the collection is the one trained without it (``<models>/hold_out/<object>/``, leave
 one object out, as the thesis did); any other object, a library object outside the thesis's six or a user's own,
