@@ -123,12 +123,14 @@ _EDGE_TOLERANCE = 1e-10
 
 
 def _convex_counter_clockwise(polygon: np.ndarray) -> bool:
-    """Whether ``polygon`` turns left or goes straight at every vertex, left at one at least (convex,
-    counter-clockwise). A turn that rounding makes a hair's right is not convex: shapely decides then."""
+    """Whether ``polygon`` turns left or goes straight at every vertex and turns once around in all (convex,
+    counter-clockwise; a star's outline turns left at every vertex too, but twice around). A turn that rounding
+    makes a hair's right is not convex: shapely decides then."""
     edges = np.roll(polygon, -1, axis=0) - polygon
     following = np.roll(edges, -1, axis=0)
     turns = edges[:, 0] * following[:, 1] - edges[:, 1] * following[:, 0]
-    return bool(np.all(turns >= 0.0) and np.any(turns > 0.0))
+    around = float(np.sum(np.arctan2(turns, np.sum(edges * following, axis=1))))
+    return bool(np.all(turns >= 0.0)) and abs(around - 2 * np.pi) < 1e-6
 
 
 def _inside_convex(polygon: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

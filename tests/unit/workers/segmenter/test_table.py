@@ -84,7 +84,8 @@ def test_inside_the_outline_is_shapelys_answer_for_every_point_on_edges_and_corn
     convex = np.column_stack([0.7 + 0.5 * np.cos(angles), 0.4 * np.sin(angles)])  # counter-clockwise
     corners = np.array([[0.2, -0.4], [1.2, -0.4], [1.2, 0.4], [0.2, 0.4]])
     notched = np.array([[0.2, -0.4], [1.2, -0.4], [0.7, 0.0], [1.2, 0.4], [0.2, 0.4]])  # not convex: shapely's
-    for polygon in (convex, convex[::-1], corners, corners[::-1], notched):
+    star = np.array([(0.7 + 0.5 * np.cos(a), 0.4 * np.sin(a)) for a in np.arange(5) * 4 * np.pi / 5])  # twice round
+    for polygon in (convex, convex[::-1], corners, corners[::-1], notched, star):
         points = rng.uniform([0.0, -0.6], [1.4, 0.6], (5000, 2)).astype(np.float32)
         on_edges = polygon + rng.uniform(0, 1, (len(polygon), 1)) * (np.roll(polygon, -1, axis=0) - polygon)
         exact = np.vstack([polygon, on_edges, [[0.2, 0.0], [0.7, 0.4], [1.2, 0.1]]])  # float64: on the lines
