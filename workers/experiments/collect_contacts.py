@@ -76,7 +76,8 @@ def run_push(cell: Cell, experiment: str, name: str, kind: str, contact: str, tr
              rng: np.random.Generator, log: AttemptLog, hidden_s: float | None = HIDDEN_S) -> None:
     """Places ``name`` at a fresh pose drawn by ``rng`` and runs one push on it (drawn again while the hand cannot
     be placed, up to `MAX_DRAWS`), stopped after ``hidden_s`` hidden under the hand (`contact_request`); records
-    every attempt."""
+    every attempt. The episode's labels name the cell's commit, so that what learns from the logs alone can say
+    which code ran the pushes."""
     for draw in range(1, MAX_DRAWS + 1):
         x, y, yaw = EXPERIMENT_WORKSPACE.draw(rng)
         cell.replace(x, y, yaw)
@@ -86,7 +87,7 @@ def run_push(cell: Cell, experiment: str, name: str, kind: str, contact: str, tr
         request = contact_request(kind, contact, arm, push_seed,
                                   f"{experiment}/{name}/{kind}/{contact}/{trial}/{draw}",
                                   dict(experiment=experiment, object=name, trial=str(trial), attempt=str(draw),
-                                       seed=str(seed)), start[:2], hidden_s)
+                                       seed=str(seed), commit=cell.commit), start[:2], hidden_s)
         result, true_error, final, footprint_error = cell.attempt(request)
         true_heading_error = None
         if result.goal_theta_rad is not None and result.start_theta_rad is not None:

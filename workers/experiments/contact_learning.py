@@ -84,8 +84,9 @@ def evaluate_contact_learning(paths: list[str | Path], results: Path, out: Path,
         tables.append(Table("search_rotate", "The same search, rotate pushes (the ten best by L1)",
                             parameter_search(examples, ROTATE)[:10], ["`mean 1st predicted`: rad of turn (higher is "
                                                                       "better)."]))
-    rows = [{"object": e.object, "seed": int(e.labels.get("seed", 0)), "outcome": e.labels.get("outcome", "")}
-            for e in examples]
+    # the commit each push ran at, from its episode's labels (logs from before the label name none: `unrecorded`)
+    rows = [{"object": e.object, "seed": int(e.labels.get("seed", 0)), "outcome": e.labels.get("outcome", ""),
+             "commit": e.labels.get("commit", "")} for e in examples]
     summary = (f"{len(examples)} pushes read from the logs in {read_s:.0f} s; the validation fits "
                f"{4 * len({e.object for e in examples})} SVRs per table.")
     missing = [kind for kind in (STRAIGHT, ROTATE) if kind not in kinds]

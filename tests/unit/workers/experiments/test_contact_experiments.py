@@ -27,6 +27,7 @@ def test_collection_pushes_at_random_boundary_points_with_goals_from_the_contact
     assert sorted({r["push_kind"] for r in rows}) == ["rotate", "straight"]
     plans = [push for push in iter_recorded_pushes([logs_dir(out)]) if push.plan is not None]
     assert plans and all(p.plan.contact_rule == "random" for p in plans)
+    assert {p.labels["commit"] for p in plans} == {rows[0]["commit"]} and rows[0]["commit"]  # the log names it too
     for push in plans:
         plan = push.plan
         contact, centre = np.array([plan.contact.x, plan.contact.y]), plan.object.xy

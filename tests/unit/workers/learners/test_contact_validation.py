@@ -72,3 +72,18 @@ def test_logs_of_one_push_kind_give_that_kinds_tables_and_figures_only(examples,
     assert {"table8", "table8_truth", "search_straight"} <= both and names <= both
     assert sorted(p.name for p in (tmp_path / "o2").glob("*.png")) == ["figure36.png", "figure37.png", "figure40.png",
                                                                        "figure41.png"]
+
+
+def test_the_results_name_the_commit_each_push_ran_at_from_its_episodes_labels(examples, tmp_path, monkeypatch):
+    import dataclasses
+    import json
+
+    from workers.experiments import contact_learning
+
+    labelled = [dataclasses.replace(e, labels={**e.labels, "commit": "a1b2c3d"}) if k % 2 else e
+                for k, e in enumerate(examples)]
+    monkeypatch.setattr(contact_learning, "examples_from_logs", lambda paths, where: labelled)
+    contact_learning.evaluate_contact_learning(["logs"], tmp_path / "results", tmp_path / "out")
+    provenance = json.loads((tmp_path / "results" / "provenance.json").read_text())
+    assert provenance["attempt_commits"] == {"a1b2c3d": len(examples) // 2,
+                                             "unrecorded": len(examples) - len(examples) // 2}
