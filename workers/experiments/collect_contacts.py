@@ -40,6 +40,7 @@ from schemas.control import BehaviourRequest
 from schemas.experiment import Attempt
 from workers.executor.monitoring import MonitorConfig
 from workers.experiments.cell import EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED, Cell
+from workers.experiments.manifest import ProtocolMismatch, check_protocol
 from workers.experiments.progress import ExperimentProgress
 from workers.experiments.runner import AttemptLog, ObjectsFailed, logs_dir, read_attempts, run_objects
 from workers.geometry import wrap_angle
@@ -107,10 +108,6 @@ def hidden_stop(row: dict) -> float | None:
     return row.get("hidden_stop_s", HIDDEN_S)
 
 
-class ProtocolMismatch(ValueError):
-    """The pushes already in a folder ran under another protocol than the one a run asks for."""
-
-
 def check_hidden_stop(rows: list[dict], hidden_s: float | None, command: str) -> None:
     """Refuses (`ProtocolMismatch`) to add pushes stopped after ``hidden_s`` to, or to report them with, a folder
     whose records ``rows`` ran under another stop: their errors would not be of one protocol."""
@@ -155,6 +152,8 @@ def collect_contacts(objects: list[str] | None, out: Path, seed: int = 0, cells:
     counts = dict(counts or DEFAULT_COUNTS)
     check_hidden_stop([r for r in read_attempts(Path(out)) if r.get("experiment") == EXPERIMENT], hidden_s,
                       "pushlab run collect-contacts")
+    if not report_only:
+        check_protocol(Path(out), "collect-contacts", {"seed": seed, "hidden_stop_s": hidden_s})
     progress = ExperimentProgress(Path(out), len(names) * sum(counts.values()),
                                   trial_of=lambda r: (r["object"], r["push_kind"], r["trial"])
                                   if r["object"] in names and r["trial"] < counts.get(r["push_kind"], 0) else None,

@@ -26,6 +26,7 @@ from schemas.control import BehaviourRequest
 from schemas.experiment import Attempt
 from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED,
                                      Cell, random_goal)
+from workers.experiments.manifest import check_protocol
 from workers.experiments.progress import ExperimentProgress
 from workers.experiments.results import Table, write_results
 from workers.experiments.runner import (AttemptLog, ObjectsFailed, count_within, footprint_errors, logs_dir,
@@ -94,6 +95,8 @@ def compare_controllers(objects: list[str] | None, out: Path, seed: int = 0, cel
     lines)."""
     names = objects or list(CHAPTER_OBJECTS[5])
     proxy_class(proxy)  # an unknown name fails here, before any cell starts
+    if not report_only:
+        check_protocol(Path(out), "compare-controllers", {"seed": seed, "proxy": proxy})
     progress = ExperimentProgress(
         Path(out), len(names) * len(CONTROLLERS) * trials, trial_of=lambda r: (r["object"], r["controller"], r["trial"])
         if r["object"] in names and r["controller"] in CONTROLLERS and r["trial"] < trials else None,

@@ -33,6 +33,7 @@ import scipy.stats
 from workers.executor.monitoring import NO_OBJECT
 from workers.experiments.cell import HALF_RESOLUTION, NOT_EXECUTED, Cell
 from workers.experiments.collect_contacts import HIDDEN_S, KINDS, PROXY, check_hidden_stop, run_push
+from workers.experiments.manifest import check_protocol, files_digest
 from workers.experiments.progress import ExperimentProgress
 from workers.experiments.results import Table, write_results
 from workers.experiments.runner import AttemptLog, ObjectsFailed, logs_dir, read_attempts, run_objects
@@ -104,6 +105,9 @@ def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int
     names = objects or [*CHAPTER_OBJECTS[4], *OUTSIDE_OBJECTS]
     check_hidden_stop([r for r in read_attempts(Path(out)) if r.get("experiment") == EXPERIMENT], hidden_s,
                       "pushlab run contact-eval")
+    if not report_only:
+        check_protocol(Path(out), "contact-eval", {"seed": seed, "hidden_stop_s": hidden_s,
+                                                   "models_sha256": files_digest(Path(models))})
     progress = ExperimentProgress(Path(out), len(names) * len(KINDS) * len(METHODS) * pushes,
                                   trial_of=lambda r: (r["object"], r["push_kind"], r["contact"], r["trial"])
                                   if r["object"] in names and r["trial"] < pushes else None,

@@ -46,6 +46,7 @@ from workers.executor.controllers import controller_class
 from workers.executor.primitives import make_primitive
 from workers.experiments.cell import (ARM_WORKSPACES, EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED,
                                      Cell, random_goal)
+from workers.experiments.manifest import check_protocol
 from workers.experiments.progress import ExperimentProgress
 from workers.experiments.results import Table, write_results
 from workers.experiments.runner import (AttemptLog, ObjectsFailed, count_within, footprint_errors, logs_dir,
@@ -208,6 +209,8 @@ def explore(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1,
     the MCAP logs recorded them rather than the JSON lines)."""
     names = objects or list(CHAPTER_OBJECTS[3])
     combos = combinations(proxies, controllers, primitives)
+    if not report_only:
+        check_protocol(Path(out), "explore", {"seed": seed})
     progress = ExperimentProgress(
         Path(out), len(names) * len(arms) * len(combos),
         trial_of=lambda r: _trial_key(r) if r["object"] in names and r["arm"] in arms

@@ -39,6 +39,7 @@ from schemas.planning import ClusterState, SingulateRequest
 from schemas.sim import Scene
 from schemas.topics import CAMERA_COLOR, EXPERIMENT_SINGULATION_TRIAL, PLANNING_SINGULATE, TRUTH_OBJECTS
 from workers.experiments.cell import FULL_RESOLUTION, Cell
+from workers.experiments.manifest import check_protocol
 from workers.experiments.results import Table, markdown_table, write_results
 from workers.recorder.worker import git_commit
 from workers.experiments.runner import ObjectsFailed, logs_dir, read_json_lines, run_objects
@@ -322,6 +323,7 @@ def singulate_experiment(out: Path, sets: list[str] | None = None, methods: list
     out = Path(out)
     failures = {}
     if not report_only:
+        check_protocol(out, "singulate", {"seed": seed})
         if any(not scene_path(out, s, i).exists() for s in sets for i in range(scenes)):
             failures = run_objects(["scenes"], functools.partial(_generate_scenes, out=out, seed=seed, scenes=scenes),
                                    1)

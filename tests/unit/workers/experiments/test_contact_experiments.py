@@ -55,6 +55,11 @@ def test_collection_pushes_at_random_boundary_points_with_goals_from_the_contact
     refused = capsys.readouterr().err
     assert "stop after 3 s hidden" in refused and "would run their full 5 s (--full-length)" in refused
     assert read_attempts(out) == again  # nothing run, nothing lost
+    # nor under another seed: the folder's manifest names the protocol its first run wrote
+    assert main(["run", "collect-contacts", "--objects", "food_box", "--out", str(out), "--seed", "3", "--straight",
+                 "3", "--rotate", "2"]) == 2
+    assert "seed 2 there, 3 here" in capsys.readouterr().err
+    assert read_attempts(out) == again
 
 
 def test_a_learner_trained_on_the_log_chooses_the_contacts_of_the_evaluation(collected, tmp_path):
@@ -115,7 +120,8 @@ def test_the_difference_of_medians_in_truth_comes_with_a_bootstrap_interval_that
 
 
 def test_records_from_before_the_hidden_stop_was_named_count_as_the_3_s_stop_they_ran_with():
-    from workers.experiments.collect_contacts import ProtocolMismatch, check_hidden_stop
+    from workers.experiments.collect_contacts import check_hidden_stop
+    from workers.experiments.manifest import ProtocolMismatch
 
     legacy, full = {"outcome": "timeout"}, {"outcome": "timeout", "hidden_stop_s": None}
     check_hidden_stop([legacy, {"hidden_stop_s": 3.0}], 3.0, "run")
