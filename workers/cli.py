@@ -683,8 +683,7 @@ register_command("eval", "evaluate against the simulator's ground truth (percept
 
 
 def _run_arguments(parser):
-    parser.add_argument("experiment", choices=["explore", "compare-controllers", "collect-contacts", "contact-eval",
-                                               "singulate"],
+    parser.add_argument("experiment", choices=list(EXPERIMENT_RUNS),
                         help="explore: ch. 3.6, Tables 6-7, Figure 28; compare-controllers: ch. 5.2, Figure 42; "
                              "collect-contacts: ch. 4.2, the pushes the contact learner trains on; contact-eval: "
                              "ch. 4.4, learned vs random contacts, Figures 38-39; singulate: ch. 2.3.2, Tables 1-5")
@@ -721,14 +720,14 @@ def _run_arguments(parser):
 
 
 def _run(args) -> int:
-    from workers.experiments.collect_contacts import ProtocolMismatch
+    from workers.experiments.manifest import ProtocolMismatch
     from workers.experiments.results import results_dir
     from workers.experiments.runner import ObjectsFailed, logs_dir
 
     out = Path(args.out or Path("datasets") / "experiments" / args.experiment)
     results = Path(args.results) if args.results else results_dir(args.experiment)
     try:
-        _run_experiment(args, out, results)
+        EXPERIMENT_RUNS[args.experiment](args, out, results)
     except ProtocolMismatch as error:
         print(error, file=sys.stderr)
         return 2
@@ -755,37 +754,50 @@ def _hidden_stop(args) -> float | None:
     return None if args.full_length else HIDDEN_S
 
 
-def _run_experiment(args, out: Path, results: Path) -> None:
-    if args.experiment == "explore":
-        from workers.experiments.explore import PRIMITIVES, PROXIES, explore
+def _run_explore(args, out: Path, results: Path) -> None:
+    from workers.experiments.explore import PRIMITIVES, PROXIES, explore
 
-        explore(args.objects, out, seed=args.seed, cells=args.cells, arms=tuple(args.arms),
-                proxies=tuple(args.proxies or PROXIES), primitives=tuple(args.primitives or PRIMITIVES),
-                attempts=args.attempts, report_only=args.report, from_logs=args.from_logs, results=results)
-    elif args.experiment == "collect-contacts":
-        from workers.experiments.collect_contacts import collect_contacts
+    explore(args.objects, out, seed=args.seed, cells=args.cells, arms=tuple(args.arms),
+            proxies=tuple(args.proxies or PROXIES), primitives=tuple(args.primitives or PRIMITIVES),
+            attempts=args.attempts, report_only=args.report, from_logs=args.from_logs, results=results)
 
-        collect_contacts(args.objects, out, seed=args.seed, cells=args.cells,
-                         counts={"straight": args.straight, "rotate": args.rotate}, report_only=args.report,
-                         hidden_s=_hidden_stop(args))
-    elif args.experiment == "contact-eval":
-        from workers.experiments.contact_eval import contact_eval
 
-        contact_eval(args.objects, out, seed=args.seed, cells=args.cells, pushes=args.pushes, models=Path(args.models),
-                     report_only=args.report, results=results, hidden_s=_hidden_stop(args))
-    elif args.experiment == "singulate":
-        from workers.experiments.singulation import singulate_experiment
+def _run_compare_controllers(args, out: Path, results: Path) -> None:
+    from workers.experiments.compare_controllers import PROXY, compare_controllers
 
-        singulate_experiment(out, sets=args.sets, methods=args.methods, scenes=args.scenes, seed=args.seed,
-                             cells=args.cells, report_only=args.report, results=results)
-    else:
-        from workers.experiments.compare_controllers import PROXY, compare_controllers
+    proxies = args.proxies or [PROXY]
+    if len(proxies) != 1:
+        raise SystemExit(f"pushlab run compare-controllers: one proxy drives every controller, got {proxies}")
+    compare_controllers(args.objects, out, seed=args.seed, cells=args.cells, trials=args.trials,
+                        proxy=proxies[0], report_only=args.report, from_logs=args.from_logs, results=results)
 
-        proxies = args.proxies or [PROXY]
-        if len(proxies) != 1:
-            raise SystemExit(f"pushlab run compare-controllers: one proxy drives every controller, got {proxies}")
-        compare_controllers(args.objects, out, seed=args.seed, cells=args.cells, trials=args.trials,
-                            proxy=proxies[0], report_only=args.report, from_logs=args.from_logs, results=results)
+
+def _run_collect_contacts(args, out: Path, results: Path) -> None:
+    from workers.experiments.collect_contacts import collect_contacts
+
+    collect_contacts(args.objects, out, seed=args.seed, cells=args.cells,
+                     counts={"straight": args.straight, "rotate": args.rotate}, report_only=args.report,
+                     hidden_s=_hidden_stop(args))
+
+
+def _run_contact_eval(args, out: Path, results: Path) -> None:
+    from workers.experiments.contact_eval import contact_eval
+
+    contact_eval(args.objects, out, seed=args.seed, cells=args.cells, pushes=args.pushes, models=Path(args.models),
+                 report_only=args.report, results=results, hidden_s=_hidden_stop(args))
+
+
+def _run_singulate(args, out: Path, results: Path) -> None:
+    from workers.experiments.singulation import singulate_experiment
+
+    singulate_experiment(out, sets=args.sets, methods=args.methods, scenes=args.scenes, seed=args.seed,
+                         cells=args.cells, report_only=args.report, results=results)
+
+
+# `pushlab run <experiment>`: each runs (or resumes, or with --report only reports) one experiment into a folder
+EXPERIMENT_RUNS = {"explore": _run_explore, "compare-controllers": _run_compare_controllers,
+                   "collect-contacts": _run_collect_contacts, "contact-eval": _run_contact_eval,
+                   "singulate": _run_singulate}
 
 
 register_command("run", "the thesis's experiments in the simulator (explore, compare-controllers, collect-contacts, "
