@@ -139,8 +139,8 @@ def evaluate_contact(objects: list[str] | None, out: Path, seed: int = 0, primit
     write_csv(rows, out / "contact_eval.csv")
     plot(rows, out / "contact_eval.png")
     if results is not None:
-        attempts = [{"object": r.object, "outcome": "measured", "seed": seed} for r in rows if r.phase == "contact"
-                    and r.proxy == driving_proxy]
+        attempts = [{"object": r.object, "outcome": "measured", "seed": seed, "commit": cell.commit} for r in rows
+                    if r.phase == "contact" and r.proxy == driving_proxy]
         write_results(results, "eval perception --contact", [
             Table("summary", "Every proxy per phase, over every object and primitive", summary(rows),
                   ["Targets for registered_model: median <= 0.005 m, p95 <= 0.015 m, heading <= 3 deg, step <= "

@@ -4,6 +4,7 @@ written as CSV, PNG and results to keep; the registered model is nearer the trut
 from __future__ import annotations
 
 import csv
+import json
 import math
 from dataclasses import asdict
 
@@ -38,6 +39,8 @@ def test_one_push_gives_every_proxy_in_every_phase(tmp_path):
     contact = by[("registered_model", "contact")]  # a food box's origin is its footprint's centre
     assert abs(contact.footprint_median_m - contact.median_m) < 0.002 and 0.0 <= contact.over_1_5cm_share <= 1.0
     assert "## Every proxy per phase" in (tmp_path / "kept" / "README.md").read_text()
+    provenance = json.loads((tmp_path / "kept" / "provenance.json").read_text())
+    assert list(provenance["attempt_commits"]) == [provenance["commit"]]  # the pushes name the code they ran
     episodes = list_episodes(tmp_path / "logs")  # recorded: the push is a complete episode, with its frames
     assert [(e.episode_id, e.complete) for e in episodes] == [("eval/contact/food_box/overhead_push", True)]
     tracked = sum(1 for _ in LogReader(tmp_path / "logs", keys=["pushlab/*/perception/track"]).iter_messages())
