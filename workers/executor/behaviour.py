@@ -40,7 +40,10 @@ A behaviour:
 The other arm holds still throughout. A placement out of reach (every contact tried) ends the behaviour with outcome
 ``unreachable``, no contact to choose (no learner to ask, no boundary, every contact tried putting its goal off
 the table) with ``no_placement``, a hand stopped on its way down more than ``contact_tolerance_m`` short of its
-start (on the object) with ``blocked``.
+start (on the object) with ``blocked``, unless the primitive has a start farther back that clears the hand's
+upper parts of the object's top (`Primitive.clearing_standoff_m`: the fingers-down hand's wrist and forearm over a
+tall bottle): the hand then rises to its approach height, moves back there, gives the plan again with that start
+and comes down once more.
 A hand that did not get back to its ready pose may still cover the object: that behaviour is judged on its control
 phase's last frame, as the thesis judged every one.
 """
@@ -116,7 +119,7 @@ class BehaviourConfig(msgspec.Struct, kw_only=True, frozen=True):
         approach_clearance_m: How far above its start the hand comes first.
         contact_tolerance_m: A hand stopped this close to its start on the way down (on an edge of the object the
             camera did not see) starts the control phase from there.
-        move_speed_mps: Pose moves of the retreat.
+        move_speed_mps: Pose moves of the retreat, and the hand's move back after it stopped on an object.
         face_gain: 1/s, how fast a push primitive's hand turns to face the goal (see the module docstring).
         detect_ticks: Ticks to wait for the object at the start.
         track_every_proxy: Have perception track every proxy it was configured with during the behaviour (for a
@@ -279,10 +282,20 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
         failure = None
         try:
             try:
-                arm.move(side, pose_command((*start, height), rpy, speed_mps=0.05))
-            except MotionFailed as stopped:  # come down on an edge the camera did not see: close enough to push
-                if stopped.kind != "blocked" or stopped.distance_m > config.contact_tolerance_m:
+                come_down(arm, side, start, height, rpy, config)
+            except MotionFailed as stopped:  # on the object's top: again, farther back, if the primitive has a start
+                clearing = primitive.clearing_standoff_m(track.footprint.height_m)
+                if stopped.kind != "blocked" or clearing <= primitive.standoff_m:
                     raise
+                placement = placement.backed_off(clearing - primitive.standoff_m)
+                if on_plan is not None:  # the behaviour's last plan is the one it executes
+                    on_plan(behaviour_plan(behaviour, behaviour_id, episode_id, side, track, placement, goal, rank,
+                                           candidate.score))
+                approach = height + config.approach_clearance_m
+                arm.move(side, pose_command((*start, approach), rpy, speed_mps=config.move_speed_mps))
+                start = placement.start_xy
+                arm.move(side, pose_command((*start, approach), rpy, speed_mps=config.move_speed_mps))
+                come_down(arm, side, start, height, rpy, config)
             primitive.before_control(arm, side)
         except MotionFailed as stopped:
             failure = stopped
@@ -454,6 +467,20 @@ def push_spec(request: BehaviourRequest) -> PushSpec:
     kind = ROTATE if request.goal_turn_rad is not None or request.goal_theta_rad is not None else STRAIGHT
     return PushSpec(kind, np.array([request.goal_x_m, request.goal_y_m]), request.goal_theta_rad,
                     request.goal_past_contact_m, request.goal_turn_rad, request.contact_seed)
+
+
+def come_down(arm: ArmPort, side: str, start_xy: np.ndarray, height_m: float, rpy, config: BehaviourConfig) -> None:
+    """Lowers hand ``side`` in a straight line to ``height_m`` over ``start_xy``, facing ``rpy``. A hand stopped
+    within ``contact_tolerance_m`` of it, on an edge of the object the camera did not see, is close enough to push.
+
+    Raises:
+        workers.arm.motion.MotionFailed: stopped farther up (``blocked``, on the object), or the move failed.
+    """
+    try:
+        arm.move(side, pose_command((*start_xy, height_m), rpy, speed_mps=0.05))
+    except MotionFailed as stopped:
+        if stopped.kind != "blocked" or stopped.distance_m > config.contact_tolerance_m:
+            raise
 
 
 def place_candidate(candidate: Candidate, push: PushSpec, primitive: Primitive, track: TrackedObject,

@@ -10,13 +10,13 @@ contact, direction)`` puts the hand at a chosen contact instead (ch. 4: `workers
 behind it, facing ``direction``. Each primitive also gives
 the hand's orientation for a heading (``hand_rpy``), the hand-frame axis that faces the push (``push_axis``: the
 hand's heading phi is this axis's heading), its height over the table for an object's height (``hand_height_m``),
-how far from the contact the hand starts (``standoff_m``; a primitive whose hand has parts above its pushing face
-that reach farther ahead, which a tall object's top would meet on the hand's way down, overrides ``standoff_for``),
-how far its pushing face reaches either side of the push line (``half_width_m``) and its gripper width
-(``gripper_width_m``); a primitive whose hand depends on how wide the object is across the push (`width_across`)
-overrides ``hand_for``. It may add steps before and after the control
-phase (``before_control``, ``after_control``: the pull's grasp and release) on the arm port
-(`workers.executor.behaviour.ArmPort`).
+how far from the contact the hand starts (``standoff_m``), how far its pushing face reaches either side of the push
+line (``half_width_m``) and its gripper width (``gripper_width_m``); a primitive whose hand depends on how wide the
+object is across the push (`width_across`) overrides ``hand_for``, and one whose hand has parts above its pushing
+face that reach farther ahead, which come down on a tall object's top, gives the standoff that clears them
+(``clearing_standoff_m``: the executor comes down there when the hand stopped on the object). It may add steps
+before and after the control phase (``before_control``, ``after_control``: the pull's grasp and release) on the arm
+port (`workers.executor.behaviour.ArmPort`).
 """
 
 from __future__ import annotations
@@ -47,6 +47,13 @@ class Placement:
     gripper_width_m: float
     contact_xy: np.ndarray
 
+    def backed_off(self, extra_m: float) -> Placement:
+        """The same placement with the hand's start ``extra_m`` farther back from the contact, against its
+        heading."""
+        back = extra_m * np.array([math.cos(self.heading_rad), math.sin(self.heading_rad)])
+        return Placement(np.asarray(self.start_xy, dtype=float) - back, self.heading_rad, self.gripper_width_m,
+                         self.contact_xy)
+
 
 class Primitive(Protocol):
     name: ClassVar[str]
@@ -60,7 +67,7 @@ class Primitive(Protocol):
 
     def hand_height_m(self, object_height_m: float) -> float: ...
 
-    def standoff_for(self, object_height_m: float) -> float: ...
+    def clearing_standoff_m(self, object_height_m: float) -> float: ...
 
     def hand_for(self, across_m: float) -> tuple[float, float]: ...
 
@@ -81,13 +88,15 @@ class PrimitiveBase:
         """(gripper width, half width of the pushing face) for an object ``across_m`` wide across the push."""
         return self.gripper_width_m, self.half_width_m
 
-    def standoff_for(self, object_height_m: float) -> float:
-        """How far behind the contact the hand starts for an object ``object_height_m`` tall: ``standoff_m``."""
+    def clearing_standoff_m(self, object_height_m: float) -> float:
+        """How far behind its contact the hand starts when, coming down ``standoff_m`` behind it, it stopped on an
+        object ``object_height_m`` tall: ``standoff_m`` (no other start: the hand has nothing above its pushing face
+        that reaches farther ahead)."""
         return self.standoff_m
 
     def place(self, footprint: Footprint, centroid: np.ndarray, goal: np.ndarray) -> Placement:
-        """The start behind ``footprint`` on the ray from ``goal`` through ``centroid`` (`push_start`, the standoff
-        for the footprint's height: `standoff_for`), the hand opened for the object's width across the push.
+        """The start behind ``footprint`` on the ray from ``goal`` through ``centroid`` (`push_start`), the hand
+        opened for the object's width across the push.
 
         Raises:
             ValueError: no push direction (the goal at the centroid), or a degenerate footprint.
@@ -96,14 +105,13 @@ class PrimitiveBase:
         toward = np.asarray(goal, dtype=float) - np.asarray(centroid, dtype=float)
         gripper_width, half_width = self.hand_for(
             width_across(boundary, toward / max(float(np.linalg.norm(toward)), 1e-9)))
-        standoff = self.standoff_for(footprint.height_m)
-        start, heading = push_start(boundary, centroid, goal, standoff, half_width)
-        contact = start + standoff * np.array([math.cos(heading), math.sin(heading)])
+        start, heading = push_start(boundary, centroid, goal, self.standoff_m, half_width)
+        contact = start + self.standoff_m * np.array([math.cos(heading), math.sin(heading)])
         return Placement(start, heading, gripper_width, contact)
 
     def place_at(self, footprint: Footprint, contact: np.ndarray, direction: np.ndarray) -> Placement:
-        """The hand behind ``contact`` by the standoff for the footprint's height (`standoff_for`), against the unit
-        push ``direction``, facing it, opened for the object's width across it.
+        """The hand ``standoff_m`` behind ``contact`` against the unit push ``direction``, facing it, opened for the
+        object's width across it.
 
         Raises:
             ValueError: a direction of no length.
@@ -115,8 +123,8 @@ class PrimitiveBase:
         direction = direction / norm
         gripper_width, _ = self.hand_for(width_across(footprint.boundary_array, direction))
         contact = np.asarray(contact, dtype=float)
-        return Placement(contact - self.standoff_for(footprint.height_m) * direction,
-                         math.atan2(direction[1], direction[0]), gripper_width, contact)
+        return Placement(contact - self.standoff_m * direction, math.atan2(direction[1], direction[0]), gripper_width,
+                         contact)
 
     def before_control(self, driver, side: str) -> None:
         pass

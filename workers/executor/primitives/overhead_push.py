@@ -7,11 +7,16 @@ hand; measured), and half the ch. 3 and ch. 5 objects are under 9 cm across one 
 
 The wrist stays above the hand (the thesis's primitive), so on an object taller than the fingers the hand's upper
 parts meet it: the palm, the wrist and the forearm where it leaves the wrist, which reach farther ahead than the
-fingers' faces (`HAND_ABOVE_FINGERS`). For such an object the hand starts far enough back for them to clear it
-on the way down (`standoff_for`): measured at `0dc7108`, with the standoff of 3 cm the wrist and the forearm came
-down on a 24 cm red bottle's top, and both of its fingers-down pushes stopped 4.7 cm above their start, every time.
-Where the forearm leads the push (toward the arm's own shoulder) it lies over the object 16-23 cm ahead of the
-hand, and no standoff lets the hand down beside a tall object: such a placement still ends ``blocked``."""
+fingers' faces (`HAND_ABOVE_FINGERS`), and may come down on its top: measured at `0dc7108`, with the standoff of
+3 cm, the wrist and the forearm came down on a 24 cm red bottle's top, and both of its fingers-down pushes stopped
+4.7 cm above their start, every time. When the hand stops so, the executor comes down again far enough back for
+them to clear the object (`clearing_standoff_m`). Not at first: a hand that starts farther back pushes air for
+longer, and the plan-once controller, whose naive model moves the object with the hand from the first tick, stops
+short by as much (measured at `3c0eff1`, starting every push on the 14 cm large vitamins 4.3 cm back rather than
+3 cm, in compare-controllers: 1 of 10 open-loop trials within 2 cm in truth, against 8 at 3 cm; no push on it had
+stopped on the way down). Where the forearm leads the push (toward the arm's own shoulder) it lies over the object
+16-23 cm ahead of the hand, and no standoff lets the hand down beside a tall object: such a placement still ends
+``blocked``."""
 
 from __future__ import annotations
 
@@ -59,7 +64,7 @@ class OverheadPush(PrimitiveBase):
         # The tool frame 1 cm above the fingertips' end: fingertips 1.5 cm over the table, at most mid-object.
         return float(np.clip(0.5 * object_height_m + 0.01, 0.025, 0.05))
 
-    def standoff_for(self, object_height_m: float) -> float:
+    def clearing_standoff_m(self, object_height_m: float) -> float:
         """``standoff_m``, or, when the object's top reaches a part of the hand above the fingers that reaches
         farther ahead (`HAND_ABOVE_FINGERS`, with the tool frame at `hand_height_m`), far enough back for that part
         to clear it by ``clearance_m``."""

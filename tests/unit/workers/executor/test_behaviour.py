@@ -20,6 +20,7 @@ from schemas.sim import ArmState
 from workers.arm.motion import MotionFailed
 from workers.executor.behaviour import (BehaviourConfig, BehaviourRejected, check_request, episode_end, episode_start,
                                          run_behaviour)
+from workers.executor.primitives import make_primitive
 from workers.geometry import quaternion_message, rotation_of
 
 TICK_NS = 33_333_333
@@ -51,6 +52,8 @@ class FakeArm:
         moves: ``(side, fields)`` of every pose move.
         commands: ``(side, fields)`` of every tick's command (None: held).
         refuse: Pose moves whose target lies within this distance of a point are refused (out of reach).
+        top: A straight-line pose move down, to within this distance of a point and below this height of the hand,
+            stops there (``blocked``, its distance to the target): a hand that comes down on a tall object's top.
     """
 
     def __init__(self, world: World) -> None:
@@ -59,6 +62,7 @@ class FakeArm:
         self.orientations = {side: Rotation.identity() for side in "lr"}
         self.moves, self.commands = [], []
         self.refuse: tuple[np.ndarray, float] | None = None
+        self.top: tuple[np.ndarray, float, float] | None = None
         self.states = {side: self._state(side) for side in "lr"}
 
     def _state(self, side: str) -> ArmState:
@@ -89,6 +93,12 @@ class FakeArm:
             self.orientations[side] = rotation_of(fields["pose"].orientation)
         if self.refuse is not None and np.linalg.norm(target[:2] - self.refuse[0]) < self.refuse[1]:
             raise MotionFailed(f"arm {side}: out of reach", "rejected")
+        if (self.top is not None and not fields.get("joint_space") and target[2] < self.top[2]
+                and target[2] < self.hands[side][2] and np.linalg.norm(target[:2] - self.top[0]) < self.top[1]):
+            stop = min(self.top[2], float(self.hands[side][2]))
+            self.hands[side] = np.array([target[0], target[1], stop])
+            self.step()
+            raise MotionFailed(f"arm {side} blocked", "blocked", stop - float(target[2]))
         self.hands[side] = target.astype(float)
         self.world.touch(self.hands[side])
         return self.step()[side]
@@ -259,6 +269,44 @@ def test_no_object_ends_the_behaviour_before_the_hand_moves():
     request = BehaviourRequest(goal_x_m=0.65, goal_y_m=-0.1, controller="centroid_alignment", primitive="overhead_push")
     result, arm, _, records = _run(request, world, FakePerception(world, present=False))
     assert result.outcome == "no_object" and not result.success and not arm.moves and not records
+
+
+def test_a_hand_stopped_on_a_tall_objects_top_comes_down_again_farther_back_and_pushes():
+    """The fingers-down hand's wrist on a 24 cm bottle's top: the hand rises, moves back to the clearing standoff,
+    gives the plan again with that start and comes down there; the push then runs."""
+    world, plans = World(0.65, 0.1), []
+    arm = FakeArm(world)
+    # the hand stops where the wrist met a red bottle's top (measured: 9.5 cm over the table), wherever it comes
+    # down within 3.5 cm of the bottle's side: at the first start, 3 cm behind its far side
+    arm.top = (np.array([0.65, 0.1]), RADIUS_M + 0.035, 0.72 + 0.095)
+    request = BehaviourRequest(goal_x_m=0.65, goal_y_m=-0.1, proxy="centroid", controller="centroid_alignment",
+                               primitive="overhead_push", arm="l", epsilon_m=0.01)
+    perception = FakePerception(world, height_m=0.24)
+    result = run_behaviour(check_request(request), arm, perception, BehaviourConfig(), on_plan=plans.append)
+    assert result.success, result
+    push = make_primitive("overhead_push")
+    first, second = plans
+    extra = push.clearing_standoff_m(0.24) - push.standoff_m
+    assert extra > 0.03 and (second.contact.x, second.contact.y) == (first.contact.x, first.contact.y)
+    assert second.hand_start.y - first.hand_start.y == pytest.approx(extra)  # farther back, against the push
+    positions = [fields["pose"].position for _, fields in arm.moves if "pose" in fields]
+    down_again = next(p for p in positions if abs(p.y - second.hand_start.y) < 1e-9 and p.z < 0.72 + 0.1)
+    assert down_again.z == pytest.approx(0.72 + push.hand_height_m(0.24))
+
+
+@pytest.mark.parametrize("primitive, height_m", [("overhead_push", 0.06), ("fingertip_push", 0.24)])
+def test_a_hand_stopped_on_the_object_without_a_clearing_start_ends_blocked(primitive, height_m):
+    """A short object under the fingers-down hand, or a primitive whose hand has nothing above its pushing face
+    that reaches farther: no second try."""
+    world, plans = World(0.65, 0.1), []
+    arm = FakeArm(world)
+    arm.top = (np.array([0.65, 0.1]), 0.2, 0.72 + 0.095)
+    request = BehaviourRequest(goal_x_m=0.65, goal_y_m=-0.1, controller="centroid_alignment", primitive=primitive,
+                               arm="l")
+    result = run_behaviour(check_request(request), arm, FakePerception(world, height_m=height_m), BehaviourConfig(),
+                           on_plan=plans.append)
+    assert result.outcome == "blocked" and "blocked" in result.reason and len(plans) == 1, result
+    assert result.retreated
 
 
 def test_a_placement_out_of_reach_is_unreachable_and_the_hand_retreats():

@@ -1,6 +1,6 @@
 """The fingers-down hand (overhead push, fingertips-down push) against tall objects: the parts of the PR2's hand above
-its fingers that reach ahead of them, measured on the model's collision shapes, and the standoff that lets the hand
-come down beside a 24 cm bottle, where the 3 cm one stopped on its top."""
+its fingers that reach ahead of them, measured on the model's collision shapes, and the clearing standoff that lets
+the hand come down beside a 24 cm bottle, where the 3 cm one stopped on its top."""
 
 from __future__ import annotations
 
@@ -72,9 +72,9 @@ def _placements(world, tool_above_table_m: float):
         robot.set_qpos(saved)
 
 
-def test_the_standoff_clears_every_part_above_the_fingers_where_the_forearm_trails_the_push():
+def test_the_clearing_standoff_clears_every_part_above_the_fingers_where_the_forearm_trails_the_push():
     """For every object height, the parts of the hand below the object's top reach less far ahead of the tool
-    frame than the standoff for that height less its clearance, in every placement whose forearm trails the push;
+    frame than the clearing standoff for that height less its clearance, in every placement whose forearm trails the push;
     the palm and the wrist, right above the hand, in every placement."""
     world, push = SimScene(SceneConfig()), OverheadPush()
     tool = push.hand_height_m(0.2)
@@ -83,7 +83,7 @@ def test_the_standoff_clears_every_part_above_the_fingers_where_the_forearm_trai
     trailing = [p for p in placements if p[2]]
     assert len(placements) >= 120 and len(trailing) >= 40, (len(placements), len(trailing))  # measured 138, 56
     for top_above_tool in np.arange(0.05, 0.2, 0.005):
-        allowed = push.standoff_for(tool + top_above_tool) - push.clearance_m
+        allowed = push.clearing_standoff_m(tool + top_above_tool) - push.clearance_m
         for hand, direction, trails, corners in placements:
             below = corners[corners[:, 2] - table - tool < top_above_tool]
             if len(below) == 0:
@@ -118,11 +118,13 @@ def test_the_fingers_down_hand_comes_down_beside_a_tall_bottle_where_the_3_cm_st
     bottle = c.bus.query(SIM_SPAWN, SpawnRequest(name="red_bottle", x_m=centre[0], y_m=centre[1]),
                          timeout_s=10).object_ids[0]
     footprint = _bottle_footprint(centre, 0.035, 0.24)
-    placement = primitive.place(footprint, centre, centre + [0.0, -0.15])
-    assert primitive.standoff_for(0.24) > primitive.standoff_m
+    near = primitive.place(footprint, centre, centre + [0.0, -0.15])  # the 3 cm standoff
+    placement = near.backed_off(primitive.clearing_standoff_m(0.24) - primitive.standoff_m)
+    assert primitive.clearing_standoff_m(0.24) > primitive.standoff_m
+    assert np.linalg.norm(placement.contact_xy - placement.start_xy) == pytest.approx(
+        primitive.clearing_standoff_m(0.24))
     height = table + primitive.hand_height_m(0.24)
     rpy = primitive.hand_rpy(placement.heading_rad)
-    near = placement.contact_xy - primitive.standoff_m * np.array([0.0, -1.0])  # the 3 cm standoff's start
 
     def come_down(start_xy) -> tuple[np.ndarray, MotionFailed | None]:
         driver.move("l", pose_command((*start_xy, height + 0.05), rpy, joint_space=True,
@@ -138,5 +140,5 @@ def test_the_fingers_down_hand_comes_down_beside_a_tall_bottle_where_the_3_cm_st
     assert np.linalg.norm(reached - (*placement.start_xy, height)) < tolerance
     assert np.linalg.norm(c.sim.world.object_pose(bottle).p[:2] - centre) < 0.002  # untouched
     driver.move("l", pose_command((*placement.start_xy, height + 0.2), rpy, speed_mps=0.15))
-    _, stopped = come_down(near)
+    _, stopped = come_down(near.start_xy)
     assert stopped is not None and stopped.kind == "blocked" and stopped.distance_m > tolerance, stopped
