@@ -280,22 +280,14 @@ def run_behaviour(behaviour: Behaviour, arm: ArmPort, perception: PerceptionPort
                 continue
             break
         failure = None
+
+        def replanned(backed: Placement) -> None:  # the behaviour's last plan is the one it executes
+            if on_plan is not None:
+                on_plan(behaviour_plan(behaviour, behaviour_id, episode_id, side, track, backed, goal, rank,
+                                       candidate.score))
+
         try:
-            try:
-                come_down(arm, side, start, height, rpy, config)
-            except MotionFailed as stopped:  # on the object's top: again, farther back, if the primitive has a start
-                clearing = primitive.clearing_standoff_m(track.footprint.height_m)
-                if stopped.kind != "blocked" or clearing <= primitive.standoff_m:
-                    raise
-                placement = placement.backed_off(clearing - primitive.standoff_m)
-                if on_plan is not None:  # the behaviour's last plan is the one it executes
-                    on_plan(behaviour_plan(behaviour, behaviour_id, episode_id, side, track, placement, goal, rank,
-                                           candidate.score))
-                approach = height + config.approach_clearance_m
-                arm.move(side, pose_command((*start, approach), rpy, speed_mps=config.move_speed_mps))
-                start = placement.start_xy
-                arm.move(side, pose_command((*start, approach), rpy, speed_mps=config.move_speed_mps))
-                come_down(arm, side, start, height, rpy, config)
+            lower_hand(arm, side, placement, primitive, track.footprint.height_m, height, config, replanned)
             primitive.before_control(arm, side)
         except MotionFailed as stopped:
             failure = stopped
@@ -481,6 +473,33 @@ def come_down(arm: ArmPort, side: str, start_xy: np.ndarray, height_m: float, rp
     except MotionFailed as stopped:
         if stopped.kind != "blocked" or stopped.distance_m > config.contact_tolerance_m:
             raise
+
+
+def lower_hand(arm: ArmPort, side: str, placement: Placement, primitive: Primitive, object_height_m: float,
+               height_m: float, config: BehaviourConfig, replanned: Callable[[Placement], None]) -> Placement:
+    """Brings hand ``side``, above ``placement``'s start, down to ``height_m`` (`come_down`). Stopped on the object
+    (``blocked``), when the primitive has a start farther back that clears the hand's upper parts of an object
+    ``object_height_m`` tall (`Primitive.clearing_standoff_m`): up to the approach height, back to that start
+    (given to ``replanned`` first) and down again. Returns the placement the hand came down at.
+
+    Raises:
+        workers.arm.motion.MotionFailed: the hand did not come down (at the second start, when there is one).
+    """
+    rpy = primitive.hand_rpy(placement.heading_rad)
+    try:
+        come_down(arm, side, placement.start_xy, height_m, rpy, config)
+        return placement
+    except MotionFailed as stopped:
+        clearing = primitive.clearing_standoff_m(object_height_m)
+        if stopped.kind != "blocked" or clearing <= primitive.standoff_m:
+            raise
+    backed = placement.backed_off(clearing - primitive.standoff_m)
+    replanned(backed)
+    approach = height_m + config.approach_clearance_m
+    for xy in (placement.start_xy, backed.start_xy):  # straight up, then back at that height
+        arm.move(side, pose_command((*xy, approach), rpy, speed_mps=config.move_speed_mps))
+    come_down(arm, side, backed.start_xy, height_m, rpy, config)
+    return backed
 
 
 def place_candidate(candidate: Candidate, push: PushSpec, primitive: Primitive, track: TrackedObject,
