@@ -476,11 +476,11 @@ def come_down(arm: ArmPort, side: str, start_xy: np.ndarray, height_m: float, rp
 
 
 def lower_hand(arm: ArmPort, side: str, placement: Placement, primitive: Primitive, object_height_m: float,
-               height_m: float, config: BehaviourConfig, replanned: Callable[[Placement], None]) -> Placement:
+               height_m: float, config: BehaviourConfig, replanned: Callable[[Placement], None]) -> None:
     """Brings hand ``side``, above ``placement``'s start, down to ``height_m`` (`come_down`). Stopped on the object
     (``blocked``), when the primitive has a start farther back that clears the hand's upper parts of an object
     ``object_height_m`` tall (`Primitive.clearing_standoff_m`): up to the approach height, back to that start
-    (given to ``replanned`` first) and down again. Returns the placement the hand came down at.
+    (given to ``replanned`` first) and down again.
 
     Raises:
         workers.arm.motion.MotionFailed: the hand did not come down (at the second start, when there is one).
@@ -488,7 +488,7 @@ def lower_hand(arm: ArmPort, side: str, placement: Placement, primitive: Primiti
     rpy = primitive.hand_rpy(placement.heading_rad)
     try:
         come_down(arm, side, placement.start_xy, height_m, rpy, config)
-        return placement
+        return
     except MotionFailed as stopped:
         clearing = primitive.clearing_standoff_m(object_height_m)
         if stopped.kind != "blocked" or clearing <= primitive.standoff_m:
@@ -499,7 +499,6 @@ def lower_hand(arm: ArmPort, side: str, placement: Placement, primitive: Primiti
     for xy in (placement.start_xy, backed.start_xy):  # straight up, then back at that height
         arm.move(side, pose_command((*xy, approach), rpy, speed_mps=config.move_speed_mps))
     come_down(arm, side, backed.start_xy, height_m, rpy, config)
-    return backed
 
 
 def place_candidate(candidate: Candidate, push: PushSpec, primitive: Primitive, track: TrackedObject,

@@ -82,13 +82,17 @@ def check_protocol(out: Path, experiment: str, protocol: Mapping[str, Any]) -> N
     if held != experiment:
         raise ProtocolMismatch(f"{command}: this folder holds a {held} run ({path}); nothing was run. Use another "
                                "--out")
-    differences = [f"{field} {_words(their.get(field, '(not named)'))} there, {_words(wanted.get(field, '(not named)'))}"
-                   " here" for field in sorted(set(their) | set(wanted)) if their.get(field) != wanted.get(field)]
+    differences = [f"{field} {_words(their.get(field, _UNNAMED))} there, {_words(wanted.get(field, _UNNAMED))} here"
+                   for field in sorted(set(their) | set(wanted))
+                   if their.get(field, _UNNAMED) != wanted.get(field, _UNNAMED)]
     if differences:
         raise ProtocolMismatch(f"{command}: this folder's trials ran under another protocol ({path}): "
                                f"{'; '.join(differences)}. Nothing was run. Use another --out, or the options they "
                                "ran with")
 
 
+_UNNAMED = object()  # a field one side does not name (not the same as one it names as null)
+
+
 def _words(value: Any) -> str:
-    return value if isinstance(value, str) and value == "(not named)" else json.dumps(value)
+    return "(not named)" if value is _UNNAMED else json.dumps(value)

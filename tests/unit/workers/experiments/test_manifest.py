@@ -66,3 +66,9 @@ def test_a_run_under_another_seed_exits_2_before_any_cell_starts(tmp_path, capsy
     assert main(["run", "explore", "--objects", "food_box", "--out", str(out), "--seed", "1", "--attempts", "1"]) == 2
     assert "seed 0 there, 1 here" in capsys.readouterr().err
     assert sorted(p.name for p in out.iterdir()) == ["run.json"]
+
+
+def test_a_field_named_as_null_differs_from_one_not_named(tmp_path):
+    check_protocol(tmp_path, "collect-contacts", {"seed": 0})
+    with pytest.raises(ProtocolMismatch, match=r"hidden_stop_s \(not named\) there, null here"):
+        check_protocol(tmp_path, "collect-contacts", {"seed": 0, "hidden_stop_s": None})

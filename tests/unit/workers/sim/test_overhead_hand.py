@@ -62,11 +62,9 @@ def _placements(world, tool_above_table_m: float):
                     posed = saved.copy()
                     posed[robot.arm_joint_indices(side)] = q
                     robot.set_qpos(posed)
-                    links = {link.name[2:]: link for link in robot.articulation.get_links()
-                             if link.name.startswith(side + "_")}
-                    elbow = links["forearm_link"].get_entity_pose().p[:2]
-                    wrist = links["wrist_flex_link"].get_entity_pose().p[:2]
-                    corners = np.vstack([_vertices(links[name]) for name in UPPER_PARTS])
+                    elbow = robot.links[f"{side}_forearm_link"].get_entity_pose().p[:2]
+                    wrist = robot.links[f"{side}_wrist_flex_link"].get_entity_pose().p[:2]
+                    corners = np.vstack([_vertices(robot.links[f"{side}_{name}"]) for name in UPPER_PARTS])
                     yield hand, direction, float((elbow - wrist) @ direction) < 0.0, corners
     finally:
         robot.set_qpos(saved)
