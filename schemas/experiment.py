@@ -39,6 +39,10 @@ class Attempt(Message, kw_only=True):
         reason: The behaviour's reason, when it did not succeed.
         commit: The git commit of the code that ran the attempt (``-dirty`` with changes; empty in records written
             before it was kept): a report rebuilt later names the code of its attempts, not only its own.
+        push_kind, contact, hidden_stop_s: The ch. 4 experiments' push (``straight``, ``rotate``), its contact rule
+            (``random``, ``learned``) and the stop for an object hidden under the hand it ran with (None: none, the
+            push ran its 5 s); unset, and absent from the JSON line, in other experiments' records and in records
+            written before the log kept them (their JSON lines had them: a push's stop was then 3 s).
     """
 
     schema_name = "pushlab.experiment.Attempt"
@@ -69,15 +73,18 @@ class Attempt(Message, kw_only=True):
     true_heading_error_rad: float | None = None
     true_footprint_error_m: float | None = None
     commit: str = ""
+    push_kind: str | msgspec.UnsetType = msgspec.UNSET
+    contact: str | msgspec.UnsetType = msgspec.UNSET
+    hidden_stop_s: float | None | msgspec.UnsetType = msgspec.UNSET
 
     @classmethod
     def of(cls, experiment: str, name: str, trial: int, attempt: int, start, request, result, true_error_m: float,
            true_final, seed: int, true_heading_error_rad: float | None = None,
-           true_footprint_error_m: float | None = None, commit: str = "") -> "Attempt":
+           true_footprint_error_m: float | None = None, commit: str = "", **ch4) -> "Attempt":
         """The record of ``request`` (a BehaviourRequest) run on ``name`` from ``start`` with its ``result`` (a
         BehaviourResult); ``true_final`` is the object's true final (x, y) or (x, y, yaw). The goal is the one the
         behaviour pursued (`schemas.control.BehaviourResult.goal_x_m`, derived from the contact where the request
-        asked so), else the request's."""
+        asked so), else the request's. ``ch4``: the ch. 4 fields (``push_kind``, ``contact``, ``hidden_stop_s``)."""
         goal_x = result.goal_x_m if result.goal_x_m is not None else request.goal_x_m
         goal_y = result.goal_y_m if result.goal_y_m is not None else request.goal_y_m
         return cls(experiment=experiment, object=name, arm=result.arm or request.arm, proxy=request.proxy,
@@ -90,7 +97,7 @@ class Attempt(Message, kw_only=True):
                    goal_theta_rad=result.goal_theta_rad, tracked_heading_error_rad=result.heading_error_rad,
                    true_heading_error_rad=true_heading_error_rad,
                    true_footprint_error_m=None if true_footprint_error_m is None else float(true_footprint_error_m),
-                   commit=commit)
+                   commit=commit, **ch4)
 
     def to_json(self) -> dict:
         """The record as the JSON lines keep it (no header)."""

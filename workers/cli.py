@@ -714,7 +714,8 @@ def _run_arguments(parser):
     parser.add_argument("--report", action="store_true",
                         help="only rebuild the tables and figures from the attempts already in --out")
     parser.add_argument("--from-logs", action="store_true",
-                        help="with --report: the attempts from the MCAP logs (--out/logs), not the JSON lines")
+                        help="with --report: the attempts from the MCAP logs (--out/logs), not the JSON lines "
+                             "(explore, compare-controllers, collect-contacts, contact-eval)")
     parser.add_argument("--results", help="where the tables and figures to keep go, with the command, commit and "
                                           "seed (default datasets/results/<experiment>, kept in git)")
 
@@ -777,19 +778,22 @@ def _run_collect_contacts(args, out: Path, results: Path) -> None:
 
     collect_contacts(args.objects, out, seed=args.seed, cells=args.cells,
                      counts={"straight": args.straight, "rotate": args.rotate}, report_only=args.report,
-                     hidden_s=_hidden_stop(args))
+                     hidden_s=_hidden_stop(args), from_logs=args.from_logs)
 
 
 def _run_contact_eval(args, out: Path, results: Path) -> None:
     from workers.experiments.contact_eval import contact_eval
 
     contact_eval(args.objects, out, seed=args.seed, cells=args.cells, pushes=args.pushes, models=Path(args.models),
-                 report_only=args.report, results=results, hidden_s=_hidden_stop(args))
+                 report_only=args.report, results=results, hidden_s=_hidden_stop(args), from_logs=args.from_logs)
 
 
 def _run_singulate(args, out: Path, results: Path) -> None:
     from workers.experiments.singulation import singulate_experiment
 
+    if args.from_logs:
+        raise SystemExit("pushlab run singulate: --from-logs is not supported; the report reads the trials' JSON "
+                         f"lines in {out}/trials (the logs hold the same records, topic experiment/singulation_trial)")
     singulate_experiment(out, sets=args.sets, methods=args.methods, scenes=args.scenes, seed=args.seed,
                          cells=args.cells, report_only=args.report, results=results)
 

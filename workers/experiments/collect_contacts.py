@@ -42,7 +42,8 @@ from workers.executor.monitoring import MonitorConfig
 from workers.experiments.cell import EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED, Cell
 from workers.experiments.manifest import ProtocolMismatch, check_protocol
 from workers.experiments.progress import ExperimentProgress
-from workers.experiments.runner import AttemptLog, ObjectsFailed, logs_dir, read_attempts, run_objects
+from workers.experiments.runner import (AttemptLog, ObjectsFailed, logs_dir, read_attempts, read_logged_attempts,
+                                        run_objects)
 from workers.geometry import wrap_angle
 from workers.sim.objects import CHAPTER_OBJECTS
 
@@ -95,9 +96,10 @@ def run_push(cell: Cell, experiment: str, name: str, kind: str, contact: str, tr
             turned = wrap_angle(final[2] - start[2])
             true_heading_error = float(abs(wrap_angle(result.goal_theta_rad - (result.start_theta_rad + turned))))
         record = Attempt.of(experiment, name, trial, draw, start, request, result, true_error, final, seed,
-                            true_heading_error, footprint_error, commit=cell.commit)
-        cell.report(record)
-        log.write({**record.to_json(), "push_kind": kind, "contact": contact, "hidden_stop_s": hidden_s})
+                            true_heading_error, footprint_error, commit=cell.commit, push_kind=kind, contact=contact,
+                            hidden_stop_s=hidden_s)
+        cell.report(record)  # the log's record is the JSON line's, field for field
+        log.write(record.to_json())
         if result.outcome not in NOT_EXECUTED:
             break
 
@@ -145,12 +147,14 @@ def _finished(rows: list[dict]) -> bool:
 
 def collect_contacts(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1,
                      counts: dict[str, int] | None = None, report_only: bool = False,
-                     hidden_s: float | None = HIDDEN_S) -> list[dict]:
+                     hidden_s: float | None = HIDDEN_S, from_logs: bool = False) -> list[dict]:
     """Runs (or resumes) the collection, each push stopped after ``hidden_s`` hidden under the hand (None: never);
-    returns every push record. Prints the counts per object and kind beside the thesis's."""
+    returns every push record (with ``from_logs`` and ``report_only``, as the MCAP logs recorded them rather than
+    the JSON lines). Prints the counts per object and kind beside the thesis's."""
     names = objects or list(CHAPTER_OBJECTS[4])
     counts = dict(counts or DEFAULT_COUNTS)
-    check_hidden_stop([r for r in read_attempts(Path(out)) if r.get("experiment") == EXPERIMENT], hidden_s,
+    read = read_logged_attempts if from_logs else read_attempts
+    check_hidden_stop([r for r in read(Path(out)) if r.get("experiment") == EXPERIMENT], hidden_s,
                       "pushlab run collect-contacts")
     if not report_only:
         check_protocol(Path(out), "collect-contacts", {"seed": seed, "hidden_stop_s": hidden_s})
@@ -162,7 +166,7 @@ def collect_contacts(objects: list[str] | None, out: Path, seed: int = 0, cells:
     failures = {} if report_only else run_objects(
         names, functools.partial(_collect_object, out=Path(out), seed=seed, counts=counts, hidden_s=hidden_s), cells,
         progress)
-    rows = [r for r in read_attempts(Path(out)) if r.get("experiment") == EXPERIMENT and r["object"] in names]
+    rows = [r for r in read(Path(out)) if r.get("experiment") == EXPERIMENT and r["object"] in names]
     print(format_counts(rows))
     if failures:
         raise ObjectsFailed(failures)

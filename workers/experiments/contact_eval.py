@@ -36,7 +36,8 @@ from workers.experiments.collect_contacts import HIDDEN_S, KINDS, PROXY, check_h
 from workers.experiments.manifest import check_protocol, files_digest
 from workers.experiments.progress import ExperimentProgress
 from workers.experiments.results import Table, write_results
-from workers.experiments.runner import AttemptLog, ObjectsFailed, logs_dir, read_attempts, run_objects
+from workers.experiments.runner import (AttemptLog, ObjectsFailed, logs_dir, read_attempts, read_logged_attempts,
+                                        run_objects)
 from workers.geometry import wrap_angle
 from workers.sim.objects import CHAPTER_OBJECTS
 
@@ -99,11 +100,13 @@ def _evaluate_object(name: str, out: Path, seed: int, pushes: int, models: Path,
 
 def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1, pushes: int = PUSHES,
                  models: Path = MODELS, report_only: bool = False, results: Path | None = None,
-                 hidden_s: float | None = HIDDEN_S) -> list[dict]:
+                 hidden_s: float | None = HIDDEN_S, from_logs: bool = False) -> list[dict]:
     """Runs (or resumes) the evaluation, each push stopped after ``hidden_s`` hidden under the hand (None: never),
-    and writes Figures 38-39 and the medians; returns every executed push."""
+    and writes Figures 38-39 and the medians; returns every executed push (with ``from_logs`` and
+    ``report_only``, as the MCAP logs recorded them rather than the JSON lines)."""
     names = objects or [*CHAPTER_OBJECTS[4], *OUTSIDE_OBJECTS]
-    check_hidden_stop([r for r in read_attempts(Path(out)) if r.get("experiment") == EXPERIMENT], hidden_s,
+    read = read_logged_attempts if from_logs else read_attempts
+    check_hidden_stop([r for r in read(Path(out)) if r.get("experiment") == EXPERIMENT], hidden_s,
                       "pushlab run contact-eval")
     if not report_only:
         check_protocol(Path(out), "contact-eval", {"seed": seed, "hidden_stop_s": hidden_s,
@@ -115,7 +118,7 @@ def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int
     failures = {} if report_only else run_objects(
         names, functools.partial(_evaluate_object, out=Path(out), seed=seed, pushes=pushes, models=Path(models),
                                  hidden_s=hidden_s), cells, progress)
-    rows = [r for r in read_attempts(Path(out)) if r.get("experiment") == EXPERIMENT and r["object"] in names
+    rows = [r for r in read(Path(out)) if r.get("experiment") == EXPERIMENT and r["object"] in names
             and r["trial"] < pushes and r["outcome"] not in NOT_EXECUTED]  # a report of the first ``pushes`` only
     table = medians(rows)
     print(format_medians(table))

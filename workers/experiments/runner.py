@@ -21,6 +21,7 @@ import traceback
 from pathlib import Path
 from typing import Callable
 
+import msgspec
 import numpy as np
 
 from workers.base import reuse_freed_memory
@@ -58,7 +59,9 @@ def read_logged_attempts(out: Path) -> list[dict]:
     lines hold them; cut-off files give what they hold up to the cut. A record written before
     `schemas.experiment.Attempt.true_footprint_error_m` was kept gets it from the truth in the same log: the
     object's last true pose before its behaviour's episode ended (the experimenter records an attempt after its
-    behaviour, in the same cell; an attempt with no behaviour since the previous one gets none).
+    behaviour, in the same cell; an attempt with no behaviour since the previous one gets none). One written before
+    the log kept the ch. 4 push's kind and contact rule (`schemas.experiment.Attempt.push_kind`) gets them from
+    the labels of that episode, as its behaviour request named them.
 
     Raises:
         replay.reader.LogError: there are no logs.
@@ -81,10 +84,13 @@ def read_logged_attempts(out: Path) -> list[dict]:
         cell = split_key(logged.key)[0]
         if isinstance(message, ObjectPoses) and message.objects:
             truth[cell] = message.objects[0].pose
-        elif isinstance(message, EpisodeEvent) and message.event == "end" and cell in truth:
-            ended[cell] = truth[cell]
+        elif isinstance(message, EpisodeEvent) and message.event == "end":
+            ended[cell] = (truth.get(cell), message.labels)
         elif isinstance(message, Attempt):
-            pose = ended.pop(cell, None)
+            pose, labels = ended.pop(cell, (None, {}))
+            for field in ("push_kind", "contact"):
+                if getattr(message, field) is msgspec.UNSET and field in labels:
+                    setattr(message, field, labels[field])
             library = library or load_library()
             if message.true_footprint_error_m is None and pose is not None and message.object in library:
                 centre = footprint_centre_xy(library[message.object].hull_points_m(), pose)

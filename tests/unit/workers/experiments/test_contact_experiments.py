@@ -11,7 +11,7 @@ import pytest
 from workers.cli import main
 from workers.experiments.collect_contacts import collect_contacts
 from workers.experiments.contact_eval import contact_eval, model_files
-from workers.experiments.runner import AttemptLog, logs_dir, read_attempts
+from workers.experiments.runner import AttemptLog, logs_dir, read_attempts, read_logged_attempts
 from workers.learners.contact.dataset import examples_from_logs, iter_recorded_pushes
 
 
@@ -43,6 +43,10 @@ def test_collection_pushes_at_random_boundary_points_with_goals_from_the_contact
     assert all(r["duration_s"] <= 5.0 + 0.05 for r in executed)  # stopped after 5 s
     again = collect_contacts(["food_box"], out, seed=2, counts={"straight": 2, "rotate": 2})
     assert again == read_attempts(out) and len(again) == len(rows)  # resumed: nothing to do
+    # the log's records are the JSON lines', field for field: the report rebuilds from the MCAP files alone
+    assert read_logged_attempts(out) == again
+    assert collect_contacts(["food_box"], out, counts={"straight": 2, "rotate": 2}, report_only=True,
+                            from_logs=True) == again
     # the command names what trains on the pushes (a collection writes no results folder)
     assert main(["run", "collect-contacts", "--objects", "food_box", "--out", str(out), "--seed", "2", "--straight",
                  "2", "--rotate", "2", "--report"]) == 0
@@ -77,6 +81,9 @@ def test_a_learner_trained_on_the_log_chooses_the_contacts_of_the_evaluation(col
                if p.plan is not None and p.labels.get("contact") == "learned"]
     assert learned and all(plan.contact_rule == "learned" and plan.contact_score is not None for plan in learned)
     assert (tmp_path / "results" / "README.md").exists() and (tmp_path / "eval" / "figure38.png").exists()
+    # Figures 38-39 rebuild from the MCAP files alone: the log's records are the JSON lines'
+    assert contact_eval(["food_box"], tmp_path / "eval", pushes=1, models=models, report_only=True,
+                        from_logs=True) == rows
     # a report counts the first ``pushes`` trials of each method, though the folder holds more
     AttemptLog(tmp_path / "eval", "food_box").write({**rows[0], "trial": 1})
     assert contact_eval(["food_box"], tmp_path / "eval", pushes=1, models=models, report_only=True) == rows

@@ -212,6 +212,39 @@ def test_records_logged_before_the_footprint_error_was_kept_get_it_from_the_trut
     assert rows[2]["true_footprint_error_m"] == 0.123
 
 
+def test_a_ch4_push_logged_before_the_log_kept_its_kind_and_contact_gets_them_from_its_episodes_labels(tmp_path):
+    """A contact-eval push's record from a log written before `Attempt.push_kind` was kept: its kind and contact
+    rule come from the labels of the episode that ended before it (its behaviour request's); its hidden-object
+    stop, never logged then, stays absent, so the JSON-line rule reads it as the 3 s there was. A record that
+    names them keeps its own, its stop of None (the full 5 s) included; other experiments' records name none."""
+    from bus import InMemoryBus
+    from replay.writer import McapLogWriter
+    from schemas.base import Header
+    from schemas.meta import EpisodeEvent
+    from schemas.topics import EPISODE, EXPERIMENT_ATTEMPT
+    from workers.experiments.collect_contacts import HIDDEN_S, hidden_stop
+    from workers.experiments.runner import logs_dir, read_logged_attempts
+
+    writer = McapLogWriter(logs_dir(tmp_path) / "food_box" / "rec_0000.mcap")
+    bus = InMemoryBus("cell", "experimenter")
+    bus.subscribe_raw("pushlab/**", writer.write)
+    row = _row("food_box", "fingertips_down_push", "registered_model", "centroid_alignment", 0.02,
+               experiment="contact_eval")
+    labels = {"object": "food_box", "push_kind": "straight", "contact": "learned"}
+    bus.publish(EPISODE, EpisodeEvent(header=Header(stamp_ns=1), episode_id="p0", event="end", labels=labels))
+    bus.publish(EXPERIMENT_ATTEMPT, Attempt(header=Header(stamp_ns=2), **row))
+    bus.publish(EPISODE, EpisodeEvent(header=Header(stamp_ns=3), episode_id="p1", event="end", labels=labels))
+    bus.publish(EXPERIMENT_ATTEMPT, Attempt(header=Header(stamp_ns=4), **row, push_kind="rotate", contact="random",
+                                            hidden_stop_s=None))
+    bus.publish(EXPERIMENT_ATTEMPT, Attempt(header=Header(stamp_ns=5), **{**row, "experiment": "explore"}))
+    writer.close()
+    old, new, other = read_logged_attempts(tmp_path)
+    assert (old["push_kind"], old["contact"]) == ("straight", "learned") and "hidden_stop_s" not in old
+    assert hidden_stop(old) == HIDDEN_S
+    assert (new["push_kind"], new["contact"], new["hidden_stop_s"]) == ("rotate", "random", None)
+    assert not {"push_kind", "contact", "hidden_stop_s"} & set(other)
+
+
 def test_the_results_name_the_commits_their_attempts_ran_at_beside_the_one_that_wrote_them(tmp_path):
     import json
 
@@ -248,3 +281,10 @@ def test_a_results_folder_keeps_the_records_it_counts_and_the_same_records_give_
         read_results_attempts(folder)
     with pytest.raises(FileNotFoundError):
         read_results_attempts(tmp_path)
+
+
+def test_a_report_from_the_logs_of_an_experiment_that_cannot_make_one_is_refused_not_ignored(tmp_path):
+    from workers.cli import main
+
+    with pytest.raises(SystemExit, match="singulate: --from-logs is not supported"):
+        main(["run", "singulate", "--report", "--from-logs", "--out", str(tmp_path)])
