@@ -714,13 +714,14 @@ def _run_arguments(parser):
     parser.add_argument("--report", action="store_true",
                         help="only rebuild the tables and figures from the attempts already in --out")
     parser.add_argument("--from-logs", action="store_true",
-                        help="with --report: the attempts from the MCAP logs (--out/logs), not the JSON lines "
-                             "(explore, compare-controllers, collect-contacts, contact-eval)")
+                        help="with --report: the attempts (singulate: the trials) from the MCAP logs (--out/logs), "
+                             "not the JSON lines")
     parser.add_argument("--results", help="where the tables and figures to keep go, with the command, commit and "
                                           "seed (default datasets/results/<experiment>, kept in git)")
 
 
 def _run(args) -> int:
+    from replay.reader import LogError
     from workers.experiments.manifest import ProtocolMismatch
     from workers.experiments.results import results_dir
     from workers.experiments.runner import ObjectsFailed, logs_dir
@@ -731,6 +732,9 @@ def _run(args) -> int:
         EXPERIMENT_RUNS[args.experiment](args, out, results)
     except ProtocolMismatch as error:
         print(error, file=sys.stderr)
+        return 2
+    except LogError as error:  # --from-logs on a folder whose logs are missing or unreadable
+        print(f"pushlab run {args.experiment}: {error}", file=sys.stderr)
         return 2
     except ObjectsFailed as error:
         for name, text in sorted(error.failures.items()):
@@ -791,11 +795,8 @@ def _run_contact_eval(args, out: Path, results: Path) -> None:
 def _run_singulate(args, out: Path, results: Path) -> None:
     from workers.experiments.singulation import singulate_experiment
 
-    if args.from_logs:
-        raise SystemExit("pushlab run singulate: --from-logs is not supported; the report reads the trials' JSON "
-                         f"lines in {out}/trials (the logs hold the same records, topic experiment/singulation_trial)")
     singulate_experiment(out, sets=args.sets, methods=args.methods, scenes=args.scenes, seed=args.seed,
-                         cells=args.cells, report_only=args.report, results=results)
+                         cells=args.cells, report_only=args.report, results=results, from_logs=args.from_logs)
 
 
 # `pushlab run <experiment>`: each runs (or resumes, or with --report only reports) one experiment into a folder

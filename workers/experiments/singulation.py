@@ -301,12 +301,26 @@ def read_trials(out: Path) -> list[dict]:
     return [row for path in sorted((Path(out) / "trials").glob("*.jsonl")) for row in read_json_lines(path)]
 
 
+def read_logged_trials(out: Path) -> list[dict]:
+    """Every trial the experimenter recorded in the MCAP logs under ``out`` (``experiment/singulation_trial``), as
+    the JSON lines hold them; cut-off files give what they hold up to the cut.
+
+    Raises:
+        replay.reader.LogError: there are no logs.
+    """
+    from replay.reader import LogReader
+
+    reader = LogReader(logs_dir(out), keys=[f"pushlab/*/{EXPERIMENT_SINGULATION_TRIAL.path}"])
+    return [message.to_json() for _, message in reader.iter_messages() if isinstance(message, SingulationTrial)]
+
+
 def singulate_experiment(out: Path, sets: list[str] | None = None, methods: list[str] | None = None, scenes: int = 5,
-                         seed: int = 0, cells: int = 1, report_only: bool = False, results: Path | None = None
-                         ) -> list[dict]:
+                         seed: int = 0, cells: int = 1, report_only: bool = False, results: Path | None = None,
+                         from_logs: bool = False) -> list[dict]:
     """Runs (or resumes) the experiment; prints the tables, writes the plots (and with ``results`` the lasting
     tables and figures, `workers.experiments.results`); returns the trial records of the first ``scenes`` scenes of
-    each set and method (a folder where some method ran more scenes reports every method on the same ones).
+    each set and method (a folder where some method ran more scenes reports every method on the same ones), with
+    ``from_logs`` as the MCAP logs recorded them rather than the JSON lines.
 
     Raises:
         ValueError: an unknown set or method.
@@ -329,7 +343,7 @@ def singulate_experiment(out: Path, sets: list[str] | None = None, methods: list
                                    1)
         units = [_unit(s, m) for s in sets for m in methods]
         failures.update(run_objects(units, functools.partial(_run_unit, out=out, seed=seed, scenes=scenes), cells))
-    rows = [r for r in read_trials(out) if r["scene_set"] in sets and r["method"] in methods and r["scene"] < scenes]
+    rows = [r for r in (read_logged_trials if from_logs else read_trials)(out) if r["scene_set"] in sets and r["method"] in methods and r["scene"] < scenes]
     print(format_tables(rows))
     figures = [p for p in (plot_scene_set(out, s, methods) for s in sets) if p is not None]
     if results is not None and rows:

@@ -282,9 +282,3 @@ def test_a_results_folder_keeps_the_records_it_counts_and_the_same_records_give_
     with pytest.raises(FileNotFoundError):
         read_results_attempts(tmp_path)
 
-
-def test_a_report_from_the_logs_of_an_experiment_that_cannot_make_one_is_refused_not_ignored(tmp_path):
-    from workers.cli import main
-
-    with pytest.raises(SystemExit, match="singulate: --from-logs is not supported"):
-        main(["run", "singulate", "--report", "--from-logs", "--out", str(tmp_path)])

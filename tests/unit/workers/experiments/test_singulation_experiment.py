@@ -105,3 +105,45 @@ def test_the_report_rebuilds_the_tables_and_the_lasting_results_from_the_trial_f
     assert len(first) == 1 and first[0]["scene"] == 0  # the first ``scenes`` scenes: every method on the same ones
     with pytest.raises(ValueError, match="unknown scene set"):
         singulate_experiment(tmp_path, sets=["7-objects"], report_only=True)
+
+
+def test_the_tables_rebuild_from_the_trials_in_the_mcap_logs_alone(tmp_path):
+    """The trials the experimenter published, recorded to MCAP, give the report the same records as their JSON
+    lines: every experiment's tables rebuild from the logs alone (``pushlab run singulate --report --from-logs``)."""
+    import json
+
+    from bus import InMemoryBus
+    from replay.writer import McapLogWriter
+    from schemas.base import Header
+    from schemas.experiment import SingulationTrial
+    from schemas.topics import EXPERIMENT_SINGULATION_TRIAL
+    from workers.cli import main
+    from workers.experiments.runner import logs_dir
+    from workers.experiments.singulation import singulate_experiment, trials_path
+
+    trials = [SingulationTrial(header=Header(stamp_ns=index + 1), scene_set="2-low-texture", scene=index,
+                               scene_name=f"s{index}", method="guided(4)", seed=index, objects=2, reason=reason,
+                               pushes=pushes, attempts=pushes, believed_singulated=reason == "singulated",
+                               believed_objects=2, separated=success, success=success, cause=cause,
+                               final=[_object("mug", 0.6, 0.1), _object("wooden_block", 0.6, -0.1)])
+              for index, (reason, pushes, success, cause) in enumerate([("singulated", 2, True, ""),
+                                                                        ("halted", 4, False, "halted_early")])]
+    writer = McapLogWriter(logs_dir(tmp_path) / "2-low-texture.guided(4)" / "rec_0000.mcap")
+    bus = InMemoryBus("cell", "experimenter")
+    bus.subscribe_raw("pushlab/**", writer.write)
+    path = trials_path(tmp_path, "2-low-texture", "guided(4)")
+    path.parent.mkdir(parents=True)
+    for trial in trials:
+        bus.publish(EXPERIMENT_SINGULATION_TRIAL, trial)
+        with open(path, "a") as handle:
+            handle.write(json.dumps(trial.to_json()) + "\n")
+    writer.close()
+    from_lines = singulate_experiment(tmp_path, sets=["2-low-texture"], methods=["guided(4)"], scenes=2,
+                                      report_only=True)
+    assert len(from_lines) == 2
+    assert singulate_experiment(tmp_path, sets=["2-low-texture"], methods=["guided(4)"], scenes=2, report_only=True,
+                                from_logs=True) == from_lines
+    assert main(["run", "singulate", "--sets", "2-low-texture", "--methods", "guided(4)", "--scenes", "2", "--out",
+                 str(tmp_path), "--report", "--from-logs", "--results", str(tmp_path / "results")]) == 0
+    # a folder without logs: one line that says so, not a traceback
+    assert main(["run", "singulate", "--out", str(tmp_path / "none"), "--report", "--from-logs"]) == 2
