@@ -41,8 +41,10 @@ class Attempt(Message, kw_only=True):
             before it was kept): a report rebuilt later names the code of its attempts, not only its own.
         push_kind, contact, hidden_stop_s: The ch. 4 experiments' push (``straight``, ``rotate``), its contact rule
             (``random``, ``learned``) and the stop for an object hidden under the hand it ran with (None: none, the
-            push ran its 5 s); unset, and absent from the JSON line, in other experiments' records and in records
-            written before the log kept them (their JSON lines had them: a push's stop was then 3 s).
+            push ran its 5 s); unset, and absent from the JSON line, in other experiments' records. Records logged
+            before they were kept lack them (their JSON lines had them;
+            `workers.experiments.runner.read_logged_attempts` takes them from the push's behaviour request in the
+            log).
     """
 
     schema_name = "pushlab.experiment.Attempt"

@@ -59,38 +59,49 @@ def read_logged_attempts(out: Path) -> list[dict]:
     lines hold them; cut-off files give what they hold up to the cut. A record written before
     `schemas.experiment.Attempt.true_footprint_error_m` was kept gets it from the truth in the same log: the
     object's last true pose before its behaviour's episode ended (the experimenter records an attempt after its
-    behaviour, in the same cell; an attempt with no behaviour since the previous one gets none). One written before
-    the log kept the ch. 4 push's kind and contact rule (`schemas.experiment.Attempt.push_kind`) gets them from
-    the labels of that episode, as its behaviour request named them.
+    behaviour, in the same cell; an attempt with no behaviour since the previous one gets none). A ch. 4 push's
+    record written before the log kept its kind, contact rule and hidden-object stop
+    (`schemas.experiment.Attempt.push_kind`) gets them from the cell's latest behaviour request in the log (the
+    ``control/behaviour`` service's request mirror: its labels and ``hidden_s``) when that request asked for this
+    push (its labels name the record's experiment, object, trial and attempt).
 
     Raises:
         replay.reader.LogError: there are no logs.
     """
     from replay.reader import LogReader
     from schemas.experiment import Attempt
-    from schemas.meta import EpisodeEvent
+    from schemas.meta import EpisodeEvent, ServiceEvent
     from schemas.sim import ObjectPoses
-    from schemas.topics import EPISODE, EXPERIMENT_ATTEMPT, TRUTH_OBJECTS, split_key
+    from schemas.control import BehaviourRequest
+    from schemas.topics import CONTROL_BEHAVIOUR, EPISODE, EXPERIMENT_ATTEMPT, REQUEST_MIRROR, TRUTH_OBJECTS, split_key
     from workers.sim.objects import footprint_centre_xy, load_library
 
-    reader = LogReader(logs_dir(out), keys=[f"pushlab/*/{topic.path}" for topic in (EXPERIMENT_ATTEMPT, EPISODE,
-                                                                                     TRUTH_OBJECTS)])
+    keys = [f"pushlab/*/{topic.path}" for topic in (EXPERIMENT_ATTEMPT, EPISODE, TRUTH_OBJECTS)]
+    reader = LogReader(logs_dir(out), keys=keys + [f"pushlab/*/{CONTROL_BEHAVIOUR.path}/{REQUEST_MIRROR}"])
     rows, library, folder = [], None, None
     truth: dict[str, object] = {}  # cell -> the object's latest true pose
     ended: dict[str, object] = {}  # cell -> its pose when the cell's latest behaviour ended, until an attempt takes it
+    requested: dict[str, BehaviourRequest] = {}  # cell -> its latest behaviour request
     for logged, message in reader.iter_messages():
         if reader.reports[-1].path.parent != folder:  # another object's folder: another cell's history
-            folder, truth, ended = reader.reports[-1].path.parent, {}, {}
+            folder, truth, ended, requested = reader.reports[-1].path.parent, {}, {}, {}
         cell = split_key(logged.key)[0]
         if isinstance(message, ObjectPoses) and message.objects:
             truth[cell] = message.objects[0].pose
-        elif isinstance(message, EpisodeEvent) and message.event == "end":
-            ended[cell] = (truth.get(cell), message.labels)
+        elif isinstance(message, EpisodeEvent) and message.event == "end" and cell in truth:
+            ended[cell] = truth[cell]
+        elif isinstance(message, ServiceEvent) and message.kind == "request":
+            try:
+                requested[cell] = msgspec.json.decode(message.payload, type=BehaviourRequest)
+            except (msgspec.ValidationError, msgspec.DecodeError):
+                requested.pop(cell, None)  # unreadable: the push's fields stay unknown rather than another's
         elif isinstance(message, Attempt):
-            pose, labels = ended.pop(cell, (None, {}))
-            for field in ("push_kind", "contact"):
-                if getattr(message, field) is msgspec.UNSET and field in labels:
-                    setattr(message, field, labels[field])
+            pose = ended.pop(cell, None)
+            request = requested.get(cell)
+            if message.push_kind is msgspec.UNSET and request is not None and "push_kind" in request.labels and (
+                    _asked_for(request.labels, message)):
+                message.push_kind, message.hidden_stop_s = request.labels["push_kind"], request.hidden_s
+                message.contact = request.labels.get("contact", request.contact)
             library = library or load_library()
             if message.true_footprint_error_m is None and pose is not None and message.object in library:
                 centre = footprint_centre_xy(library[message.object].hull_points_m(), pose)
@@ -98,6 +109,13 @@ def read_logged_attempts(out: Path) -> list[dict]:
                                                                 centre[1] - message.goal_y_m))
             rows.append(message.to_json())
     return rows
+
+
+def _asked_for(labels: dict[str, str], attempt) -> bool:
+    """Whether a behaviour request with ``labels`` asked for ``attempt`` (its experiment, object, trial and
+    attempt)."""
+    return (labels.get("experiment"), labels.get("object"), labels.get("trial"), labels.get("attempt")) == (
+        attempt.experiment, attempt.object, str(attempt.trial), str(attempt.attempt))
 
 
 def footprint_errors(rows: list[dict]) -> list[float] | None:

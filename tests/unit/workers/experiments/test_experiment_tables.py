@@ -212,36 +212,36 @@ def test_records_logged_before_the_footprint_error_was_kept_get_it_from_the_trut
     assert rows[2]["true_footprint_error_m"] == 0.123
 
 
-def test_a_ch4_push_logged_before_the_log_kept_its_kind_and_contact_gets_them_from_its_episodes_labels(tmp_path):
-    """A contact-eval push's record from a log written before `Attempt.push_kind` was kept: its kind and contact
-    rule come from the labels of the episode that ended before it (its behaviour request's); its hidden-object
-    stop, never logged then, stays absent, so the JSON-line rule reads it as the 3 s there was. A record that
-    names them keeps its own, its stop of None (the full 5 s) included; other experiments' records name none."""
+def test_a_ch4_push_logged_before_the_log_kept_its_kind_contact_and_stop_gets_them_from_its_behaviour_request(
+        tmp_path):
+    """A contact-eval push's record from a log written before `Attempt.push_kind` was kept: its kind, contact rule
+    and hidden-object stop (here none: a full-length push) come from the cell's latest behaviour request in the log
+    (the service's request mirror, as the executor served it) when that request asked for this push. A record that
+    names them keeps its own; another experiment's record after it names none."""
     from bus import InMemoryBus
     from replay.writer import McapLogWriter
     from schemas.base import Header
-    from schemas.meta import EpisodeEvent
-    from schemas.topics import EPISODE, EXPERIMENT_ATTEMPT
-    from workers.experiments.collect_contacts import HIDDEN_S, hidden_stop
+    from schemas.topics import CONTROL_BEHAVIOUR, EXPERIMENT_ATTEMPT
     from workers.experiments.runner import logs_dir, read_logged_attempts
 
     writer = McapLogWriter(logs_dir(tmp_path) / "food_box" / "rec_0000.mcap")
     bus = InMemoryBus("cell", "experimenter")
     bus.subscribe_raw("pushlab/**", writer.write)
+    bus.serve(CONTROL_BEHAVIOUR, lambda request: BehaviourResult(outcome="timeout", success=False))
     row = _row("food_box", "fingertips_down_push", "registered_model", "centroid_alignment", 0.02,
                experiment="contact_eval")
-    labels = {"object": "food_box", "push_kind": "straight", "contact": "learned"}
-    bus.publish(EPISODE, EpisodeEvent(header=Header(stamp_ns=1), episode_id="p0", event="end", labels=labels))
+    bus.query(CONTROL_BEHAVIOUR, BehaviourRequest(goal_x_m=0.6, goal_y_m=0.0, contact="learned", hidden_s=None,
+                                                  labels={"experiment": "contact_eval", "object": "food_box",
+                                                          "trial": "0", "attempt": "1", "push_kind": "straight",
+                                                          "contact": "learned"}))
     bus.publish(EXPERIMENT_ATTEMPT, Attempt(header=Header(stamp_ns=2), **row))
-    bus.publish(EPISODE, EpisodeEvent(header=Header(stamp_ns=3), episode_id="p1", event="end", labels=labels))
     bus.publish(EXPERIMENT_ATTEMPT, Attempt(header=Header(stamp_ns=4), **row, push_kind="rotate", contact="random",
-                                            hidden_stop_s=None))
+                                            hidden_stop_s=3.0))
     bus.publish(EXPERIMENT_ATTEMPT, Attempt(header=Header(stamp_ns=5), **{**row, "experiment": "explore"}))
     writer.close()
     old, new, other = read_logged_attempts(tmp_path)
-    assert (old["push_kind"], old["contact"]) == ("straight", "learned") and "hidden_stop_s" not in old
-    assert hidden_stop(old) == HIDDEN_S
-    assert (new["push_kind"], new["contact"], new["hidden_stop_s"]) == ("rotate", "random", None)
+    assert (old["push_kind"], old["contact"], old["hidden_stop_s"]) == ("straight", "learned", None)
+    assert (new["push_kind"], new["contact"], new["hidden_stop_s"]) == ("rotate", "random", 3.0)
     assert not {"push_kind", "contact", "hidden_stop_s"} & set(other)
 
 
