@@ -69,10 +69,10 @@ def read_logged_attempts(out: Path) -> list[dict]:
         replay.reader.LogError: there are no logs.
     """
     from replay.reader import LogReader
+    from schemas.control import BehaviourRequest
     from schemas.experiment import Attempt
     from schemas.meta import EpisodeEvent, ServiceEvent
     from schemas.sim import ObjectPoses
-    from schemas.control import BehaviourRequest
     from schemas.topics import CONTROL_BEHAVIOUR, EPISODE, EXPERIMENT_ATTEMPT, REQUEST_MIRROR, TRUTH_OBJECTS, split_key
     from workers.sim.objects import footprint_centre_xy, load_library
 

@@ -343,7 +343,8 @@ def singulate_experiment(out: Path, sets: list[str] | None = None, methods: list
                                    1)
         units = [_unit(s, m) for s in sets for m in methods]
         failures.update(run_objects(units, functools.partial(_run_unit, out=out, seed=seed, scenes=scenes), cells))
-    rows = [r for r in (read_logged_trials if from_logs else read_trials)(out) if r["scene_set"] in sets and r["method"] in methods and r["scene"] < scenes]
+    rows = [r for r in (read_logged_trials if from_logs else read_trials)(out)
+            if r["scene_set"] in sets and r["method"] in methods and r["scene"] < scenes]
     print(format_tables(rows))
     figures = [p for p in (plot_scene_set(out, s, methods) for s in sets) if p is not None]
     if results is not None and rows:
