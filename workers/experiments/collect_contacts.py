@@ -154,8 +154,12 @@ def collect_contacts(objects: list[str] | None, out: Path, seed: int = 0, cells:
     names = objects or list(CHAPTER_OBJECTS[4])
     counts = dict(counts or DEFAULT_COUNTS)
     read = read_logged_attempts if from_logs else read_attempts
-    check_hidden_stop([r for r in read(Path(out)) if r.get("experiment") == EXPERIMENT], hidden_s,
-                      "pushlab run collect-contacts")
+
+    def recorded() -> list[dict]:  # this experiment's records in the folder
+        return [r for r in read(Path(out)) if r.get("experiment") == EXPERIMENT]
+
+    records = recorded()
+    check_hidden_stop(records, hidden_s, "pushlab run collect-contacts")
     if not report_only:
         check_protocol(Path(out), "collect-contacts", {"seed": seed, "hidden_stop_s": hidden_s})
     progress = ExperimentProgress(Path(out), len(names) * sum(counts.values()),
@@ -166,7 +170,9 @@ def collect_contacts(objects: list[str] | None, out: Path, seed: int = 0, cells:
     failures = {} if report_only else run_objects(
         names, functools.partial(_collect_object, out=Path(out), seed=seed, counts=counts, hidden_s=hidden_s), cells,
         progress)
-    rows = [r for r in read(Path(out)) if r.get("experiment") == EXPERIMENT and r["object"] in names]
+    if not report_only:  # with the ones the run added (a report reads the folder once: the logs take minutes)
+        records = recorded()
+    rows = [r for r in records if r["object"] in names]
     print(format_counts(rows))
     if failures:
         raise ObjectsFailed(failures)

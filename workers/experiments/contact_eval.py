@@ -106,8 +106,12 @@ def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int
     ``report_only``, as the MCAP logs recorded them rather than the JSON lines)."""
     names = objects or [*CHAPTER_OBJECTS[4], *OUTSIDE_OBJECTS]
     read = read_logged_attempts if from_logs else read_attempts
-    check_hidden_stop([r for r in read(Path(out)) if r.get("experiment") == EXPERIMENT], hidden_s,
-                      "pushlab run contact-eval")
+
+    def recorded() -> list[dict]:  # this experiment's records in the folder
+        return [r for r in read(Path(out)) if r.get("experiment") == EXPERIMENT]
+
+    records = recorded()
+    check_hidden_stop(records, hidden_s, "pushlab run contact-eval")
     if not report_only:
         check_protocol(Path(out), "contact-eval", {"seed": seed, "hidden_stop_s": hidden_s,
                                                    "models_sha256": files_digest(Path(models))})
@@ -118,7 +122,9 @@ def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int
     failures = {} if report_only else run_objects(
         names, functools.partial(_evaluate_object, out=Path(out), seed=seed, pushes=pushes, models=Path(models),
                                  hidden_s=hidden_s), cells, progress)
-    rows = [r for r in read(Path(out)) if r.get("experiment") == EXPERIMENT and r["object"] in names
+    if not report_only:  # with the ones the run added (a report reads the folder once: the logs take minutes)
+        records = recorded()
+    rows = [r for r in records if r["object"] in names
             and r["trial"] < pushes and r["outcome"] not in NOT_EXECUTED]  # a report of the first ``pushes`` only
     table = medians(rows)
     print(format_medians(table))
