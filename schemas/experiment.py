@@ -82,11 +82,14 @@ class Attempt(Message, kw_only=True):
     @classmethod
     def of(cls, experiment: str, name: str, trial: int, attempt: int, start, request, result, true_error_m: float,
            true_final, seed: int, true_heading_error_rad: float | None = None,
-           true_footprint_error_m: float | None = None, commit: str = "", **ch4) -> "Attempt":
+           true_footprint_error_m: float | None = None, commit: str = "",
+           push_kind: str | msgspec.UnsetType = msgspec.UNSET, contact: str | msgspec.UnsetType = msgspec.UNSET,
+           hidden_stop_s: float | None | msgspec.UnsetType = msgspec.UNSET) -> "Attempt":
         """The record of ``request`` (a BehaviourRequest) run on ``name`` from ``start`` with its ``result`` (a
         BehaviourResult); ``true_final`` is the object's true final (x, y) or (x, y, yaw). The goal is the one the
         behaviour pursued (`schemas.control.BehaviourResult.goal_x_m`, derived from the contact where the request
-        asked so), else the request's. ``ch4``: the ch. 4 fields (``push_kind``, ``contact``, ``hidden_stop_s``)."""
+        asked so), else the request's. ``push_kind``, ``contact``, ``hidden_stop_s``: the ch. 4 fields, left out of
+        other experiments' records."""
         goal_x = result.goal_x_m if result.goal_x_m is not None else request.goal_x_m
         goal_y = result.goal_y_m if result.goal_y_m is not None else request.goal_y_m
         return cls(experiment=experiment, object=name, arm=result.arm or request.arm, proxy=request.proxy,
@@ -99,7 +102,7 @@ class Attempt(Message, kw_only=True):
                    goal_theta_rad=result.goal_theta_rad, tracked_heading_error_rad=result.heading_error_rad,
                    true_heading_error_rad=true_heading_error_rad,
                    true_footprint_error_m=None if true_footprint_error_m is None else float(true_footprint_error_m),
-                   commit=commit, **ch4)
+                   commit=commit, push_kind=push_kind, contact=contact, hidden_stop_s=hidden_stop_s)
 
     def to_json(self) -> dict:
         """The record as the JSON lines keep it (no header)."""
