@@ -126,8 +126,9 @@ def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int
         records = recorded()
     rows = [r for r in records if r["object"] in names
             and r["trial"] < pushes and r["outcome"] not in NOT_EXECUTED]  # a report of the first ``pushes`` only
-    table = medians(rows)
+    table, parts = medians(rows), error_parts(rows)
     print(format_medians(table))
+    print(format_error_parts(parts))
     figures = [Path(out) / "figure38.png", Path(out) / "figure39.png"]
     for kind, path in zip(KINDS, figures):
         box_plots(rows, kind, path)
@@ -136,8 +137,15 @@ def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int
                  "Straight: final position error from the goal [m]; rotate: final heading error [rad]; `tracked` as "
                  f"the robot saw it, `true` from truth. {_unseen_note(hidden_s)} Held-out objects use the learner "
                  f"trained without them; {', '.join(OUTSIDE_OBJECTS)} the one trained on all six."]
+        parts_notes = ["Straight pushes, in truth: `shortfall`, how far short of the goal the object ended along the "
+                       "push line (from its start to the goal); `lateral`, its distance from that line, the "
+                       "deviation eq. 14 scores and the learner ranks contacts by. The final position error of Figure "
+                       "38 is mostly the shortfall: five seconds are too short to push the object 30 cm."]
         write_results(results, "contact-eval", [Table("medians", "Figures 38-39: median final error, learned vs "
-                                                                 "random contact", table, notes)], figures, rows)
+                                                                 "random contact", table, notes),
+                                                Table("error_parts", "Straight pushes: the final error's parts, "
+                                                      "median, in truth", parts, parts_notes)],
+                      figures, rows)
     if failures:
         raise ObjectsFailed(failures)
     return rows
@@ -186,6 +194,45 @@ def medians(rows: list[dict], resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 
     return table
 
 
+def error_parts(rows: list[dict], resamples: int = BOOTSTRAP_RESAMPLES, seed: int = 0) -> list[dict]:
+    """The straight pushes' final position error in truth taken apart, per object and method: the median
+    ``shortfall`` (how far short of the goal the object ended along the push line, from its start to the goal) and
+    the median ``lateral`` distance from that line (what eq. 14's push-stability, the learner's target, scores), in
+    metres; and for the lateral distance, learned - random with its 95 % bootstrap interval and the method it
+    resolves as lower (as `medians`). Measured on the full-length evaluation of `7c6e9c9` (720 pushes): the median
+    straight push ended 8-17 cm short of the goal and 0.3-6.5 cm off the line, so the final error is mostly how far
+    the object was pushed in the 5 s."""
+    groups = defaultdict(list)
+    for row in rows:
+        if row["push_kind"] == "straight" and row.get("true_final_x_m") is not None:
+            groups[(row["object"], row["contact"])].append(_shortfall_and_lateral(row))
+    table = []
+    for name in sorted({name for name, _ in groups}):
+        entry = {"object": name}
+        for method in METHODS:
+            parts = np.array(groups[(name, method)] or [(np.nan, np.nan)], dtype=float)
+            entry[f"{method} shortfall"], entry[f"{method} lateral"] = (float(np.median(parts[:, k])) for k in (0, 1))
+        lateral = {m: [p[1] for p in groups[(name, m)]] for m in METHODS}
+        low, high = median_difference_interval(lateral["learned"], lateral["random"], resamples, seed)
+        entry["lateral difference"] = entry["learned lateral"] - entry["random lateral"]
+        entry["lateral 95% low"], entry["lateral 95% high"] = low, high
+        entry["lateral lower, 95%"] = (None if low is None else "learned" if high < 0
+                                       else "random" if low > 0 else "neither")
+        table.append(entry)
+    return table
+
+
+def _shortfall_and_lateral(row: dict) -> tuple[float, float]:
+    """(how far short of the goal along the push line, the distance from it) of one straight push's true final
+    position, m; the push line runs from the object's start to the goal."""
+    start = np.array([row["start_x_m"], row["start_y_m"]], dtype=float)
+    line = np.array([row["goal_x_m"], row["goal_y_m"]], dtype=float) - start
+    length = float(np.linalg.norm(line))
+    moved = np.array([row["true_final_x_m"], row["true_final_y_m"]], dtype=float) - start
+    along = float(moved @ line) / length
+    return length - along, abs(float(moved[0] * line[1] - moved[1] * line[0])) / length
+
+
 def median_difference_interval(learned: list[float], random_: list[float], resamples: int = BOOTSTRAP_RESAMPLES,
                                seed: int = 0) -> tuple[float | None, float | None]:
     """The 95 % percentile-bootstrap interval of median(learned) - median(random), each method's pushes resampled
@@ -214,6 +261,19 @@ def format_medians(table: list[dict]) -> str:
                      f"{e['random pushes']:<3d}  {e['learned stopped unseen']:3d}/{e['random stopped unseen']:<3d}  "
                      f"{e['learned below random in truth']!s:5s} | {interval:>34s}  {e['lower in truth, 95%'] or ''}")
     lines += [THESIS_FINDINGS["straight"], THESIS_FINDINGS["rotate"]]
+    return "\n".join(lines)
+
+
+def format_error_parts(table: list[dict]) -> str:
+    lines = ["Straight pushes in truth, median [m]: shortfall along the push line / lateral distance from it "
+             "(what the learner ranks contacts by)",
+             f"{'object':14s} {'learned':>15s} {'random':>15s}  lateral: learned - random [95% bootstrap]  lower"]
+    for e in table:
+        cells = [f"{e[f'{m} shortfall']:6.3f} / {e[f'{m} lateral']:5.3f}" for m in METHODS]
+        interval = ("" if e["lateral 95% low"] is None else f"{e['lateral difference']:+7.3f} "
+                    f"[{e['lateral 95% low']:+7.3f}, {e['lateral 95% high']:+7.3f}]")
+        lines.append(f"{e['object']:14s} {cells[0]:>15s} {cells[1]:>15s}  {interval:>34s}  "
+                     f"{e['lateral lower, 95%'] or ''}")
     return "\n".join(lines)
 
 

@@ -126,6 +126,30 @@ def test_the_difference_of_medians_in_truth_comes_with_a_bootstrap_interval_that
     assert entry["learned stopped unseen"] == 0 and entry["random stopped unseen"] == 1
 
 
+def test_a_straight_pushs_final_error_is_taken_apart_into_its_shortfall_along_the_push_line_and_its_lateral_offset():
+    """A push line from (0.5, 0) to the goal 0.3 m along +y: a push ending at (0.53, 0.2) is 0.1 m short and 0.03 m
+    to the side; learned pushes 1 cm off the line against random ones 4 cm off resolve the learned contact as lower;
+    rotate pushes are left out."""
+    from workers.experiments.contact_eval import error_parts
+
+    def row(method, x, y):
+        return dict(object="toothpaste", push_kind="straight", contact=method, start_x_m=0.5, start_y_m=0.0,
+                    goal_x_m=0.5, goal_y_m=0.3, true_final_x_m=x, true_final_y_m=y)
+
+    rng = np.random.default_rng(3)
+    rows = [row("learned", 0.5 + 0.01 + 0.002 * rng.standard_normal(), 0.2) for _ in range(20)] + \
+        [row("random", 0.5 - 0.04 + 0.002 * rng.standard_normal(), 0.25) for _ in range(20)] + \
+        [dict(row("learned", 0.9, 0.9), push_kind="rotate")]
+    (entry,) = error_parts(rows)
+    assert entry["learned shortfall"] == pytest.approx(0.1) and entry["random shortfall"] == pytest.approx(0.05)
+    assert entry["learned lateral"] == pytest.approx(0.01, abs=0.002)
+    assert entry["random lateral"] == pytest.approx(0.04, abs=0.002)
+    assert entry["lateral 95% high"] < 0 and entry["lateral lower, 95%"] == "learned"
+    (one,) = error_parts([row("learned", 0.53, 0.2), row("random", 0.5, 0.3)])
+    assert one["learned shortfall"] == pytest.approx(0.1) and one["learned lateral"] == pytest.approx(0.03)
+    assert one["random shortfall"] == pytest.approx(0.0) and one["lateral lower, 95%"] is None
+
+
 def test_records_from_before_the_hidden_stop_was_named_count_as_the_3_s_stop_they_ran_with():
     from workers.experiments.collect_contacts import check_hidden_stop
     from workers.experiments.manifest import ProtocolMismatch
