@@ -603,7 +603,10 @@ def _eval_arguments(parser):
     parser.add_argument("--results", help="contact-learning and --contact: where the tables and figures to keep go, "
                                           "with the command and commit (default datasets/results/contact-learning, "
                                           "datasets/results/eval-contact)")
-    parser.add_argument("--objects", nargs="*", help="library objects (all by default)")
+    parser.add_argument("--objects", nargs="*", help="perception: library objects (all by default); "
+                                                     "contact-learning: the objects left out in turn, the tables' "
+                                                     "columns (default every object in the logs; the others' pushes "
+                                                     "are trained on in every fold)")
     parser.add_argument("--out", help="folder for the CSV and the PNG (default datasets/eval/perception)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--no-noise", action="store_true", help="turn the Kinect depth noise off")
@@ -622,11 +625,18 @@ def _eval_arguments(parser):
 
 def _eval(args) -> int:
     if args.area == "contact-learning":
+        from replay.reader import LogError
         from workers.experiments.contact_learning import evaluate_contact_learning
         from workers.experiments.results import markdown_table, results_dir
 
         results = Path(args.results) if args.results else results_dir("contact-learning")
-        for table in evaluate_contact_learning(args.logs, results, Path(args.out or "datasets/eval/contact-learning")):
+        try:
+            tables = evaluate_contact_learning(args.logs, results, Path(args.out or "datasets/eval/contact-learning"),
+                                               objects=args.objects)
+        except (LogError, ValueError) as error:  # no such log, no pushes in it, an object it does not hold
+            print(f"pushlab eval contact-learning: {error}", file=sys.stderr)
+            return 2
+        for table in tables:
             print(f"{table.title}\n{markdown_table(table.rows)}\n")
         print(f"written: {results}")
         return 0

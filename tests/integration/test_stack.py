@@ -138,6 +138,9 @@ def test_usage_errors_exit_2(argv, message):
 def test_bad_paths_and_configs_exit_2_with_a_reason(tmp_path):
     missing = run_pushlab("info", str(tmp_path / "nothing.mcap"))
     assert missing.returncode == 2 and "no such log" in missing.stdout
+    unvalidated = run_pushlab("eval", "contact-learning", "--logs", str(tmp_path / "logs"), "--results",
+                              str(tmp_path / "results"), "--out", str(tmp_path / "out"))
+    assert unvalidated.returncode == 2 and "contact-learning: no such log" in unvalidated.stdout
     bad = run_pushlab("record", "--out", str(tmp_path), env={"PUSHLAB_RECORD_CHUNK_KIB": "lots"})
     assert bad.returncode == 2 and "chunk_kib" in bad.stdout
     unhealthy = run_pushlab("health", "--router", "--connect", f"tcp/127.0.0.1:{free_port()}", "--timeout", "0.5")

@@ -33,8 +33,12 @@ _SCORE_MAPS = {
 
 
 def evaluate_contact_learning(paths: list[str | Path], results: Path, out: Path,
-                              where: dict[str, str] | None = DEFAULT_WHERE) -> list[Table]:
-    """Runs the validation (see the module docstring) for each push kind the logs hold; returns its tables."""
+                              where: dict[str, str] | None = DEFAULT_WHERE,
+                              objects: list[str] | None = None) -> list[Table]:
+    """Runs the validation (see the module docstring) for each push kind the logs hold; returns its tables.
+
+    ``objects``: the objects left out in turn (the tables' columns and the figures' panels; default every object in
+    the logs); the pushes of every other object in the logs are trained on in each fold all the same."""
     started = time.monotonic()
     examples = examples_from_logs(paths, where)
     if not examples:
@@ -48,26 +52,28 @@ def evaluate_contact_learning(paths: list[str | Path], results: Path, out: Path,
         if kind in kinds:
             for (name, title), predicted in zip(_SCORE_MAPS[kind], (False, True)):
                 figures.append(out / name)
-                score_map(examples, figures[-1], kind, title, predicted=predicted)
+                score_map(examples, figures[-1], kind, title, predicted=predicted, objects=objects)
     if STRAIGHT in kinds:
         planning_note = ("Planning rows: the score observed (cm) at the held-out pushes the SVR ranks 1st, 2nd, 3rd, "
                          "at a random one (the mean), the best there was, and nearest the major and minor axes; `mean "
                          "in truth`: the same pushes' scores from truth. A push the monitor stopped early (`stopped "
                          "early`) scores as the worst tenth of those that ran their 5 s, in training and here.")
         tables += [
-            Table("table8", "Table 8: leave-one-object-out, straight pushes, scores as tracked", table_8(examples),
+            Table("table8", "Table 8: leave-one-object-out, straight pushes, scores as tracked",
+                  table_8(examples, objects=objects),
                   ["L1 rows: mean absolute error of the predicted log score (the thesis's units). " + planning_note,
                    "`thesis mean`: Table 8's mean column (the thesis's per-object values are in `table8_thesis`)."]),
             Table("table8_truth", "Table 8 trained and judged on the scores from truth",
-                  table_8(examples, score="true"),
+                  table_8(examples, score="true", objects=objects),
                   ["What the tracking noise costs the learning: compare with the table above (the thesis could not "
                    "measure this)."]),
         ]
     if ROTATE in kinds:
         tables += [
             Table("rotate", "Leave-one-object-out, rotate pushes, scores as tracked (planning rows: net turn, rad; "
-                  "higher is better)", table_8(examples, ROTATE)),
-            Table("rotate_truth", "Rotate pushes, on the scores from truth", table_8(examples, ROTATE, score="true")),
+                  "higher is better)", table_8(examples, ROTATE, objects=objects)),
+            Table("rotate_truth", "Rotate pushes, on the scores from truth",
+                  table_8(examples, ROTATE, score="true", objects=objects)),
         ]
     tables += [
         Table("table8_thesis", "The thesis's Table 8", thesis_rows()),
@@ -77,18 +83,24 @@ def evaluate_contact_learning(paths: list[str | Path], results: Path, out: Path,
     ]
     if STRAIGHT in kinds:
         tables.append(Table("search_straight", "Leave-one-object-out search around the thesis's parameters, "
-                            "straight pushes (the ten best by L1)", parameter_search(examples, STRAIGHT)[:10],
+                            "straight pushes (the ten best by L1)",
+                            parameter_search(examples, STRAIGHT, objects=objects)[:10],
                             ["Reported apart: Table 8 uses the thesis's values. `mean 1st predicted`: cm, the score "
                              "at the push the SVR ranks first, averaged over the held-out objects."]))
     if ROTATE in kinds:
         tables.append(Table("search_rotate", "The same search, rotate pushes (the ten best by L1)",
-                            parameter_search(examples, ROTATE)[:10], ["`mean 1st predicted`: rad of turn (higher is "
-                                                                      "better)."]))
+                            parameter_search(examples, ROTATE, objects=objects)[:10],
+                            ["`mean 1st predicted`: rad of turn (higher is better)."]))
     # the commit each push ran at, from its episode's labels (logs from before the label name none: `unrecorded`)
     rows = [{"object": e.object, "seed": int(e.labels.get("seed", 0)), "outcome": e.labels.get("outcome", ""),
              "commit": e.labels.get("commit", "")} for e in examples]
+    every_object = sorted({e.object for e in examples})
+    evaluated = sorted(set(objects)) if objects is not None else every_object
     summary = (f"{len(examples)} pushes read from the logs in {read_s:.0f} s; the validation fits "
-               f"{4 * len({e.object for e in examples})} SVRs per table.")
+               f"{4 * len(evaluated)} SVRs per table.")
+    if evaluated != every_object:
+        summary += (f" Left out in turn: {', '.join(evaluated)}; trained on in every fold as well: "
+                    f"{', '.join(sorted(set(every_object) - set(evaluated)))}.")
     missing = [kind for kind in (STRAIGHT, ROTATE) if kind not in kinds]
     if missing:
         summary += f" The logs hold no {' or '.join(missing)} pushes: their tables and figures are left out."

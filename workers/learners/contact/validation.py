@@ -64,6 +64,19 @@ def _axis_alignment(example: ContactExample) -> float:
     return float(abs(push @ major) / max(np.linalg.norm(push), 1e-12))
 
 
+def held_out_names(examples: list[ContactExample], kind: str, objects: list[str] | None = None) -> list[str]:
+    """The objects left out in turn (the tables' columns): every object with ``kind`` pushes, or those of
+    ``objects`` (each must have some). Every other object's pushes are still trained on in each fold, so objects
+    outside the evaluated ones can add training data."""
+    present = sorted({e.object for e in examples if e.kind == kind})
+    if objects is None:
+        return present
+    missing = sorted(set(objects) - set(present))
+    if missing:
+        raise ValueError(f"no {kind} pushes of {', '.join(missing)} in the logs (they hold {', '.join(present)})")
+    return sorted(set(objects))
+
+
 def held_out(examples: list[ContactExample], kind: str, name: str, score: str = "tracked",
              stopped_early: str = "penalised") -> dict:
     """One object's leave-one-out results: the regressors' L1 errors and the planning picks' scores (a held-out push
@@ -101,10 +114,11 @@ def held_out(examples: list[ContactExample], kind: str, name: str, score: str = 
 
 
 def table_8(examples: list[ContactExample], kind: str = STRAIGHT, score: str = "tracked",
-            stopped_early: str = "penalised") -> list[dict]:
-    """Table 8's rows for ``kind`` (scores from ``score``), one column per held-out object and the mean, with the
-    thesis's values (straight pushes) beside; planning rows in cm (straight) or radians (rotate)."""
-    names = sorted({e.object for e in examples if e.kind == kind})
+            stopped_early: str = "penalised", objects: list[str] | None = None) -> list[dict]:
+    """Table 8's rows for ``kind`` (scores from ``score``), one column per held-out object (`held_out_names`) and
+    the mean, with the thesis's values (straight pushes) beside; planning rows in cm (straight) or radians
+    (rotate)."""
+    names = held_out_names(examples, kind, objects)
     results = {name: held_out(examples, kind, name, score, stopped_early) for name in names}
     unit = 100.0 if kind == STRAIGHT else 1.0
     rows = []
@@ -124,11 +138,11 @@ def table_8(examples: list[ContactExample], kind: str = STRAIGHT, score: str = "
 
 
 def parameter_search(examples: list[ContactExample], kind: str = STRAIGHT, score: str = "tracked",
-                     grid: dict[str, tuple[float, ...]] | None = None) -> list[dict]:
+                     grid: dict[str, tuple[float, ...]] | None = None, objects: list[str] | None = None) -> list[dict]:
     """A leave-one-object-out search around the thesis's kernel and SVR parameters for ``kind``: every combination
     of ``grid`` (default: half, the same and twice each gamma and C, and the thesis's epsilon with half and 1.5
     times it), with its mean L1 error of the log score and mean planning score of the 1st predicted push over the
-    held-out objects; best L1 first, the thesis's combination marked."""
+    held-out objects (`held_out_names`); best L1 first, the thesis's combination marked."""
     from itertools import product
 
     thesis = THESIS_PARAMS[kind]
@@ -136,7 +150,7 @@ def parameter_search(examples: list[ContactExample], kind: str = STRAIGHT, score
                     "gamma_global": (thesis.gamma_global / 2, thesis.gamma_global, thesis.gamma_global * 2),
                     "C": (thesis.C / 2, thesis.C, thesis.C * 2),
                     "epsilon": (thesis.epsilon / 2, thesis.epsilon, thesis.epsilon * 1.5)}
-    names = sorted({e.object for e in examples if e.kind == kind})
+    names = held_out_names(examples, kind, objects)
     folds = []
     for name in names:
         x_train, y_train, _ = training_set([e for e in examples if e.object != name], kind, score)
@@ -179,16 +193,17 @@ def _fullest(examples: list[ContactExample]) -> ContactExample:
 
 
 def score_map(examples: list[ContactExample], path: Path, kind: str, title: str, predicted: bool,
-              score: str = "tracked") -> None:
+              score: str = "tracked", objects: list[str] | None = None) -> None:
     """Per object, its outline in its own frame with the scores around it: the observed score at every push's
     contact (Figures 36 and 40; pushes stopped early scored as failures, `scores_of`), or, with ``predicted``, the score the model trained without the object predicts at
-    every point of its fullest outline, the best circled (Figures 37 and 41). Green is better."""
+    every point of its fullest outline, the best circled (Figures 37 and 41). Green is better. One panel per
+    held-out object (`held_out_names`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    names = sorted({e.object for e in examples if e.kind == kind})
+    names = held_out_names(examples, kind, objects)
     columns = min(3, len(names))
     rows = int(np.ceil(len(names) / columns))
     figure, axes = plt.subplots(rows, columns, figsize=(4.2 * columns, 3.8 * rows), squeeze=False)
@@ -259,5 +274,5 @@ def tracking_cost(examples: list[ContactExample]) -> list[dict]:
     return rows
 
 
-__all__ = ["THESIS_TABLE_8", "held_out", "parameter_search", "per_object_counts", "score_map", "table_8",
-           "thesis_rows", "tracking_cost"]
+__all__ = ["THESIS_TABLE_8", "held_out", "held_out_names", "parameter_search", "per_object_counts", "score_map",
+           "table_8", "thesis_rows", "tracking_cost"]

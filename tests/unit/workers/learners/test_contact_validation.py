@@ -87,3 +87,22 @@ def test_the_results_name_the_commit_each_push_ran_at_from_its_episodes_labels(e
     provenance = json.loads((tmp_path / "results" / "provenance.json").read_text())
     assert provenance["attempt_commits"] == {"a1b2c3d": len(examples) // 2,
                                              "unrecorded": len(examples) - len(examples) // 2}
+
+
+def test_the_objects_left_out_can_be_chosen_and_the_others_are_still_trained_on(examples, tmp_path, monkeypatch):
+    from workers.experiments import contact_learning
+
+    every = {row["metric"]: row for row in table_8(examples)}
+    chosen = {row["metric"]: row for row in table_8(examples, objects=["box_a"])}
+    assert set(chosen["pushes"]) - {"metric", "mean", "mean in truth", "thesis mean"} == {"box_a"}
+    # box_a's fold trains on box_b and box_c either way: its column is the same
+    for metric in ("Kernel SVR (L1, log)", "1st predicted location", "Random location"):
+        assert chosen[metric]["box_a"] == every[metric]["box_a"] == chosen[metric]["mean"]
+    with pytest.raises(ValueError, match="no straight pushes of box_z"):
+        table_8(examples, objects=["box_a", "box_z"])
+    monkeypatch.setattr(contact_learning, "examples_from_logs", lambda paths, where: examples)
+    tables = contact_learning.evaluate_contact_learning(["logs"], tmp_path / "results", tmp_path / "out",
+                                                        objects=["box_b"])
+    table8 = next(table for table in tables if table.name == "table8")
+    assert "box_b" in table8.rows[0] and "box_a" not in table8.rows[0]
+    assert "trained on in every fold as well: box_a, box_c" in (tmp_path / "results" / "README.md").read_text()
