@@ -190,15 +190,16 @@ def _router(args) -> int:
     from bus.zenoh_bus import Router
 
     listen = args.listen or [e for e in os.environ.get("PUSHLAB_ROUTER_LISTEN", "").split(",") if e] or None
-    try:
-        router = Router(listen=listen, connect=args.connect)
-    except BusError as error:
-        print(f"pushlab router: {error}", file=sys.stderr)
-        return 1
-    print(f"router listening on {', '.join(router.listen)}", flush=True)
+    # the stop is set up before the router listens: a client can find it (and stop it) before it says so
     with _Stop() as stop:
+        try:
+            router = Router(listen=listen, connect=args.connect)
+        except BusError as error:
+            print(f"pushlab router: {error}", file=sys.stderr)
+            return 1
+        print(f"router listening on {', '.join(router.listen)}", flush=True)
         stop.wait()
-    router.close()
+        router.close()
     print("router stopped", flush=True)
     return 0
 

@@ -13,7 +13,7 @@ import pytest
 
 from replay.reader import summarize
 from schemas.topics import CAMERA_COLOR
-from tests.support.processes import REPO, free_port, pushlab, run_pushlab, stop, wait_until
+from tests.support.processes import REPO, RouterProcess, free_port, pushlab, run_pushlab, stop, wait_until
 
 pytestmark = pytest.mark.integration
 COMPOSE_BINARY = Path(compose.__file__).parent / "docker-compose"
@@ -133,6 +133,13 @@ def test_a_worker_that_opened_a_zenoh_session_exits_with_its_own_code_and_output
 def test_usage_errors_exit_2(argv, message):
     result = run_pushlab(*argv)
     assert result.returncode == 2 and message in result.stdout
+
+
+def test_a_router_stopped_as_soon_as_a_client_finds_it_exits_cleanly():
+    # a client can reach the router before it has printed that it listens (in CI, under load, a SIGTERM sent then
+    # killed it, exit -15, its output empty): its stop must already be set up
+    for _ in range(3):
+        RouterProcess().close()  # asserts exit code 0
 
 
 def test_bad_paths_and_configs_exit_2_with_a_reason(tmp_path):
