@@ -235,7 +235,7 @@ def _replay(args) -> int:
     # short-lived process exits, and a subscriber still behind on reading them loses them (measured: a learner fed
     # by a fast replay lost up to 14 of its 24 plans).
     config.shared_memory = False
-    with open_bus(config, "replay") as bus, _Stop() as stop:
+    with _Stop() as stop, open_bus(config, "replay") as bus:
         result = replay(reader, bus, rate=None if args.fast else args.rate, stop=stop,
                         wait_for_subscribers_s=args.wait_subscribers)
     for report in reader.reports:
@@ -420,7 +420,7 @@ def _echo(args) -> int:
             if args.count and count[0] >= args.count:
                 seen.set()
 
-    with open_bus(config, "echo") as bus, _Stop() as stop:
+    with _Stop() as stop, open_bus(config, "echo") as bus:
         bus.subscribe_raw(key_expr, show)
         while not stop.is_set() and not seen.is_set():
             stop.wait(0.1)
@@ -456,7 +456,7 @@ def _topics(args) -> int:
             entry[0] += 1
             entry[1] += len(sample.payload)
 
-    with open_bus(bus_config_from_args(args), "topics") as bus, _Stop() as stop:
+    with _Stop() as stop, open_bus(bus_config_from_args(args), "topics") as bus:
         bus.subscribe_raw("pushlab/**", count)
         stop.wait(args.seconds)
     with lock:
