@@ -42,8 +42,7 @@ from workers.executor.monitoring import MonitorConfig
 from workers.experiments.cell import EXPERIMENT_WORKSPACE, HALF_RESOLUTION, NOT_EXECUTED, Cell
 from workers.experiments.manifest import ProtocolMismatch, check_protocol
 from workers.experiments.progress import ExperimentProgress
-from workers.experiments.runner import (AttemptLog, ObjectsFailed, logs_dir, read_attempts, read_logged_attempts,
-                                        run_objects)
+from workers.experiments.runner import AttemptLog, ObjectsFailed, logs_dir, recorded_attempts, run_objects
 from workers.geometry import wrap_angle
 from workers.sim.objects import CHAPTER_OBJECTS
 
@@ -153,12 +152,7 @@ def collect_contacts(objects: list[str] | None, out: Path, seed: int = 0, cells:
     the JSON lines). Prints the counts per object and kind beside the thesis's."""
     names = objects or list(CHAPTER_OBJECTS[4])
     counts = dict(counts or DEFAULT_COUNTS)
-    read = read_logged_attempts if from_logs else read_attempts
-
-    def recorded() -> list[dict]:  # this experiment's records in the folder
-        return [r for r in read(Path(out)) if r.get("experiment") == EXPERIMENT]
-
-    records = recorded()
+    records = recorded_attempts(out, from_logs, EXPERIMENT)
     check_hidden_stop(records, hidden_s, "pushlab run collect-contacts")
     if not report_only:
         check_protocol(Path(out), "collect-contacts", {"seed": seed, "hidden_stop_s": hidden_s})
@@ -171,7 +165,7 @@ def collect_contacts(objects: list[str] | None, out: Path, seed: int = 0, cells:
         names, functools.partial(_collect_object, out=Path(out), seed=seed, counts=counts, hidden_s=hidden_s), cells,
         progress)
     if not report_only:  # with the ones the run added (a report reads the folder once: the logs take minutes)
-        records = recorded()
+        records = recorded_attempts(out, from_logs, EXPERIMENT)
     rows = [r for r in records if r["object"] in names]
     print(format_counts(rows))
     if failures:

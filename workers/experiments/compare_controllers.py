@@ -30,7 +30,7 @@ from workers.experiments.manifest import check_protocol
 from workers.experiments.progress import ExperimentProgress
 from workers.experiments.results import Table, write_results
 from workers.experiments.runner import (AttemptLog, ObjectsFailed, count_within, footprint_errors, logs_dir,
-                                       read_attempts, read_logged_attempts, run_objects)
+                                       recorded_attempts, run_objects)
 from workers.sim.objects import CHAPTER_OBJECTS
 from workers.tracker.proxies import proxy_class
 
@@ -104,9 +104,8 @@ def compare_controllers(objects: list[str] | None, out: Path, seed: int = 0, cel
     failures = {} if report_only else run_objects(
         names, functools.partial(_compare_object, out=Path(out), seed=seed, trials=trials, proxy=proxy), cells,
         progress)
-    rows = final_draws([r for r in (read_logged_attempts if from_logs else read_attempts)(Path(out))
-                        if r["object"] in names
-                        and r["experiment"] == "compare_controllers" and r["outcome"] not in NOT_EXECUTED])
+    rows = final_draws([r for r in recorded_attempts(out, from_logs, "compare_controllers")
+                        if r["object"] in names and r["outcome"] not in NOT_EXECUTED])
     medians = write_medians(rows, Path(out) / "medians.csv")
     print(format_medians(medians))
     box_plots(rows, Path(out) / "figure42.png")

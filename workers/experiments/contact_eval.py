@@ -36,8 +36,7 @@ from workers.experiments.collect_contacts import HIDDEN_S, KINDS, PROXY, check_h
 from workers.experiments.manifest import check_protocol, files_digest
 from workers.experiments.progress import ExperimentProgress
 from workers.experiments.results import Table, write_results
-from workers.experiments.runner import (AttemptLog, ObjectsFailed, logs_dir, read_attempts, read_logged_attempts,
-                                        run_objects)
+from workers.experiments.runner import AttemptLog, ObjectsFailed, logs_dir, recorded_attempts, run_objects
 from workers.geometry import wrap_angle
 from workers.sim.objects import CHAPTER_OBJECTS
 
@@ -105,12 +104,7 @@ def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int
     and writes Figures 38-39 and the medians; returns every executed push (with ``from_logs`` and
     ``report_only``, as the MCAP logs recorded them rather than the JSON lines)."""
     names = objects or [*CHAPTER_OBJECTS[4], *OUTSIDE_OBJECTS]
-    read = read_logged_attempts if from_logs else read_attempts
-
-    def recorded() -> list[dict]:  # this experiment's records in the folder
-        return [r for r in read(Path(out)) if r.get("experiment") == EXPERIMENT]
-
-    records = recorded()
+    records = recorded_attempts(out, from_logs, EXPERIMENT)
     check_hidden_stop(records, hidden_s, "pushlab run contact-eval")
     if not report_only:
         check_protocol(Path(out), "contact-eval", {"seed": seed, "hidden_stop_s": hidden_s,
@@ -123,7 +117,7 @@ def contact_eval(objects: list[str] | None, out: Path, seed: int = 0, cells: int
         names, functools.partial(_evaluate_object, out=Path(out), seed=seed, pushes=pushes, models=Path(models),
                                  hidden_s=hidden_s), cells, progress)
     if not report_only:  # with the ones the run added (a report reads the folder once: the logs take minutes)
-        records = recorded()
+        records = recorded_attempts(out, from_logs, EXPERIMENT)
     rows = [r for r in records if r["object"] in names
             and r["trial"] < pushes and r["outcome"] not in NOT_EXECUTED]  # a report of the first ``pushes`` only
     table, parts = medians(rows), error_parts(rows)

@@ -50,7 +50,7 @@ from workers.experiments.manifest import check_protocol
 from workers.experiments.progress import ExperimentProgress
 from workers.experiments.results import Table, write_results
 from workers.experiments.runner import (AttemptLog, ObjectsFailed, count_within, footprint_errors, logs_dir,
-                                       read_attempts, read_logged_attempts, run_objects)
+                                       recorded_attempts, run_objects)
 from workers.sim.objects import CHAPTER_OBJECTS
 from workers.sim.scenarios import Workspace
 from workers.tracker.proxies import proxy_class
@@ -219,7 +219,7 @@ def explore(objects: list[str] | None, out: Path, seed: int = 0, cells: int = 1,
     failures = {} if report_only else run_objects(
         names, functools.partial(_explore_object, out=Path(out), seed=seed, arms=tuple(arms), combos=combos,
                                  attempts=attempts), cells, progress)
-    rows = [r for r in (read_logged_attempts if from_logs else read_attempts)(Path(out)) if r["object"] in names]
+    rows = [r for r in recorded_attempts(out, from_logs) if r["object"] in names]
     write_tables(rows, Path(out))
     figure_28(executed(rows), Path(out) / "figure28.png")
     if results is not None:

@@ -54,6 +54,13 @@ def read_attempts(out: Path) -> list[dict]:
     return [row for path in sorted(attempts_dir(out).glob("*.jsonl")) for row in read_json_lines(path)]
 
 
+def recorded_attempts(out: Path, from_logs: bool = False, experiment: str | None = None) -> list[dict]:
+    """The attempts recorded under ``out``, as the MCAP logs hold them (``from_logs``, `read_logged_attempts`) or
+    as the JSON lines do (`read_attempts`); only ``experiment``'s when it is named."""
+    rows = (read_logged_attempts if from_logs else read_attempts)(Path(out))
+    return rows if experiment is None else [r for r in rows if r.get("experiment") == experiment]
+
+
 def read_logged_attempts(out: Path) -> list[dict]:
     """Every attempt the experimenter recorded in the MCAP logs under ``out`` (``experiment/attempt``), as the JSON
     lines hold them; cut-off files give what they hold up to the cut. A record written before
