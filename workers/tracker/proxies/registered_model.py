@@ -77,7 +77,10 @@ centroid proxy was 2.8 cm median off during a push, from the hidden points alone
   clustering's tolerance can join pieces that the footprint's raster keeps apart, and a cluster's boundary is its
   largest blob's. A frame seen in parts is never clear of the robot (no re-capture from it).
 - **Estimate.** The model rectangle's centre and long axis, moved by the registration: a full heading, continuous
-  from the first frame (period 2 pi).
+  from the first frame (period 2 pi). The centre is that of the model's rectangle grown to the outline seen beyond
+  it (`_leaning`, within ``lean_reach_m``): a tall object leaning under the hand shows its top beyond its standing
+  footprint, seen from above, and its true footprint grows with it, while the model stays rigid (what the robot
+  hides is taken from the model). Hidden under the hand, the model moves on as it leaned when last seen.
 - **Hidden under the hand** (``follows_hand``): on a frame where the tracker finds nothing of the object while a
   hand is at it (a small box under the overhead hand shows no cluster at all), `follow` moves the model by the
   hand's displacement since the last frame (in contact, the object goes where the hand pushes it: the naive model
@@ -205,7 +208,7 @@ class RegisteredModelProxy:
                  occlusion_edge_m: float = 0.006, changed_area: float = 0.25, jump_outside: float = 0.1,
                  footprint_cell_m: float = 0.005, information_floor: float = 0.1,
                  full_information: float = 0.15, full_turn_information: float = 0.03,
-                 grown_share: float = 0.05) -> None:
+                 grown_share: float = 0.05, lean_reach_m: float = 0.05, lean_tolerance_m: float = 0.004) -> None:
         self.spacing_m, self.robust_m, self.inlier_m = spacing_m, robust_m, inlier_m
         self.good_residual_m, self.iterations, self.min_points = good_residual_m, iterations, min_points
         self.stale_quality, self.stale_occluded, self.recapture_frames = stale_quality, stale_occluded, recapture_frames
@@ -219,6 +222,7 @@ class RegisteredModelProxy:
         self.footprint_cell_m, self.information_floor = footprint_cell_m, information_floor
         self.full_information, self.full_turn_information = full_information, full_turn_information
         self.grown_share = grown_share
+        self.lean_reach_m, self.lean_tolerance_m = lean_reach_m, lean_tolerance_m
         self.reset()
 
     def reset(self) -> None:
@@ -232,6 +236,7 @@ class RegisteredModelProxy:
         self._frames_unplaced = 0  # frames since the model was last placed (a fit believed, a capture, the hand)
         self._frames_since_good = 0
         self._provisional = False  # captured while the robot bordered the object: replaced once it is seen clear
+        self._lean = np.zeros(2)  # the footprint reported less the model's centre, in the model's frame (`_leaning`)
         # rectangle sizes of the latest consecutive frames seen clear of the robot that the model did not explain
         self._stale_sizes: collections.deque = collections.deque(maxlen=self.recapture_frames)
 
@@ -256,6 +261,7 @@ class RegisteredModelProxy:
         self._frames_unplaced = 0
         self._frames_since_good = 0
         self._provisional = provisional
+        self._lean = np.zeros(2)
         self._stale_sizes.clear()
         return ProxyEstimate(float(centre[0]), float(centre[1]), angle, quality=1.0, fit_residual_m=0.0,
                              occluded_fraction=0.0)
@@ -324,8 +330,37 @@ class RegisteredModelProxy:
         frames = self._frames_unplaced
         self._motion, self._frames_unplaced = ((t - previous_t) / frames, (theta - previous_theta) / frames), 0
         self._pose = (t, theta)
-        return ProxyEstimate(float(t[0]), float(t[1]), theta, quality=quality, fit_residual_m=residual,
+        self._lean = self._leaning(seen, t, theta)
+        centre = self._reported_centre()
+        return ProxyEstimate(float(centre[0]), float(centre[1]), theta, quality=quality, fit_residual_m=residual,
                              occluded_fraction=occluded, frames_since_good_fit=self._frames_since_good)
+
+    def _leaning(self, seen: np.ndarray, t: np.ndarray, theta: float) -> np.ndarray:
+        """How far the centre of the footprint the robot knows lies from the model's centre, in the model's frame:
+        the model's rectangle, placed at (``t``, ``theta``), grown to the outline ``seen`` (all of it, the robot's cut
+        included) that lies beyond it by more than ``lean_tolerance_m`` (by that much less) and within
+        ``lean_reach_m`` of the model's outline. The model is what the object showed standing; an object that leans
+        under the hand shows its top beyond it, seen from above, and so does its true footprint, while what the robot
+        hides is taken from the model (measured at `9edf935` on recorded pushes: a red bottle tipping 20 degrees under
+        the overhead hand, the model alone 2.8 cm behind its true footprint centre, then a 2.9 cm step when it fell).
+        Zero for an object that keeps its shape: its outline lies on the model's."""
+        if self.lean_reach_m <= 0.0:
+            return np.zeros(2)
+        local = (seen - t) @ _rotation(theta)
+        near, _ = self._tree.query(local, distance_upper_bound=self.lean_reach_m)
+        local = local[np.isfinite(near)]
+        model = self._model[0]
+        low, high = model.min(axis=0), model.max(axis=0)
+        if not len(local):
+            return np.zeros(2)
+        growth = np.maximum(0.0, np.concatenate([low - local.min(axis=0), local.max(axis=0) - high])
+                            - self.lean_tolerance_m)  # beyond the rectangle's low sides, then its high sides
+        return (growth[2:] - growth[:2]) / 2.0
+
+    def _reported_centre(self) -> np.ndarray:
+        """The centre of the footprint the robot knows (`_leaning`) where the model is now."""
+        t, theta = self._pose
+        return t + _rotation(theta) @ self._lean
 
     def _changing_shape(self, clear: bool, rectangle, outside: float, heading_near: float) -> ProxyEstimate:
         """A frame on which the object is seen changing its shape (``outside`` of the visible outline outside the
@@ -605,5 +640,6 @@ class RegisteredModelProxy:
         self._pose = (t + displacement, theta)
         self._motion, self._frames_unplaced = (displacement, 0.0), 0
         self._frames_since_good += 1
-        return ProxyEstimate(float(self._pose[0][0]), float(self._pose[0][1]), theta, quality=0.0,
+        centre = self._reported_centre()  # as it leaned when last seen
+        return ProxyEstimate(float(centre[0]), float(centre[1]), theta, quality=0.0,
                              occluded_fraction=1.0, frames_since_good_fit=self._frames_since_good)

@@ -328,13 +328,18 @@ def test_what_the_visible_outline_constrains_weakly_moves_the_registered_model_o
     assert across.x_m == pytest.approx(0.703, abs=0.001)
 
 
-@pytest.mark.parametrize("grown_share", [None, 1.0])
-def test_the_registered_model_is_captured_again_when_the_object_seen_clear_shows_more_than_it(grown_share):
+@pytest.mark.parametrize("grown_share, lean_reach_m", [(None, None), (1.0, 0.0), (1.0, None)])
+def test_the_registered_model_is_captured_again_when_the_object_seen_clear_shows_more_than_it(grown_share,
+                                                                                               lean_reach_m):
     """The first frame showed a 25 cm brush 2 cm short (measured in a rendered eval: 28 cm of a 30 cm brush, the next
     frames all of it, nothing of the robot in view). Seen whole and clear of the robot, the object shows more than
     the model has, so after ``recapture_frames`` such frames of one size the model is the outline seen: the estimate
-    is the whole brush's centre. Without it (``grown_share`` 1) the short model stays 1 cm off."""
-    proxy = make_proxy("registered_model", **({} if grown_share is None else {"grown_share": grown_share}))
+    is the whole brush's centre. Without it (``grown_share`` 1) the short model stays short: its footprint reported
+    is grown to what is seen beyond it (`_leaning`) less its tolerance, 2 mm off, and with neither (``lean_reach_m``
+    0) 1 cm off."""
+    options = {name: value for name, value in (("grown_share", grown_share), ("lean_reach_m", lean_reach_m))
+               if value is not None}
+    proxy = make_proxy("registered_model", **options)
     first = proxy.estimate(ProxyInput(_outlined(_rectangle(0.685, 0.715, -0.105, 0.125))))
     assert first.y_m == pytest.approx(0.01, abs=0.001)
     for _ in range(3):
@@ -342,6 +347,9 @@ def test_the_registered_model_is_captured_again_when_the_object_seen_clear_shows
     if grown_share is None:
         assert estimate.y_m == pytest.approx(0.0, abs=0.001)
         assert np.ptp(proxy.outline()[:, 1]) == pytest.approx(0.25, abs=0.003)
+    elif lean_reach_m is None:
+        assert estimate.y_m == pytest.approx(0.002, abs=0.0005)
+        assert np.ptp(proxy.outline()[:, 1]) == pytest.approx(0.23, abs=0.003)
     else:
         assert abs(estimate.y_m) > 0.006
 
@@ -387,6 +395,27 @@ def test_the_registered_model_is_registered_to_the_objects_own_edges_not_where_t
         assert estimate.quality > 0.95 and error < 1e-4 and abs(estimate.theta_rad) < 1e-3
     else:
         assert estimate.quality < 0.7 and error > 1e-4
+
+
+@pytest.mark.parametrize("lean_reach_m", [None, 0.0])
+def test_the_registered_model_reports_the_footprint_an_object_leaning_under_the_hand_shows_beyond_it(lean_reach_m):
+    """A 10 x 6 cm standing footprint, and then the same with its top leaning 2 cm beyond one side over 4 cm of it
+    (seen from above), the robot beside it: the model still fits (82 % of the outline on it), and the footprint
+    reported is the model's grown to what is seen beyond it, its centre 0.8 cm toward the lean (2 cm less the 4 mm
+    tolerance, halved), where the model alone stays at the standing centre (``lean_reach_m`` 0; measured on recorded
+    pushes: a red bottle tipping under the overhead hand, the model 2.8 cm behind its true footprint centre). Hidden
+    under the hand, the model moves with it as it leaned when last seen."""
+    standing = [(0.65, -0.03), (0.75, -0.03), (0.75, 0.03), (0.65, 0.03)]
+    leaning = [(0.65, -0.03), (0.68, -0.03), (0.68, -0.05), (0.72, -0.05), (0.72, -0.03), (0.75, -0.03),
+               (0.75, 0.03), (0.65, 0.03)]
+    proxy = make_proxy("registered_model", **({} if lean_reach_m is None else {"lean_reach_m": lean_reach_m}))
+    proxy.estimate(ProxyInput(_outlined(standing)))
+    seen = proxy.estimate(ProxyInput(_outlined(leaning, lambda xy: np.zeros(len(xy), dtype=bool))))
+    hidden = proxy.follow(np.array([0.0, -0.01]))
+    lean = -0.008 if lean_reach_m is None else 0.0
+    assert seen.quality == pytest.approx(0.81, abs=0.01)
+    assert (seen.x_m, seen.y_m) == pytest.approx((0.70, lean), abs=0.0005)
+    assert (hidden.x_m, hidden.y_m) == pytest.approx((0.70, lean - 0.01), abs=0.0005)
 
 
 def test_the_registered_model_is_not_captured_again_from_a_cut_outline_of_its_own_size():
