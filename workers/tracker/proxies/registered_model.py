@@ -342,7 +342,7 @@ class RegisteredModelProxy:
         ``lean_reach_m`` of the model's outline. The model is what the object showed standing; an object that leans
         under the hand shows its top beyond it, seen from above, and so does its true footprint, while what the robot
         hides is taken from the model (measured at `9edf935` on recorded pushes: a red bottle tipping 20 degrees under
-        the overhead hand, the model alone 2.8 cm behind its true footprint centre, then a 2.9 cm step when it fell).
+        the overhead hand, the model alone 2.8 cm off its true footprint centre, then a 2.9 cm step when it fell).
         Zero for an object that keeps its shape: its outline lies on the model's."""
         if self.lean_reach_m <= 0.0:
             return np.zeros(2)

@@ -400,10 +400,10 @@ def test_the_registered_model_is_registered_to_the_objects_own_edges_not_where_t
 @pytest.mark.parametrize("lean_reach_m", [None, 0.0])
 def test_the_registered_model_reports_the_footprint_an_object_leaning_under_the_hand_shows_beyond_it(lean_reach_m):
     """A 10 x 6 cm standing footprint, and then the same with its top leaning 2 cm beyond one side over 4 cm of it
-    (seen from above), the robot beside it: the model still fits (82 % of the outline on it), and the footprint
+    (seen from above), the robot beside it: the model still fits (81 % of the outline on it), and the footprint
     reported is the model's grown to what is seen beyond it, its centre 0.8 cm toward the lean (2 cm less the 4 mm
     tolerance, halved), where the model alone stays at the standing centre (``lean_reach_m`` 0; measured on recorded
-    pushes: a red bottle tipping under the overhead hand, the model 2.8 cm behind its true footprint centre). Hidden
+    pushes: a red bottle tipping under the overhead hand, the model 2.8 cm off its true footprint centre). Hidden
     under the hand, the model moves with it as it leaned when last seen."""
     standing = [(0.65, -0.03), (0.75, -0.03), (0.75, 0.03), (0.65, 0.03)]
     leaning = [(0.65, -0.03), (0.68, -0.03), (0.68, -0.05), (0.72, -0.05), (0.72, -0.03), (0.75, -0.03),
